@@ -1,0 +1,47 @@
+"""The one place where numba options are set.
+
+Every compiled function in :mod:`sph` is decorated with :func:`serial` (a
+kernel for one particle or pair, or a loop that must stay in order) or
+:func:`parallel` (a driver that loops over particles with ``prange``).
+
+``cache=True`` keeps compiled machine code on disk next to the sources, so the
+roughly two seconds of compilation per kernel set is paid once per machine.
+``fastmath`` is on: the loops are sums of products whose order is not fixed
+anyway, and it gave about 1.4 times on the gradient loop on this hardware
+(see ``architecture.md``). No loop relies on IEEE NaN propagation inside a
+reduction; NaN checks are done on whole arrays outside fast-math code.
+"""
+
+import numba
+
+#: Options shared by every compiled function.
+JIT_OPTIONS = {"cache": True, "fastmath": True, "nogil": True, "error_model": "numpy"}
+
+#: ``prange``, re-exported so modules take it from one place.
+prange = numba.prange
+
+
+def serial(function):
+    """Compile ``function`` as a serial numba kernel with the shared options."""
+    return numba.njit(**JIT_OPTIONS)(function)
+
+
+def parallel(function):
+    """Compile ``function`` as a parallel numba driver with the shared options."""
+    return numba.njit(parallel=True, **JIT_OPTIONS)(function)
+
+
+def set_threads(count):
+    """Set the number of threads used by parallel drivers (1 up to the core count).
+
+    Returns the previous setting so that callers can restore it.
+    """
+    previous = numba.get_num_threads()
+    if count is not None:
+        if not 1 <= int(count) <= numba.config.NUMBA_NUM_THREADS:
+            raise ValueError(
+                f"threads = {count!r}: must lie between 1 and "
+                f"{numba.config.NUMBA_NUM_THREADS} on this machine"
+            )
+        numba.set_num_threads(int(count))
+    return previous
