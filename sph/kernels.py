@@ -70,14 +70,28 @@ def kernel_derivative(distance, smoothing_length, dim):
 @serial
 def gradient_factor(distance, smoothing_length, dim):
     """(dW/dr) / r (1/m^(dim+2)), finite at r -> 0, so grad_i W = factor * (x_i - x_j)."""
-    q = distance / smoothing_length
+    scale = normalisation(smoothing_length, dim) / (smoothing_length * smoothing_length)
+    return scale * gradient_shape(distance / smoothing_length)
+
+
+@serial
+def gradient_shape(q):
+    """Dimensionless (dW/dq) / q of Eq. 69 without alpha_d; times alpha_d / h^2 gives (dW/dr) / r."""
     if q < 1.0:
-        shape = -2.0 + 1.5 * q
-    elif q < 2.0:
-        shape = -0.5 * (2.0 - q) ** 2 / q
-    else:
-        return 0.0
-    return normalisation(smoothing_length, dim) * shape / (smoothing_length * smoothing_length)
+        return -2.0 + 1.5 * q
+    if q < 2.0:
+        return -0.5 * (2.0 - q) ** 2 / q
+    return 0.0
+
+
+@serial
+def value_shape(q):
+    """Dimensionless shape of Eq. 69 without alpha_d; times alpha_d gives W."""
+    if q < 1.0:
+        return 2.0 / 3.0 - q * q + 0.5 * q * q * q
+    if q < 2.0:
+        return (2.0 - q) ** 3 / 6.0
+    return 0.0
 
 
 def kernel(distance, smoothing_length, dim):

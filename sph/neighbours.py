@@ -1,7 +1,7 @@
 """Cell-list neighbour search with a skin (Verlet list).
 
-Particles are binned into cubic cells of edge ``cutoff = 2 h + skin``; every
-particle gathers, from its own and the adjacent cells, the particles closer
+Particles are binned into cubic cells of edge ``cutoff / 2`` (``cutoff = 2 h +
+skin``); every particle gathers, from the cells within two of its own, the particles closer
 than ``cutoff``. The list stays valid while no particle has moved farther than
 ``skin / 2`` since it was built (two particles then approach by at most
 ``skin``), so :func:`needs_rebuild` tells the time loop when to build again.
@@ -23,6 +23,9 @@ import numpy as np
 from sph._jit import parallel, prange, serial
 
 _INITIAL_WIDTH = 32
+#: Cells per search radius: cells of edge cutoff/2 and a stencil of two cells
+#: each way scan about 30 % fewer candidates in 2D than cells of edge cutoff.
+_CELLS_PER_CUTOFF = 2
 
 
 @dataclass
@@ -31,7 +34,8 @@ class NeighbourList:
 
     Attributes
     ----------
-    indices : (n, width) int32 array, neighbour ``j`` of particle ``i`` in ``indices[i, :counts[i]]``.
+    indices : (n, width + 1) int32 array, neighbour ``j`` of particle ``i`` in
+        ``indices[i, :counts[i]]``; the last column is scratch space.
     counts : (n,) int32 array, the number of neighbours of each particle.
     reference_positions : (n, dim) float64 array, positions at the build (m).
     cutoff : float, search radius 2 h + skin (m).
@@ -93,15 +97,36 @@ def _bin_particles(coords, shape):
     return cell_start, cell_particles
 
 
-@parallel
-def _gather(positions, coords, shape, cell_start, cell_particles, cutoff, indices, counts):
+@serial
+def _sorted_coordinates(positions, cell_particles):
+    """Coordinates copied into cell order, padded to three axes, for streaming access."""
     count = positions.shape[0]
     dim = positions.shape[1]
-    width = indices.shape[1]
+    sorted_xyz = np.zeros((3, count))
+    for slot in range(count):
+        i = cell_particles[slot]
+        for axis in range(dim):
+            sorted_xyz[axis, slot] = positions[i, axis]
+    return sorted_xyz
+
+
+@parallel
+def _gather(positions, coords, shape, cell_start, cell_particles, slot_of, sorted_xyz, cutoff, indices, counts):
+    count = positions.shape[0]
+    dim = positions.shape[1]
+    width = indices.shape[1] - 1
     cutoff_squared = cutoff * cutoff
-    reach_y = 1 if shape[1] > 1 else 0
-    reach_z = 1 if shape[2] > 1 else 0
+    reach = _CELLS_PER_CUTOFF
+    reach_y = reach if shape[1] > 1 else 0
+    reach_z = reach if shape[2] > 1 else 0
+    xs = sorted_xyz[0]
+    ys = sorted_xyz[1]
+    zs = sorted_xyz[2]
     for i in prange(count):
+        xi = positions[i, 0]
+        yi = positions[i, 1] if dim > 1 else 0.0
+        zi = positions[i, 2] if dim > 2 else 0.0
+        own_slot = slot_of[i]
         found = 0
         for dz in range(-reach_z, reach_z + 1):
             cz = coords[i, 2] + dz
@@ -111,34 +136,44 @@ def _gather(positions, coords, shape, cell_start, cell_particles, cutoff, indice
                 cy = coords[i, 1] + dy
                 if cy < 0 or cy >= shape[1]:
                     continue
-                for dx in range(-1, 2):
-                    cx = coords[i, 0] + dx
-                    if cx < 0 or cx >= shape[0]:
-                        continue
-                    cell = (cz * shape[1] + cy) * shape[0] + cx
-                    for slot in range(cell_start[cell], cell_start[cell + 1]):
-                        j = cell_particles[slot]
-                        if j == i:
-                            continue
-                        distance_squared = 0.0
-                        for axis in range(dim):
-                            delta = positions[i, axis] - positions[j, axis]
-                            distance_squared += delta * delta
-                        if distance_squared < cutoff_squared:
-                            if found < width:
-                                indices[i, found] = j
-                            found += 1
+                # the three cells along x are contiguous in the sorted order
+                cx_low = max(coords[i, 0] - reach, 0)
+                cx_high = min(coords[i, 0] + reach, shape[0] - 1)
+                row = (cz * shape[1] + cy) * shape[0]
+                # branch-free: always write, advance only on a hit; the last
+                # column is scratch space for rows that overflow
+                first = cell_start[row + cx_low]
+                last = cell_start[row + cx_high + 1]
+                if dim == 3:
+                    for slot in range(first, last):
+                        ddx = xs[slot] - xi
+                        ddy = ys[slot] - yi
+                        ddz = zs[slot] - zi
+                        indices[i, min(found, width)] = cell_particles[slot]
+                        found += (ddx * ddx + ddy * ddy + ddz * ddz < cutoff_squared) & (slot != own_slot)
+                else:
+                    for slot in range(first, last):
+                        ddx = xs[slot] - xi
+                        ddy = ys[slot] - yi
+                        indices[i, min(found, width)] = cell_particles[slot]
+                        found += (ddx * ddx + ddy * ddy < cutoff_squared) & (slot != own_slot)
         counts[i] = found
 
 
+@serial
 def _grid(positions, cutoff):
+    """Origin and cell counts (padded to three axes) of a grid of cells of edge ``cutoff``."""
     dim = positions.shape[1]
-    low = positions.min(axis=0)
-    high = positions.max(axis=0)
     origin = np.zeros(3)
-    origin[:dim] = low
     shape = np.ones(3, dtype=np.int64)
-    shape[:dim] = np.floor((high - low) / cutoff).astype(np.int64) + 1
+    for axis in range(dim):
+        low = positions[0, axis]
+        high = positions[0, axis]
+        for i in range(positions.shape[0]):
+            low = min(low, positions[i, axis])
+            high = max(high, positions[i, axis])
+        origin[axis] = low
+        shape[axis] = int(np.floor((high - low) / cutoff)) + 1
     return origin, shape
 
 
@@ -156,29 +191,48 @@ def build_neighbour_list(positions, smoothing_length, skin=0.0, width=None):
         raise ValueError(f"smoothing_length = {smoothing_length!r}: must be positive (m)")
     if not skin >= 0.0:
         raise ValueError(f"skin = {skin!r}: must be non-negative (m)")
-    cutoff = 2.0 * smoothing_length + skin
-    origin, shape = _grid(positions, cutoff)
-    coords = _cell_coordinates(positions, origin, cutoff, shape)
-    cell_start, cell_particles = _bin_particles(coords, shape)
     width = _INITIAL_WIDTH if width is None else int(width)
-    counts = np.zeros(positions.shape[0], dtype=np.int32)
-    while True:
-        indices = np.full((positions.shape[0], width), -1, dtype=np.int32)
-        _gather(positions, coords, shape, cell_start, cell_particles, cutoff, indices, counts)
-        largest = int(counts.max()) if counts.size else 0
-        if largest <= width:
-            break
-        width = int(np.ceil(1.25 * largest))
-    return NeighbourList(indices, counts, positions.copy(), cutoff, skin)
+    neighbours = NeighbourList(
+        np.empty((positions.shape[0], width + 1), dtype=np.int32),
+        np.zeros(positions.shape[0], dtype=np.int32),
+        positions.copy(),
+        2.0 * smoothing_length + skin,
+        float(skin),
+    )
+    return rebuild_neighbour_list(neighbours, positions, smoothing_length)
 
 
 def rebuild_neighbour_list(neighbours, positions, smoothing_length):
-    """Rebuild ``neighbours`` in place for new ``positions``, reusing its row width."""
-    fresh = build_neighbour_list(positions, smoothing_length, neighbours.skin, neighbours.indices.shape[1])
-    neighbours.indices = fresh.indices
-    neighbours.counts = fresh.counts
-    neighbours.reference_positions = fresh.reference_positions
-    neighbours.cutoff = fresh.cutoff
+    """Rebuild ``neighbours`` in place for new ``positions`` (same particle count).
+
+    The arrays are reused, and the row width grows only when a particle has
+    more neighbours than fit. Returns ``neighbours``.
+    """
+    positions = np.ascontiguousarray(positions, dtype=np.float64)
+    if positions.shape != neighbours.reference_positions.shape:
+        raise ValueError(
+            f"positions: shape {positions.shape} differs from the list's {neighbours.reference_positions.shape}"
+        )
+    cutoff = 2.0 * smoothing_length + neighbours.skin
+    cell_size = cutoff / _CELLS_PER_CUTOFF
+    origin, shape = _grid(positions, cell_size)
+    coords = _cell_coordinates(positions, origin, cell_size, shape)
+    cell_start, cell_particles = _bin_particles(coords, shape)
+    sorted_xyz = _sorted_coordinates(positions, cell_particles)
+    slot_of = np.empty_like(cell_particles)
+    slot_of[cell_particles] = np.arange(cell_particles.size)
+    while True:
+        _gather(
+            positions, coords, shape, cell_start, cell_particles, slot_of, sorted_xyz, cutoff,
+            neighbours.indices, neighbours.counts,
+        )
+        largest = int(neighbours.counts.max()) if neighbours.counts.size else 0
+        if largest <= neighbours.indices.shape[1] - 1:
+            break
+        width = int(np.ceil(1.25 * largest))
+        neighbours.indices = np.empty((positions.shape[0], width + 1), dtype=np.int32)
+    neighbours.reference_positions[:] = positions
+    neighbours.cutoff = cutoff
     return neighbours
 
 

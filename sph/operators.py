@@ -47,7 +47,7 @@ Shepard regularisation (Eqs. 87, 88, 91)
 import numpy as np
 
 from sph._jit import parallel, prange, serial
-from sph.kernels import gradient_factor, kernel_value
+from sph.kernels import gradient_shape, normalisation, value_shape
 from sph.neighbours import NeighbourList
 
 #: Relative size of det(M) below which the renormalisation is not applied.
@@ -55,134 +55,137 @@ SINGULAR_DETERMINANT = 1.0e-8
 
 
 # --------------------------------------------------------------------------
-# serial kernels: one particle
+# serial kernels: one particle. Vectors are carried as three scalars (unused
+# components stay zero) so that no kernel allocates inside the particle loop.
 # --------------------------------------------------------------------------
 
 
 @serial
-def _invert_small(matrix, dim, inverse):
-    """Invert a dim x dim matrix in place into ``inverse``; False if singular."""
+def _separation(positions, i, j, dim):
+    """Components of x_i - x_j, padded to three, and the squared distance (m^2)."""
+    sx = positions[i, 0] - positions[j, 0]
+    sy = positions[i, 1] - positions[j, 1] if dim > 1 else 0.0
+    sz = positions[i, 2] - positions[j, 2] if dim > 2 else 0.0
+    return sx, sy, sz, sx * sx + sy * sy + sz * sz
+
+
+@serial
+def _apply(matrix, i, dim, vx, vy, vz):
+    """matrix[i] @ (vx, vy, vz) restricted to ``dim`` components."""
     if dim == 1:
-        det = matrix[0, 0]
-        if abs(det) < SINGULAR_DETERMINANT:
-            return False
-        inverse[0, 0] = 1.0 / det
-        return True
+        return matrix[i, 0, 0] * vx, 0.0, 0.0
     if dim == 2:
-        det = matrix[0, 0] * matrix[1, 1] - matrix[0, 1] * matrix[1, 0]
-        if abs(det) < SINGULAR_DETERMINANT:
-            return False
-        inverse[0, 0] = matrix[1, 1] / det
-        inverse[0, 1] = -matrix[0, 1] / det
-        inverse[1, 0] = -matrix[1, 0] / det
-        inverse[1, 1] = matrix[0, 0] / det
-        return True
-    a, b, c = matrix[0, 0], matrix[0, 1], matrix[0, 2]
-    d, e, f = matrix[1, 0], matrix[1, 1], matrix[1, 2]
-    g, h, k = matrix[2, 0], matrix[2, 1], matrix[2, 2]
-    cof00 = e * k - f * h
-    cof01 = -(d * k - f * g)
-    cof02 = d * h - e * g
-    det = a * cof00 + b * cof01 + c * cof02
-    if abs(det) < SINGULAR_DETERMINANT:
-        return False
-    inverse[0, 0] = cof00 / det
-    inverse[1, 0] = cof01 / det
-    inverse[2, 0] = cof02 / det
-    inverse[0, 1] = -(b * k - c * h) / det
-    inverse[1, 1] = (a * k - c * g) / det
-    inverse[2, 1] = -(a * h - b * g) / det
-    inverse[0, 2] = (b * f - c * e) / det
-    inverse[1, 2] = -(a * f - c * d) / det
-    inverse[2, 2] = (a * e - b * d) / det
-    return True
-
-
-@serial
-def _renormalisation_at(i, positions, volumes, indices, counts, smoothing_length, out):
-    dim = positions.shape[1]
-    matrix = np.zeros((dim, dim))
-    for slot in range(counts[i]):
-        j = indices[i, slot]
-        distance_squared = 0.0
-        for axis in range(dim):
-            delta = positions[i, axis] - positions[j, axis]
-            distance_squared += delta * delta
-        factor = volumes[j] * gradient_factor(np.sqrt(distance_squared), smoothing_length, dim)
-        if factor == 0.0:
-            continue
-        for a in range(dim):
-            # grad_i W^a = factor * (x_i - x_j)^a ; x_ji^b = -(x_i - x_j)^b
-            grad_a = factor * (positions[i, a] - positions[j, a])
-            for b in range(dim):
-                matrix[a, b] -= grad_a * (positions[i, b] - positions[j, b])
-    if not _invert_small(matrix, dim, out):
-        for a in range(dim):
-            for b in range(dim):
-                out[a, b] = 1.0 if a == b else 0.0
-
-
-@serial
-def _gradient_at(i, field, positions, volumes, indices, counts, smoothing_length, renormalisation, out):
-    dim = positions.shape[1]
-    raw = np.zeros(dim)
-    for slot in range(counts[i]):
-        j = indices[i, slot]
-        distance_squared = 0.0
-        for axis in range(dim):
-            delta = positions[i, axis] - positions[j, axis]
-            distance_squared += delta * delta
-        weight = volumes[j] * (field[j] - field[i]) * gradient_factor(
-            np.sqrt(distance_squared), smoothing_length, dim
+        return (
+            matrix[i, 0, 0] * vx + matrix[i, 0, 1] * vy,
+            matrix[i, 1, 0] * vx + matrix[i, 1, 1] * vy,
+            0.0,
         )
-        for a in range(dim):
-            raw[a] += weight * (positions[i, a] - positions[j, a])
-    for a in range(dim):
-        total = 0.0
-        for b in range(dim):
-            total += renormalisation[i, a, b] * raw[b]
-        out[a] = total
+    return (
+        matrix[i, 0, 0] * vx + matrix[i, 0, 1] * vy + matrix[i, 0, 2] * vz,
+        matrix[i, 1, 0] * vx + matrix[i, 1, 1] * vy + matrix[i, 1, 2] * vz,
+        matrix[i, 2, 0] * vx + matrix[i, 2, 1] * vy + matrix[i, 2, 2] * vz,
+    )
 
 
 @serial
-def _diffusion_at(i, field, conductivity, positions, volumes, indices, counts, smoothing_length, renormalisation):
+def _renormalisation_at(i, positions, volumes, indices, counts, smoothing_length, scale, out):
+    """Store M_i^-1 in out[i] (identity where M_i is singular)."""
     dim = positions.shape[1]
+    inverse_h = 1.0 / smoothing_length
+    m00 = m01 = m02 = m10 = m11 = m12 = m20 = m21 = m22 = 0.0
+    for slot in range(counts[i]):
+        j = indices[i, slot]
+        sx, sy, sz, r2 = _separation(positions, i, j, dim)
+        # grad_i W = f (x_i - x_j) and x_ji = -(x_i - x_j): M^ab = -V f s^a s^b
+        w = -volumes[j] * scale * gradient_shape(np.sqrt(r2) * inverse_h)
+        m00 += w * sx * sx
+        m01 += w * sx * sy
+        m02 += w * sx * sz
+        m11 += w * sy * sy
+        m12 += w * sy * sz
+        m22 += w * sz * sz
+    m10 = m01
+    m20 = m02
+    m21 = m12
+    det = m00
+    if dim == 2:
+        det = m00 * m11 - m01 * m10
+    elif dim == 3:
+        det = m00 * (m11 * m22 - m12 * m21) - m01 * (m10 * m22 - m12 * m20) + m02 * (m10 * m21 - m11 * m20)
+    if abs(det) < SINGULAR_DETERMINANT:
+        for a in range(dim):
+            for b in range(dim):
+                out[i, a, b] = 1.0 if a == b else 0.0
+    elif dim == 1:
+        out[i, 0, 0] = 1.0 / det
+    elif dim == 2:
+        out[i, 0, 0] = m11 / det
+        out[i, 0, 1] = -m01 / det
+        out[i, 1, 0] = -m10 / det
+        out[i, 1, 1] = m00 / det
+    else:
+        out[i, 0, 0] = (m11 * m22 - m12 * m21) / det
+        out[i, 0, 1] = -(m01 * m22 - m02 * m21) / det
+        out[i, 0, 2] = (m01 * m12 - m02 * m11) / det
+        out[i, 1, 0] = -(m10 * m22 - m12 * m20) / det
+        out[i, 1, 1] = (m00 * m22 - m02 * m20) / det
+        out[i, 1, 2] = -(m00 * m12 - m02 * m10) / det
+        out[i, 2, 0] = (m10 * m21 - m11 * m20) / det
+        out[i, 2, 1] = -(m00 * m21 - m01 * m20) / det
+        out[i, 2, 2] = (m00 * m11 - m01 * m10) / det
+
+
+@serial
+def _raw_gradient_at(i, field, positions, volumes, indices, counts, smoothing_length, scale):
+    """sum_j V_j f_ji grad_i W_ij, three components."""
+    dim = positions.shape[1]
+    inverse_h = 1.0 / smoothing_length
+    gx = gy = gz = 0.0
+    field_i = field[i]
+    for slot in range(counts[i]):
+        j = indices[i, slot]
+        sx, sy, sz, r2 = _separation(positions, i, j, dim)
+        w = volumes[j] * (field[j] - field_i) * scale * gradient_shape(np.sqrt(r2) * inverse_h)
+        gx += w * sx
+        gy += w * sy
+        gz += w * sz
+    return gx, gy, gz
+
+
+@serial
+def _diffusion_at(i, field, conductivity, positions, volumes, indices, counts, smoothing_length, scale, renormalisation):
+    """div(k grad f) at particle i by the corrected Laplacian (Eq. 73 with d/K_i)."""
+    dim = positions.shape[1]
+    inverse_h = 1.0 / smoothing_length
     pair_sum = 0.0
     normaliser = 0.0
-    raw_gradient = np.zeros(dim)
-    first_moment = np.zeros(dim)
+    gx = gy = gz = 0.0
+    mx = my = mz = 0.0
+    k_i = conductivity[i]
+    field_i = field[i]
     for slot in range(counts[i]):
         j = indices[i, slot]
-        distance_squared = 0.0
-        for axis in range(dim):
-            delta = positions[i, axis] - positions[j, axis]
-            distance_squared += delta * delta
-        if distance_squared == 0.0:
-            continue
-        factor = gradient_factor(np.sqrt(distance_squared), smoothing_length, dim)
-        if factor == 0.0:
-            continue
-        # x_ji . grad_i W = -factor |x_ij|^2, so F_ij = -factor
-        pair_f = -factor
-        k_i = conductivity[i]
+        sx, sy, sz, r2 = _separation(positions, i, j, dim)
+        factor = scale * gradient_shape(np.sqrt(r2) * inverse_h)
+        # x_ji . grad_i W / |x_ji|^2 = -factor
         k_j = conductivity[j]
-        k_ij = 2.0 * k_i * k_j / (k_i + k_j) if k_i + k_j > 0.0 else 0.0
-        weighted = volumes[j] * k_ij * (field[j] - field[i])
-        pair_sum += weighted * pair_f
-        normaliser += volumes[j] * distance_squared * pair_f
-        for a in range(dim):
-            separation_a = positions[i, a] - positions[j, a]
-            raw_gradient[a] += weighted * factor * separation_a
-            first_moment[a] -= volumes[j] * separation_a * pair_f
+        k_sum = k_i + k_j
+        k_ij = 2.0 * k_i * k_j / k_sum if k_sum > 0.0 else 0.0
+        weighted = volumes[j] * k_ij * (field[j] - field_i)
+        pair_sum -= weighted * factor
+        normaliser -= volumes[j] * r2 * factor
+        gx += weighted * factor * sx
+        gy += weighted * factor * sy
+        gz += weighted * factor * sz
+        # first moment sum_j V_j x_ji F_ij, with x_ji = -s and F_ij = -factor
+        w = volumes[j] * factor
+        mx += w * sx
+        my += w * sy
+        mz += w * sz
     if normaliser <= 0.0:
         return 0.0
-    correction = 0.0
-    for a in range(dim):
-        corrected = 0.0
-        for b in range(dim):
-            corrected += renormalisation[i, a, b] * raw_gradient[b]
-        correction += corrected * first_moment[a]
-    return dim * (pair_sum - correction) / (0.5 * normaliser)
+    cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
+    return dim * (pair_sum - (cx * mx + cy * my + cz * mz)) / (0.5 * normaliser)
 
 
 # --------------------------------------------------------------------------
@@ -192,65 +195,73 @@ def _diffusion_at(i, field, conductivity, positions, volumes, indices, counts, s
 
 @parallel
 def _renormalisation_all(positions, volumes, indices, counts, smoothing_length, out):
+    scale = normalisation(smoothing_length, positions.shape[1]) / smoothing_length**2
     for i in prange(positions.shape[0]):
-        _renormalisation_at(i, positions, volumes, indices, counts, smoothing_length, out[i])
+        _renormalisation_at(i, positions, volumes, indices, counts, smoothing_length, scale, out)
 
 
 @parallel
 def _gradient_all(field, positions, volumes, indices, counts, smoothing_length, renormalisation, out):
+    dim = positions.shape[1]
+    scale = normalisation(smoothing_length, dim) / smoothing_length**2
     for i in prange(positions.shape[0]):
-        _gradient_at(i, field, positions, volumes, indices, counts, smoothing_length, renormalisation, out[i])
+        gx, gy, gz = _raw_gradient_at(i, field, positions, volumes, indices, counts, smoothing_length, scale)
+        cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
+        out[i, 0] = cx
+        if dim > 1:
+            out[i, 1] = cy
+        if dim > 2:
+            out[i, 2] = cz
 
 
 @parallel
 def _diffusion_all(field, conductivity, positions, volumes, indices, counts, smoothing_length, renormalisation, out):
+    scale = normalisation(smoothing_length, positions.shape[1]) / smoothing_length**2
     for i in prange(positions.shape[0]):
         out[i] = _diffusion_at(
-            i, field, conductivity, positions, volumes, indices, counts, smoothing_length, renormalisation
+            i, field, conductivity, positions, volumes, indices, counts, smoothing_length, scale, renormalisation
         )
 
 
 @parallel
 def _divergence_all(tensor, masses, densities, positions, indices, counts, smoothing_length, out):
     dim = positions.shape[1]
+    scale = normalisation(smoothing_length, dim) / smoothing_length**2
+    inverse_h = 1.0 / smoothing_length
     for i in prange(positions.shape[0]):
-        for a in range(dim):
-            out[i, a] = 0.0
         inv_rho_i2 = 1.0 / (densities[i] * densities[i])
-        for slot in range(counts[i]):
-            j = indices[i, slot]
-            distance_squared = 0.0
-            for axis in range(dim):
-                delta = positions[i, axis] - positions[j, axis]
-                distance_squared += delta * delta
-            factor = masses[j] * gradient_factor(np.sqrt(distance_squared), smoothing_length, dim)
-            if factor == 0.0:
-                continue
-            inv_rho_j2 = 1.0 / (densities[j] * densities[j])
-            for a in range(dim):
-                total = 0.0
-                for b in range(dim):
-                    grad_b = factor * (positions[i, b] - positions[j, b])
-                    total += (tensor[i, a, b] * inv_rho_i2 + tensor[j, a, b] * inv_rho_j2) * grad_b
-                out[i, a] += densities[i] * total
+        for a in range(dim):
+            total = 0.0
+            for slot in range(counts[i]):
+                j = indices[i, slot]
+                sx, sy, sz, r2 = _separation(positions, i, j, dim)
+                factor = masses[j] * scale * gradient_shape(np.sqrt(r2) * inverse_h)
+                inv_rho_j2 = 1.0 / (densities[j] * densities[j])
+                # sum over b of (sigma_i/rho_i^2 + sigma_j/rho_j^2)^ab * grad^b
+                term = (tensor[i, a, 0] * inv_rho_i2 + tensor[j, a, 0] * inv_rho_j2) * sx
+                if dim > 1:
+                    term += (tensor[i, a, 1] * inv_rho_i2 + tensor[j, a, 1] * inv_rho_j2) * sy
+                if dim > 2:
+                    term += (tensor[i, a, 2] * inv_rho_i2 + tensor[j, a, 2] * inv_rho_j2) * sz
+                total += factor * term
+            out[i, a] = densities[i] * total
 
 
 @parallel
 def _shepard_all(values, positions, volumes, indices, counts, smoothing_length, out):
     dim = positions.shape[1]
     components = values.shape[1]
+    alpha = normalisation(smoothing_length, dim)
+    inverse_h = 1.0 / smoothing_length
     for i in prange(positions.shape[0]):
-        self_weight = volumes[i] * kernel_value(0.0, smoothing_length, dim)
+        self_weight = volumes[i] * alpha * value_shape(0.0)
         denominator = self_weight
         for c in range(components):
             out[i, c] = self_weight * values[i, c]
         for slot in range(counts[i]):
             j = indices[i, slot]
-            distance_squared = 0.0
-            for axis in range(dim):
-                delta = positions[i, axis] - positions[j, axis]
-                distance_squared += delta * delta
-            weight = volumes[j] * kernel_value(np.sqrt(distance_squared), smoothing_length, dim)
+            sx, sy, sz, r2 = _separation(positions, i, j, dim)
+            weight = volumes[j] * alpha * value_shape(np.sqrt(r2) * inverse_h)
             denominator += weight
             for c in range(components):
                 out[i, c] += weight * values[j, c]
