@@ -1,0 +1,1 @@
+"""Independent reference solutions. This package never imports :mod:`sph`."""

@@ -1,0 +1,45 @@
+r"""Closed-form reference solutions.
+
+Pure advection (paper Eq. 89 with f = 0, Sec. 3.4.3)
+    :math:`C(\mathbf{x}, t) = C_0(\mathbf{x} - \mathbf{v} t)` for a uniform
+    velocity :math:`\mathbf{v}` (m/s). Two initial profiles:
+
+    * Gaussian: :math:`C_0 = A \exp(-|\mathbf{x} - \mathbf{x}_c|^2 / (2 w^2))`, ``w`` the standard deviation (m);
+    * top hat: :math:`C_0 = A` where every :math:`|x^a - x_c^a| \le w`, else 0, ``w`` the half width (m).
+
+The total variation of a 1D profile sampled at increasing x,
+:math:`TV = \sum_k |C_{k+1} - C_k|`, is invariant under exact advection: for
+the top hat it is ``2 A`` as long as the profile is inside the sampled range.
+"""
+
+import numpy as np
+
+PROFILES = ("gaussian", "top_hat")
+
+
+def initial_profile(points, profile, centre, width, amplitude=1.0):
+    """C0 at ``points`` ((n, dim) array, m) for a named profile; returns (n,) array."""
+    points = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    centre = np.asarray(centre, dtype=np.float64).reshape(1, -1)
+    if centre.shape[1] != points.shape[1]:
+        raise ValueError(f"centre: {centre.shape[1]} coordinates for points of dimension {points.shape[1]}")
+    if not width > 0:
+        raise ValueError(f"width = {width!r}: must be positive (m)")
+    offset = points - centre
+    if profile == "gaussian":
+        return amplitude * np.exp(-0.5 * np.sum(offset**2, axis=1) / width**2)
+    if profile == "top_hat":
+        return np.where(np.all(np.abs(offset) <= width, axis=1), amplitude, 0.0)
+    raise ValueError(f"profile = {profile!r}: expected one of {PROFILES}")
+
+
+def advected_profile(points, time, velocity, profile, centre, width, amplitude=1.0):
+    """Exact C(x, t) = C0(x - v t) at ``points`` (m) and ``time`` (s), velocity (m/s)."""
+    points = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    shift = np.asarray(velocity, dtype=np.float64).reshape(1, -1) * float(time)
+    return initial_profile(points - shift, profile, centre, width, amplitude)
+
+
+def total_variation(values):
+    """Total variation sum |C_{k+1} - C_k| of a profile sampled in increasing order."""
+    return float(np.sum(np.abs(np.diff(np.asarray(values, dtype=np.float64)))))

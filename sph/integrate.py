@@ -1,0 +1,106 @@
+r"""Leap-frog time integration (paper Eqs. 81-82) and stable time steps (Eqs. 83-85).
+
+Leap-frog
+    Rates are evaluated at whole steps :math:`t_n`, first-order fields
+    :math:`\chi` (head, concentration, velocity) live at half steps:
+
+    .. math::
+        \chi_n = \chi_{n-1/2} + \tfrac{\Delta t}{2} \dot\chi_{n-1}, \qquad
+        \dot\chi_n = f(\chi_n, \mathbf{x}_n), \qquad
+        \chi_{n+1/2} = \chi_{n-1/2} + \Delta t\, \dot\chi_n \quad \text{(Eq. 81)},
+
+    and positions at whole steps, :math:`\mathbf{x}_{n+1} = \mathbf{x}_n +
+    \Delta t\, \mathbf{v}_{n+1/2}` (Eq. 82). The paper does not say how the
+    whole-step value that a rate needs is obtained; the half-step predictor
+    above is the choice made here. It is second order in time (measured in
+    ``tests/test_integrate.py``); for purely imaginary rates (advection) the
+    amplification per step is :math:`1 + O((\lambda\Delta t)^4)`, negligible
+    at the step sizes the CFL bounds allow. Start-up:
+    :math:`\chi_{1/2} = \chi_0 + \tfrac{\Delta t}{2}\dot\chi_0`.
+
+Stable time steps
+    solid (Eq. 83): :math:`\Delta t_S \le C^s\, h / c_s`, :math:`c_s = \sqrt{E/\rho_s}`, :math:`C^s = 0.2`;
+    fluid (Eq. 84): :math:`\Delta t_F \le C^f\, \phi\, (dS_r/dh)\, h^2 / k_{sat}` (unsaturated),
+    :math:`C^f \phi\, \gamma_f h^2 / (K_f k_{sat})` (saturated), :math:`C^f = 0.1`;
+    combined (Eq. 85): :math:`\Delta t = \min(\Delta t_S, \Delta t_F)`.
+    Transport (not in the paper; the usual advective bound):
+    :math:`\Delta t \le C^a h / \max|\mathbf{v}|`.
+"""
+
+import numpy as np
+
+from sph._jit import parallel, prange
+
+#: Courant numbers of the paper (Sec. 3.3).
+SOLID_COURANT = 0.2
+FLUID_COURANT = 0.1
+#: Courant number for transport by a velocity field (a default, not the paper's).
+ADVECTION_COURANT = 0.5
+
+GRAVITY = 9.81
+WATER_DENSITY = 1000.0
+
+
+def solid_time_step(smoothing_length, youngs_modulus, solid_density, courant=SOLID_COURANT):
+    """Eq. 83: largest stable step (s) for the solid phase; E in Pa, density in kg/m^3."""
+    if not (smoothing_length > 0 and youngs_modulus > 0 and solid_density > 0):
+        raise ValueError(
+            f"solid_time_step: smoothing_length = {smoothing_length}, youngs_modulus = {youngs_modulus}, "
+            f"solid_density = {solid_density}: all must be positive"
+        )
+    return courant * smoothing_length / np.sqrt(youngs_modulus / solid_density)
+
+
+def fluid_time_step(
+    smoothing_length,
+    porosity,
+    saturated_conductivity,
+    saturation_slope,
+    fluid_bulk_modulus,
+    fluid_unit_weight=WATER_DENSITY * GRAVITY,
+    courant=FLUID_COURANT,
+):
+    """Eq. 84: largest stable step (s) for the pressure-head equation, minimum over particles.
+
+    ``porosity`` (-), ``saturated_conductivity`` (m/s), ``saturation_slope``
+    dSr/dh (1/m) are scalars or per-particle arrays. Where dSr/dh vanishes
+    (saturated) the saturated bound with ``fluid_bulk_modulus`` (Pa) applies
+    (spec-notes item 9); the unsaturated bound uses the storage the slope gives.
+    """
+    porosity = np.asarray(porosity, dtype=np.float64)
+    conductivity = np.asarray(saturated_conductivity, dtype=np.float64)
+    slope = np.abs(np.asarray(saturation_slope, dtype=np.float64))
+    if np.any(conductivity <= 0) or np.any(porosity <= 0) or not fluid_bulk_modulus > 0:
+        raise ValueError("fluid_time_step: porosity, saturated_conductivity and fluid_bulk_modulus must be positive")
+    # Eq. 84 in one expression: the storage per unit head is dSr/dh where the
+    # soil is unsaturated and gamma_f / K_f where it is saturated; the larger
+    # storage governs (the saturated bound where dSr/dh -> 0).
+    storage = np.maximum(slope, fluid_unit_weight / fluid_bulk_modulus)
+    return float(np.min(courant * porosity * storage * smoothing_length**2 / conductivity))
+
+
+def advection_time_step(smoothing_length, velocity, courant=ADVECTION_COURANT):
+    """Largest step (s) for transport at ``velocity`` ((n, dim) or (dim,), m/s)."""
+    speed = np.max(np.linalg.norm(np.atleast_2d(velocity), axis=1))
+    return np.inf if speed == 0 else courant * smoothing_length / speed
+
+
+def combined_time_step(*bounds):
+    """Eq. 85: the smallest of the given bounds (s)."""
+    if not bounds:
+        raise ValueError("combined_time_step: give at least one bound")
+    return float(min(bounds))
+
+
+@parallel
+def predict_whole_step(half_step_value, previous_rate, time_step, out):
+    """chi_n = chi_{n-1/2} + dt/2 * rate_{n-1}, the value at the whole step."""
+    for i in prange(half_step_value.shape[0]):
+        out[i] = half_step_value[i] + 0.5 * time_step * previous_rate[i]
+
+
+@parallel
+def advance_half_step(half_step_value, rate, time_step):
+    """chi_{n+1/2} = chi_{n-1/2} + dt * rate_n (Eq. 81), in place."""
+    for i in prange(half_step_value.shape[0]):
+        half_step_value[i] += time_step * rate[i]
