@@ -43,3 +43,50 @@ def advected_profile(points, time, velocity, profile, centre, width, amplitude=1
 def total_variation(values):
     """Total variation sum |C_{k+1} - C_k| of a profile sampled in increasing order."""
     return float(np.sum(np.abs(np.diff(np.asarray(values, dtype=np.float64)))))
+
+
+# --------------------------------------------------------------------------
+# Manufactured smooth field for operator verification
+# --------------------------------------------------------------------------
+# f(x) = prod_a sin(k_a x_a + c_a): smooth, not periodic on the unit box and
+# not symmetric about the box centre, so neither boundary nor lattice
+# symmetry hides an error. k = (3, 2, 1.5), c = (1, -0.5, 0.3).
+_WAVENUMBERS = np.array([3.0, 2.0, 1.5])
+_PHASES = np.array([1.0, -0.5, 0.3])
+
+
+def manufactured_field(points):
+    """f at ``points`` ((n, dim), m)."""
+    points = np.atleast_2d(points)
+    dim = points.shape[1]
+    return np.prod(np.sin(_WAVENUMBERS[:dim] * points + _PHASES[:dim]), axis=1)
+
+
+def manufactured_gradient(points):
+    """grad f at ``points``: (n, dim) array (1/m)."""
+    points = np.atleast_2d(points)
+    dim = points.shape[1]
+    argument = _WAVENUMBERS[:dim] * points + _PHASES[:dim]
+    sines, cosines = np.sin(argument), np.cos(argument)
+    gradient = np.empty_like(points)
+    for axis in range(dim):
+        others = np.prod(np.delete(sines, axis, axis=1), axis=1) if dim > 1 else 1.0
+        gradient[:, axis] = _WAVENUMBERS[axis] * cosines[:, axis] * others
+    return gradient
+
+
+def manufactured_laplacian(points):
+    """Laplacian of f at ``points``: (n,) array (1/m^2); f is separable, so -|k|^2 f."""
+    points = np.atleast_2d(points)
+    dim = points.shape[1]
+    return -np.sum(_WAVENUMBERS[:dim] ** 2) * manufactured_field(points)
+
+
+def manufactured_gradient_scale(dim):
+    """An upper bound of |grad f| (1/m), the scale that gradient errors are divided by."""
+    return float(np.sqrt(np.sum(_WAVENUMBERS[:dim] ** 2)))
+
+
+def manufactured_laplacian_scale(dim):
+    """max |Laplacian f| bound (1/m^2), the scale that Laplacian errors are divided by."""
+    return float(np.sum(_WAVENUMBERS[:dim] ** 2))

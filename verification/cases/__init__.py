@@ -1,0 +1,3 @@
+"""Verification case modules; importing this package registers them all."""
+
+from verification.cases import advection, operators  # noqa: F401

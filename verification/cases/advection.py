@@ -1,0 +1,272 @@
+r"""Pure advection (paper Sec. 3.4.3, Eqs. 89-91) against the exact C0(x - v t).
+
+SPH: Eq. 90 on a fixed 1D lattice (the shipped case files
+``sph/cases/advection_gaussian.toml`` and ``advection_top_hat.toml``, run
+through ``sph.load_case`` and ``sph.run`` as a user would), the inflow-boundary
+particles held at their initial concentration, with and without the Shepard
+regularisation of Eq. 91. Reference: :mod:`reference.analytical`.
+
+Compared: the concentration at the end of 0.5 m of travel (t = 58.82 s,
+v = 0.0085 m/s, dt = 0.0005 s as in the paper) at every particle; norms
+divided by the profile amplitude (1). The time step is the paper's at every
+rung: its error (v dt / dx < 1e-3) is far below the spatial error, so the
+ladder measures the spatial order.
+
+Tolerances: 1.25 (Roache's safety factor) times the error measured on the
+ladder on 2026-12-13 (commit of the foundation issue), at the rung compared.
+Orders: the smooth profile must show the corrected gradient's second order
+(at least 1.5 over the ladder). A discontinuous profile converges slower in
+any linear scheme (at most p/(p+1) in L1 for dissipative schemes of order p);
+the minimum asserted there is a floor below the measured order, so the check
+says "converges", no more.
+"""
+
+import numpy as np
+
+import sph
+from reference.analytical import advected_profile, total_variation
+from verification.metrics import error_norms
+from verification.registry import Comparison, OrderCheck, RungOutput, VerificationCase, register
+
+TRAVEL_TIME = 58.8235294  # s, 0.5 m at 0.0085 m/s
+LADDER = {"ci": [0.02, 0.01, 0.005], "full": [0.02, 0.01, 0.005, 0.0025]}
+PAPER_INTERVAL = 160  # steps between regularisations (paper Sec. 3.4.3)
+
+
+def _parameters(case_name, regularisation_interval):
+    def parameters(level):
+        data = sph.load_case(sph.case_path(case_name)).to_dict()
+        data["advection"]["regularisation_interval"] = regularisation_interval
+        data["time"]["end_time"] = TRAVEL_TIME
+        data["time"]["output_times"] = [0.0, TRAVEL_TIME]
+        data["time"]["progress"] = False
+        return data
+
+    return parameters
+
+
+def _scaled(parameters, spacing, sph_scaling):
+    data = {section: dict(values) if isinstance(values, dict) else values for section, values in parameters.items()}
+    data["domain"]["spacing"] = spacing
+    factor = sph_scaling.get("velocity", 1.0)
+    data["advection"]["velocity"] = [v * factor for v in data["advection"]["velocity"]]
+    return data
+
+
+def _exact(parameters, points, time):
+    advection = parameters["advection"]
+    return advected_profile(
+        points, time, advection["velocity"], advection["profile"], advection["centre"], advection["width"],
+        advection["amplitude"],
+    )
+
+
+def _run_sph(data):
+    result = sph.run(sph.load_case(data))
+    last = len(result.times) - 1
+    return result, result.positions(last), result.field("concentration", last), result.times[last]
+
+
+def run_rung(spacing, parameters, sph_scaling):
+    result, points, computed, time = _run_sph(_scaled(parameters, spacing, sph_scaling))
+    exact = _exact(parameters, points, time)
+    order = np.argsort(points[:, 0])
+    scale = parameters["advection"]["amplitude"]
+    errors = {
+        "concentration": error_norms(computed, exact, scale),
+        "total variation": {"relative": abs(total_variation(computed[order]) / total_variation(exact[order]) - 1.0)},
+    }
+    return RungOutput(
+        errors,
+        arrays={"x": points[order, 0], "sph": computed[order], "exact": exact[order]},
+        extra={"particles": int(points.shape[0]), "time": float(time), "steps": int(round(time / parameters["time"]["time_step"])), "total_variation": total_variation(computed[order])},
+    )
+
+
+def _figures(label):
+    def figures(rungs, spacings):
+        finest = len(spacings) - 1
+        return [
+            {
+                "kind": "overlay",
+                "title": f"{label}: concentration after 0.5 m of travel, dx = {spacings[finest]:g} m",
+                "xlabel": "x (m)",
+                "ylabel": "C (-)",
+                "series": [
+                    {"label": f"SPH, dx = {spacings[k]:g} m", "x": f"rung{k}/x", "y": f"rung{k}/sph", "style": "sph"}
+                    for k in range(len(spacings))
+                ]
+                + [{"label": "exact", "x": f"rung{finest}/x", "y": f"rung{finest}/exact", "style": "reference"}],
+            },
+            {"kind": "convergence", "title": f"{label}: error against spacing", "quantity": "concentration", "norm": "L2"},
+            {"kind": "convergence", "title": f"{label}: L1 error against spacing", "quantity": "concentration", "norm": "L1"},
+        ]
+
+    return figures
+
+
+def _interval_study(parameters, level, sph_scaling):
+    """Error and total variation against the regularisation interval at the paper's dx = 0.01 m."""
+    intervals = [0, 20, 40, 80, 160, 320, 640, 1280, 2560]
+    rows, l1, l2, tv, labels = [], [], [], [], []
+    arrays = {}
+    exact_tv = None
+    for interval in intervals:
+        data = _scaled(parameters, 0.01, sph_scaling)
+        data["advection"]["regularisation_interval"] = interval
+        _, points, computed, time = _run_sph(data)
+        order = np.argsort(points[:, 0])
+        exact = _exact(parameters, points, time)
+        norms = error_norms(computed, exact, parameters["advection"]["amplitude"])
+        exact_tv = total_variation(exact[order])
+        rows.append([interval or "never", norms["L1"], norms["L2"], total_variation(computed[order]), exact_tv])
+        l1.append(norms["L1"])
+        l2.append(norms["L2"])
+        tv.append(total_variation(computed[order]))
+        if interval in (0, PAPER_INTERVAL):
+            key = "none" if interval == 0 else "paper"
+            arrays[f"study/{key}"] = computed[order]
+            arrays["study/x"] = points[order, 0]
+            arrays["study/exact"] = exact[order]
+    regularised = np.array(intervals[1:], dtype=float)
+    arrays["study/interval"] = regularised
+    arrays["study/l1"] = np.array(l1[1:])
+    arrays["study/l2"] = np.array(l2[1:])
+    arrays["study/tv"] = np.array(tv[1:])
+    best = int(np.argmin(l2))
+    notes = [
+        f"At dx = 0.01 m (the paper's) without regularisation: L2 = {l2[0]:.3g}, total variation {tv[0]:.3g} "
+        f"against the exact {exact_tv:.3g} (the wiggles of the paper's Fig. 3(b)).",
+        f"With regularisation every {PAPER_INTERVAL} steps: L2 = {l2[intervals.index(PAPER_INTERVAL)]:.3g}, "
+        f"total variation {tv[intervals.index(PAPER_INTERVAL)]:.3g}: the wiggles are gone but the profile is smeared; "
+        f"the smallest L2 error of the sweep is at interval {intervals[best] or 'never'} ({l2[best]:.3g}).",
+        "Each Shepard pass diffuses the profile by a fixed fraction of h^2, and 0.5 m of travel at dt = 0.0005 s "
+        f"takes {int(round(TRAVEL_TIME / 0.0005))} steps, so a fixed interval means a fixed number of passes "
+        "whatever the travel: the regularised error is dominated by this smoothing at the paper's resolution.",
+    ]
+    figures = [
+        {
+            "kind": "overlay",
+            "title": "Wiggles and their removal at dx = 0.01 m (paper Fig. 3 b, c)",
+            "xlabel": "x (m)",
+            "ylabel": "C (-)",
+            "series": [
+                {"label": "SPH, no regularisation", "x": "study/x", "y": "study/none", "style": "sph"},
+                {"label": f"SPH, Eq. 91 every {PAPER_INTERVAL} steps", "x": "study/x", "y": "study/paper", "style": "marker"},
+                {"label": "exact", "x": "study/x", "y": "study/exact", "style": "reference"},
+            ],
+        },
+        {
+            "kind": "line",
+            "title": "Error and total variation against the regularisation interval (dx = 0.01 m)",
+            "xlabel": "steps between regularisations",
+            "ylabel": "normalised error / total variation",
+            "logx": True,
+            "logy": True,
+            "series": [
+                {"label": "L1", "x": "study/interval", "y": "study/l1", "style": "marker"},
+                {"label": "L2", "x": "study/interval", "y": "study/l2", "style": "marker"},
+                {"label": "total variation", "x": "study/interval", "y": "study/tv", "style": "marker"},
+            ],
+        },
+    ]
+    table = {
+        "title": "Regularisation interval study, dx = 0.01 m, 0.5 m of travel",
+        "columns": ["interval (steps)", "L1", "L2", "total variation", "exact total variation"],
+        "rows": rows,
+    }
+    return {"tables": [table], "figures": figures, "arrays": arrays, "notes": notes}
+
+
+def _tolerance(measured):
+    """1.25 x the measured error at the compared rung, per level."""
+    return {level: round(1.25 * value, 6) for level, value in measured.items()}
+
+
+_SMOOTH_ORDER = OrderCheck(
+    "concentration", "L2", expected=2.0, minimum=1.5,
+    reason="corrected gradient (Eq. 71) is second order on a regular lattice; the profile is smooth",
+)
+
+GAUSSIAN = register(
+    VerificationCase(
+        name="advection_gaussian",
+        title="Pure advection of a Gaussian, no regularisation (Sec. 3.4.3, Eq. 90)",
+        description=__doc__,
+        ladder=LADDER,
+        comparisons=(
+            Comparison("concentration", "L2", _tolerance({"ci": 0.00958, "full": 0.00241}),
+                       "1.25 x measured (ci: 9.58e-3 at dx = 0.005 m; full: 2.41e-3 at dx = 0.0025 m)", "amplitude of C0 (1)"),
+            Comparison("concentration", "Linf", _tolerance({"ci": 0.0410, "full": 0.0103}),
+                       "1.25 x measured (ci: 4.10e-2 at dx = 0.005 m; full: 1.03e-2 at dx = 0.0025 m)", "amplitude of C0 (1)"),
+        ),
+        orders=(_SMOOTH_ORDER,),
+        parameters=_parameters("advection_gaussian", 0),
+        run_rung=run_rung,
+        figures=_figures("Gaussian"),
+    )
+)
+
+GAUSSIAN_REGULARISED = register(
+    VerificationCase(
+        name="advection_gaussian_regularised",
+        title="Pure advection of a Gaussian, Eq. 91 every 160 steps (the paper's remedy)",
+        description=__doc__,
+        ladder=LADDER,
+        comparisons=(
+            Comparison("concentration", "L2", _tolerance({"ci": 0.1331, "full": 0.0677}),
+                       "1.25 x measured (ci: 0.133 at dx = 0.005 m; full: 6.77e-2 at dx = 0.0025 m)", "amplitude of C0 (1)"),
+        ),
+        orders=(
+            OrderCheck("concentration", "L2", expected=2.0, minimum=0.3,
+                       reason="a Shepard pass adds a variance proportional to h^2, so the scheme converges at second "
+                              "order asymptotically; measured 0.35 (ci) and 0.56 (full): far from asymptotic. "
+                              "The floor only asserts convergence"),
+        ),
+        parameters=_parameters("advection_gaussian", PAPER_INTERVAL),
+        run_rung=run_rung,
+        figures=_figures("Gaussian, regularised"),
+    )
+)
+
+TOP_HAT = register(
+    VerificationCase(
+        name="advection_top_hat",
+        title="Pure advection of a top hat, without and with regularisation (Sec. 3.4.3, Fig. 3)",
+        description=__doc__,
+        ladder=LADDER,
+        comparisons=(
+            Comparison("concentration", "L1", _tolerance({"ci": 0.0700, "full": 0.0520}),
+                       "1.25 x measured (ci: 7.00e-2 at dx = 0.005 m; full: 5.20e-2 at dx = 0.0025 m)", "amplitude of C0 (1)"),
+        ),
+        orders=(
+            OrderCheck("concentration", "L1", expected=2.0 / 3.0, minimum=0.25,
+                       reason="discontinuous data: at most p/(p+1) = 2/3 in L1 for a dissipative 2nd-order scheme, less "
+                              "for a non-dissipative one; measured 0.34 (ci), 0.37 (full)"),
+        ),
+        parameters=_parameters("advection_top_hat", 0),
+        run_rung=run_rung,
+        figures=_figures("Top hat"),
+        study=_interval_study,
+    )
+)
+
+TOP_HAT_REGULARISED = register(
+    VerificationCase(
+        name="advection_top_hat_regularised",
+        title="Pure advection of a top hat, Eq. 91 every 160 steps",
+        description=__doc__,
+        ladder=LADDER,
+        comparisons=(
+            Comparison("concentration", "L1", _tolerance({"ci": 0.1058, "full": 0.0542}),
+                       "1.25 x measured (ci: 0.106 at dx = 0.005 m; full: 5.42e-2 at dx = 0.0025 m)", "amplitude of C0 (1)"),
+        ),
+        orders=(
+            OrderCheck("concentration", "L1", expected=2.0 / 3.0, minimum=0.3,
+                       reason="discontinuous data smeared by the Shepard passes; measured 0.42 (ci), 0.60 (full)"),
+        ),
+        parameters=_parameters("advection_top_hat", PAPER_INTERVAL),
+        run_rung=run_rung,
+        figures=_figures("Top hat, regularised"),
+    )
+)

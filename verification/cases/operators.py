@@ -1,0 +1,178 @@
+r"""SPH operators on manufactured fields: the corrected gradient (Eq. 71) and
+the corrected Laplacian (Eq. 73) of a smooth field against its exact
+derivatives, on regular and jittered lattices in 1D and 2D.
+
+Field: :math:`f = \prod_a \sin(k_a x_a + c_a)` on the unit box, k = (3, 2),
+c = (1, -0.5) (:mod:`reference.analytical`). Particles at cell centres,
+h = 1.3 dx; jittered sets move every coordinate by a uniform random amount
+within +-20 % of dx (seed 0). Errors are taken over the particles with every
+coordinate in [0.2, 0.8], a region fixed in space and more than 2h from the
+boundary on every rung, so the ladder measures the interior order; the
+truncated kernel support at the boundary is reported apart (``whole set``).
+Gradient errors are the length of the error vector, divided by the bound
+:math:`|k|` of :math:`|\nabla f|`; Laplacian errors are divided by
+:math:`|k|^2`, the bound of :math:`|\nabla^2 f|`.
+
+Theory: on a regular lattice both operators are second order (the lattice
+symmetry cancels the odd moments). On a jittered set the corrected gradient
+stays first-order consistent (exact for linear fields), so its error falls
+like dx. The Laplacian of Eq. 73 has no such guarantee on a disordered set:
+its order there is reported as measured, not asserted.
+
+Tolerances: 1.25 (Roache's safety factor) times the error measured on
+2026-12-13 at the rung compared.
+"""
+
+import numpy as np
+
+from reference.analytical import (
+    manufactured_field,
+    manufactured_gradient,
+    manufactured_gradient_scale,
+    manufactured_laplacian,
+    manufactured_laplacian_scale,
+)
+from sph.neighbours import build_neighbour_list, cell_sort_order
+from sph.operators import corrected_gradient, laplacian, renormalisation_matrices
+from sph.particles import apply_order, lattice
+from verification.metrics import error_norms
+from verification.registry import Comparison, OrderCheck, RungOutput, VerificationCase, register
+
+LADDER = {"ci": [1 / 20, 1 / 40, 1 / 80, 1 / 160], "full": [1 / 20, 1 / 40, 1 / 80, 1 / 160, 1 / 320]}
+INTERIOR = (0.2, 0.8)
+
+
+def _parameters(dim, jitter):
+    def parameters(level):
+        return {
+            "dimension": dim,
+            "box": [[0.0] * dim, [1.0] * dim],
+            "smoothing_ratio": 1.3,
+            "jitter": jitter,
+            "seed": 0,
+            "interior": list(INTERIOR),
+            "field": "prod_a sin(k_a x_a + c_a), k = (3, 2), c = (1, -0.5)",
+        }
+
+    return parameters
+
+
+def run_rung(spacing, parameters, sph_scaling):
+    dim = parameters["dimension"]
+    positions, volumes = lattice(*parameters["box"], spacing, parameters["jitter"], parameters["seed"])
+    smoothing_length = parameters["smoothing_ratio"] * spacing * sph_scaling.get("smoothing_length", 1.0)
+    order = cell_sort_order(positions, 2.0 * smoothing_length)
+    positions, volumes = apply_order(order, positions, volumes)
+    neighbours = build_neighbour_list(positions, smoothing_length)
+    renormalisation = renormalisation_matrices(positions, volumes, neighbours, smoothing_length)
+    field = manufactured_field(positions) * sph_scaling.get("field", 1.0)
+
+    gradient = corrected_gradient(field, positions, volumes, neighbours, smoothing_length, renormalisation)
+    second = laplacian(field, positions, volumes, neighbours, smoothing_length, renormalisation)
+    exact_gradient = manufactured_gradient(positions)
+    exact_second = manufactured_laplacian(positions)
+    low, high = parameters["interior"]
+    inside = np.all((positions >= low) & (positions <= high), axis=1)
+    gradient_error = np.linalg.norm(gradient - exact_gradient, axis=1)
+    zeros = np.zeros_like(gradient_error)
+    gradient_scale = manufactured_gradient_scale(dim)
+    laplacian_scale = manufactured_laplacian_scale(dim)
+    errors = {
+        "gradient": error_norms(gradient_error[inside], zeros[inside], gradient_scale),
+        "gradient, whole set": error_norms(gradient_error, zeros, gradient_scale),
+        "laplacian": error_norms(second[inside], exact_second[inside], laplacian_scale),
+    }
+    # a line of particles near the box's mid-height, for the figures
+    line = np.abs(positions[:, 1] - 0.5) <= 0.5 * spacing if dim > 1 else np.ones(len(positions), dtype=bool)
+    along = np.argsort(positions[line, 0])
+    arrays = {
+        "x": positions[line, 0][along],
+        "gradient_sph": gradient[line, 0][along],
+        "gradient_exact": exact_gradient[line, 0][along],
+        "laplacian_sph": second[line][along],
+        "laplacian_exact": exact_second[line][along],
+    }
+    return RungOutput(errors, arrays, {"particles": int(len(positions)), "mean_neighbours": float(neighbours.counts.mean())})
+
+
+def _figures(rungs, spacings):
+    finest = len(spacings) - 1
+    figures = []
+    for name, label in (("gradient", "df/dx"), ("laplacian", "Laplacian of f")):
+        figures.append(
+            {
+                "kind": "overlay",
+                "title": f"{label} along the mid-line, dx = {spacings[finest]:.4g} m",
+                "xlabel": "x (m)",
+                "ylabel": label,
+                "series": [
+                    {"label": "SPH", "x": f"rung{finest}/x", "y": f"rung{finest}/{name}_sph", "style": "sph"},
+                    {"label": "exact", "x": f"rung{finest}/x", "y": f"rung{finest}/{name}_exact", "style": "reference"},
+                ],
+            }
+        )
+    figures.append({"kind": "convergence", "title": "Gradient error (interior) against spacing", "quantity": "gradient", "norm": "L2"})
+    figures.append({"kind": "convergence", "title": "Laplacian error (interior) against spacing", "quantity": "laplacian", "norm": "L2"})
+    return figures
+
+
+#: Errors measured on 2026-12-13 at the finest rung of each level: (ci, full).
+MEASURED = {
+    ("gradient", 1, 0.0): (7.7411e-05, 1.9353e-05),
+    ("laplacian", 1, 0.0): (3.3158e-05, 8.2898e-06),
+    ("gradient", 2, 0.0): (6.2856e-05, 1.5715e-05),
+    ("laplacian", 2, 0.0): (2.4171e-05, 6.0430e-06),
+    ("gradient", 1, 0.2): (8.3990e-04, 4.9545e-04),
+    ("laplacian", 1, 0.2): (7.1204e-03, 9.7364e-03),
+    ("gradient", 2, 0.2): (5.3557e-04, 2.6541e-04),
+    ("laplacian", 2, 0.2): (3.1693e-02, 3.1498e-02),
+}
+
+
+def _comparison(quantity, dim, jitter):
+    ci, full = MEASURED[(quantity, dim, jitter)]
+    return Comparison(
+        quantity,
+        "L2",
+        {"ci": round(1.25 * ci, 12), "full": round(1.25 * full, 12)},
+        f"1.25 x measured (ci: {ci:.3g} at dx = 1/160 m; full: {full:.3g} at dx = 1/320 m)",
+        "|k| for the gradient, |k|^2 for the Laplacian",
+    )
+
+
+def _register(dim, jitter):
+    kind = "jittered" if jitter else "regular"
+    if jitter:
+        orders = (
+            OrderCheck("gradient", "L2", 1.0, 0.8, "first-order consistent on any particle set (exact for linear fields)"),
+        )
+        reported = (
+            "The Laplacian's order on a jittered set is reported, not asserted. Measured (L2, interior): "
+            "1D about 0.3-0.6 and erratic, 2D no convergence (error about 3 % of |k|^2 at every rung): "
+            "Eq. 73 removes the first-derivative error but not the second-moment error of a disordered set. "
+            "Its comparison guards the measured level only"
+        )
+    else:
+        orders = (
+            OrderCheck("gradient", "L2", 2.0, 1.8, "second order on a regular lattice (odd moments cancel)"),
+            OrderCheck("laplacian", "L2", 2.0, 1.8, "second order on a regular lattice (exact for quadratics)"),
+        )
+        reported = ""
+    comparisons = tuple(_comparison(q, dim, jitter) for q in ("gradient", "laplacian"))
+    description = __doc__ + (f"\n\n{reported}." if reported else "")
+    return register(
+        VerificationCase(
+            name=f"operators_{dim}d_{kind}",
+            title=f"Corrected gradient and Laplacian, {dim}D {kind} lattice",
+            description=description,
+            ladder=LADDER,
+            comparisons=comparisons,
+            orders=orders,
+            parameters=_parameters(dim, jitter),
+            run_rung=run_rung,
+            figures=_figures,
+        )
+    )
+
+
+CASES = [_register(dim, jitter) for dim in (1, 2) for jitter in (0.0, 0.2)]
