@@ -40,11 +40,13 @@ def parameter_hash(parameters):
     return hashlib.sha256(json.dumps(parameters, sort_keys=True, default=float).encode()).hexdigest()
 
 
-def run_case(case, level="ci", out_dir=None, sph_scaling=None, progress=None):
+def run_case(case, level="ci", out_dir=None, sph_scaling=None, progress=None, study=True):
     """Run one case at ``level``; return its metrics dict (and store it under ``out_dir``).
 
     ``sph_scaling`` ({parameter: factor}) perturbs the SPH side only.
     ``progress`` is an optional callable ``progress(case_name, message)``.
+    ``study=False`` skips the case's extra study (sweeps that carry no
+    comparison of their own are only worth running for the report).
     """
     if isinstance(case, str):
         case = registry.get(case)
@@ -64,7 +66,7 @@ def run_case(case, level="ci", out_dir=None, sph_scaling=None, progress=None):
     orders = [_order(o, rungs, spacings) for o in case.orders]
     figures = case.figures(rungs, spacings) if case.figures else []
     tables, notes = [], []
-    if case.study is not None:
+    if study and case.study is not None:
         if progress is not None:
             progress(case.name, "study")
         extra = case.study(parameters, level, dict(sph_scaling or {}))

@@ -68,6 +68,8 @@ class VerificationCase:
     figures(rungs, ladder) -> list of figure dicts referring to stored arrays.
     study(parameters, level) -> optional dict of extra tables, figures, arrays,
     notes and comparisons (for example a parameter sweep).
+    wrong_input: an ``sph_scaling`` (for example a 5 % error in one
+    parameter) under which the case must fail; the test suite checks that it does.
     """
 
     name: str
@@ -78,6 +80,7 @@ class VerificationCase:
     orders: tuple
     parameters: Callable
     run_rung: Callable
+    wrong_input: dict = None
     figures: Callable = None
     study: Callable = None
 
@@ -91,6 +94,8 @@ def register(case):
     """Add ``case`` to the registry (names are unique) and return it."""
     if case.name in _CASES:
         raise ValueError(f"case {case.name!r} is registered twice")
+    if not case.wrong_input:
+        raise ValueError(f"case {case.name}: give a wrong_input under which it must fail")
     for level in LEVELS:
         if level not in case.ladder:
             raise ValueError(f"case {case.name}: no ladder for level {level!r}")

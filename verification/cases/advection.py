@@ -203,6 +203,7 @@ GAUSSIAN = register(
         orders=(_SMOOTH_ORDER,),
         parameters=_parameters("advection_gaussian", 0),
         run_rung=run_rung,
+        wrong_input={"velocity": 1.05},
         figures=_figures("Gaussian"),
     )
 )
@@ -225,6 +226,7 @@ GAUSSIAN_REGULARISED = register(
         ),
         parameters=_parameters("advection_gaussian", PAPER_INTERVAL),
         run_rung=run_rung,
+        wrong_input={"velocity": 1.05},
         figures=_figures("Gaussian, regularised"),
     )
 )
@@ -246,6 +248,7 @@ TOP_HAT = register(
         ),
         parameters=_parameters("advection_top_hat", 0),
         run_rung=run_rung,
+        wrong_input={"velocity": 1.05},
         figures=_figures("Top hat"),
         study=_interval_study,
     )
@@ -267,6 +270,7 @@ TOP_HAT_REGULARISED = register(
         ),
         parameters=_parameters("advection_top_hat", PAPER_INTERVAL),
         run_rung=run_rung,
+        wrong_input={"velocity": 1.05},
         figures=_figures("Top hat, regularised"),
     )
 )

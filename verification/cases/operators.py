@@ -170,6 +170,7 @@ def _register(dim, jitter):
             orders=orders,
             parameters=_parameters(dim, jitter),
             run_rung=run_rung,
+            wrong_input={"field": 1.05},
             figures=_figures,
         )
     )

@@ -1,0 +1,533 @@
+"""Case files: every parameter of a run, validated and converted to SI when loaded.
+
+A case is a TOML file (or a dictionary of the same structure) with the
+sections ``[case]``, ``[domain]``, ``[time]`` and one section named after the
+physics, for example ``[advection]``. :func:`load_case` checks every value,
+converts quantities given with units (see :mod:`sph.units`) to SI, fills
+defaults and returns an immutable :class:`Case`. Every problem found is
+reported at once in a single :class:`CaseError`, one line per problem in the
+form ``key.path = value: reason``.
+
+Shipped cases live in ``sph/cases/<name>.toml``; see :func:`available_cases`
+and :func:`case_path`.
+"""
+
+import difflib
+import hashlib
+import json
+import numbers
+import re
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Annotated, Optional
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationError, model_validator
+
+from sph.units import SI_UNITS, CaseError, convert
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
+
+__all__ = [
+    "PHYSICS",
+    "PROFILES",
+    "Advection",
+    "Case",
+    "CaseError",
+    "CaseInfo",
+    "Domain",
+    "TimeSettings",
+    "available_cases",
+    "case_path",
+    "load_case",
+    "parameter_hash",
+]
+
+#: Physics a case may ask for; each has a section of the same name.
+PHYSICS = ("advection",)
+
+#: Initial concentration profiles of the advection case (see :mod:`reference.analytical`).
+PROFILES = ("gaussian", "top_hat")
+
+#: Directory of the case files shipped with the package.
+CASES_DIRECTORY = Path(__file__).resolve().parent / "cases"
+
+_NAME_PATTERN = re.compile(r"[A-Za-z0-9_-]+")
+
+
+# --------------------------------------------------------------------------
+# Field validators. Each returns the value in SI or raises ValueError whose
+# message is only the reason; the key and value are added when reporting.
+# --------------------------------------------------------------------------
+
+
+def _quantity(kind, minimum=None, maximum=None, include_minimum=True, include_maximum=True):
+    """Validator of one quantity of ``kind`` (see :mod:`sph.units`) within optional bounds."""
+    suffix = "" if kind == "dimensionless" else f" ({SI_UNITS[kind]})"
+    if minimum is None and maximum is None:
+        requirement = ""
+    elif minimum == 0.0 and maximum is None and not include_minimum:
+        requirement = "must be positive"
+    elif maximum is None:
+        requirement = f"must be {'>=' if include_minimum else '>'} {minimum:g}"
+    elif minimum is None:
+        requirement = f"must be {'<=' if include_maximum else '<'} {maximum:g}"
+    else:
+        left, right = "[" if include_minimum else "(", "]" if include_maximum else ")"
+        requirement = f"must lie in {left}{minimum:g}, {maximum:g}{right}"
+
+    def validate(value):
+        number = convert(value, kind)
+        too_low = minimum is not None and (number < minimum if include_minimum else number <= minimum)
+        too_high = maximum is not None and (number > maximum if include_maximum else number >= maximum)
+        if too_low or too_high:
+            raise ValueError(requirement + suffix)
+        return number
+
+    return BeforeValidator(validate)
+
+
+def _integer(minimum=None, choices=None):
+    """Validator of an integer (not a bool, not a float) with an optional minimum or choice list."""
+
+    def validate(value):
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+            raise ValueError("expected an integer")
+        number = int(value)
+        if choices is not None and number not in choices:
+            listed = ", ".join(str(choice) for choice in choices[:-1]) + f" or {choices[-1]}"
+            raise ValueError(f"must be {listed}")
+        if minimum is not None and number < minimum:
+            raise ValueError(f"must be >= {minimum}")
+        return number
+
+    return BeforeValidator(validate)
+
+
+def _boolean(value):
+    """Validator of true/false (no 0/1, no strings)."""
+    if not isinstance(value, bool):
+        raise ValueError("expected true or false")
+    return value
+
+
+def _text(value):
+    """Validator of a string."""
+    if not isinstance(value, str):
+        raise ValueError("expected a string")
+    return value
+
+
+def _case_name(value):
+    """Validator of a case name: letters, digits, '_' and '-' only."""
+    _text(value)
+    if not _NAME_PATTERN.fullmatch(value):
+        raise ValueError("must be non-empty and use only letters, digits, '_' and '-'")
+    return value
+
+
+def _choice(choices, what):
+    """Validator of a string out of ``choices``."""
+
+    def validate(value):
+        _text(value)
+        if value not in choices:
+            raise ValueError(f"unknown {what} {value!r} (use {', '.join(choices)})")
+        return value
+
+    return BeforeValidator(validate)
+
+
+Length = Annotated[float, _quantity("length")]
+PositiveLength = Annotated[float, _quantity("length", minimum=0.0, include_minimum=False)]
+PositiveTime = Annotated[float, _quantity("time", minimum=0.0, include_minimum=False)]
+Time = Annotated[float, _quantity("time")]
+Velocity = Annotated[float, _quantity("velocity")]
+
+
+class _Section(BaseModel):
+    """Common configuration: immutable, unknown keys rejected."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class CaseInfo(_Section):
+    """The ``[case]`` section: what is run."""
+
+    name: Annotated[str, BeforeValidator(_case_name)]
+    """Case name, letters, digits, '_' and '-'."""
+    physics: Annotated[str, _choice(PHYSICS, "physics")]
+    """One of :data:`PHYSICS`; the case must then have a section of that name."""
+    description: Annotated[str, BeforeValidator(_text)] = ""
+    """Free text."""
+
+
+class Domain(_Section):
+    """The ``[domain]`` section: the box filled with particles (lengths in m)."""
+
+    dimension: Annotated[int, _integer(choices=(1, 2, 3))]
+    """Number of space dimensions, 1, 2 or 3."""
+    lower: tuple[Length, ...]
+    """Lower corner (m), one entry per dimension."""
+    upper: tuple[Length, ...]
+    """Upper corner (m), one entry per dimension, each above ``lower``."""
+    spacing: PositiveLength
+    """Particle spacing dx (m), at most a quarter of the box on every axis."""
+    smoothing_ratio: Annotated[float, _quantity("dimensionless", minimum=1.0, maximum=2.0)] = 1.3
+    """Smoothing length over spacing, h/dx (-), in [1, 2]."""
+    jitter: Annotated[
+        float, _quantity("dimensionless", minimum=0.0, maximum=0.5, include_maximum=False)
+    ] = 0.0
+    """Random displacement of the lattice as a fraction of dx (-), in [0, 0.5)."""
+    seed: Annotated[int, _integer(minimum=0)] = 0
+    """Seed of the jitter's random generator."""
+    skin_ratio: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0)] = 0.1
+    """Neighbour-list skin as a fraction of the smoothing length (-), in [0, 1]."""
+
+
+class TimeSettings(_Section):
+    """The ``[time]`` section (times in s)."""
+
+    time_step: PositiveTime
+    """Time step dt (s)."""
+    end_time: PositiveTime
+    """Time at which the run stops (s), larger than ``time_step``."""
+    output_times: tuple[Time, ...] = ()
+    """Times of the stored snapshots (s), increasing, in [0, end_time]; default (0, end_time)."""
+    progress: Annotated[bool, BeforeValidator(_boolean)] = True
+    """Whether to show a progress bar."""
+
+    @model_validator(mode="before")
+    @classmethod
+    def _default_output_times(cls, data):
+        """Fill ``output_times`` with (0, end_time) when it is not given."""
+        if isinstance(data, Mapping) and "output_times" not in data:
+            try:
+                end_time = convert(data.get("end_time"), "time")
+            except ValueError:
+                return data  # reported as an error of end_time
+            data = {**data, "output_times": (0.0, end_time)}
+        return data
+
+
+class Advection(_Section):
+    """The ``[advection]`` section: a profile carried by a uniform velocity (paper Sec. 3.4.3, Eq. 90-91)."""
+
+    velocity: tuple[Velocity, ...]
+    """Uniform velocity relative to the particles (m/s), one entry per dimension."""
+    profile: Annotated[str, _choice(PROFILES, "profile")]
+    """Initial profile, "gaussian" or "top_hat"."""
+    centre: tuple[Length, ...]
+    """Centre of the initial profile (m), one entry per dimension, inside the domain."""
+    width: PositiveLength
+    """Standard deviation (gaussian) or half width (top_hat) of the profile (m)."""
+    amplitude: Annotated[float, _quantity("dimensionless", minimum=0.0, include_minimum=False)] = 1.0
+    """Peak concentration (-)."""
+    regularisation_interval: Annotated[int, _integer(minimum=0)] = 0
+    """Steps between Shepard regularisations of C (Eq. 91); 0 for none."""
+
+
+#: Section models of each physics, keyed by the physics name (= section name).
+_PHYSICS_SECTIONS = {"advection": Advection}
+
+#: Sections every case has, in file order.
+_COMMON_SECTIONS = {"case": CaseInfo, "domain": Domain, "time": TimeSettings}
+
+
+class Case(_Section):
+    """A validated case, all values in SI. Build it with :func:`load_case`.
+
+    Attributes are the sections: ``case`` (:class:`CaseInfo`), ``domain``
+    (:class:`Domain`), ``time`` (:class:`TimeSettings`) and the section of the
+    physics, e.g. ``advection`` (:class:`Advection`, None for other physics).
+    """
+
+    case: CaseInfo
+    domain: Domain
+    time: TimeSettings
+    advection: Optional[Advection] = None
+
+    @model_validator(mode="after")
+    def _check_across_sections(self):
+        """Checks that need more than one field (also when built directly, not by load_case)."""
+        problems = _cross_field_problems(self.model_dump(exclude_none=True), _sections_of(self))
+        if problems:
+            raise ValueError("; ".join(problems))
+        return self
+
+    @property
+    def smoothing_length(self):
+        """Smoothing length, smoothing_ratio * spacing (m)."""
+        return self.domain.smoothing_ratio * self.domain.spacing
+
+    @property
+    def neighbour_skin(self):
+        """Skin of the neighbour list, skin_ratio * smoothing_length (m)."""
+        return self.domain.skin_ratio * self.smoothing_length
+
+    @property
+    def physics_settings(self):
+        """The section of the chosen physics, e.g. ``self.advection``."""
+        return getattr(self, self.case.physics)
+
+    def to_dict(self):
+        """Plain JSON-able dictionary of the case, SI units, defaults filled; load_case accepts it back."""
+        return self.model_dump(mode="json", exclude_none=True)
+
+    def parameter_hash(self):
+        """SHA-256 hex digest of the canonical JSON of :meth:`to_dict` (sorted keys)."""
+        return parameter_hash(self.to_dict())
+
+
+def parameter_hash(case_dict):
+    """SHA-256 hex digest of a case dictionary as canonical JSON (sorted keys, no spaces)."""
+    text = json.dumps(case_dict, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+# --------------------------------------------------------------------------
+# Loading
+# --------------------------------------------------------------------------
+
+
+def load_case(path_or_dict):
+    """Read, validate and convert a case; return a frozen :class:`Case` in SI units.
+
+    Parameters
+    ----------
+    path_or_dict : str or os.PathLike naming a TOML file, or a mapping with the
+        same structure (sections as nested mappings). A :class:`Case` is
+        returned unchanged.
+
+    Raises
+    ------
+    CaseError listing every problem as ``key.path = value: reason``, or naming
+    the file if it is missing or not valid TOML.
+    """
+    if isinstance(path_or_dict, Case):
+        return path_or_dict
+    if isinstance(path_or_dict, Mapping):
+        return _validate(path_or_dict, "case dictionary")
+    if isinstance(path_or_dict, (str, Path)) or hasattr(path_or_dict, "__fspath__"):
+        path = Path(path_or_dict)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise CaseError(f"case file {str(path)!r} not found") from None
+        except IsADirectoryError:
+            raise CaseError(f"case file {str(path)!r} is a directory, not a TOML file") from None
+        except (OSError, UnicodeDecodeError) as error:
+            raise CaseError(f"case file {str(path)!r} cannot be read: {error}") from None
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as error:
+            raise CaseError(f"case file {str(path)!r} is not valid TOML: {error}") from None
+        return _validate(data, f"case file {str(path)!r}")
+    raise CaseError(
+        f"expected a path to a TOML case file or a dictionary, got {type(path_or_dict).__name__}"
+    )
+
+
+def available_cases():
+    """Names of the case files shipped in ``sph/cases`` (sorted)."""
+    return sorted(path.stem for path in CASES_DIRECTORY.glob("*.toml"))
+
+
+def case_path(name):
+    """Path of the shipped case file ``sph/cases/<name>.toml``; CaseError listing the names if absent."""
+    path = CASES_DIRECTORY / f"{name}.toml"
+    if not _NAME_PATTERN.fullmatch(str(name)) or not path.is_file():
+        available = ", ".join(available_cases()) or "none"
+        raise CaseError(f"no shipped case named {str(name)!r} (available: {available})")
+    return path
+
+
+def _validate(data, source):
+    """Validate each section separately so that every problem is reported, then check across sections."""
+    problems = []
+    allowed = list(_COMMON_SECTIONS) + list(PHYSICS)
+    for key in data:
+        if key not in allowed:
+            problems.append(f"{_format_key((key,))}: unknown section{_suggest(key, allowed)} (allowed: {', '.join(allowed)})")
+
+    sections = {}
+    models = {**_COMMON_SECTIONS, **_PHYSICS_SECTIONS}
+    for name, model in models.items():
+        if name not in data:
+            if name in _COMMON_SECTIONS:
+                problems.append(f"{name}: missing required section")
+            continue
+        raw = data[name]
+        if not isinstance(raw, Mapping):
+            problems.append(f"{name} = {raw!r}: expected a table [{name}] of keys")
+            continue
+        try:
+            sections[name] = model.model_validate(raw)
+        except ValidationError as error:
+            problems.extend(_describe(error, (name,), model))
+
+    problems.extend(_cross_field_problems(data, sections))
+    if problems:
+        count = len(problems)
+        heading = f"{source} has {count} problem{'s' if count > 1 else ''}:"
+        raise CaseError("\n".join([heading] + [f"  {line}" for line in problems]))
+    return Case(**sections)
+
+
+def _sections_of(case):
+    """The sections of a built case as a dict name -> section model (physics section only if set)."""
+    sections = {name: getattr(case, name) for name in _COMMON_SECTIONS}
+    for name in PHYSICS:
+        if getattr(case, name, None) is not None:
+            sections[name] = getattr(case, name)
+    return sections
+
+
+def _describe(error, prefix, model):
+    """One line ``key = value: reason`` per pydantic error, no pydantic wording or URLs."""
+    lines = []
+    for item in error.errors(include_url=False):
+        location = prefix + tuple(item["loc"])
+        key = _format_key(location)
+        kind = item["type"]
+        if kind == "missing":
+            lines.append(f"{key}: missing required value")
+        elif kind == "extra_forbidden":
+            allowed = list(model.model_fields)
+            unknown = str(item["loc"][-1])
+            lines.append(f"{key}: unknown key{_suggest(unknown, allowed)} (allowed: {', '.join(allowed)})")
+        else:
+            lines.append(f"{key} = {item['input']!r}: {_reason(item)}")
+    return lines
+
+
+def _reason(item):
+    """Plain-words reason of one pydantic error."""
+    kind = item["type"]
+    if kind == "value_error":
+        return str(item["ctx"]["error"])
+    if kind in ("tuple_type", "list_type", "iterable_type"):
+        return "expected a list"
+    if kind in ("model_type", "dict_type", "model_attributes_type"):
+        return "expected a table of keys"
+    message = item.get("msg", "invalid value")
+    return message[0].lower() + message[1:] if message else "invalid value"
+
+
+def _suggest(word, candidates):
+    """'; did you mean 'x'?' for a near miss, else ''."""
+    close = difflib.get_close_matches(str(word), candidates, n=1)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def _format_key(location):
+    """Dotted key with list indices, e.g. ('domain', 'lower', 0) -> 'domain.lower[0]'."""
+    text = ""
+    for part in location:
+        if isinstance(part, int):
+            text += f"[{part}]"
+        else:
+            text += ("." if text else "") + str(part)
+    return text
+
+
+def _raw_value(data, location):
+    """The value the user wrote at ``location`` (section, key[, index]), or None when absent."""
+    value = data
+    for part in location:
+        try:
+            value = value[part]
+        except (KeyError, IndexError, TypeError):
+            return None
+    return value
+
+
+def _cross_field_problems(data, sections):
+    """Problems that involve more than one field, for the sections that validated.
+
+    ``data`` is what the user gave (to quote their values), ``sections`` maps
+    section names to validated section models.
+    """
+    problems = []
+
+    def problem(location, reason):
+        value = _raw_value(data, location)
+        key = _format_key(location)
+        problems.append(f"{key}: {reason}" if value is None else f"{key} = {value!r}: {reason}")
+
+    info = sections.get("case")
+    if info is not None:
+        if info.physics not in data:
+            problems.append(f"{info.physics}: missing required section for physics {info.physics!r}")
+        for other in PHYSICS:
+            if other != info.physics and other in data:
+                problems.append(f"{other}: section not allowed when case.physics = {info.physics!r}")
+
+    domain = sections.get("domain")
+    axes_ok = False
+    if domain is not None:
+        dimension = domain.dimension
+        for name in ("lower", "upper"):
+            values = getattr(domain, name)
+            if len(values) != dimension:
+                problem(("domain", name), _length_reason(len(values), dimension))
+        if len(domain.lower) == dimension and len(domain.upper) == dimension:
+            axes_ok = True
+            for axis, (low, high) in enumerate(zip(domain.lower, domain.upper)):
+                if not high > low:
+                    axes_ok = False
+                    problem(("domain", "upper", axis), f"must exceed domain.lower[{axis}] = {low:.10g} m")
+            if axes_ok:
+                largest = min(high - low for low, high in zip(domain.lower, domain.upper)) / 4.0
+                if domain.spacing > largest:
+                    problem(
+                        ("domain", "spacing"),
+                        f"too large: at most (upper - lower) / 4 = {largest:.10g} m on every axis",
+                    )
+
+    time = sections.get("time")
+    if time is not None:
+        if not time.end_time > time.time_step:
+            problem(("time", "end_time"), f"must exceed time.time_step = {time.time_step:.10g} s")
+        if not time.output_times:
+            problem(("time", "output_times"), "must list at least one time (s)")
+        for index, value in enumerate(time.output_times):
+            if value < 0.0 or value > time.end_time:
+                problem(("time", "output_times", index), f"must lie in [0, time.end_time = {time.end_time:.10g} s]")
+        for index in range(1, len(time.output_times)):
+            previous = time.output_times[index - 1]
+            gap = time.output_times[index] - previous
+            if not gap > 0.0:
+                problem(
+                    ("time", "output_times", index),
+                    f"must be later than time.output_times[{index - 1}] = {previous:.10g} s "
+                    "(list the times in increasing order, without repeats)",
+                )
+            elif gap < time.time_step * (1.0 - 1e-9):
+                problem(
+                    ("time", "output_times", index),
+                    f"must be at least one time step ({time.time_step:.10g} s) after "
+                    f"time.output_times[{index - 1}] = {previous:.10g} s",
+                )
+
+    advection = sections.get("advection")
+    if advection is not None and domain is not None:
+        dimension = domain.dimension
+        for name in ("velocity", "centre"):
+            values = getattr(advection, name)
+            if len(values) != dimension:
+                problem(("advection", name), _length_reason(len(values), dimension))
+        if axes_ok and len(advection.centre) == dimension:
+            for axis, value in enumerate(advection.centre):
+                low, high = domain.lower[axis], domain.upper[axis]
+                if not low <= value <= high:
+                    problem(("advection", "centre", axis), f"must lie inside the domain, [{low:.10g}, {high:.10g}] m")
+    return problems
+
+
+def _length_reason(count, dimension):
+    """Reason for a list with the wrong number of entries."""
+    entries = "entry" if dimension == 1 else "entries"
+    return f"expected {dimension} {entries} (domain.dimension = {dimension}), got {count}"

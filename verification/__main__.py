@@ -1,0 +1,88 @@
+"""Command line of the verification harness.
+
+    python -m verification list
+    python -m verification run [CASE ...] --level ci|full --jobs N --out DIR [--no-report]
+    python -m verification report DIR
+    python -m verification bench [--sizes 10000 40000 160000] [--threads 1 2]
+
+``run`` exits with status 1 when any comparison or order check fails, so it
+can gate a pipeline, and 2 on bad arguments.
+"""
+
+import argparse
+import sys
+
+from verification import registry
+
+
+def _list(arguments):
+    for name in registry.names():
+        case = registry.get(name)
+        ladders = "; ".join(f"{level}: {len(case.ladder[level])} rungs" for level in registry.LEVELS)
+        print(f"{name:36s} {case.title}  [{ladders}]")
+    return 0
+
+
+def _run(arguments):
+    from verification.harness import run_cases
+
+    unknown = [name for name in arguments.cases if name not in registry.names()]
+    if unknown:
+        print(f"error: unknown case(s) {', '.join(unknown)}; see `python -m verification list`", file=sys.stderr)
+        return 2
+    command = "python -m verification " + " ".join(sys.argv[1:])
+    summary = run_cases(arguments.cases, arguments.level, arguments.out, arguments.jobs, not arguments.quiet, command)
+    for outcome in summary["outcomes"]:
+        print(f"{'pass' if outcome['passed'] else 'FAIL'}  {outcome['name']}  ({outcome['wall_time_s']:.1f} s)")
+    if not arguments.no_report:
+        from verification.report import render_report
+
+        html, pdf = render_report(arguments.out)
+        print(f"report: {html}\n        {pdf}")
+    print(f"{'all passed' if summary['passed'] else 'FAILED'} in {summary['wall_time_s']:.1f} s")
+    return 0 if summary["passed"] else 1
+
+
+def _report(arguments):
+    from verification.report import render_report
+
+    html, pdf = render_report(arguments.directory)
+    print(f"{html}\n{pdf}")
+    return 0
+
+
+def _bench(arguments):
+    from verification.bench import run_benchmarks
+
+    run_benchmarks(arguments.sizes, arguments.threads, arguments.repeats)
+    return 0
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="python -m verification", description=__doc__.splitlines()[0])
+    commands = parser.add_subparsers(dest="command", required=True)
+    commands.add_parser("list", help="list the registered cases").set_defaults(handler=_list)
+    run = commands.add_parser("run", help="run cases and write metrics and the report")
+    run.add_argument("cases", nargs="*", help="case names (default: all)")
+    run.add_argument("--level", choices=registry.LEVELS, default="ci")
+    run.add_argument("--jobs", type=int, default=1, help="cases run in parallel processes")
+    run.add_argument("--out", default="reports/latest", help="output directory (default reports/latest)")
+    run.add_argument("--no-report", action="store_true", help="write metrics only")
+    run.add_argument("--quiet", action="store_true", help="no progress display")
+    run.set_defaults(handler=_run)
+    report = commands.add_parser("report", help="render the HTML and PDF report of stored results")
+    report.add_argument("directory")
+    report.set_defaults(handler=_report)
+    bench = commands.add_parser("bench", help="time the SPH kernels on 2D jittered lattices")
+    bench.add_argument("--sizes", type=int, nargs="+", default=[10_000, 40_000, 160_000])
+    bench.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    bench.add_argument("--repeats", type=int, default=20)
+    bench.set_defaults(handler=_bench)
+    arguments = parser.parse_args(argv)
+    if getattr(arguments, "jobs", 1) < 1:
+        parser.error(f"--jobs = {arguments.jobs}: must be at least 1")
+    return arguments.handler(arguments)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,70 @@
+"""Benchmarks of the SPH kernels: figures printed, never asserted.
+
+For 2D lattices jittered by +-20 % of dx (h = 1.3 dx, skin 0.1 h), sorted by
+cell, it times a neighbour-list rebuild, a renormalisation-matrix pass, a
+corrected-gradient pass and a Laplacian pass, on each thread count, and prints
+the time per pass, the pair evaluations per second and the memory per
+particle (positions, volumes, the renormalisation matrices, one field, its
+gradient and the neighbour list).
+"""
+
+import time
+
+import numpy as np
+
+
+def _best_time(function, repeats):
+    function()  # warm-up (compilation is cached after the first run)
+    best = np.inf
+    for _ in range(repeats):
+        started = time.perf_counter()
+        function()
+        best = min(best, time.perf_counter() - started)
+    return best
+
+
+def run_benchmarks(sizes, threads, repeats=20):
+    """Print the kernel timings for each particle count in ``sizes`` and thread count in ``threads``."""
+    from sph._jit import set_threads
+    from sph.neighbours import build_neighbour_list, cell_sort_order, rebuild_neighbour_list
+    from sph.operators import corrected_gradient, laplacian, renormalisation_matrices
+    from sph.particles import apply_order, lattice
+
+    header = f"{'particles':>10} {'threads':>7} {'rebuild ms':>10} {'renorm ms':>10} {'gradient ms':>11} {'laplacian ms':>12} {'Mpairs/s grad':>13} {'B/particle':>10}"
+    print(header)
+    print("-" * len(header))
+    previous = set_threads(None)
+    try:
+        for size in sizes:
+            side = int(round(np.sqrt(size)))
+            spacing = 1.0 / side
+            positions, volumes = lattice([0.0, 0.0], [1.0, 1.0], spacing, jitter=0.2, seed=0)
+            smoothing_length = 1.3 * spacing
+            order = cell_sort_order(positions, 2.0 * smoothing_length)
+            positions, volumes = apply_order(order, positions, volumes)
+            field = np.sin(3.0 * positions[:, 0]) * np.cos(2.0 * positions[:, 1])
+            neighbours = build_neighbour_list(positions, smoothing_length, 0.1 * smoothing_length)
+            renormalisation = renormalisation_matrices(positions, volumes, neighbours, smoothing_length)
+            gradient = corrected_gradient(field, positions, volumes, neighbours, smoothing_length, renormalisation)
+            memory = (
+                positions.nbytes + volumes.nbytes + renormalisation.nbytes + field.nbytes + gradient.nbytes
+                + neighbours.nbytes
+            ) / len(positions)
+            for count in threads:
+                set_threads(count)
+                rebuild = _best_time(lambda: rebuild_neighbour_list(neighbours, positions, smoothing_length), repeats)
+                renorm = _best_time(lambda: renormalisation_matrices(positions, volumes, neighbours, smoothing_length), repeats)
+                grad = _best_time(
+                    lambda: corrected_gradient(field, positions, volumes, neighbours, smoothing_length, renormalisation),
+                    repeats,
+                )
+                lap = _best_time(
+                    lambda: laplacian(field, positions, volumes, neighbours, smoothing_length, renormalisation), repeats
+                )
+                pairs = neighbours.pair_count
+                print(
+                    f"{len(positions):>10} {count:>7} {1e3 * rebuild:>10.2f} {1e3 * renorm:>10.2f} {1e3 * grad:>11.2f} "
+                    f"{1e3 * lap:>12.2f} {pairs / grad / 1e6:>13.0f} {memory:>10.0f}"
+                )
+    finally:
+        set_threads(previous)
