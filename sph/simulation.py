@@ -13,6 +13,7 @@ import numpy as np
 
 from sph.neighbours import cell_sort_order
 from sph.particles import apply_order, lattice
+from sph.results import Result, ResultWriter
 from sph.transport import NonFiniteError, inflow_particles, iterate_advection
 
 
@@ -67,6 +68,8 @@ def _run_advection(case, progress):
 
 #: physics name -> runner(case, progress) yielding (time, positions, fields).
 RUNNERS = {"advection": _run_advection}
+#: physics name -> the fields its runner writes.
+FIELDS = {"advection": ("concentration", "volume")}
 
 
 def run(case, out=None, overwrite=False, progress=False):
@@ -75,8 +78,6 @@ def run(case, out=None, overwrite=False, progress=False):
     ``out``: directory for ``result.h5`` and ``vtk/`` (nothing written when None).
     ``progress``: show a progress bar on stderr.
     """
-    from sph.results import Result, ResultWriter
-
     runner = RUNNERS[case.case.physics]
     bar = None
     if progress:
@@ -94,9 +95,8 @@ def run(case, out=None, overwrite=False, progress=False):
     started = time.perf_counter()
     writer = None
     if out is not None:
-        dimension = case.domain.dimension
-        writer = ResultWriter(out, case, ["concentration", "volume"], dimension, overwrite=overwrite)
-        writer.__enter__()
+        # created only now, after the case was validated; refuses to overwrite
+        writer = ResultWriter(out, case, FIELDS[case.case.physics], case.domain.dimension, overwrite=overwrite)
     try:
         for snapshot_time, snapshot_positions, snapshot_fields in runner(case, report):
             times.append(snapshot_time)
@@ -106,11 +106,14 @@ def run(case, out=None, overwrite=False, progress=False):
             if writer is not None:
                 writer.write_snapshot(snapshot_time, snapshot_positions, snapshot_fields)
     except NonFiniteError as error:
-        message = f"{case.case.name}: {error}"
+        message = f"{case.case.name}: {error}; the last good snapshot is at t = {times[-1] if times else 0.0:g} s"
         if writer is not None:
             writer.finish(status=f"failed: {message}")
-            writer = None
         raise SimulationError(message) from error
+    except BaseException as error:
+        if writer is not None:
+            writer.finish(status=f"failed: {type(error).__name__}: {error}")
+        raise
     finally:
         if bar is not None:
             bar.close()

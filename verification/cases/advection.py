@@ -7,8 +7,11 @@ particles held at their initial concentration, with and without the Shepard
 regularisation of Eq. 91. Reference: :mod:`reference.analytical`.
 
 Compared: the concentration at the end of 0.5 m of travel (t = 58.82 s,
-v = 0.0085 m/s, dt = 0.0005 s as in the paper) at every particle; norms
-divided by the profile amplitude (1). The time step is the paper's at every
+v = 0.0085 m/s, dt = 0.0005 s as in the paper) at every particle, norms
+divided by the profile amplitude (1); and the centroid of C (its first
+moment), whose error divided by the distance travelled measures the
+transport speed: a 5 % error in v moves it by 5 % of the travel, which the
+profile norms of a smeared or wiggling profile may not resolve. The time step is the paper's at every
 rung: its error (v dt / dx < 1e-3) is far below the spatial error, so the
 ladder measures the spatial order.
 
@@ -61,6 +64,12 @@ def _exact(parameters, points, time):
     )
 
 
+def _centroid(points, concentration, volumes):
+    """First moment of C (m): where the transported mass is."""
+    mass = volumes * concentration
+    return (mass[:, None] * points).sum(axis=0) / mass.sum()
+
+
 def _run_sph(data):
     result = sph.run(sph.load_case(data))
     last = len(result.times) - 1
@@ -72,8 +81,12 @@ def run_rung(spacing, parameters, sph_scaling):
     exact = _exact(parameters, points, time)
     order = np.argsort(points[:, 0])
     scale = parameters["advection"]["amplitude"]
+    volumes = result.field("volume", len(result.times) - 1)
+    travel = float(np.linalg.norm(np.asarray(parameters["advection"]["velocity"]) * time))
+    centroid_error = np.linalg.norm(_centroid(points, computed, volumes) - _centroid(points, exact, volumes))
     errors = {
         "concentration": error_norms(computed, exact, scale),
+        "centroid": {"relative": float(centroid_error / travel)},
         "total variation": {"relative": abs(total_variation(computed[order]) / total_variation(exact[order]) - 1.0)},
     }
     return RungOutput(
@@ -180,7 +193,7 @@ def _interval_study(parameters, level, sph_scaling):
 
 def _tolerance(measured):
     """1.25 x the measured error at the compared rung, per level."""
-    return {level: round(1.25 * value, 6) for level, value in measured.items()}
+    return {level: float(f"{1.25 * value:.3g}") for level, value in measured.items()}
 
 
 _SMOOTH_ORDER = OrderCheck(
@@ -195,6 +208,8 @@ GAUSSIAN = register(
         description=__doc__,
         ladder=LADDER,
         comparisons=(
+            Comparison("centroid", "relative", _tolerance({"ci": 2.691e-07, "full": 1.343e-07}),
+                       "1.25 x measured (ci: 2.69e-07 at dx = 0.005 m; full: 1.34e-07 at dx = 0.0025 m)", "distance travelled (0.5 m)"),
             Comparison("concentration", "L2", _tolerance({"ci": 0.00958, "full": 0.00241}),
                        "1.25 x measured (ci: 9.58e-3 at dx = 0.005 m; full: 2.41e-3 at dx = 0.0025 m)", "amplitude of C0 (1)"),
             Comparison("concentration", "Linf", _tolerance({"ci": 0.0410, "full": 0.0103}),
@@ -215,6 +230,8 @@ GAUSSIAN_REGULARISED = register(
         description=__doc__,
         ladder=LADDER,
         comparisons=(
+            Comparison("centroid", "relative", _tolerance({"ci": 2.411e-07, "full": 1.361e-07}),
+                       "1.25 x measured (ci: 2.41e-07 at dx = 0.005 m; full: 1.36e-07 at dx = 0.0025 m)", "distance travelled (0.5 m)"),
             Comparison("concentration", "L2", _tolerance({"ci": 0.1331, "full": 0.0677}),
                        "1.25 x measured (ci: 0.133 at dx = 0.005 m; full: 6.77e-2 at dx = 0.0025 m)", "amplitude of C0 (1)"),
         ),
@@ -238,6 +255,8 @@ TOP_HAT = register(
         description=__doc__,
         ladder=LADDER,
         comparisons=(
+            Comparison("centroid", "relative", _tolerance({"ci": 0.02177, "full": 0.01184}),
+                       "1.25 x measured (ci: 0.0218 at dx = 0.005 m; full: 0.0118 at dx = 0.0025 m)", "distance travelled (0.5 m)"),
             Comparison("concentration", "L1", _tolerance({"ci": 0.0700, "full": 0.0520}),
                        "1.25 x measured (ci: 7.00e-2 at dx = 0.005 m; full: 5.20e-2 at dx = 0.0025 m)", "amplitude of C0 (1)"),
         ),
@@ -261,6 +280,8 @@ TOP_HAT_REGULARISED = register(
         description=__doc__,
         ladder=LADDER,
         comparisons=(
+            Comparison("centroid", "relative", _tolerance({"ci": 5.002e-07, "full": 5e-07}),
+                       "1.25 x measured (ci: 5e-07 at dx = 0.005 m; full: 5e-07 at dx = 0.0025 m)", "distance travelled (0.5 m)"),
             Comparison("concentration", "L1", _tolerance({"ci": 0.1058, "full": 0.0542}),
                        "1.25 x measured (ci: 0.106 at dx = 0.005 m; full: 5.42e-2 at dx = 0.0025 m)", "amplitude of C0 (1)"),
         ),

@@ -134,7 +134,7 @@ def _comparison(quantity, dim, jitter):
     return Comparison(
         quantity,
         "L2",
-        {"ci": round(1.25 * ci, 12), "full": round(1.25 * full, 12)},
+        {"ci": float(f"{1.25 * ci:.3g}"), "full": float(f"{1.25 * full:.3g}")},
         f"1.25 x measured (ci: {ci:.3g} at dx = 1/160 m; full: {full:.3g} at dx = 1/320 m)",
         "|k| for the gradient, |k|^2 for the Laplacian",
     )
