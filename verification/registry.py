@@ -8,6 +8,7 @@ command line, the report and the test suite, which parametrises over
 :func:`names`.
 """
 
+import re
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -88,6 +89,14 @@ class VerificationCase:
         if level not in self.ladder:
             raise ValueError(f"level = {level!r}: case {self.name} has levels {sorted(self.ladder)}")
         return list(self.ladder[level])
+
+
+def plain_text(docstring):
+    """A module docstring without reStructuredText markup, for the report's case description."""
+    text = re.sub(r":(?:math|mod|func|class|data):`([^`]*)`", r"\1", docstring)
+    text = text.replace("``", "")
+    text = re.sub(r"\\(hat|mathbf|left|right|Big|tfrac|frac)\b", "", text)
+    return text.strip()
 
 
 def register(case):

@@ -29,7 +29,7 @@ import numpy as np
 import sph
 from reference.analytical import advected_profile, total_variation
 from verification.metrics import error_norms
-from verification.registry import Comparison, OrderCheck, RungOutput, VerificationCase, register
+from verification.registry import Comparison, OrderCheck, RungOutput, VerificationCase, plain_text, register
 
 TRAVEL_TIME = 58.8235294  # s, 0.5 m at 0.0085 m/s
 LADDER = {"ci": [0.02, 0.01, 0.005], "full": [0.02, 0.01, 0.005, 0.0025]}
@@ -96,7 +96,7 @@ def run_rung(spacing, parameters, sph_scaling):
     )
 
 
-def _figures(label):
+def _figures(label, norm):
     def figures(rungs, spacings):
         finest = len(spacings) - 1
         return [
@@ -111,8 +111,7 @@ def _figures(label):
                 ]
                 + [{"label": "exact", "x": f"rung{finest}/x", "y": f"rung{finest}/exact", "style": "reference"}],
             },
-            {"kind": "convergence", "title": f"{label}: error against spacing", "quantity": "concentration", "norm": "L2"},
-            {"kind": "convergence", "title": f"{label}: L1 error against spacing", "quantity": "concentration", "norm": "L1"},
+            {"kind": "convergence", "title": f"{label}: {norm} error against spacing", "quantity": "concentration", "norm": norm},
         ]
 
     return figures
@@ -205,7 +204,7 @@ GAUSSIAN = register(
     VerificationCase(
         name="advection_gaussian",
         title="Pure advection of a Gaussian, no regularisation (Sec. 3.4.3, Eq. 90)",
-        description=__doc__,
+        description=plain_text(__doc__),
         ladder=LADDER,
         comparisons=(
             Comparison("centroid", "relative", _tolerance({"ci": 2.691e-07, "full": 1.343e-07}),
@@ -219,7 +218,7 @@ GAUSSIAN = register(
         parameters=_parameters("advection_gaussian", 0),
         run_rung=run_rung,
         wrong_input={"velocity": 1.05},
-        figures=_figures("Gaussian"),
+        figures=_figures("Gaussian", "L2"),
     )
 )
 
@@ -227,7 +226,7 @@ GAUSSIAN_REGULARISED = register(
     VerificationCase(
         name="advection_gaussian_regularised",
         title="Pure advection of a Gaussian, Eq. 91 every 160 steps (the paper's remedy)",
-        description=__doc__,
+        description=plain_text(__doc__),
         ladder=LADDER,
         comparisons=(
             Comparison("centroid", "relative", _tolerance({"ci": 2.411e-07, "full": 1.361e-07}),
@@ -244,7 +243,7 @@ GAUSSIAN_REGULARISED = register(
         parameters=_parameters("advection_gaussian", PAPER_INTERVAL),
         run_rung=run_rung,
         wrong_input={"velocity": 1.05},
-        figures=_figures("Gaussian, regularised"),
+        figures=_figures("Gaussian, regularised", "L2"),
     )
 )
 
@@ -252,7 +251,7 @@ TOP_HAT = register(
     VerificationCase(
         name="advection_top_hat",
         title="Pure advection of a top hat, without and with regularisation (Sec. 3.4.3, Fig. 3)",
-        description=__doc__,
+        description=plain_text(__doc__),
         ladder=LADDER,
         comparisons=(
             Comparison("centroid", "relative", _tolerance({"ci": 0.02177, "full": 0.01184}),
@@ -268,7 +267,7 @@ TOP_HAT = register(
         parameters=_parameters("advection_top_hat", 0),
         run_rung=run_rung,
         wrong_input={"velocity": 1.05},
-        figures=_figures("Top hat"),
+        figures=_figures("Top hat", "L1"),
         study=_interval_study,
     )
 )
@@ -277,7 +276,7 @@ TOP_HAT_REGULARISED = register(
     VerificationCase(
         name="advection_top_hat_regularised",
         title="Pure advection of a top hat, Eq. 91 every 160 steps",
-        description=__doc__,
+        description=plain_text(__doc__),
         ladder=LADDER,
         comparisons=(
             Comparison("centroid", "relative", _tolerance({"ci": 5.002e-07, "full": 5e-07}),
@@ -292,6 +291,6 @@ TOP_HAT_REGULARISED = register(
         parameters=_parameters("advection_top_hat", PAPER_INTERVAL),
         run_rung=run_rung,
         wrong_input={"velocity": 1.05},
-        figures=_figures("Top hat, regularised"),
+        figures=_figures("Top hat, regularised", "L1"),
     )
 )

@@ -1,8 +1,8 @@
-r"""SPH operators on manufactured fields: the corrected gradient (Eq. 71) and
+"""SPH operators on manufactured fields: the corrected gradient (Eq. 71) and
 the corrected Laplacian (Eq. 73) of a smooth field against its exact
 derivatives, on regular and jittered lattices in 1D and 2D.
 
-Field: :math:`f = \prod_a \sin(k_a x_a + c_a)` on the unit box, k = (3, 2),
+Field: f = prod_a sin(k_a x_a + c_a) on the unit box, k = (3, 2),
 c = (1, -0.5) (:mod:`reference.analytical`). Particles at cell centres,
 h = 1.3 dx; jittered sets move every coordinate by a uniform random amount
 within +-20 % of dx (seed 0). Errors are taken over the particles with every
@@ -10,8 +10,8 @@ coordinate in [0.2, 0.8], a region fixed in space and more than 2h from the
 boundary on every rung, so the ladder measures the interior order; the
 truncated kernel support at the boundary is reported apart (``whole set``).
 Gradient errors are the length of the error vector, divided by the bound
-:math:`|k|` of :math:`|\nabla f|`; Laplacian errors are divided by
-:math:`|k|^2`, the bound of :math:`|\nabla^2 f|`.
+|k| of |grad f|; Laplacian errors are divided by |k|^2, the bound of
+|Laplacian f|.
 
 Theory: on a regular lattice both operators are second order (the lattice
 symmetry cancels the odd moments). On a jittered set the corrected gradient
@@ -36,7 +36,7 @@ from sph.neighbours import build_neighbour_list, cell_sort_order
 from sph.operators import corrected_gradient, laplacian, renormalisation_matrices
 from sph.particles import apply_order, lattice
 from verification.metrics import error_norms
-from verification.registry import Comparison, OrderCheck, RungOutput, VerificationCase, register
+from verification.registry import Comparison, OrderCheck, RungOutput, VerificationCase, plain_text, register
 
 LADDER = {"ci": [1 / 20, 1 / 40, 1 / 80, 1 / 160], "full": [1 / 20, 1 / 40, 1 / 80, 1 / 160, 1 / 320]}
 INTERIOR = (0.2, 0.8)
@@ -159,7 +159,7 @@ def _register(dim, jitter):
         )
         reported = ""
     comparisons = tuple(_comparison(q, dim, jitter) for q in ("gradient", "laplacian"))
-    description = __doc__ + (f"\n\n{reported}." if reported else "")
+    description = plain_text(__doc__) + (f"\n\n{reported}." if reported else "")
     return register(
         VerificationCase(
             name=f"operators_{dim}d_{kind}",
