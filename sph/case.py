@@ -34,6 +34,8 @@ __all__ = [
     "PHYSICS",
     "PROFILES",
     "Advection",
+    "FaceBoundary",
+    "Seepage",
     "Case",
     "CaseError",
     "CaseInfo",
@@ -46,7 +48,12 @@ __all__ = [
 ]
 
 #: Physics a case may ask for; each has a section of the same name.
-PHYSICS = ("advection",)
+PHYSICS = ("advection", "seepage")
+
+#: Hydraulic model names (see :mod:`sph.hydraulics`) and boundary condition kinds (:mod:`sph.boundaries`).
+RETENTION_MODELS = ("gardner", "van_genuchten")
+CONDUCTIVITY_MODELS = ("gardner", "mualem")
+CONDITION_KINDS = ("impervious", "flux", "head")
 
 #: Initial concentration profiles of the advection case (see :mod:`reference.analytical`).
 PROFILES = ("gaussian", "top_hat")
@@ -229,8 +236,68 @@ class Advection(_Section):
     """Steps between Shepard regularisations of C (Eq. 91); 0 for none."""
 
 
+class FaceBoundary(_Section):
+    """One face's hydraulic condition: ``{ type = "head", head = 0.0 }``, ``{ type = "flux", flux = "0.1 m/day" }``
+    (into the soil) or ``{ type = "impervious" }``."""
+
+    type: Annotated[str, _choice(CONDITION_KINDS, "boundary type")]
+    head: Optional[Length] = None
+    """Pressure head on the face (m), for type "head"."""
+    flux: Optional[Velocity] = None
+    """Inflow flux through the face (m/s, positive into the soil), for type "flux"."""
+
+    @model_validator(mode="after")
+    def _value_for_type(self):
+        needed = {"head": "head", "flux": "flux"}.get(self.type)
+        for name in ("head", "flux"):
+            given = getattr(self, name) is not None
+            if name == needed and not given:
+                raise ValueError(f"type {self.type!r} needs the key {name!r}")
+            if name != needed and given:
+                raise ValueError(f"key {name!r} does not belong to type {self.type!r}")
+        return self
+
+    @property
+    def value(self):
+        """The condition's value in SI (m for head, m/s for flux, 0 for impervious)."""
+        return self.head if self.type == "head" else (self.flux if self.type == "flux" else 0.0)
+
+
+class Seepage(_Section):
+    """The ``[seepage]`` section: transient seepage in rigid soil (paper Sec. 4.3, Eqs. 46-48, 80, 92-93)."""
+
+    porosity: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0, include_minimum=False, include_maximum=False)]
+    """Porosity phi (-), in (0, 1)."""
+    fluid_bulk_modulus: Annotated[float, _quantity("pressure", minimum=0.0, include_minimum=False)] = 2.0e9
+    """Bulk modulus of the pore fluid K_f (Pa)."""
+    fluid_density: Annotated[float, _quantity("dimensionless", minimum=0.0, include_minimum=False)] = 1000.0
+    """Density of the pore fluid (kg/m^3)."""
+    gravity: Annotated[float, _quantity("dimensionless", minimum=0.0, include_minimum=False)] = 9.81
+    """Gravitational acceleration g (m/s^2), acting along -z (the last axis)."""
+    retention: Annotated[str, _choice(RETENTION_MODELS, "retention model")]
+    """Retention curve: "gardner" (Eq. 92) or "van_genuchten" (Eq. 47)."""
+    conductivity: Annotated[str, _choice(CONDUCTIVITY_MODELS, "conductivity model")]
+    """Conductivity function: "gardner" (Eq. 93) or "mualem" (Eq. 48)."""
+    saturated_conductivity: Annotated[float, _quantity("velocity", minimum=0.0, include_minimum=False)]
+    """k_sat (m/s)."""
+    residual_saturation: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0, include_maximum=False)]
+    """S_res (-), below saturated_saturation."""
+    saturated_saturation: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0, include_minimum=False)] = 1.0
+    """S_sat (-), in (0, 1]."""
+    shape_a: Annotated[float, _quantity("dimensionless", minimum=0.0, include_minimum=False)]
+    """g_a (1/m) of Eqs. 47 and 92."""
+    shape_n: Annotated[float, _quantity("dimensionless", minimum=1.0, include_minimum=False)] = 2.0
+    """g_n (-) of Eq. 47, > 1 (van Genuchten only)."""
+    mualem_exponent: Annotated[float, _quantity("dimensionless")] = 0.5
+    """g_l (-) of Eq. 48."""
+    initial_water_table: Length
+    """Elevation z of the initial water table (m): the initial head is hydrostatic, h = z_wt - z."""
+    boundaries: dict[str, FaceBoundary] = {}
+    """Face name -> condition; faces not named are impervious. Faces: bottom/top (z), left/right (x, 2D)."""
+
+
 #: Section models of each physics, keyed by the physics name (= section name).
-_PHYSICS_SECTIONS = {"advection": Advection}
+_PHYSICS_SECTIONS = {"advection": Advection, "seepage": Seepage}
 
 #: Sections every case has, in file order.
 _COMMON_SECTIONS = {"case": CaseInfo, "domain": Domain, "time": TimeSettings}
@@ -248,6 +315,7 @@ class Case(_Section):
     domain: Domain
     time: TimeSettings
     advection: Optional[Advection] = None
+    seepage: Optional[Seepage] = None
 
     @model_validator(mode="after")
     def _check_across_sections(self):
@@ -524,6 +592,28 @@ def _cross_field_problems(data, sections):
                 low, high = domain.lower[axis], domain.upper[axis]
                 if not low <= value <= high:
                     problem(("advection", "centre", axis), f"must lie inside the domain, [{low:.10g}, {high:.10g}] m")
+
+
+    seepage = sections.get("seepage")
+    if seepage is not None:
+        if not seepage.residual_saturation < seepage.saturated_saturation:
+            problem(
+                ("seepage", "residual_saturation"),
+                f"must be below seepage.saturated_saturation = {seepage.saturated_saturation:.10g}",
+            )
+        if domain is not None:
+            faces = {1: ("bottom", "top"), 2: ("left", "right", "bottom", "top"), 3: ("left", "right", "front", "back", "bottom", "top")}[domain.dimension]
+            for face in seepage.boundaries:
+                if face not in faces:
+                    problems.append(
+                        f"seepage.boundaries.{face}: unknown face of a {domain.dimension}D box (use {', '.join(faces)})"
+                    )
+            if axes_ok:
+                counts = [(high - low) / domain.spacing for low, high in zip(domain.lower, domain.upper)]
+                if any(abs(c - round(c)) > 1e-6 for c in counts):
+                    problem(("domain", "spacing"), "must divide the box evenly for the ghost boundary layers of seepage")
+                if domain.jitter != 0.0:
+                    problem(("domain", "jitter"), "must be 0 for seepage (the ghost boundaries need a regular lattice)")
     return problems
 
 

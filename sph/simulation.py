@@ -11,9 +11,12 @@ import time
 
 import numpy as np
 
+from sph.boundaries import FaceCondition
+from sph.hydraulics import HydraulicModel
 from sph.neighbours import cell_sort_order
 from sph.particles import apply_order, lattice
 from sph.results import Result, ResultWriter
+from sph.seepage import SeepageColumn, StabilityError
 from sph.transport import NonFiniteError, inflow_particles, iterate_advection
 
 
@@ -42,7 +45,7 @@ def initial_concentration(positions, advection):
     return np.where(np.all(np.abs(offset) <= advection.width, axis=1), advection.amplitude, 0.0)
 
 
-def _run_advection(case, progress):
+def _run_advection(case, progress, summary):
     """Eq. 90 on a fixed lattice; the particles within 2 h of an inflow face keep C0 (the inflow condition)."""
     positions, volumes, smoothing_length = _particles(case.domain)
     concentration = initial_concentration(positions, case.advection)
@@ -64,12 +67,85 @@ def _run_advection(case, progress):
     )
     for step, values in snapshots:
         yield step * case.time.time_step, positions, {"concentration": values, "volume": volumes}
+        summary["steps"] = int(step)
 
 
-#: physics name -> runner(case, progress) yielding (time, positions, fields).
-RUNNERS = {"advection": _run_advection}
-#: physics name -> the fields its runner writes.
-FIELDS = {"advection": ("concentration", "volume")}
+def _run_seepage(case, progress, summary):
+    """Eq. 80 on rigid soil with ghost boundaries (sph.seepage); writes the water balance into ``summary``."""
+    settings = case.seepage
+    model = HydraulicModel(
+        settings.retention,
+        settings.conductivity,
+        settings.residual_saturation,
+        settings.saturated_saturation,
+        settings.shape_a,
+        settings.saturated_conductivity,
+        settings.shape_n,
+        settings.mualem_exponent,
+    )
+    conditions = {face: FaceCondition(b.type, b.value) for face, b in settings.boundaries.items()}
+    vertical = case.domain.dimension - 1
+    column = SeepageColumn(
+        case.domain.lower,
+        case.domain.upper,
+        case.domain.spacing,
+        case.smoothing_length,
+        model,
+        settings.porosity,
+        settings.fluid_bulk_modulus,
+        conditions,
+        lambda points: settings.initial_water_table - points[:, vertical],
+        skin=case.neighbour_skin,
+        fluid_density=settings.fluid_density,
+        gravity=settings.gravity,
+    )
+    positions = column.positions[column.interior]
+    volumes = column.volumes[column.interior]
+    axes = AXIS_NAMES[case.domain.dimension]
+    steps = _output_steps(case.time.output_times, case.time.time_step)
+    try:
+        for step, head in column.iterate(case.time.time_step, steps, progress):
+            velocity = column.darcy_velocity(column.head)
+            fields = {
+                "head": head,
+                "total_head": head + positions[:, vertical],
+                "saturation": model.saturation(head),
+                "conductivity": column.conductivity[column.interior],
+                "volume": volumes,
+            }
+            fields.update({f"darcy_velocity_{axis}": velocity[:, k] for k, axis in enumerate(axes)})
+            yield step * case.time.time_step, positions, fields
+            elapsed = step * case.time.time_step
+            stored = column.stored_water(column.head) - column.initial_water
+            exchanged = dict(zip(column.lattice.face_names, column.face_volume.tolist()))
+            prescribed = column.prescribed_inflow(elapsed)
+            summary.update(
+                {
+                    "steps": int(step),
+                    "water_prescribed_inflow": prescribed,
+                    "water_stored_change": stored,
+                    "water_net_boundary_exchange": float(column.face_volume.sum()),
+                    **{f"water_exchange_{face}": value for face, value in exchanged.items()},
+                    "water_balance_error": (stored - column.face_volume.sum()) / prescribed if prescribed else 0.0,
+                }
+            )
+    except (StabilityError, FloatingPointError) as error:
+        raise NonFiniteError(str(error), -1, -1) from error
+
+
+#: Axis names by dimension; the last axis is vertical.
+AXIS_NAMES = {1: ("z",), 2: ("x", "z"), 3: ("x", "y", "z")}
+
+#: physics name -> runner(case, progress, summary) yielding (time, positions, fields).
+RUNNERS = {"advection": _run_advection, "seepage": _run_seepage}
+
+
+def field_names(case):
+    """The fields the runner of ``case`` writes at every snapshot."""
+    if case.case.physics == "advection":
+        return ("concentration", "volume")
+    axes = AXIS_NAMES[case.domain.dimension]
+    return ("head", "total_head", "saturation", "conductivity", "volume") + tuple(f"darcy_velocity_{a}" for a in axes)
 
 
 def run(case, out=None, overwrite=False, progress=False):
@@ -91,14 +167,14 @@ def run(case, out=None, overwrite=False, progress=False):
             bar.n = step
             bar.refresh()
 
-    times, positions, fields = [], [], {}
+    times, positions, fields, summary = [], [], {}, {}
     started = time.perf_counter()
     writer = None
     if out is not None:
         # created only now, after the case was validated; refuses to overwrite
-        writer = ResultWriter(out, case, FIELDS[case.case.physics], case.domain.dimension, overwrite=overwrite)
+        writer = ResultWriter(out, case, field_names(case), case.domain.dimension, overwrite=overwrite)
     try:
-        for snapshot_time, snapshot_positions, snapshot_fields in runner(case, report):
+        for snapshot_time, snapshot_positions, snapshot_fields in runner(case, report, summary):
             times.append(snapshot_time)
             positions.append(snapshot_positions.copy())
             for name, values in snapshot_fields.items():
@@ -119,12 +195,12 @@ def run(case, out=None, overwrite=False, progress=False):
             bar.close()
     wall_time = time.perf_counter() - started
     if writer is not None:
-        writer.finish(status="completed", wall_time_s=wall_time)
+        writer.finish(status="completed", wall_time_s=wall_time, **summary)
     return Result(
         np.asarray(times),
         np.asarray(positions),
         {name: np.asarray(values) for name, values in fields.items()},
         case.to_dict(),
         "completed",
-        {"wall_time_s": wall_time},
+        {"wall_time_s": wall_time, **summary},
     )

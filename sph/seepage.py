@@ -1,0 +1,323 @@
+r"""Transient seepage in rigid soil: the pressure-head equation (paper Eqs. 46, 79, 80).
+
+On rigid soil (no solid velocity, no erosion) Eq. 80 reduces to
+
+.. math::
+    C_{r,i} \frac{dh_i}{dt} = \nabla\cdot(k \nabla H)_i, \qquad H = h + z,
+
+with the corrected Laplacian of :mod:`sph.operators` (Eq. 73) using the
+harmonic mean :math:`k_{ij} = 2 k_i k_j / (k_i + k_j)`, and
+:math:`C_r = S_r \phi \gamma_f / K_f + \phi\, dS_r/dh` from
+:mod:`sph.hydraulics`. The Darcy velocity is Eq. 79 without the solid
+acceleration: :math:`\mathbf{q}_i = -\sum_j V_j k_{ij} (H_j - H_i) \hat\nabla_i W_{ij}`.
+Boundary conditions act through the ghost particles of :mod:`sph.boundaries`,
+whose total head is reset from their mirrors at every step.
+
+Time integration: the leap-frog of :mod:`sph.integrate`, the whole loop
+between output times compiled. Stability: Eq. 84 in the form
+:math:`\Delta t \le C^f C_r h_{sml}^2 / k`, with the particle's current
+:math:`k(h)`: Eq. 84 as printed uses :math:`k_{sat}` with the unsaturated
+storage, which is far more restrictive than the diffusivity
+:math:`k(h)/C_r` that governs stability (for Gardner's functions the two
+differ by :math:`e^{g_a |h|}`); the saturated branch is the same.
+
+Water balance: the stored water :math:`W = \sum_i V_i \phi S_r(h_i)(1 + \gamma_f h_i / K_f)`
+against what entered through flux faces and the exchange with head faces,
+accumulated every step.
+"""
+
+import numpy as np
+
+from sph._jit import parallel, prange, serial
+from sph.boundaries import FLUX, HEAD, box_with_ghosts
+from sph.hydraulics import conductivity_of, saturation_of, storage_of
+from sph.kernels import gradient_shape, normalisation
+from sph.neighbours import build_neighbour_list
+from sph.operators import _apply, _diffusion_at, _separation, renormalisation_matrices
+
+GRAVITY = 9.81
+WATER_DENSITY = 1000.0
+
+
+class StabilityError(RuntimeError):
+    """The time step exceeds the stable bound of Eq. 84."""
+
+
+@serial
+def _update_ghosts(total_head, conductivity, ghosts, mirror, codes, values, distances):
+    """Set the total head and conductivity of every ghost from its mirror."""
+    dim = codes.shape[1]
+    for g in range(ghosts.shape[0]):
+        m = mirror[g]
+        value = total_head[m]
+        k_m = conductivity[m]
+        for axis in range(dim):
+            code = codes[g, axis]
+            if code == FLUX:
+                if k_m > 0.0:
+                    value += values[g, axis] / k_m * distances[g, axis]
+            elif code == HEAD:
+                value = 2.0 * values[g, axis] - value
+        total_head[ghosts[g]] = value
+        conductivity[ghosts[g]] = k_m
+
+
+@parallel
+def _hydraulic_state(head, elevation, interior, retention, conductivity_model, parameters, saturated_conductivity,
+                     porosity, unit_weight, bulk_modulus, total_head, conductivity, storage):
+    for slot in prange(interior.shape[0]):
+        i = interior[slot]
+        total_head[i] = head[i] + elevation[i]
+        conductivity[i] = conductivity_of(head[i], retention, conductivity_model, parameters, saturated_conductivity[i])
+        storage[i] = storage_of(head[i], retention, parameters, porosity[i], unit_weight, bulk_modulus)
+
+
+@parallel
+def _head_rates(total_head, conductivity, storage, interior, positions, volumes, indices, counts,
+                smoothing_length, renormalisation, rate):
+    scale = normalisation(smoothing_length, positions.shape[1]) / smoothing_length**2
+    for slot in prange(interior.shape[0]):
+        i = interior[slot]
+        divergence = _diffusion_at(
+            i, total_head, conductivity, positions, volumes, indices, counts, smoothing_length, scale, renormalisation
+        )
+        rate[i] = divergence / storage[i]
+
+
+@serial
+def _boundary_exchange(total_head, conductivity, is_ghost, face_of_particle, positions, volumes, indices, counts,
+                       smoothing_length, next_to_ghosts, face_flux):
+    """Volume rate (m^dim/s per unit of the missing dimensions) exchanged with each face's ghosts.
+
+    The pair term of the Laplacian between soil particle i and ghost g,
+    d / K_i * V_i V_g k_ig (H_g - H_i) F_ig, summed per face over the soil
+    particles that have ghost neighbours; the gradient correction of Eq. 73 is
+    left out, so this is an estimate of the flux through each face.
+    """
+    dim = positions.shape[1]
+    scale = normalisation(smoothing_length, dim) / smoothing_length**2
+    inverse_h = 1.0 / smoothing_length
+    for f in range(face_flux.shape[0]):
+        face_flux[f] = 0.0
+    for slot in range(next_to_ghosts.shape[0]):
+        i = next_to_ghosts[slot]
+        normaliser = 0.0
+        for s in range(counts[i]):
+            j = indices[i, s]
+            sx, sy, sz, r2 = _separation(positions, i, j, dim)
+            normaliser -= volumes[j] * r2 * scale * gradient_shape(np.sqrt(r2) * inverse_h)
+        if normaliser <= 0.0:
+            continue
+        weight = volumes[i] * dim / (0.5 * normaliser)
+        for s in range(counts[i]):
+            j = indices[i, s]
+            if is_ghost[j]:
+                sx, sy, sz, r2 = _separation(positions, i, j, dim)
+                factor = scale * gradient_shape(np.sqrt(r2) * inverse_h)
+                k_sum = conductivity[i] + conductivity[j]
+                k_ij = 2.0 * conductivity[i] * conductivity[j] / k_sum if k_sum > 0.0 else 0.0
+                face_flux[face_of_particle[j]] -= weight * volumes[j] * k_ij * (total_head[j] - total_head[i]) * factor
+
+
+@serial
+def _stored_water(head, interior, volumes, porosity, retention, parameters, unit_weight, bulk_modulus):
+    total = 0.0
+    for slot in range(interior.shape[0]):
+        i = interior[slot]
+        total += volumes[i] * porosity[i] * saturation_of(head[i], retention, parameters) * (
+            1.0 + unit_weight * head[i] / bulk_modulus
+        )
+    return total
+
+
+@serial
+def _advance(half_step, whole_step, rate, total_head, conductivity, storage, elevation, interior, is_ghost,
+             next_to_ghosts, face_of_particle, ghosts, mirror, codes, values, distances, positions, volumes, indices, counts,
+             smoothing_length, renormalisation, retention, conductivity_model, parameters, saturated_conductivity,
+             porosity, unit_weight, bulk_modulus, time_step, step_count, face_volume):
+    """step_count leap-frog steps; face_volume accumulates the exchange with each face (m^3 per unit width)."""
+    face_flux = np.zeros(face_volume.shape[0])
+    for _ in range(step_count):
+        for slot in range(interior.shape[0]):
+            i = interior[slot]
+            whole_step[i] = half_step[i] + 0.5 * time_step * rate[i]
+        _hydraulic_state(whole_step, elevation, interior, retention, conductivity_model, parameters,
+                         saturated_conductivity, porosity, unit_weight, bulk_modulus, total_head, conductivity, storage)
+        _update_ghosts(total_head, conductivity, ghosts, mirror, codes, values, distances)
+        _head_rates(total_head, conductivity, storage, interior, positions, volumes, indices, counts,
+                    smoothing_length, renormalisation, rate)
+        _boundary_exchange(total_head, conductivity, is_ghost, face_of_particle, positions, volumes, indices, counts,
+                           smoothing_length, next_to_ghosts, face_flux)
+        for f in range(face_volume.shape[0]):
+            face_volume[f] += time_step * face_flux[f]
+        for slot in range(interior.shape[0]):
+            i = interior[slot]
+            half_step[i] += time_step * rate[i]
+
+
+@parallel
+def _darcy_velocity(total_head, conductivity, interior, positions, volumes, indices, counts, smoothing_length,
+                    renormalisation, out):
+    dim = positions.shape[1]
+    scale = normalisation(smoothing_length, dim) / smoothing_length**2
+    inverse_h = 1.0 / smoothing_length
+    for slot in prange(interior.shape[0]):
+        i = interior[slot]
+        gx = gy = gz = 0.0
+        for s in range(counts[i]):
+            j = indices[i, s]
+            sx, sy, sz, r2 = _separation(positions, i, j, dim)
+            k_sum = conductivity[i] + conductivity[j]
+            k_ij = 2.0 * conductivity[i] * conductivity[j] / k_sum if k_sum > 0.0 else 0.0
+            w = volumes[j] * k_ij * (total_head[j] - total_head[i]) * scale * gradient_shape(np.sqrt(r2) * inverse_h)
+            gx += w * sx
+            gy += w * sy
+            gz += w * sz
+        cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
+        out[slot, 0] = -cx
+        if dim > 1:
+            out[slot, 1] = -cy
+        if dim > 2:
+            out[slot, 2] = -cz
+
+
+class SeepageColumn:
+    """A rigid soil box with ghost boundaries, integrated by :meth:`iterate`.
+
+    Parameters: ``lower``/``upper`` box corners (m), ``spacing`` dx (m),
+    ``smoothing_length`` (m), ``model`` a :class:`sph.hydraulics.HydraulicModel`,
+    ``porosity`` (-), ``fluid_bulk_modulus`` K_f (Pa), ``conditions`` a dict
+    face -> :class:`sph.boundaries.FaceCondition`, ``initial_head`` a function
+    of the positions ((n, dim) m) giving h (m); ``skin`` (m).
+    """
+
+    def __init__(self, lower, upper, spacing, smoothing_length, model, porosity, fluid_bulk_modulus, conditions,
+                 initial_head, skin=0.0, fluid_density=WATER_DENSITY, gravity=GRAVITY):
+        if not 0.0 < porosity < 1.0:
+            raise ValueError(f"porosity = {porosity!r}: must lie in (0, 1)")
+        if not fluid_bulk_modulus > 0.0:
+            raise ValueError(f"fluid_bulk_modulus = {fluid_bulk_modulus!r}: must be positive (Pa)")
+        lattice = box_with_ghosts(lower, upper, spacing, smoothing_length, skin, conditions)
+        self.lattice = lattice
+        self.smoothing_length = float(smoothing_length)
+        self.model = model
+        self.unit_weight = fluid_density * gravity
+        self.bulk_modulus = float(fluid_bulk_modulus)
+        positions = lattice.positions
+        count, dim = positions.shape
+        self.positions = positions
+        self.volumes = lattice.volumes
+        self.interior = np.flatnonzero(~lattice.is_ghost)
+        self.elevation = positions[:, dim - 1].copy()
+        self.porosity = np.full(count, float(porosity))
+        self.saturated_conductivity = np.full(count, model.saturated_conductivity)
+        self.neighbours = build_neighbour_list(positions, smoothing_length, skin)
+        self.renormalisation = renormalisation_matrices(positions, self.volumes, self.neighbours, smoothing_length)
+        indices, counts = self.neighbours.indices, self.neighbours.counts
+        listed = np.arange(indices.shape[1])[None, :] < counts[:, None]
+        has_ghost = (lattice.is_ghost[np.where(listed, indices, 0)] & listed).any(axis=1)
+        self.next_to_ghosts = self.interior[has_ghost[self.interior]]
+        self.face_of_particle = np.zeros(count, dtype=np.int64)
+        self.face_of_particle[lattice.ghosts] = lattice.face_of_ghost
+        self.head = np.zeros(count)
+        self.head[self.interior] = np.asarray(initial_head(positions[self.interior]), dtype=np.float64)
+        self.total_head = np.zeros(count)
+        self.conductivity = np.zeros(count)
+        self.storage = np.ones(count)
+        self.rate = np.zeros(count)
+        self.face_volume = np.zeros(len(lattice.face_names))
+        self._state(self.head)
+        self.initial_water = self.stored_water(self.head)
+
+    # ------------------------------------------------------------------
+    def _codes(self):
+        return self.model.codes
+
+    def _state(self, head):
+        retention, conductivity_model = self._codes()
+        _hydraulic_state(head, self.elevation, self.interior, retention, conductivity_model, self.model.parameters,
+                         self.saturated_conductivity, self.porosity, self.unit_weight, self.bulk_modulus,
+                         self.total_head, self.conductivity, self.storage)
+        lattice = self.lattice
+        _update_ghosts(self.total_head, self.conductivity, lattice.ghosts, lattice.mirror, lattice.codes,
+                       lattice.values, lattice.distances)
+
+    def stored_water(self, head):
+        """Water volume held by the soil particles (m^dim per unit of the missing dimensions)."""
+        retention, _ = self._codes()
+        return _stored_water(head, self.interior, self.volumes, self.porosity, retention, self.model.parameters,
+                             self.unit_weight, self.bulk_modulus)
+
+    def stable_time_step(self, head=None, courant=0.1):
+        """Eq. 84 with the current conductivity: min over soil particles of courant C_r h_sml^2 / k (s)."""
+        self._state(self.head if head is None else head)
+        i = self.interior
+        return float(np.min(courant * self.storage[i] * self.smoothing_length**2 / self.conductivity[i]))
+
+    def darcy_velocity(self, head):
+        """Eq. 79 on rigid soil at the soil particles: (n_soil, dim) array (m/s)."""
+        self._state(head)
+        out = np.zeros((self.interior.size, self.positions.shape[1]))
+        _darcy_velocity(self.total_head, self.conductivity, self.interior, self.positions, self.volumes,
+                        self.neighbours.indices, self.neighbours.counts, self.smoothing_length,
+                        self.renormalisation, out)
+        return out
+
+    def prescribed_inflow(self, duration):
+        """Volume that the flux faces prescribe over ``duration`` (s): sum of q * area * t (m^dim)."""
+        total = 0.0
+        lattice = self.lattice
+        for axis in range(lattice.codes.shape[1]):
+            for side in range(2):
+                name = lattice.face_names[2 * axis + side]
+                ghosts_of_face = (lattice.face_of_ghost == 2 * axis + side) & (lattice.codes[:, axis] == FLUX)
+                if np.any(ghosts_of_face):
+                    total += lattice.values[ghosts_of_face, axis][0] * lattice.face_area[lattice.face_names.index(name)] * duration
+        return total
+
+    def iterate(self, time_step, output_steps, progress=None, check_every=None):
+        """Yield ``(step, head)`` at each of ``output_steps`` (soil particles only; the array is reused).
+
+        Stops with :class:`StabilityError` when ``time_step`` exceeds the bound
+        of Eq. 84 at a check (every 1 % of the run), and with FloatingPointError
+        when the head stops being finite.
+        """
+        retention, conductivity_model = self._codes()
+        lattice = self.lattice
+        head = self.head
+        self._state(head)
+        _head_rates(self.total_head, self.conductivity, self.storage, self.interior, self.positions, self.volumes,
+                    self.neighbours.indices, self.neighbours.counts, self.smoothing_length, self.renormalisation,
+                    self.rate)
+        half_step = head + 0.5 * time_step * self.rate
+        whole_step = head.copy()
+        output_steps = np.asarray(output_steps, dtype=np.int64)
+        last = int(output_steps[-1]) if output_steps.size else 0
+        chunk = max(1, last // 100) if check_every is None else int(check_every)
+        step = 0
+        for target in output_steps:
+            while step < target:
+                bound = self.stable_time_step(whole_step)
+                if time_step > bound:
+                    raise StabilityError(
+                        f"time_step = {time_step:.6g} s exceeds the stable bound of Eq. 84, {bound:.6g} s, "
+                        f"at step {step} (t = {step * time_step:.6g} s)"
+                    )
+                todo = min(chunk, int(target) - step)
+                _advance(half_step, whole_step, self.rate, self.total_head, self.conductivity, self.storage,
+                         self.elevation, self.interior, lattice.is_ghost, self.next_to_ghosts,
+                         self.face_of_particle, lattice.ghosts,
+                         lattice.mirror, lattice.codes, lattice.values, lattice.distances, self.positions,
+                         self.volumes, self.neighbours.indices, self.neighbours.counts, self.smoothing_length,
+                         self.renormalisation, retention, conductivity_model, self.model.parameters,
+                         self.saturated_conductivity, self.porosity, self.unit_weight, self.bulk_modulus,
+                         float(time_step), todo, self.face_volume)
+                step += todo
+                bad = np.flatnonzero(~np.isfinite(whole_step[self.interior]))
+                if bad.size:
+                    raise FloatingPointError(f"head is not finite at step {step} (soil particle {bad[0]})")
+                if progress is not None:
+                    progress(step, last)
+            current = head if target == 0 else whole_step
+            self.head = current
+            yield int(target), current[self.interior]
