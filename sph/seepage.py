@@ -44,22 +44,41 @@ class StabilityError(RuntimeError):
 
 
 @serial
-def _update_ghosts(total_head, conductivity, ghosts, mirror, codes, values, distances):
-    """Set the total head and conductivity of every ghost from its mirror."""
+def _update_ghosts(total_head, conductivity, elevation, saturated_conductivity, ghosts, mirror, codes, values,
+                   distances, retention, conductivity_model, parameters):
+    """Set the total head and conductivity of every ghost from its mirror.
+
+    Flux faces: H_g = H_m + q d / k_face with k_face = k((h_m + h_g) / 2), the
+    conductivity halfway between mirror and ghost (two fixed-point passes;
+    taking k_m instead makes the imposed flux, and the whole solution, only
+    first-order accurate where k varies along the normal). Every ghost then
+    gets the conductivity of its own pressure head h_g = H_g - z_g, so that
+    the harmonic mean k_mg approximates k on the face.
+    """
     dim = codes.shape[1]
     for g in range(ghosts.shape[0]):
         m = mirror[g]
+        p = ghosts[g]
         value = total_head[m]
-        k_m = conductivity[m]
+        rise = elevation[p] - elevation[m]
+        k_sat = saturated_conductivity[m]
         for axis in range(dim):
             code = codes[g, axis]
             if code == FLUX:
-                if k_m > 0.0:
-                    value += values[g, axis] / k_m * distances[g, axis]
+                head_m = value - elevation[m]
+                k_face = conductivity[m]
+                for _ in range(3):
+                    if k_face <= 0.0:
+                        break
+                    jump = values[g, axis] / k_face * distances[g, axis]
+                    head_face = head_m + 0.5 * (jump - rise)
+                    k_face = conductivity_of(head_face, retention, conductivity_model, parameters, k_sat)
+                if k_face > 0.0:
+                    value += values[g, axis] / k_face * distances[g, axis]
             elif code == HEAD:
                 value = 2.0 * values[g, axis] - value
-        total_head[ghosts[g]] = value
-        conductivity[ghosts[g]] = k_m
+        total_head[p] = value
+        conductivity[p] = conductivity_of(value - elevation[p], retention, conductivity_model, parameters, k_sat)
 
 
 @parallel
@@ -143,7 +162,8 @@ def _advance(half_step, whole_step, rate, total_head, conductivity, storage, ele
             whole_step[i] = half_step[i] + 0.5 * time_step * rate[i]
         _hydraulic_state(whole_step, elevation, interior, retention, conductivity_model, parameters,
                          saturated_conductivity, porosity, unit_weight, bulk_modulus, total_head, conductivity, storage)
-        _update_ghosts(total_head, conductivity, ghosts, mirror, codes, values, distances)
+        _update_ghosts(total_head, conductivity, elevation, saturated_conductivity, ghosts, mirror, codes, values,
+                       distances, retention, conductivity_model, parameters)
         _head_rates(total_head, conductivity, storage, interior, positions, volumes, indices, counts,
                     smoothing_length, renormalisation, rate)
         _boundary_exchange(total_head, conductivity, is_ghost, face_of_particle, positions, volumes, indices, counts,
@@ -239,8 +259,9 @@ class SeepageColumn:
                          self.saturated_conductivity, self.porosity, self.unit_weight, self.bulk_modulus,
                          self.total_head, self.conductivity, self.storage)
         lattice = self.lattice
-        _update_ghosts(self.total_head, self.conductivity, lattice.ghosts, lattice.mirror, lattice.codes,
-                       lattice.values, lattice.distances)
+        _update_ghosts(self.total_head, self.conductivity, self.elevation, self.saturated_conductivity,
+                       lattice.ghosts, lattice.mirror, lattice.codes, lattice.values, lattice.distances,
+                       retention, conductivity_model, self.model.parameters)
 
     def stored_water(self, head):
         """Water volume held by the soil particles (m^dim per unit of the missing dimensions)."""

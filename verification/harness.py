@@ -65,12 +65,13 @@ def run_case(case, level="ci", out_dir=None, sph_scaling=None, progress=None, st
     comparisons = [_compare(c, rungs, spacings, level) for c in case.comparisons]
     orders = [_order(o, rungs, spacings) for o in case.orders]
     figures = case.figures(rungs, spacings) if case.figures else []
-    tables, notes = [], []
+    tables = case.tables(rungs, spacings) if case.tables else []
+    notes = []
     if study and case.study is not None:
         if progress is not None:
             progress(case.name, "study")
         extra = case.study(parameters, level, dict(sph_scaling or {}))
-        tables = extra.get("tables", [])
+        tables = tables + extra.get("tables", [])
         notes = extra.get("notes", [])
         figures = figures + extra.get("figures", [])
         for key, value in extra.get("arrays", {}).items():

@@ -67,6 +67,7 @@ class VerificationCase:
     reference at one spacing; ``sph_scaling`` ({parameter: factor}) perturbs
     the SPH side only, so that tests can show a comparison fails on a wrong input.
     figures(rungs, ladder) -> list of figure dicts referring to stored arrays.
+    tables(rungs, ladder) -> list of table dicts (title, columns, rows).
     study(parameters, level) -> optional dict of extra tables, figures, arrays,
     notes and comparisons (for example a parameter sweep).
     wrong_input: an ``sph_scaling`` (for example a 5 % error in one
@@ -83,6 +84,7 @@ class VerificationCase:
     run_rung: Callable
     wrong_input: dict = None
     figures: Callable = None
+    tables: Callable = None
     study: Callable = None
 
     def spacings(self, level):

@@ -1,0 +1,254 @@
+"""Transient infiltration into unsaturated rigid soil (paper Sec. 4.3, Fig. 6):
+SPH (Eq. 80 on rigid soil, ghost boundaries) against a scikit-fem Richards
+solver (reference.richards_fem: mixed form, modified Picard, lumped mass).
+
+Problem: a 3 m column, water table held at its base (h = 0), initial head
+h = -z, 0.1 m/day into the top, Gardner's functions (S_res = 0.23, S_sat = 1,
+g_a = 2 1/m, k_sat = 1 m/day), porosity 0.4, K_f = 2e9 Pa; the shipped case
+sph/cases/seepage_infiltration_1d.toml, run through sph.load_case and sph.run.
+SPH keeps the paper's dt = 1e-5 day on every rung.
+
+Reference: P1 elements of 0.01 m; backward Euler is first order in time, so
+the reference is the Richardson extrapolation 2 u(dt/2) - u(dt) of two runs
+(ci: dt = 2e-3 and 1e-3 day; full: 1e-3 and 5e-4 day). Its own error,
+measured by one more halving, is 2.4e-5 m (ci) and 6e-6 m (full) at 0.1 day,
+far below the SPH errors compared here. The reference verifies itself in
+tests/test_richards_fem.py (manufactured solution: order 2.0 in space, 1.0
+in time; mass balance to 1e-12 per step).
+
+Compared: the head at every soil particle at 0.1, 0.5, 1 and 2 days (FEM
+interpolated linearly to the particles), the largest and the root-mean-square
+difference divided by the head range of the FEM profile at that time; the
+suction history at z = 0.5, 1, 1.5, 2, 2.5 and 2.9 m; the SPH water balance
+(stored change against the exchange through the faces, over the prescribed
+inflow). Tolerances: 1.25 times the measured value at the compared rung
+(stated per comparison), and the acceptance figure of the seepage issue: at
+most 1 % of the head range.
+"""
+
+import functools
+
+import numpy as np
+
+import sph
+from reference.hydraulics import Gardner
+from reference.richards_fem import ColumnProblem, solve_richards
+from verification.metrics import error_norms
+from verification.registry import Comparison, OrderCheck, RungOutput, VerificationCase, plain_text, register
+
+DAY = 86400.0
+COMPARED_DAYS = (0.1, 0.5, 1.0, 2.0)
+HISTORY_ELEVATIONS = (0.5, 1.0, 1.5, 2.0, 2.5, 2.9)
+HISTORY_DAYS = tuple(np.round(np.linspace(0.0, 2.0, 41), 6))
+LADDER = {"ci": [0.1, 0.05, 0.025], "full": [0.04, 0.02, 0.01]}
+REFERENCE_STEPS = {"ci": (2e-3, 1e-3), "full": (1e-3, 5e-4)}  # day
+REFERENCE_ELEMENT = 0.01  # m
+
+
+def parameters(level):
+    data = sph.load_case(sph.case_path("seepage_infiltration_1d")).to_dict()
+    data["time"]["output_times"] = sorted(set(d * DAY for d in HISTORY_DAYS) | set(d * DAY for d in COMPARED_DAYS))
+    data["time"]["progress"] = False
+    data["reference"] = {"element_size": REFERENCE_ELEMENT, "time_steps_day": list(REFERENCE_STEPS[level])}
+    return data
+
+
+@functools.lru_cache(maxsize=4)
+def _reference(seepage_items, height, output_times, element_size, time_steps_day):
+    """Richardson-extrapolated FEM heads at ``output_times`` (s): (z nodes, heads)."""
+    seepage = dict(seepage_items)
+    model = Gardner(
+        seepage["residual_saturation"], seepage["saturated_saturation"], seepage["shape_a"],
+        seepage["saturated_conductivity"],
+    )
+    boundaries = dict(seepage["boundaries"])
+    problem = ColumnProblem(
+        height,
+        seepage["porosity"],
+        model,
+        lambda z: seepage["initial_water_table"] - z,
+        bottom=("head", dict(boundaries["bottom"])["head"]),
+        top=("flux", dict(boundaries["top"])["flux"]),
+        fluid_bulk_modulus=seepage["fluid_bulk_modulus"],
+        water_density=seepage["fluid_density"],
+        gravity=seepage["gravity"],
+    )
+    times = [t for t in output_times if t > 0]
+    coarse, fine = (solve_richards(problem, element_size, step * DAY, times) for step in time_steps_day)
+    heads = 2.0 * fine.heads - coarse.heads
+    initial = seepage["initial_water_table"] - fine.z
+    return fine.z, np.vstack([initial, heads]) if output_times[0] == 0 else heads
+
+
+def _frozen(value):
+    if isinstance(value, dict):
+        return tuple(sorted((k, _frozen(v)) for k, v in value.items()))
+    if isinstance(value, list):
+        return tuple(_frozen(v) for v in value)
+    return value
+
+
+def reference_heads(data):
+    seepage = data["seepage"]
+    height = data["domain"]["upper"][-1] - data["domain"]["lower"][-1]
+    reference = data["reference"]
+    return _reference(
+        _frozen(seepage), height, tuple(data["time"]["output_times"]), reference["element_size"],
+        tuple(reference["time_steps_day"]),
+    )
+
+
+def run_rung(spacing, data, sph_scaling):
+    case = {key: (dict(value) if isinstance(value, dict) else value) for key, value in data.items() if key != "reference"}
+    case["domain"]["spacing"] = spacing
+    case["seepage"] = dict(case["seepage"])
+    case["seepage"]["saturated_conductivity"] *= sph_scaling.get("saturated_conductivity", 1.0)
+    result = sph.run(sph.load_case(case))
+    nodes, heads = reference_heads(data)
+    times = np.asarray(result.times)
+    errors, arrays = {}, {}
+    z = result.positions(0)[:, 0]
+    order = np.argsort(z)
+    arrays["z"] = z[order]
+    for day in COMPARED_DAYS:
+        k = int(np.argmin(np.abs(times - day * DAY)))
+        computed = result.field("head", k)[order]
+        exact = np.interp(z[order], nodes, heads[k])
+        head_range = float(heads[k].max() - heads[k].min())
+        errors[f"head at {day:g} day"] = error_norms(computed, exact, head_range)
+        arrays[f"sph_{day:g}"] = computed
+        arrays[f"fem_{day:g}"] = exact
+    history_sph, history_fem = [], []
+    for elevation in HISTORY_ELEVATIONS:
+        nearest = order[np.argmin(np.abs(z[order] - elevation))]
+        history_sph.append([-result.field("head", k)[nearest] for k in range(len(times))])
+        history_fem.append([-np.interp(z[nearest], nodes, heads[k]) for k in range(len(times))])
+    history_sph, history_fem = np.array(history_sph), np.array(history_fem)
+    errors["suction history"] = error_norms(history_sph, history_fem, float(np.ptp(history_fem)))
+    errors["water balance"] = {"relative": abs(float(result.attrs["water_balance_error"]))}
+    arrays["history_days"] = times / DAY
+    for index, elevation in enumerate(HISTORY_ELEVATIONS):
+        arrays[f"history_sph_{elevation:g}"] = history_sph[index]
+        arrays[f"history_fem_{elevation:g}"] = history_fem[index]
+    extra = {
+        "particles": int(z.size),
+        "steps": int(result.attrs["steps"]),
+        "wall_time_s": float(result.attrs["wall_time_s"]),
+        "water_prescribed_inflow_m": float(result.attrs["water_prescribed_inflow"]),
+        "water_stored_change_m": float(result.attrs["water_stored_change"]),
+        "water_exchange_bottom_m": float(result.attrs["water_exchange_bottom"]),
+        "water_exchange_top_m": float(result.attrs["water_exchange_top"]),
+    }
+    return RungOutput(errors, arrays, extra)
+
+
+def figures(rungs, spacings):
+    finest = len(spacings) - 1
+    profile = {
+        "kind": "overlay",
+        "title": f"Pressure head profiles, SPH (dx = {spacings[finest]:g} m) and FEM (paper Fig. 6a)",
+        "xlabel": "z (m)",
+        "ylabel": "pressure head h (m)",
+        "series": [],
+    }
+    for day in COMPARED_DAYS:
+        profile["series"].append({"label": f"SPH {day:g} day", "x": f"rung{finest}/z", "y": f"rung{finest}/sph_{day:g}", "style": "sph"})
+        profile["series"].append({"label": f"FEM {day:g} day", "x": f"rung{finest}/z", "y": f"rung{finest}/fem_{day:g}", "style": "reference"})
+    history = {
+        "kind": "overlay",
+        "title": "Suction head against time at several elevations (paper Fig. 6b)",
+        "xlabel": "t (day)",
+        "ylabel": "suction head -h (m)",
+        "series": [],
+    }
+    for elevation in HISTORY_ELEVATIONS:
+        history["series"].append({"label": f"SPH z = {elevation:g} m", "x": f"rung{finest}/history_days", "y": f"rung{finest}/history_sph_{elevation:g}", "style": "sph"})
+        history["series"].append({"label": f"FEM z = {elevation:g} m", "x": f"rung{finest}/history_days", "y": f"rung{finest}/history_fem_{elevation:g}", "style": "reference"})
+    return [profile, history] + [
+        {"kind": "convergence", "title": f"Head error at {day:g} day against spacing", "quantity": f"head at {day:g} day", "norm": "L2"}
+        for day in COMPARED_DAYS
+    ]
+
+
+def tables(rungs, spacings):
+    rows = [
+        [
+            spacing,
+            rung.extra["water_prescribed_inflow_m"],
+            rung.extra["water_exchange_top_m"],
+            rung.extra["water_exchange_bottom_m"],
+            rung.extra["water_stored_change_m"],
+            rung.errors["water balance"]["relative"],
+            rung.extra["steps"],
+            rung.extra["wall_time_s"],
+        ]
+        for spacing, rung in zip(spacings, rungs)
+    ]
+    return [
+        {
+            "title": "SPH water balance at 2 days (m^3 per m^2 of column cross-section)",
+            "columns": ["dx (m)", "prescribed inflow", "entered at the top", "left at the base", "stored change",
+                        "relative balance error", "steps", "wall time (s)"],
+            "rows": rows,
+        }
+    ]
+
+
+def _measured(ci, full, what="at the finest rung"):
+    return (
+        {"ci": float(f"{1.25 * ci:.3g}"), "full": float(f"{1.25 * full:.3g}")},
+        f"1.25 x measured {what} (ci: {ci:.3g} at dx = 0.025 m; full: {full:.3g} at dx = 0.01 m)",
+    )
+
+
+#: Errors measured on 2026-12-13 at the finest rung: quantity -> (norm, ci at dx = 0.025 m, full at dx = 0.01 m).
+MEASURED = {
+    "head at 0.1 day": ("L2", 5.507e-04, 6.290e-05),
+    "head at 0.5 day": ("L2", 1.363e-04, 1.768e-05),
+    "head at 1 day": ("L2", 3.289e-05, 3.894e-06),
+    "head at 2 day": ("L2", 1.031e-05, 1.937e-06),
+    "suction history": ("L2", 1.583e-04, 1.754e-05),
+    "water balance": ("relative", 7.009e-07, 9.114e-08),
+}
+
+
+def _comparisons():
+    comparisons = []
+    for day in COMPARED_DAYS:
+        quantity = f"head at {day:g} day"
+        comparisons.append(
+            Comparison(quantity, "Linf", {"ci": 0.01, "full": 0.01},
+                       "acceptance figure of the seepage issue: 1 % of the head range", "head range of the FEM profile")
+        )
+        if quantity in MEASURED:
+            norm, ci, full = MEASURED[quantity]
+            tolerance, source = _measured(ci, full)
+            comparisons.append(Comparison(quantity, norm, tolerance, source, "head range of the FEM profile"))
+    for quantity, scale in (("suction history", "range of the FEM suction histories"), ("water balance", "prescribed inflow")):
+        if quantity in MEASURED:
+            norm, ci, full = MEASURED[quantity]
+            tolerance, source = _measured(ci, full)
+            comparisons.append(Comparison(quantity, norm, tolerance, source, scale))
+    return tuple(comparisons)
+
+
+INFILTRATION = register(
+    VerificationCase(
+        name="seepage_infiltration_1d",
+        title="Transient infiltration, 1D column, SPH against scikit-fem (Sec. 4.3, Fig. 6)",
+        description=plain_text(__doc__),
+        ladder=LADDER,
+        comparisons=_comparisons(),
+        orders=tuple(
+            OrderCheck(f"head at {day:g} day", "L2", expected=2.0, minimum=1.5,
+                       reason="corrected Laplacian on a regular lattice and ghost boundaries with the face "
+                              "conductivity at the midpoint: second order; measured 2.0-2.9 (ci), 1.9-2.4 (full)")
+            for day in COMPARED_DAYS
+        ),
+        parameters=parameters,
+        run_rung=run_rung,
+        wrong_input={"saturated_conductivity": 1.05},
+        figures=figures,
+        tables=tables,
+    )
+)
