@@ -44,12 +44,47 @@ class StabilityError(RuntimeError):
 
 
 @serial
+def _flux_jump(head_mirror, rise, flux, distance, k_sat, retention, conductivity_model, parameters):
+    """Total-head jump J (m) from mirror to ghost with J * k(h_mid) = flux * distance.
+
+    h_mid = h_m + (J - rise) / 2 is the pressure head halfway, ``rise`` the
+    ghost's elevation above its mirror (m). J k(h_mid(J)) increases with J
+    (k does not decrease with h), so bisection on a growing bracket finds the
+    unique root; a fixed-point iteration on k oscillates where the soil is dry
+    and k changes by orders of magnitude over one spacing.
+    """
+    target = flux * distance
+    if target == 0.0:
+        return 0.0
+    sign = 1.0 if target > 0.0 else -1.0
+    target = abs(target)
+    low = 0.0
+    high = target / max(conductivity_of(head_mirror, retention, conductivity_model, parameters, k_sat), 1e-300)
+    for _ in range(200):
+        k_high = conductivity_of(head_mirror + 0.5 * (sign * high - rise), retention, conductivity_model, parameters, k_sat)
+        if high * k_high >= target:
+            break
+        low = high
+        high *= 2.0
+    for _ in range(100):
+        middle = 0.5 * (low + high)
+        k_middle = conductivity_of(head_mirror + 0.5 * (sign * middle - rise), retention, conductivity_model, parameters, k_sat)
+        if middle * k_middle < target:
+            low = middle
+        else:
+            high = middle
+        if high - low <= 1e-13 * high:
+            break
+    return sign * 0.5 * (low + high)
+
+
+@serial
 def _update_ghosts(total_head, conductivity, elevation, saturated_conductivity, ghosts, mirror, codes, values,
                    distances, retention, conductivity_model, parameters):
     """Set the total head and conductivity of every ghost from its mirror.
 
-    Flux faces: H_g = H_m + q d / k_face with k_face = k((h_m + h_g) / 2), the
-    conductivity halfway between mirror and ghost (two fixed-point passes;
+    Flux faces: H_g = H_m + J with J k((h_m + h_g) / 2) = q d, the
+    conductivity halfway between mirror and ghost (see :func:`_flux_jump`;
     taking k_m instead makes the imposed flux, and the whole solution, only
     first-order accurate where k varies along the normal). Every ghost then
     gets the conductivity of its own pressure head h_g = H_g - z_g, so that
@@ -65,16 +100,8 @@ def _update_ghosts(total_head, conductivity, elevation, saturated_conductivity, 
         for axis in range(dim):
             code = codes[g, axis]
             if code == FLUX:
-                head_m = value - elevation[m]
-                k_face = conductivity[m]
-                for _ in range(3):
-                    if k_face <= 0.0:
-                        break
-                    jump = values[g, axis] / k_face * distances[g, axis]
-                    head_face = head_m + 0.5 * (jump - rise)
-                    k_face = conductivity_of(head_face, retention, conductivity_model, parameters, k_sat)
-                if k_face > 0.0:
-                    value += values[g, axis] / k_face * distances[g, axis]
+                value += _flux_jump(value - elevation[m], rise, values[g, axis], distances[g, axis], k_sat,
+                                    retention, conductivity_model, parameters)
             elif code == HEAD:
                 value = 2.0 * values[g, axis] - value
         total_head[p] = value
@@ -283,6 +310,28 @@ class SeepageColumn:
                         self.neighbours.indices, self.neighbours.counts, self.smoothing_length,
                         self.renormalisation, out)
         return out
+
+    def flux_face_mask(self):
+        """(faces,) bool: the faces with a prescribed flux."""
+        lattice = self.lattice
+        mask = np.zeros(len(lattice.face_names), dtype=bool)
+        faces = lattice.face_of_ghost
+        is_flux = lattice.codes[np.arange(faces.size), faces // 2] == FLUX
+        mask[faces[is_flux]] = True
+        return mask
+
+    def water_balance_error(self, duration):
+        """(stored change - prescribed inflow - exchange through the other faces) / prescribed inflow.
+
+        What entered through flux faces is taken as prescribed, so this also
+        measures how well the ghost flux condition delivers it. Relative to the
+        prescribed inflow, or absolute (m^dim) when nothing is prescribed.
+        """
+        stored = self.stored_water(self.head) - self.initial_water
+        prescribed = self.prescribed_inflow(duration)
+        others = float(self.face_volume[~self.flux_face_mask()].sum())
+        error = stored - prescribed - others
+        return error / prescribed if prescribed else error
 
     def prescribed_inflow(self, duration):
         """Volume that the flux faces prescribe over ``duration`` (s): sum of q * area * t (m^dim)."""

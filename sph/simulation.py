@@ -126,7 +126,7 @@ def _run_seepage(case, progress, summary):
                     "water_stored_change": stored,
                     "water_net_boundary_exchange": float(column.face_volume.sum()),
                     **{f"water_exchange_{face}": value for face, value in exchanged.items()},
-                    "water_balance_error": (stored - column.face_volume.sum()) / prescribed if prescribed else 0.0,
+                    "water_balance_error": column.water_balance_error(elapsed),
                 }
             )
     except (StabilityError, FloatingPointError) as error:
