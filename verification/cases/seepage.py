@@ -203,12 +203,12 @@ def _measured(ci, full, what="at the finest rung"):
 
 #: Errors measured on 2026-12-13 at the finest rung: quantity -> (norm, ci at dx = 0.025 m, full at dx = 0.01 m).
 MEASURED = {
-    "head at 0.1 day": ("L2", 5.507e-04, 6.290e-05),
-    "head at 0.5 day": ("L2", 1.363e-04, 1.768e-05),
-    "head at 1 day": ("L2", 3.289e-05, 3.894e-06),
-    "head at 2 day": ("L2", 1.031e-05, 1.937e-06),
-    "suction history": ("L2", 1.583e-04, 1.754e-05),
-    "water balance": ("relative", 7.009e-07, 9.114e-08),
+    "head at 0.1 day": ("L2", 2.6449e-04, 5.0277e-05),
+    "head at 0.5 day": ("L2", 7.0772e-05, 1.4778e-05),
+    "head at 1 day": ("L2", 1.8232e-05, 3.2225e-06),
+    "head at 2 day": ("L2", 1.0586e-05, 1.9720e-06),
+    "suction history": ("L2", 7.5048e-05, 1.3891e-05),
+    "water balance": ("relative", 9.7096e-05, 1.5927e-05),
 }
 
 
@@ -242,7 +242,7 @@ INFILTRATION = register(
         orders=tuple(
             OrderCheck(f"head at {day:g} day", "L2", expected=2.0, minimum=1.5,
                        reason="corrected Laplacian on a regular lattice and ghost boundaries with the face "
-                              "conductivity at the midpoint: second order; measured 2.0-2.9 (ci), 1.9-2.4 (full)")
+                              "conductivity at the midpoint: second order; measured 1.9-2.0 (ci), 1.8-1.9 (full)")
             for day in COMPARED_DAYS
         ),
         parameters=parameters,

@@ -87,7 +87,13 @@ def figures(rungs, spacings):
     ]
 
 
-MEASURED = {}  # day -> (ci, full) Linf of strip - column at the finest rung
+#: Linf of strip - column over the head range at the finest rung, measured 2026-12-13: day -> (ci, full).
+MEASURED = {
+    0.1: (2.4918e-05, 4.1038e-06),
+    0.5: (4.3827e-06, 7.1664e-07),
+    1.0: (1.2638e-06, 2.0434e-07),
+    2.0: (8.2380e-07, 1.3190e-07),
+}
 
 
 def _comparisons():
@@ -116,7 +122,8 @@ STRIP = register(
         comparisons=_comparisons(),
         orders=tuple(
             OrderCheck(f"strip - column at {day:g} day", "Linf", 2.0, 1.5,
-                       "two second-order discretisations of one equation differ at second order")
+                       "two second-order discretisations of one equation differ at second order; "
+                       "measured 1.9-2.0 (ci and full)")
             for day in COMPARED_DAYS
         ),
         parameters=parameters,
