@@ -59,12 +59,12 @@ class NeighbourList:
         return self.indices.nbytes + self.counts.nbytes + self.reference_positions.nbytes
 
 
-@serial
+@parallel
 def _cell_coordinates(positions, origin, cell_size, shape):
     count = positions.shape[0]
     dim = positions.shape[1]
     coords = np.zeros((count, 3), dtype=np.int64)
-    for i in range(count):
+    for i in prange(count):
         for axis in range(dim):
             c = int((positions[i, axis] - origin[axis]) / cell_size)
             if c < 0:
@@ -97,17 +97,25 @@ def _bin_particles(coords, shape):
     return cell_start, cell_particles
 
 
-@serial
+@parallel
 def _sorted_coordinates(positions, cell_particles):
     """Coordinates copied into cell order, padded to three axes, for streaming access."""
     count = positions.shape[0]
     dim = positions.shape[1]
     sorted_xyz = np.zeros((3, count))
-    for slot in range(count):
+    for slot in prange(count):
         i = cell_particles[slot]
         for axis in range(dim):
             sorted_xyz[axis, slot] = positions[i, axis]
     return sorted_xyz
+
+
+@parallel
+def _inverse_permutation(order):
+    inverse = np.empty_like(order)
+    for slot in prange(order.shape[0]):
+        inverse[order[slot]] = slot
+    return inverse
 
 
 @parallel
@@ -219,8 +227,7 @@ def rebuild_neighbour_list(neighbours, positions, smoothing_length):
     coords = _cell_coordinates(positions, origin, cell_size, shape)
     cell_start, cell_particles = _bin_particles(coords, shape)
     sorted_xyz = _sorted_coordinates(positions, cell_particles)
-    slot_of = np.empty_like(cell_particles)
-    slot_of[cell_particles] = np.arange(cell_particles.size)
+    slot_of = _inverse_permutation(cell_particles)
     while True:
         _gather(
             positions, coords, shape, cell_start, cell_particles, slot_of, sorted_xyz, cutoff,
