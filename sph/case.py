@@ -263,6 +263,23 @@ class FaceBoundary(_Section):
         return self.head if self.type == "head" else (self.flux if self.type == "flux" else 0.0)
 
 
+class HeadProfile(_Section):
+    """An initial pressure-head profile: ``{ elevation = [0.0, 3.0], head = [0.0, -3.0] }`` (m, m)."""
+
+    elevation: tuple[Length, ...]
+    """Elevations z (m), increasing, at least two."""
+    head: tuple[Length, ...]
+    """Pressure heads h (m) at those elevations."""
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        if len(self.elevation) < 2 or len(self.elevation) != len(self.head):
+            raise ValueError("elevation and head need the same number of entries, at least two")
+        if any(b <= a for a, b in zip(self.elevation, self.elevation[1:])):
+            raise ValueError("elevation must increase")
+        return self
+
+
 class Seepage(_Section):
     """The ``[seepage]`` section: transient seepage in rigid soil (paper Sec. 4.3, Eqs. 46-48, 80, 92-93)."""
 
@@ -290,8 +307,10 @@ class Seepage(_Section):
     """g_n (-) of Eq. 47, > 1 (van Genuchten only)."""
     mualem_exponent: Annotated[float, _quantity("dimensionless")] = 0.5
     """g_l (-) of Eq. 48."""
-    initial_water_table: Length
+    initial_water_table: Optional[Length] = None
     """Elevation z of the initial water table (m): the initial head is hydrostatic, h = z_wt - z."""
+    initial_profile: Optional["HeadProfile"] = None
+    """Or a given initial profile: pressure head (m) at elevations (m), interpolated linearly in z."""
     boundaries: dict[str, FaceBoundary] = {}
     """Face name -> condition; faces not named are impervious. Faces: bottom/top (z), left/right (x, 2D)."""
 
@@ -596,6 +615,8 @@ def _cross_field_problems(data, sections):
 
     seepage = sections.get("seepage")
     if seepage is not None:
+        if (seepage.initial_water_table is None) == (seepage.initial_profile is None):
+            problems.append("seepage: give exactly one of initial_water_table and initial_profile")
         if not seepage.residual_saturation < seepage.saturated_saturation:
             problem(
                 ("seepage", "residual_saturation"),

@@ -70,6 +70,15 @@ def _run_advection(case, progress, summary):
         summary["steps"] = int(step)
 
 
+def _initial_head(settings, vertical):
+    """h0(points) (m): hydrostatic below and above the water table, or the given profile."""
+    if settings.initial_profile is not None:
+        elevation = np.asarray(settings.initial_profile.elevation)
+        head = np.asarray(settings.initial_profile.head)
+        return lambda points: np.interp(points[:, vertical], elevation, head)
+    return lambda points: settings.initial_water_table - points[:, vertical]
+
+
 def _run_seepage(case, progress, summary):
     """Eq. 80 on rigid soil with ghost boundaries (sph.seepage); writes the water balance into ``summary``."""
     settings = case.seepage
@@ -94,7 +103,7 @@ def _run_seepage(case, progress, summary):
         settings.porosity,
         settings.fluid_bulk_modulus,
         conditions,
-        lambda points: settings.initial_water_table - points[:, vertical],
+        _initial_head(settings, vertical),
         skin=case.neighbour_skin,
         fluid_density=settings.fluid_density,
         gravity=settings.gravity,

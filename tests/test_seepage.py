@@ -111,3 +111,22 @@ def test_shipped_seepage_case_runs_and_saves(tmp_path):
     # the first 0.01 day into dry soil is the hardest for the ghost flux condition:
     # measured -9.0e-3 at dx = 0.02 m (-5.0e-2 at 0.05 m, -0.16 at 0.1 m); bound 1.25 x measured
     assert abs(again.attrs["water_balance_error"]) < 1.25 * 9.0e-3
+
+
+def test_initial_profile_equals_the_water_table_it_describes():
+    data = sph.load_case(sph.case_path("seepage_infiltration_1d")).to_dict()
+    data["domain"]["spacing"] = 0.1
+    data["time"].update(end_time=864.0, output_times=[0.0, 864.0], progress=False)
+    profile = {key: (dict(value) if isinstance(value, dict) else value) for key, value in data.items()}
+    profile["seepage"] = dict(data["seepage"])
+    del profile["seepage"]["initial_water_table"]
+    profile["seepage"]["initial_profile"] = {"elevation": [0.0, 3.0], "head": [0.0, -3.0]}
+    first, second = sph.run(sph.load_case(data)), sph.run(sph.load_case(profile))
+    assert np.array_equal(first.field("head", -1), second.field("head", -1))
+    profile["seepage"]["initial_water_table"] = 0.0
+    with pytest.raises(sph.CaseError, match="exactly one of initial_water_table and initial_profile"):
+        sph.load_case(profile)
+    del profile["seepage"]["initial_water_table"]
+    profile["seepage"]["initial_profile"] = {"elevation": [3.0, 0.0], "head": [0.0, -3.0]}
+    with pytest.raises(sph.CaseError, match="elevation must increase"):
+        sph.load_case(profile)
