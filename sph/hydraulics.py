@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sph._jit import serial
+from sph._jit import parallel, prange, serial
 
 RETENTION_MODELS = {"gardner": 0, "van_genuchten": 1}
 CONDUCTIVITY_MODELS = {"gardner": 0, "mualem": 1}
@@ -155,22 +155,24 @@ class HydraulicModel:
 
     def saturation(self, head):
         """S_r (-) at pressure heads ``head`` (m), array in, array out."""
-        retention, _ = self.codes
-        parameters = self.parameters
-        return _vectorise(lambda value: saturation_of(value, retention, parameters), head)
+        return self._map(_SATURATION, head)
 
     def saturation_slope(self, head):
         """dS_r/dh (1/m) at ``head`` (m)."""
-        retention, _ = self.codes
-        parameters = self.parameters
-        return _vectorise(lambda value: saturation_slope_of(value, retention, parameters), head)
+        return self._map(_SLOPE, head)
 
     def hydraulic_conductivity(self, head, saturated_conductivity=None):
         """k (m/s) at ``head`` (m); ``saturated_conductivity`` overrides k_sat (m/s, e.g. from Eq. 94)."""
-        retention, conductivity = self.codes
-        parameters = self.parameters
         k_sat = self.saturated_conductivity if saturated_conductivity is None else float(saturated_conductivity)
-        return _vectorise(lambda value: conductivity_of(value, retention, conductivity, parameters, k_sat), head)
+        return self._map(_CONDUCTIVITY, head, k_sat)
+
+    def _map(self, quantity, head, saturated_conductivity=0.0):
+        head = np.asarray(head, dtype=np.float64)
+        flat = np.ascontiguousarray(head.ravel())
+        out = np.empty_like(flat)
+        retention, conductivity = self.codes
+        _map_all(quantity, flat, retention, conductivity, self.parameters, saturated_conductivity, out)
+        return out.reshape(head.shape)
 
     def storage(self, head, porosity, fluid_bulk_modulus, fluid_unit_weight=9810.0):
         """C_r of Eq. 46 (1/m) at ``head`` (m), porosity (-), K_f (Pa), gamma_f (N/m^3)."""
@@ -179,9 +181,19 @@ class HydraulicModel:
         )
 
 
-def _vectorise(function, values):
-    values = np.asarray(values, dtype=np.float64)
-    return np.array([function(float(v)) for v in values.ravel()]).reshape(values.shape)
+_SATURATION, _SLOPE, _CONDUCTIVITY = range(3)
+
+
+@parallel
+def _map_all(quantity, heads, retention, conductivity_model, parameters, saturated_conductivity, out):
+    """Evaluate one hydraulic quantity at every head, in compiled code."""
+    for i in prange(heads.shape[0]):
+        if quantity == _SATURATION:
+            out[i] = saturation_of(heads[i], retention, parameters)
+        elif quantity == _SLOPE:
+            out[i] = saturation_slope_of(heads[i], retention, parameters)
+        else:
+            out[i] = conductivity_of(heads[i], retention, conductivity_model, parameters, saturated_conductivity)
 
 
 def kozeny_carman(porosity, initial_porosity, initial_conductivity):

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from sph._jit import serial
+from sph._jit import parallel, prange, serial
 
 #: Support radius in units of the smoothing length.
 SUPPORT_RADIUS = 2.0
@@ -94,11 +94,21 @@ def value_shape(q):
     return 0.0
 
 
+@parallel
+def _kernel_all(distance, smoothing_length, dim, values, factors):
+    for i in prange(distance.shape[0]):
+        values[i] = kernel_value(distance[i], smoothing_length, dim)
+        factors[i] = gradient_factor(distance[i], smoothing_length, dim)
+
+
 def kernel(distance, smoothing_length, dim):
-    """Vectorised W(r, h) for arrays of distances (m) -> 1/m^dim. For tests and plots."""
+    """W(r, h) (1/m^dim) for an array of distances (m)."""
     _check_dim(dim)
     distance = np.asarray(distance, dtype=np.float64)
-    return np.vectorize(lambda r: kernel_value(r, float(smoothing_length), dim))(distance)
+    flat = np.ascontiguousarray(distance.ravel())
+    values, factors = np.empty_like(flat), np.empty_like(flat)
+    _kernel_all(flat, float(smoothing_length), dim, values, factors)
+    return values.reshape(distance.shape)
 
 
 def kernel_gradient(separation, smoothing_length):
@@ -106,9 +116,10 @@ def kernel_gradient(separation, smoothing_length):
     separation = np.atleast_2d(np.asarray(separation, dtype=np.float64))
     dim = separation.shape[1]
     _check_dim(dim)
-    distance = np.linalg.norm(separation, axis=1)
-    factor = np.array([gradient_factor(r, float(smoothing_length), dim) for r in distance])
-    return factor[:, None] * separation
+    distance = np.ascontiguousarray(np.linalg.norm(separation, axis=1))
+    values, factors = np.empty_like(distance), np.empty_like(distance)
+    _kernel_all(distance, float(smoothing_length), dim, values, factors)
+    return factors[:, None] * separation
 
 
 def _check_dim(dim):
