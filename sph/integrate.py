@@ -104,3 +104,11 @@ def advance_half_step(half_step_value, rate, time_step):
     """chi_{n+1/2} = chi_{n-1/2} + dt * rate_n (Eq. 81), in place."""
     for i in prange(half_step_value.shape[0]):
         half_step_value[i] += time_step * rate[i]
+
+
+@parallel
+def drift_positions(positions, half_step_velocity, time_step):
+    """x_{n+1} = x_n + dt v_{n+1/2} (Eq. 82), in place; arrays (n, dim) in m and m/s."""
+    for i in prange(positions.shape[0]):
+        for axis in range(positions.shape[1]):
+            positions[i, axis] += time_step * half_step_velocity[i, axis]

@@ -55,3 +55,20 @@ def test_time_step_bounds():
     assert combined_time_step(1.0, 0.5, 2.0) == 0.5
     with pytest.raises(ValueError, match="youngs_modulus = -1"):
         solid_time_step(0.01, -1, 2000)
+
+
+def test_leap_frog_with_positions_is_second_order_for_an_oscillator():
+    """Kick with Eq. 81 and drift with Eq. 82 on x'' = -x: the staggered scheme is second order."""
+    from sph.integrate import advance_half_step, drift_positions
+
+    def final_error(step):
+        position = np.array([[1.0]])
+        velocity = np.array([0.5 * step * -1.0])  # v_{1/2} = v_0 + dt/2 a_0, v_0 = 0
+        for _ in range(int(round(2.0 / step))):
+            drift_positions(position, velocity.reshape(1, 1), step)
+            advance_half_step(velocity, -position[:, 0].copy(), step)
+        return abs(position[0, 0] - np.cos(2.0))
+
+    steps = np.array([0.02, 0.01, 0.005])
+    errors = [final_error(s) for s in steps]
+    assert np.polyfit(np.log(steps), np.log(errors), 1)[0] == pytest.approx(2.0, abs=0.1)

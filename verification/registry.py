@@ -93,6 +93,24 @@ class VerificationCase:
         return list(self.ladder[level])
 
 
+#: Factor from an error measured on the ladder to its tolerance: Roache's
+#: safety factor for three-grid studies, so that a tolerance is "what was
+#: measured, with the margin a grid study allows", never a widened number.
+TOLERANCE_FACTOR = 1.25
+
+
+def measured_comparison(quantity, norm, measured, where, scale, rung=-1):
+    """A :class:`Comparison` with tolerance TOLERANCE_FACTOR x the error ``measured`` per level.
+
+    ``measured`` and ``where`` map each level to the measured value and to
+    where it was measured (for example "dx = 0.005 m").
+    """
+    tolerance = {level: float(f"{TOLERANCE_FACTOR * value:.3g}") for level, value in measured.items()}
+    details = "; ".join(f"{level}: {measured[level]:.3g} at {where[level]}" for level in measured)
+    source = f"{TOLERANCE_FACTOR:g} x measured on 2026-12-13 ({details})"
+    return Comparison(quantity, norm, tolerance, source, scale, rung)
+
+
 def plain_text(docstring):
     """A module docstring without reStructuredText markup, for the report's case description."""
     text = re.sub(r":(?:math|mod|func|class|data):`([^`]*)`", r"\1", docstring)

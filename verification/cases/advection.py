@@ -29,7 +29,7 @@ import numpy as np
 import sph
 from reference.analytical import advected_profile, total_variation
 from verification.metrics import error_norms
-from verification.registry import Comparison, OrderCheck, RungOutput, VerificationCase, plain_text, register
+from verification.registry import OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text, register
 
 TRAVEL_TIME = 58.8235294  # s, 0.5 m at 0.0085 m/s
 LADDER = {"ci": [0.02, 0.01, 0.005], "full": [0.02, 0.01, 0.005, 0.0025]}
@@ -190,9 +190,8 @@ def _interval_study(parameters, level, sph_scaling):
     return {"tables": [table], "figures": figures, "arrays": arrays, "notes": notes}
 
 
-def _tolerance(measured):
-    """1.25 x the measured error at the compared rung, per level."""
-    return {level: float(f"{1.25 * value:.3g}") for level, value in measured.items()}
+#: Where the errors behind the tolerances were measured: the finest rung of each level.
+WHERE = {"ci": "dx = 0.005 m", "full": "dx = 0.0025 m"}
 
 
 _SMOOTH_ORDER = OrderCheck(
@@ -207,12 +206,9 @@ GAUSSIAN = register(
         description=plain_text(__doc__),
         ladder=LADDER,
         comparisons=(
-            Comparison("centroid", "relative", _tolerance({"ci": 2.691e-07, "full": 1.343e-07}),
-                       "1.25 x measured (ci: 2.69e-07 at dx = 0.005 m; full: 1.34e-07 at dx = 0.0025 m)", "distance travelled (0.5 m)"),
-            Comparison("concentration", "L2", _tolerance({"ci": 0.00958, "full": 0.00241}),
-                       "1.25 x measured (ci: 9.58e-3 at dx = 0.005 m; full: 2.41e-3 at dx = 0.0025 m)", "amplitude of C0 (1)"),
-            Comparison("concentration", "Linf", _tolerance({"ci": 0.0410, "full": 0.0103}),
-                       "1.25 x measured (ci: 4.10e-2 at dx = 0.005 m; full: 1.03e-2 at dx = 0.0025 m)", "amplitude of C0 (1)"),
+            measured_comparison("centroid", "relative", {"ci": 2.691e-07, "full": 1.343e-07}, WHERE, "distance travelled (0.5 m)"),
+            measured_comparison("concentration", "L2", {"ci": 0.00958, "full": 0.00241}, WHERE, "amplitude of C0 (1)"),
+            measured_comparison("concentration", "Linf", {"ci": 0.0410, "full": 0.0103}, WHERE, "amplitude of C0 (1)"),
         ),
         orders=(_SMOOTH_ORDER,),
         parameters=_parameters("advection_gaussian", 0),
@@ -229,10 +225,8 @@ GAUSSIAN_REGULARISED = register(
         description=plain_text(__doc__),
         ladder=LADDER,
         comparisons=(
-            Comparison("centroid", "relative", _tolerance({"ci": 2.411e-07, "full": 1.361e-07}),
-                       "1.25 x measured (ci: 2.41e-07 at dx = 0.005 m; full: 1.36e-07 at dx = 0.0025 m)", "distance travelled (0.5 m)"),
-            Comparison("concentration", "L2", _tolerance({"ci": 0.1331, "full": 0.0677}),
-                       "1.25 x measured (ci: 0.133 at dx = 0.005 m; full: 6.77e-2 at dx = 0.0025 m)", "amplitude of C0 (1)"),
+            measured_comparison("centroid", "relative", {"ci": 2.411e-07, "full": 1.361e-07}, WHERE, "distance travelled (0.5 m)"),
+            measured_comparison("concentration", "L2", {"ci": 0.1331, "full": 0.0677}, WHERE, "amplitude of C0 (1)"),
         ),
         orders=(
             OrderCheck("concentration", "L2", expected=2.0, minimum=0.3,
@@ -254,10 +248,8 @@ TOP_HAT = register(
         description=plain_text(__doc__),
         ladder=LADDER,
         comparisons=(
-            Comparison("centroid", "relative", _tolerance({"ci": 0.02177, "full": 0.01184}),
-                       "1.25 x measured (ci: 0.0218 at dx = 0.005 m; full: 0.0118 at dx = 0.0025 m)", "distance travelled (0.5 m)"),
-            Comparison("concentration", "L1", _tolerance({"ci": 0.0700, "full": 0.0520}),
-                       "1.25 x measured (ci: 7.00e-2 at dx = 0.005 m; full: 5.20e-2 at dx = 0.0025 m)", "amplitude of C0 (1)"),
+            measured_comparison("centroid", "relative", {"ci": 0.02177, "full": 0.01184}, WHERE, "distance travelled (0.5 m)"),
+            measured_comparison("concentration", "L1", {"ci": 0.0700, "full": 0.0520}, WHERE, "amplitude of C0 (1)"),
         ),
         orders=(
             OrderCheck("concentration", "L1", expected=2.0 / 3.0, minimum=0.25,
@@ -279,10 +271,8 @@ TOP_HAT_REGULARISED = register(
         description=plain_text(__doc__),
         ladder=LADDER,
         comparisons=(
-            Comparison("centroid", "relative", _tolerance({"ci": 5.002e-07, "full": 5e-07}),
-                       "1.25 x measured (ci: 5e-07 at dx = 0.005 m; full: 5e-07 at dx = 0.0025 m)", "distance travelled (0.5 m)"),
-            Comparison("concentration", "L1", _tolerance({"ci": 0.1058, "full": 0.0542}),
-                       "1.25 x measured (ci: 0.106 at dx = 0.005 m; full: 5.42e-2 at dx = 0.0025 m)", "amplitude of C0 (1)"),
+            measured_comparison("centroid", "relative", {"ci": 5.002e-07, "full": 5e-07}, WHERE, "distance travelled (0.5 m)"),
+            measured_comparison("concentration", "L1", {"ci": 0.1058, "full": 0.0542}, WHERE, "amplitude of C0 (1)"),
         ),
         orders=(
             OrderCheck("concentration", "L1", expected=2.0 / 3.0, minimum=0.3,

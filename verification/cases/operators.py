@@ -36,7 +36,7 @@ from sph.neighbours import build_neighbour_list, cell_sort_order
 from sph.operators import corrected_gradient, laplacian, renormalisation_matrices
 from sph.particles import apply_order, lattice
 from verification.metrics import error_norms
-from verification.registry import Comparison, OrderCheck, RungOutput, VerificationCase, plain_text, register
+from verification.registry import OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text, register
 
 LADDER = {"ci": [1 / 20, 1 / 40, 1 / 80, 1 / 160], "full": [1 / 20, 1 / 40, 1 / 80, 1 / 160, 1 / 320]}
 INTERIOR = (0.2, 0.8)
@@ -131,11 +131,8 @@ MEASURED = {
 
 def _comparison(quantity, dim, jitter):
     ci, full = MEASURED[(quantity, dim, jitter)]
-    return Comparison(
-        quantity,
-        "L2",
-        {"ci": float(f"{1.25 * ci:.3g}"), "full": float(f"{1.25 * full:.3g}")},
-        f"1.25 x measured (ci: {ci:.3g} at dx = 1/160 m; full: {full:.3g} at dx = 1/320 m)",
+    return measured_comparison(
+        quantity, "L2", {"ci": ci, "full": full}, {"ci": "dx = 1/160 m", "full": "dx = 1/320 m"},
         "|k| for the gradient, |k|^2 for the Laplacian",
     )
 

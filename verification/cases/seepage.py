@@ -34,7 +34,7 @@ import sph
 from reference.hydraulics import Gardner
 from reference.richards_fem import ColumnProblem, solve_richards
 from verification.metrics import error_norms
-from verification.registry import Comparison, OrderCheck, RungOutput, VerificationCase, plain_text, register
+from verification.registry import Comparison, OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text, register
 
 DAY = 86400.0
 COMPARED_DAYS = (0.1, 0.5, 1.0, 2.0)
@@ -194,12 +194,8 @@ def tables(rungs, spacings):
     ]
 
 
-def _measured(ci, full, what="at the finest rung"):
-    return (
-        {"ci": float(f"{1.25 * ci:.3g}"), "full": float(f"{1.25 * full:.3g}")},
-        f"1.25 x measured {what} (ci: {ci:.3g} at dx = 0.025 m; full: {full:.3g} at dx = 0.01 m)",
-    )
-
+#: Where the errors behind the tolerances were measured: the finest rung of each level.
+WHERE = {"ci": "dx = 0.025 m", "full": "dx = 0.01 m"}
 
 #: Errors measured on 2026-12-13 at the finest rung: quantity -> (norm, ci at dx = 0.025 m, full at dx = 0.01 m).
 MEASURED = {
@@ -220,15 +216,11 @@ def _comparisons():
             Comparison(quantity, "Linf", {"ci": 0.01, "full": 0.01},
                        "acceptance figure of the seepage issue: 1 % of the head range", "head range of the FEM profile")
         )
-        if quantity in MEASURED:
-            norm, ci, full = MEASURED[quantity]
-            tolerance, source = _measured(ci, full)
-            comparisons.append(Comparison(quantity, norm, tolerance, source, "head range of the FEM profile"))
+        norm, ci, full = MEASURED[quantity]
+        comparisons.append(measured_comparison(quantity, norm, {"ci": ci, "full": full}, WHERE, "head range of the FEM profile"))
     for quantity, scale in (("suction history", "range of the FEM suction histories"), ("water balance", "prescribed inflow")):
-        if quantity in MEASURED:
-            norm, ci, full = MEASURED[quantity]
-            tolerance, source = _measured(ci, full)
-            comparisons.append(Comparison(quantity, norm, tolerance, source, scale))
+        norm, ci, full = MEASURED[quantity]
+        comparisons.append(measured_comparison(quantity, norm, {"ci": ci, "full": full}, WHERE, scale))
     return tuple(comparisons)
 
 

@@ -22,7 +22,7 @@ import numpy as np
 
 import sph
 from verification.metrics import error_norms
-from verification.registry import Comparison, OrderCheck, RungOutput, VerificationCase, plain_text, register
+from verification.registry import Comparison, OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text, register
 
 DAY = 86400.0
 COMPARED_DAYS = (0.1, 0.5, 1.0, 2.0)
@@ -103,13 +103,11 @@ def _comparisons():
             Comparison(f"lateral spread at {day:g} day", "Linf", {"ci": 1e-10, "full": 1e-10},
                        "round-off bound: the strip is exactly x-independent", "head range")
         )
-        if day in MEASURED:
-            ci, full = MEASURED[day]
-            comparisons.append(
-                Comparison(f"strip - column at {day:g} day", "Linf",
-                           {"ci": float(f"{1.25 * ci:.3g}"), "full": float(f"{1.25 * full:.3g}")},
-                           f"1.25 x measured (ci: {ci:.3g} at dx = 0.025 m; full: {full:.3g} at dx = 0.01 m)", "head range")
-            )
+        ci, full = MEASURED[day]
+        comparisons.append(
+            measured_comparison(f"strip - column at {day:g} day", "Linf", {"ci": ci, "full": full},
+                                {"ci": "dx = 0.025 m", "full": "dx = 0.01 m"}, "head range")
+        )
     return tuple(comparisons)
 
 

@@ -1,0 +1,47 @@
+"""The harness command line: list, run (exit status gates a pipeline), report."""
+
+import json
+
+from verification import __main__ as cli
+from verification import harness
+
+
+def test_list_names_every_case(capsys):
+    assert cli.main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert "advection_gaussian" in out and "seepage_infiltration_1d" in out
+
+
+def test_unknown_case_is_refused(capsys, tmp_path):
+    assert cli.main(["run", "no_such_case", "--out", str(tmp_path / "out")]) == 2
+    assert "unknown case" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_run_writes_metrics_summary_and_report(tmp_path):
+    out = tmp_path / "out"
+    assert cli.main(["run", "operators_1d_regular", "--out", str(out), "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["passed"] and summary["provenance"]["packages"]["numba"]
+    metrics = json.loads((out / "operators_1d_regular" / "metrics.json").read_text())
+    assert metrics["orders"][0]["observed"] > 1.8
+    assert (out / "report.html").exists() and (out / "report.pdf").exists()
+
+
+def test_a_failing_comparison_gives_exit_status_one(tmp_path, monkeypatch):
+    real = harness.run_cases
+
+    def failing(*arguments, **options):
+        summary = real(*arguments, **options)
+        summary["passed"] = False
+        summary["outcomes"][0]["passed"] = False
+        return summary
+
+    monkeypatch.setattr(harness, "run_cases", failing)
+    assert cli.main(["run", "operators_1d_regular", "--out", str(tmp_path / "out"), "--quiet", "--no-report"]) == 1
+
+
+def test_jobs_run_cases_in_processes(tmp_path):
+    summary = harness.run_cases(["operators_1d_regular", "operators_2d_regular"], "ci", tmp_path, jobs=2, progress=False)
+    assert summary["passed"]
+    assert {o["name"] for o in summary["outcomes"]} == {"operators_1d_regular", "operators_2d_regular"}
