@@ -234,6 +234,9 @@ class Advection(_Section):
     """Peak concentration (-)."""
     regularisation_interval: Annotated[int, _integer(minimum=0)] = 0
     """Steps between Shepard regularisations of C (Eq. 91); 0 for none."""
+    scheme: Annotated[str, _choice(("central", "upwind", "limited"), "transport scheme")] = "central"
+    """Transport scheme: "central" (the paper's Eq. 90), "upwind" (first order, monotone) or
+    "limited" (pairwise MUSCL with minmod, second order where smooth, no wiggles)."""
 
 
 class FaceBoundary(_Section):

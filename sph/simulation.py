@@ -64,6 +64,7 @@ def _run_advection(case, progress, summary):
         ),
         skin=case.domain.skin_ratio * smoothing_length,
         progress=progress,
+        scheme=case.advection.scheme,
     )
     for step, values in snapshots:
         yield step * case.time.time_step, positions, {"concentration": values, "volume": volumes}

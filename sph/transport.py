@@ -24,7 +24,8 @@ from sph._jit import parallel, prange, serial
 from sph.integrate import advance_half_step, predict_whole_step
 from sph.kernels import normalisation
 from sph.neighbours import build_neighbour_list
-from sph.operators import _apply, _raw_gradient_at, _shepard_all, renormalisation_matrices
+from sph.kernels import gradient_shape
+from sph.operators import _apply, _raw_gradient_at, _separation, _shepard_all, renormalisation_matrices
 
 
 class NonFiniteError(FloatingPointError):
@@ -56,16 +57,173 @@ def _advection_rates(
         rate[i] = -total
 
 
+@parallel
+def _upwind_rates(
+    concentration, velocity, fixed, positions, volumes, indices, counts, smoothing_length, renormalisation, rate
+):
+    """-v . grad C with the gradient renormalised over the upstream half of the support only.
+
+    Neighbours j with (x_j - x_i) . v_i < 0. In 1D the rate is then
+    v sum_j a_j (C_j - C_i) with a_j >= 0: a monotone, first-order upwind
+    scheme that creates no new extrema (no wiggles) at the price of
+    numerical diffusion of about |v| dx / 2.
+    """
+    dim = positions.shape[1]
+    scale = normalisation(smoothing_length, dim) / smoothing_length**2
+    inverse_h = 1.0 / smoothing_length
+    for i in prange(positions.shape[0]):
+        if fixed[i]:
+            rate[i] = 0.0
+            continue
+        vx = velocity[i, 0]
+        vy = velocity[i, 1] if dim > 1 else 0.0
+        vz = velocity[i, 2] if dim > 2 else 0.0
+        m00 = m01 = m02 = m11 = m12 = m22 = 0.0
+        gx = gy = gz = 0.0
+        for slot in range(counts[i]):
+            j = indices[i, slot]
+            sx, sy, sz, r2 = _separation(positions, i, j, dim)
+            # s = x_i - x_j: upstream when s . v > 0
+            if sx * vx + sy * vy + sz * vz <= 0.0:
+                continue
+            factor = volumes[j] * scale * gradient_shape(np.sqrt(r2) * inverse_h)
+            m00 -= factor * sx * sx
+            m01 -= factor * sx * sy
+            m02 -= factor * sx * sz
+            m11 -= factor * sy * sy
+            m12 -= factor * sy * sz
+            m22 -= factor * sz * sz
+            weighted = factor * (concentration[j] - concentration[i])
+            gx += weighted * sx
+            gy += weighted * sy
+            gz += weighted * sz
+        if dim == 1:
+            rate[i] = -vx * gx / m00 if m00 > 0.0 else 0.0
+        elif dim == 2:
+            det = m00 * m11 - m01 * m01
+            if abs(det) < 1e-12 * (m00 * m11 + 1e-300):
+                rate[i] = 0.0
+            else:
+                cx = (m11 * gx - m01 * gy) / det
+                cy = (-m01 * gx + m00 * gy) / det
+                rate[i] = -(vx * cx + vy * cy)
+        else:
+            det = m00 * (m11 * m22 - m12 * m12) - m01 * (m01 * m22 - m12 * m02) + m02 * (m01 * m12 - m11 * m02)
+            if abs(det) < 1e-300:
+                rate[i] = 0.0
+            else:
+                cx = ((m11 * m22 - m12 * m12) * gx - (m01 * m22 - m02 * m12) * gy + (m01 * m12 - m02 * m11) * gz) / det
+                cy = (-(m01 * m22 - m12 * m02) * gx + (m00 * m22 - m02 * m02) * gy - (m00 * m12 - m02 * m01) * gz) / det
+                cz = ((m01 * m12 - m11 * m02) * gx - (m00 * m12 - m01 * m02) * gy + (m00 * m11 - m01 * m01) * gz) / det
+                rate[i] = -(vx * cx + vy * cy + vz * cz)
+
+
+@serial
+def _minmod(first, second):
+    if first * second <= 0.0:
+        return 0.0
+    return first if abs(first) < abs(second) else second
+
+
+@parallel
+def _limited_rates(
+    concentration, gradient, velocity, fixed, positions, volumes, indices, counts, smoothing_length, renormalisation,
+    rate,
+):
+    """Eq. 90 with each pair difference C_j - C_i replaced by 2 (C*_ij - C_i), C*_ij the upwind MUSCL state.
+
+    At the pair midpoint, C*_ij = C_up + (1/2) minmod(grad C_up . x, C_down - C_up) extrapolated from the
+    upstream particle of the pair (x the vector from it to the other): equal to
+    (C_i + C_j) / 2 for smooth fields (second order, the central scheme
+    there) and to the upstream value at an extremum or a jump (no new
+    extrema). ``gradient`` is the corrected gradient of C (Eq. 71).
+    """
+    dim = positions.shape[1]
+    scale = normalisation(smoothing_length, dim) / smoothing_length**2
+    inverse_h = 1.0 / smoothing_length
+    for i in prange(positions.shape[0]):
+        if fixed[i]:
+            rate[i] = 0.0
+            continue
+        vx = velocity[i, 0]
+        vy = velocity[i, 1] if dim > 1 else 0.0
+        vz = velocity[i, 2] if dim > 2 else 0.0
+        gx = gy = gz = 0.0
+        c_i = concentration[i]
+        for slot in range(counts[i]):
+            j = indices[i, slot]
+            sx, sy, sz, r2 = _separation(positions, i, j, dim)  # s = x_i - x_j
+            c_j = concentration[j]
+            if sx * vx + sy * vy + sz * vz > 0.0:
+                # j upstream: extrapolate from j towards i along s
+                slope = gradient[j, 0] * sx
+                if dim > 1:
+                    slope += gradient[j, 1] * sy
+                if dim > 2:
+                    slope += gradient[j, 2] * sz
+                state = c_j + 0.5 * _minmod(slope, c_i - c_j)
+            else:
+                # i upstream: extrapolate from i towards j along -s
+                slope = -gradient[i, 0] * sx
+                if dim > 1:
+                    slope -= gradient[i, 1] * sy
+                if dim > 2:
+                    slope -= gradient[i, 2] * sz
+                state = c_i + 0.5 * _minmod(slope, c_j - c_i)
+            weighted = volumes[j] * 2.0 * (state - c_i) * scale * gradient_shape(np.sqrt(r2) * inverse_h)
+            gx += weighted * sx
+            gy += weighted * sy
+            gz += weighted * sz
+        cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
+        rate[i] = -(vx * cx + vy * cy + vz * cz)
+
+
+@parallel
+def _gradient_into(concentration, positions, volumes, indices, counts, smoothing_length, renormalisation, out):
+    dim = positions.shape[1]
+    scale = normalisation(smoothing_length, dim) / smoothing_length**2
+    for i in prange(positions.shape[0]):
+        gx, gy, gz = _raw_gradient_at(i, concentration, positions, volumes, indices, counts, smoothing_length, scale)
+        cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
+        out[i, 0] = cx
+        if dim > 1:
+            out[i, 1] = cy
+        if dim > 2:
+            out[i, 2] = cz
+
+
+#: Transport schemes: "central" is the paper's Eq. 90, "upwind" the upstream-renormalised
+#: gradient (first order, monotone), "limited" the pairwise MUSCL reconstruction (second order, no wiggles).
+SCHEMES = {"central": 0, "upwind": 1, "limited": 2}
+
+
+@serial
+def _rates(scheme, concentration, velocity, fixed, positions, volumes, indices, counts, smoothing_length,
+           renormalisation, rate):
+    if scheme == 1:
+        _upwind_rates(concentration, velocity, fixed, positions, volumes, indices, counts, smoothing_length,
+                      renormalisation, rate)
+    elif scheme == 2:
+        gradient = np.empty((positions.shape[0], positions.shape[1]))
+        _gradient_into(concentration, positions, volumes, indices, counts, smoothing_length, renormalisation, gradient)
+        _limited_rates(concentration, gradient, velocity, fixed, positions, volumes, indices, counts,
+                       smoothing_length, renormalisation, rate)
+    else:
+        _advection_rates(concentration, velocity, fixed, positions, volumes, indices, counts, smoothing_length,
+                         renormalisation, rate)
+
+
 @serial
 def _advance(
     half_step, whole_step, rate, scratch, velocity, fixed, positions, volumes, indices, counts,
-    smoothing_length, renormalisation, time_step, first_step, step_count, regularisation_interval,
+    smoothing_length, renormalisation, time_step, first_step, step_count, regularisation_interval, scheme,
 ):
     """Steps first_step+1 .. first_step+step_count; whole_step ends as C at the last step."""
     for step in range(first_step + 1, first_step + step_count + 1):
         predict_whole_step(half_step, rate, time_step, whole_step)
-        _advection_rates(
-            whole_step, velocity, fixed, positions, volumes, indices, counts, smoothing_length, renormalisation, rate
+        _rates(
+            scheme, whole_step, velocity, fixed, positions, volumes, indices, counts, smoothing_length,
+            renormalisation, rate,
         )
         advance_half_step(half_step, rate, time_step)
         if regularisation_interval > 0 and step % regularisation_interval == 0:
@@ -87,6 +245,7 @@ def iterate_advection(
     fixed=None,
     skin=0.0,
     progress=None,
+    scheme="central",
 ):
     """Integrate Eq. 90, yielding ``(step, concentration)`` at each of ``output_steps``.
 
@@ -108,6 +267,8 @@ def iterate_advection(
         corrected gradient's one-sided closure at an inflow boundary amplifies
         the upstream-running short waves of a discontinuous profile without
         bound (measured: a top hat grows to C = 50 at dx = 0.01 m).
+    scheme : "central" (the paper's Eq. 90) or "upwind" (the gradient renormalised over the
+        upstream half of the support: monotone, no regularisation needed, first order).
     progress : optional callable ``progress(step, last_step)`` called at each snapshot
         and at least every 1 % of the run.
 
@@ -131,11 +292,15 @@ def iterate_advection(
     indices, counts = neighbours.indices, neighbours.counts
     volumes = np.ascontiguousarray(volumes, dtype=np.float64)
 
+    if scheme not in SCHEMES:
+        raise ValueError(f"scheme = {scheme!r}: use one of {', '.join(SCHEMES)}")
+    scheme_code = SCHEMES[scheme]
     fixed = np.zeros(count, dtype=np.bool_) if fixed is None else np.ascontiguousarray(fixed, dtype=np.bool_)
     if fixed.shape != (count,):
         raise ValueError(f"fixed: expected shape ({count},), got {fixed.shape}")
     rate = np.empty(count)
-    _advection_rates(concentration, velocity, fixed, positions, volumes, indices, counts, smoothing_length, renormalisation, rate)
+    _rates(scheme_code, concentration, velocity, fixed, positions, volumes, indices, counts, smoothing_length,
+           renormalisation, rate)
     half_step = concentration + 0.5 * time_step * rate
     whole_step = concentration.copy()
     scratch = np.empty((count, 1))
@@ -149,6 +314,7 @@ def iterate_advection(
             _advance(
                 half_step, whole_step, rate, scratch, velocity, fixed, positions, volumes, indices, counts,
                 float(smoothing_length), renormalisation, float(time_step), step, todo, int(regularisation_interval),
+                scheme_code,
             )
             step += todo
             _check_finite(whole_step, step)

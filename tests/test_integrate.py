@@ -72,3 +72,15 @@ def test_leap_frog_with_positions_is_second_order_for_an_oscillator():
     steps = np.array([0.02, 0.01, 0.005])
     errors = [final_error(s) for s in steps]
     assert np.polyfit(np.log(steps), np.log(errors), 1)[0] == pytest.approx(2.0, abs=0.1)
+
+
+@pytest.mark.parametrize("scheme", ["upwind", "limited"])
+def test_wiggle_free_schemes_make_no_large_new_extrema(scheme):
+    """The top hat stays within [0, 1] up to 2 % (limited) with no regularisation; central overshoots by 28 %."""
+    positions, volumes = lattice([0.0], [1.5], 0.01)
+    top_hat = np.where(np.abs(positions[:, 0] - 0.3) <= 0.1, 1.0, 0.0)
+    fixed = inflow_particles(positions, [0.0085], [0.0], [1.5], 0.026)
+    final = advect(positions, volumes, 0.013, [0.0085], top_hat, 0.0005, [60000], fixed=fixed, scheme=scheme)[-1]
+    assert final.max() < 1.02 and final.min() > -0.02
+    with pytest.raises(ValueError, match="scheme = 'quick'"):
+        advect(positions, volumes, 0.013, [0.0085], top_hat, 0.0005, [10], scheme="quick")

@@ -29,17 +29,18 @@ import numpy as np
 import sph
 from reference.analytical import advected_profile, total_variation
 from verification.metrics import error_norms
-from verification.registry import OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text, register
+from verification.registry import Comparison, OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text, register
 
 TRAVEL_TIME = 58.8235294  # s, 0.5 m at 0.0085 m/s
 LADDER = {"ci": [0.02, 0.01, 0.005], "full": [0.02, 0.01, 0.005, 0.0025]}
 PAPER_INTERVAL = 160  # steps between regularisations (paper Sec. 3.4.3)
 
 
-def _parameters(case_name, regularisation_interval):
+def _parameters(case_name, regularisation_interval, scheme="central"):
     def parameters(level):
         data = sph.load_case(sph.case_path(case_name)).to_dict()
         data["advection"]["regularisation_interval"] = regularisation_interval
+        data["advection"]["scheme"] = scheme
         data["time"]["end_time"] = TRAVEL_TIME
         data["time"]["output_times"] = [0.0, TRAVEL_TIME]
         data["time"]["progress"] = False
@@ -282,5 +283,43 @@ TOP_HAT_REGULARISED = register(
         run_rung=run_rung,
         wrong_input={"velocity": 1.05},
         figures=_figures("Top hat, regularised", "L1"),
+    )
+)
+
+
+#: L2 errors of the paper's scheme (Eq. 91 every 160 steps) on the top hat, measured at the
+#: finest rung of each level (advection_top_hat_regularised): the bar the limited scheme must pass.
+PAPER_SCHEME_L2 = {"ci": 0.1908, "full": 0.1263}
+
+TOP_HAT_LIMITED = register(
+    VerificationCase(
+        name="advection_top_hat_limited",
+        title="Beyond the paper: wiggle-free transport of a top hat (pairwise MUSCL, no regularisation)",
+        description=plain_text(__doc__) + (
+            "\n\nThe limited scheme replaces each pair difference C_j - C_i of Eq. 90 by twice the difference "
+            "between the upwind MUSCL state at the pair midpoint (minmod-limited extrapolation from the "
+            "upstream particle of the pair) and C_i: the central scheme where the field is smooth, the "
+            "upstream value at extrema and jumps. No periodic regularisation is needed."
+        ),
+        ladder=LADDER,
+        comparisons=(
+            Comparison("total variation", "relative", {"ci": 0.05, "full": 0.05},
+                       "acceptance figure of the erosion issue: within 5 % of the exact total variation (2)",
+                       "exact total variation"),
+            Comparison("concentration", "L2", PAPER_SCHEME_L2,
+                       "must beat the paper's scheme (Eq. 91 every 160 steps) at the same dx, measured "
+                       "0.191 (ci, dx = 0.005 m) and 0.126 (full, dx = 0.0025 m)", "amplitude of C0 (1)"),
+            measured_comparison("concentration", "L1", {"ci": 0.0203, "full": 0.0127}, WHERE, "amplitude of C0 (1)"),
+            measured_comparison("centroid", "relative", {"ci": 4.527e-07, "full": 4.999e-07}, WHERE, "distance travelled (0.5 m)"),
+        ),
+        orders=(
+            OrderCheck("concentration", "L1", expected=2.0 / 3.0, minimum=0.5,
+                       reason="discontinuous data with a second-order dissipative scheme: p/(p+1) = 2/3 in L1; "
+                              "measured 0.64 (ci), 0.66 (full)"),
+        ),
+        parameters=_parameters("advection_top_hat", 0, "limited"),
+        run_rung=run_rung,
+        wrong_input={"velocity": 1.05},
+        figures=_figures("Top hat, limited scheme", "L1"),
     )
 )
