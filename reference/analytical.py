@@ -90,3 +90,46 @@ def manufactured_gradient_scale(dim):
 def manufactured_laplacian_scale(dim):
     """max |Laplacian f| bound (1/m^2), the scale that Laplacian errors are divided by."""
     return float(np.sum(_WAVENUMBERS[:dim] ** 2))
+
+
+# --------------------------------------------------------------------------
+# Terzaghi's one-dimensional consolidation (paper Sec. 4.2)
+# --------------------------------------------------------------------------
+# With z measured from the drained boundary and H the drainage path (m),
+#   u(z, t) = sum_m (2 u0 / M) sin(M z / H) exp(-M^2 T_v),  M = pi (2m + 1) / 2,
+#   U(T_v)  = 1 - sum_m (2 / M^2) exp(-M^2 T_v),
+# T_v = c_v t / H^2 with c_v = k / (gamma_w (1 / E_oed + phi / K_f)) (m^2/s),
+# E_oed = E (1 - nu) / ((1 + nu)(1 - 2 nu)) (Pa).
+
+
+def constrained_modulus(youngs_modulus, poisson_ratio):
+    """E_oed = E (1 - nu) / ((1 + nu)(1 - 2 nu)) (Pa)."""
+    if not -1.0 < poisson_ratio < 0.5:
+        raise ValueError(f"poisson_ratio = {poisson_ratio!r}: must lie in (-1, 0.5)")
+    return youngs_modulus * (1.0 - poisson_ratio) / ((1.0 + poisson_ratio) * (1.0 - 2.0 * poisson_ratio))
+
+
+def consolidation_coefficient(permeability, youngs_modulus, poisson_ratio, porosity, fluid_bulk_modulus=np.inf,
+                              unit_weight=9810.0):
+    """c_v (m^2/s) with the pore fluid's compressibility: k / (gamma_w (1/E_oed + phi/K_f)); k in m/s."""
+    compressibility = 1.0 / constrained_modulus(youngs_modulus, poisson_ratio) + porosity / fluid_bulk_modulus
+    return permeability / (unit_weight * compressibility)
+
+
+def _terms(time_factor, terms):
+    order = np.arange(terms)
+    return np.pi * (2 * order + 1) / 2.0, np.asarray(time_factor, dtype=np.float64)
+
+
+def terzaghi_pressure(depth_ratio, time_factor, initial_pressure=1.0, terms=200):
+    """Excess pore pressure u (units of u0) at z/H = ``depth_ratio`` from the drained face, time factor T_v."""
+    eigen, time_factor = _terms(time_factor, terms)
+    depth_ratio = np.asarray(depth_ratio, dtype=np.float64)
+    series = (2.0 / eigen) * np.sin(np.multiply.outer(depth_ratio, eigen)) * np.exp(-(eigen**2) * time_factor)
+    return initial_pressure * series.sum(axis=-1)
+
+
+def terzaghi_degree(time_factor, terms=200):
+    """Average degree of consolidation U(T_v) (-)."""
+    eigen, time_factor = _terms(time_factor, terms)
+    return 1.0 - np.sum((2.0 / eigen**2) * np.exp(-np.multiply.outer(time_factor, eigen**2)), axis=-1)

@@ -1,0 +1,42 @@
+"""Terzaghi's series against the classical values quoted in spec-notes section 4."""
+
+import numpy as np
+import pytest
+
+from reference.analytical import (
+    consolidation_coefficient,
+    constrained_modulus,
+    terzaghi_degree,
+    terzaghi_pressure,
+)
+
+
+def test_degree_of_consolidation_checkpoints():
+    assert terzaghi_degree(0.19673) == pytest.approx(0.5, abs=1e-5)
+    assert terzaghi_degree(0.84809) == pytest.approx(0.9, abs=1e-5)
+    assert terzaghi_degree(np.array([0.0]))[0] == pytest.approx(0.0, abs=5e-3)  # the series converges slowly at T_v = 0
+
+
+def test_pore_pressure_checkpoint_and_boundaries():
+    assert terzaghi_pressure(0.5, 0.1) == pytest.approx(0.73565, abs=1e-5)
+    assert terzaghi_pressure(0.0, 0.3) == pytest.approx(0.0, abs=1e-14)  # drained face
+    # impervious face z = H: zero gradient
+    step = 1e-6
+    assert (terzaghi_pressure(1.0, 0.3) - terzaghi_pressure(1.0 - step, 0.3)) / step == pytest.approx(0.0, abs=1e-4)
+
+
+def test_average_of_pressure_is_one_minus_degree():
+    depth = np.linspace(0.0, 1.0, 4001)
+    for time_factor in (0.01, 0.1, 0.5):
+        average = np.trapezoid(terzaghi_pressure(depth, time_factor), depth)
+        assert average == pytest.approx(1.0 - terzaghi_degree(time_factor), abs=1e-6)
+
+
+def test_consolidation_coefficient_of_the_paper_column():
+    modulus = constrained_modulus(2e7, 0.33)
+    assert modulus == pytest.approx(2e7 * 0.67 / (1.33 * 0.34))
+    rigid_fluid = consolidation_coefficient(1e-4, 2e7, 0.33, 0.36)
+    assert rigid_fluid == pytest.approx(1e-4 * modulus / 9810.0)
+    assert consolidation_coefficient(1e-4, 2e7, 0.33, 0.36, 2e9) < rigid_fluid
+    with pytest.raises(ValueError, match="poisson_ratio = 0.5"):
+        constrained_modulus(2e7, 0.5)
