@@ -25,7 +25,14 @@ from sph.integrate import advance_half_step, predict_whole_step
 from sph.kernels import normalisation
 from sph.neighbours import build_neighbour_list
 from sph.kernels import gradient_shape
-from sph.operators import _apply, _raw_gradient_at, _separation, _shepard_all, renormalisation_matrices
+from sph.operators import (
+    _apply,
+    _gradient_all,
+    _raw_gradient_at,
+    _separation,
+    _shepard_all,
+    renormalisation_matrices,
+)
 
 
 class NonFiniteError(FloatingPointError):
@@ -35,6 +42,12 @@ class NonFiniteError(FloatingPointError):
         super().__init__(message)
         self.step = step
         self.particle = particle
+
+
+@serial
+def _padded(vectors, i, dim):
+    """Row i of an (n, dim) array as three scalars, zero beyond ``dim``."""
+    return vectors[i, 0], vectors[i, 1] if dim > 1 else 0.0, vectors[i, 2] if dim > 2 else 0.0
 
 
 @parallel
@@ -49,12 +62,8 @@ def _advection_rates(
             continue
         gx, gy, gz = _raw_gradient_at(i, concentration, positions, volumes, indices, counts, smoothing_length, scale)
         cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
-        total = velocity[i, 0] * cx
-        if dim > 1:
-            total += velocity[i, 1] * cy
-        if dim > 2:
-            total += velocity[i, 2] * cz
-        rate[i] = -total
+        vx, vy, vz = _padded(velocity, i, dim)
+        rate[i] = -(vx * cx + vy * cy + vz * cz)
 
 
 @parallel
@@ -75,9 +84,7 @@ def _upwind_rates(
         if fixed[i]:
             rate[i] = 0.0
             continue
-        vx = velocity[i, 0]
-        vy = velocity[i, 1] if dim > 1 else 0.0
-        vz = velocity[i, 2] if dim > 2 else 0.0
+        vx, vy, vz = _padded(velocity, i, dim)
         m00 = m01 = m02 = m11 = m12 = m22 = 0.0
         gx = gy = gz = 0.0
         for slot in range(counts[i]):
@@ -145,9 +152,7 @@ def _limited_rates(
         if fixed[i]:
             rate[i] = 0.0
             continue
-        vx = velocity[i, 0]
-        vy = velocity[i, 1] if dim > 1 else 0.0
-        vz = velocity[i, 2] if dim > 2 else 0.0
+        vx, vy, vz = _padded(velocity, i, dim)
         gx = gy = gz = 0.0
         c_i = concentration[i]
         for slot in range(counts[i]):
@@ -178,20 +183,6 @@ def _limited_rates(
         rate[i] = -(vx * cx + vy * cy + vz * cz)
 
 
-@parallel
-def _gradient_into(concentration, positions, volumes, indices, counts, smoothing_length, renormalisation, out):
-    dim = positions.shape[1]
-    scale = normalisation(smoothing_length, dim) / smoothing_length**2
-    for i in prange(positions.shape[0]):
-        gx, gy, gz = _raw_gradient_at(i, concentration, positions, volumes, indices, counts, smoothing_length, scale)
-        cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
-        out[i, 0] = cx
-        if dim > 1:
-            out[i, 1] = cy
-        if dim > 2:
-            out[i, 2] = cz
-
-
 #: Transport schemes: "central" is the paper's Eq. 90, "upwind" the upstream-renormalised
 #: gradient (first order, monotone), "limited" the pairwise MUSCL reconstruction (second order, no wiggles).
 SCHEMES = {"central": 0, "upwind": 1, "limited": 2}
@@ -205,7 +196,7 @@ def _rates(scheme, concentration, velocity, fixed, positions, volumes, indices, 
                       renormalisation, rate)
     elif scheme == 2:
         gradient = np.empty((positions.shape[0], positions.shape[1]))
-        _gradient_into(concentration, positions, volumes, indices, counts, smoothing_length, renormalisation, gradient)
+        _gradient_all(concentration, positions, volumes, indices, counts, smoothing_length, renormalisation, gradient)
         _limited_rates(concentration, gradient, velocity, fixed, positions, volumes, indices, counts,
                        smoothing_length, renormalisation, rate)
     else:
