@@ -82,10 +82,15 @@ def deposition_rate(law, coefficient, porosity, concentration, darcy_speed):
     return coefficient * (1.0 - porosity) * concentration * darcy_speed * darcy_speed
 
 
+#: Relative margin of the critical-gradient gate: a gradient equal to i_c up to
+#: round-off (an SPH gradient of a uniform flow is exact to about 1e-14) must not erode.
+GATE_TOLERANCE = 1.0e-9
+
+
 @serial
 def erosion_active(gradient, saturation, critical_gradient, saturation_threshold):
-    """The gate: erosion only where |grad H| > i_c and S_r >= the threshold."""
-    return gradient > critical_gradient and saturation >= saturation_threshold
+    """The gate: erosion only where |grad H| > i_c (1 + GATE_TOLERANCE) and S_r >= the threshold."""
+    return gradient > critical_gradient * (1.0 + GATE_TOLERANCE) and saturation >= saturation_threshold
 
 
 @serial
@@ -105,3 +110,90 @@ def law_code(table, name, key):
     if name not in table:
         raise ValueError(f"{key} = {name!r}: use one of {', '.join(table)}")
     return table[name]
+
+
+@serial
+def _local_rates(time, porosity, fines, speed, gradient, saturation, erosion_law, erosion_coefficient, ultimate_model,
+                 ultimate_parameters, critical_gradient, saturation_threshold):
+    if not erosion_active(gradient, saturation, critical_gradient, saturation_threshold):
+        return 0.0, 0.0
+    ultimate = ultimate_fines_content(ultimate_model, ultimate_parameters, speed, gradient, time)
+    exchange = erosion_rate(erosion_law, erosion_coefficient, porosity, fines, ultimate, speed)
+    return porosity_rate(exchange), fines_content_rate(exchange, porosity, fines)
+
+
+@serial
+def _integrate_local(porosity, fines, speed, gradient, saturation, erosion_law, erosion_coefficient, ultimate_model,
+                     ultimate_parameters, critical_gradient, saturation_threshold, time_step, output_steps,
+                     porosity_out, fines_out):
+    """Leap-frog (sph.integrate's half-step predictor) of Eqs. 19-20 at every particle, flow held fixed."""
+    count = porosity.shape[0]
+    half_porosity = np.empty(count)
+    half_fines = np.empty(count)
+    rate_porosity = np.empty(count)
+    rate_fines = np.empty(count)
+    for i in range(count):
+        rate_porosity[i], rate_fines[i] = _local_rates(
+            0.0, porosity[i], fines[i], speed[i], gradient[i], saturation[i], erosion_law, erosion_coefficient,
+            ultimate_model, ultimate_parameters, critical_gradient, saturation_threshold)
+        half_porosity[i] = porosity[i] + 0.5 * time_step * rate_porosity[i]
+        half_fines[i] = fines[i] + 0.5 * time_step * rate_fines[i]
+    output = 0
+    if output_steps.shape[0] > 0 and output_steps[0] == 0:
+        porosity_out[0] = porosity
+        fines_out[0] = fines
+        output = 1
+    last = output_steps[-1] if output_steps.shape[0] > 0 else 0
+    for step in range(1, last + 1):
+        time = step * time_step
+        for i in range(count):
+            whole_porosity = half_porosity[i] + 0.5 * time_step * rate_porosity[i]
+            whole_fines = half_fines[i] + 0.5 * time_step * rate_fines[i]
+            rate_porosity[i], rate_fines[i] = _local_rates(
+                time, whole_porosity, whole_fines, speed[i], gradient[i], saturation[i], erosion_law,
+                erosion_coefficient, ultimate_model, ultimate_parameters, critical_gradient, saturation_threshold)
+            half_porosity[i] += time_step * rate_porosity[i]
+            half_fines[i] += time_step * rate_fines[i]
+            if output < output_steps.shape[0] and step == output_steps[output]:
+                porosity_out[output, i] = whole_porosity
+                fines_out[output, i] = whole_fines
+        if output < output_steps.shape[0] and step == output_steps[output]:
+            output += 1
+
+
+def integrate_local_erosion(porosity, fines_content, darcy_speed, hydraulic_gradient, saturation, *, erosion_law,
+                            erosion_coefficient, ultimate_model, ultimate_parameters, critical_gradient,
+                            saturation_threshold, time_step, output_steps):
+    """Erosion at every particle under a flow held fixed (rigid soil, steady seepage, no deposition).
+
+    Arrays (n,): porosity, fines content (-), Darcy speed |q| (m/s), |grad H| (-),
+    S_r (-). Laws by name (see :data:`EROSION_LAWS`, :data:`ULTIMATE_FINES`);
+    ``erosion_coefficient`` lambda_e (1/m); ``time_step`` (s). Returns
+    (porosity, fines content), each (len(output_steps), n), at the whole steps
+    ``output_steps``. Leaves the concentration to the transport step of a
+    coupled run: here no fines are deposited again.
+    """
+    arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in (porosity, fines_content, darcy_speed,
+                                                                     hydraulic_gradient, saturation)]
+    count = arrays[0].shape[0]
+    if any(a.shape != (count,) for a in arrays):
+        raise ValueError("porosity, fines_content, darcy_speed, hydraulic_gradient, saturation: need one shape (n,)")
+    if np.any((arrays[0] <= 0) | (arrays[0] >= 1)):
+        raise ValueError("porosity: every value must lie in (0, 1)")
+    steps = np.asarray(output_steps, dtype=np.int64)
+    if steps.ndim != 1 or np.any(np.diff(steps) <= 0) or np.any(steps < 0):
+        raise ValueError(f"output_steps = {steps.tolist()}: must be increasing and non-negative")
+    porosity_out = np.empty((steps.size, count))
+    fines_out = np.empty((steps.size, count))
+    _integrate_local(*arrays, law_code(EROSION_LAWS, erosion_law, "erosion_law"), float(erosion_coefficient),
+                     law_code(ULTIMATE_FINES, ultimate_model, "ultimate_fines"),
+                     np.asarray(ultimate_parameters, dtype=np.float64), float(critical_gradient),
+                     float(saturation_threshold), float(time_step), steps, porosity_out, fines_out)
+    bad = (porosity_out <= 0) | (porosity_out >= 1) | (fines_out < 0) | (fines_out > 1)
+    if np.any(bad):
+        snapshot, particle = np.argwhere(bad)[0]
+        raise FloatingPointError(
+            f"a volume fraction left [0, 1] at output {snapshot} (step {steps[snapshot]}), particle {particle}: "
+            f"porosity {porosity_out[snapshot, particle]:.6g}, fines content {fines_out[snapshot, particle]:.6g}"
+        )
+    return porosity_out, fines_out

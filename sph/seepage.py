@@ -88,7 +88,11 @@ def _update_ghosts(total_head, conductivity, elevation, saturated_conductivity, 
     taking k_m instead makes the imposed flux, and the whole solution, only
     first-order accurate where k varies along the normal). Every ghost then
     gets the conductivity of its own pressure head h_g = H_g - z_g, so that
-    the harmonic mean k_mg approximates k on the face.
+    the harmonic mean k_mg approximates k on the face. Ghosts of a head
+    face are never drier than the face (a head face is a contact with free
+    water); without that floor the linear extrapolation beyond a ponded
+    top (h = 0) makes the ghosts unsaturated, and the kink of k(h) at
+    saturation spoils the uniform flow of a saturated specimen (4e-4 relative).
     """
     dim = codes.shape[1]
     for g in range(ghosts.shape[0]):
@@ -97,6 +101,7 @@ def _update_ghosts(total_head, conductivity, elevation, saturated_conductivity, 
         value = total_head[m]
         rise = elevation[p] - elevation[m]
         k_sat = saturated_conductivity[m]
+        floor_head = -np.inf
         for axis in range(dim):
             code = codes[g, axis]
             if code == FLUX:
@@ -104,8 +109,13 @@ def _update_ghosts(total_head, conductivity, elevation, saturated_conductivity, 
                                     retention, conductivity_model, parameters)
             elif code == HEAD:
                 value = 2.0 * values[g, axis] - value
+                # the face touches free water: its ghosts are no drier than the face itself
+                face_head = values[g, axis] - 0.5 * (elevation[p] + elevation[m])
+                if face_head > floor_head:
+                    floor_head = face_head
         total_head[p] = value
-        conductivity[p] = conductivity_of(value - elevation[p], retention, conductivity_model, parameters, k_sat)
+        conductivity[p] = conductivity_of(max(value - elevation[p], floor_head), retention, conductivity_model,
+                                          parameters, k_sat)
 
 
 @parallel

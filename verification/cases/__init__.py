@@ -1,3 +1,3 @@
 """Verification case modules; importing this package registers them all."""
 
-from verification.cases import advection, operators, seepage, seepage_strip  # noqa: F401
+from verification.cases import advection, erosion_sterpi, operators, seepage, seepage_strip  # noqa: F401
