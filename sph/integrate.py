@@ -54,7 +54,7 @@ def solid_time_step(smoothing_length, youngs_modulus, solid_density, courant=SOL
 def fluid_time_step(
     smoothing_length,
     porosity,
-    saturated_conductivity,
+    conductivity,
     saturation_slope,
     fluid_bulk_modulus,
     fluid_unit_weight=WATER_DENSITY * GRAVITY,
@@ -62,16 +62,21 @@ def fluid_time_step(
 ):
     """Eq. 84: largest stable step (s) for the pressure-head equation, minimum over particles.
 
-    ``porosity`` (-), ``saturated_conductivity`` (m/s), ``saturation_slope``
-    dSr/dh (1/m) are scalars or per-particle arrays. Where dSr/dh vanishes
+    ``porosity`` (-), ``conductivity`` (m/s), ``saturation_slope`` dSr/dh
+    (1/m) are scalars or per-particle arrays. Where dSr/dh vanishes
     (saturated) the saturated bound with ``fluid_bulk_modulus`` (Pa) applies
     (spec-notes item 9); the unsaturated bound uses the storage the slope gives.
+
+    The paper writes k_sat. Pass the particles' current k(h) instead: the
+    diffusivity k(h)/C_r governs stability, and with k_sat the unsaturated
+    bound is e^{g_a |h|} times too small for Gardner's functions
+    (``docs/decisions.md`` item 12). At saturation the two agree.
     """
     porosity = np.asarray(porosity, dtype=np.float64)
-    conductivity = np.asarray(saturated_conductivity, dtype=np.float64)
+    conductivity = np.asarray(conductivity, dtype=np.float64)
     slope = np.abs(np.asarray(saturation_slope, dtype=np.float64))
     if np.any(conductivity <= 0) or np.any(porosity <= 0) or not fluid_bulk_modulus > 0:
-        raise ValueError("fluid_time_step: porosity, saturated_conductivity and fluid_bulk_modulus must be positive")
+        raise ValueError("fluid_time_step: porosity, conductivity and fluid_bulk_modulus must be positive")
     # Eq. 84 in one expression: the storage per unit head is dSr/dh where the
     # soil is unsaturated and gamma_f / K_f where it is saturated; the larger
     # storage governs (the saturated bound where dSr/dh -> 0).

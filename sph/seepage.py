@@ -15,7 +15,7 @@ whose total head is reset from their mirrors at every step.
 
 Time integration: the leap-frog of :mod:`sph.integrate`, the whole loop
 between output times compiled. Stability: Eq. 84 in the form
-:math:`\Delta t \le C^f C_r h_{sml}^2 / k`, with the particle's current
+:math:`\Delta t \le C^f \phi \max(dS_r/dh, \gamma_f/K_f) h_{sml}^2 / k` (:func:`sph.integrate.fluid_time_step`), with the particle's current
 :math:`k(h)`: Eq. 84 as printed uses :math:`k_{sat}` with the unsaturated
 storage, which is far more restrictive than the diffusivity
 :math:`k(h)/C_r` that governs stability (for Gardner's functions the two
@@ -31,6 +31,7 @@ import numpy as np
 from sph._jit import parallel, prange, serial
 from sph.boundaries import FLUX, HEAD, box_with_ghosts
 from sph.hydraulics import conductivity_of, saturation_of, storage_of
+from sph.integrate import FLUID_COURANT, fluid_time_step
 from sph.kernels import gradient_shape, normalisation
 from sph.neighbours import build_neighbour_list
 from sph.operators import _apply, _diffusion_at, _separation, renormalisation_matrices
@@ -306,11 +307,13 @@ class SeepageColumn:
         return _stored_water(head, self.interior, self.volumes, self.porosity, retention, self.model.parameters,
                              self.unit_weight, self.bulk_modulus)
 
-    def stable_time_step(self, head=None, courant=0.1):
-        """Eq. 84 with the current conductivity: min over soil particles of courant C_r h_sml^2 / k (s)."""
-        self._state(self.head if head is None else head)
+    def stable_time_step(self, head=None, courant=FLUID_COURANT):
+        """Eq. 84 (sph.integrate.fluid_time_step) with the soil particles' current conductivity (s)."""
+        head = self.head if head is None else head
+        self._state(head)
         i = self.interior
-        return float(np.min(courant * self.storage[i] * self.smoothing_length**2 / self.conductivity[i]))
+        return fluid_time_step(self.smoothing_length, self.porosity[i], self.conductivity[i],
+                               self.model.saturation_slope(head[i]), self.bulk_modulus, self.unit_weight, courant)
 
     def darcy_velocity(self, head):
         """Eq. 79 on rigid soil at the soil particles: (n_soil, dim) array (m/s)."""
