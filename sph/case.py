@@ -36,6 +36,7 @@ __all__ = [
     "Advection",
     "FaceBoundary",
     "Seepage",
+    "Erosion",
     "Case",
     "CaseError",
     "CaseInfo",
@@ -48,7 +49,18 @@ __all__ = [
 ]
 
 #: Physics a case may ask for; each has a section of the same name.
-PHYSICS = ("advection", "seepage")
+PHYSICS = ("advection", "seepage", "erosion")
+
+#: Sections each physics needs besides the common ones ("erosion" builds on the seepage section).
+PHYSICS_SECTIONS = {"advection": ("advection",), "seepage": ("seepage",), "erosion": ("seepage", "erosion")}
+
+#: Law names of the erosion section (see :mod:`sph.erosion`, :mod:`sph.hydraulics`, :mod:`sph.seepage_erosion`).
+EROSION_LAWS = ("law1", "law2", "law3")
+DEPOSITION_LAWS = ("none", "law1", "law2", "law3")
+ULTIMATE_FINES = ("constant", "cividini_gioda", "sterpi")
+PERMEABILITY_MODELS = ("constant", "kozeny_carman", "modified_kozeny_carman")
+MIXTURE_BALANCES = ("volume", "paper")
+TRANSPORT_SCHEMES = ("central", "upwind", "limited")
 
 #: Hydraulic model names (see :mod:`sph.hydraulics`) and boundary condition kinds (:mod:`sph.boundaries`).
 RETENTION_MODELS = ("gardner", "van_genuchten")
@@ -318,8 +330,95 @@ class Seepage(_Section):
     """Face name -> condition; faces not named are impervious. Faces: bottom/top (z), left/right (x, 2D)."""
 
 
+Fraction = Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0)]
+
+
+class Erosion(_Section):
+    """The ``[erosion]`` section: internal erosion, deposition and fines transport on rigid soil.
+
+    Paper Secs. 2.7, 3.4.3, 4.4, 4.5; laws of Table 1 (:mod:`sph.erosion`),
+    Eqs. 19, 20, 75, 76, 80, 94 (:mod:`sph.seepage_erosion`). Used with
+    ``case.physics = "erosion"`` next to a ``[seepage]`` section.
+    """
+
+    initial_fines: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0, include_maximum=False)]
+    """Initial fines content f_c0 = V_se / V_s (-), in [0, 1)."""
+    initial_concentration: Fraction = 0.0
+    """Initial concentration of fluidised fines C_0 (-)."""
+    solid_density: Annotated[float, _quantity("dimensionless", minimum=0.0, include_minimum=False)] = 2650.0
+    """Intrinsic density of the grains rho_s (kg/m^3), the same for skeleton and fines."""
+    erosion_law: Annotated[str, _choice(EROSION_LAWS, "erosion law")] = "law1"
+    """Table 1: "law1" lambda_e (fc - fc_inf)|q|, "law2" lambda_e (1 - phi)(fc - fc_inf)|q|, "law3" lambda_e fc |q|."""
+    erosion_coefficient: Annotated[float, _quantity("dimensionless", minimum=0.0)]
+    """lambda_e (1/m)."""
+    ultimate_fines: Annotated[str, _choice(ULTIMATE_FINES, "ultimate fines model")] = "constant"
+    """Ultimate fines content f_c_inf: "constant", "cividini_gioda" or "sterpi"."""
+    ultimate_fines_content: Fraction = 0.0
+    """f_c_inf (-) of the "constant" model."""
+    sterpi: Optional[tuple[float, float, float]] = None
+    """[a, b, c] of Sterpi's f_c_inf = f_c0 exp(-t^b i^c / a), t in hours (the "sterpi" model)."""
+    cividini_limit: Optional[Fraction] = None
+    """f*_c_inf (-) of the "cividini_gioda" model."""
+    cividini_reference_flux: Optional[Annotated[float, _quantity("velocity", minimum=0.0, include_minimum=False)]] = None
+    """q* (m/s) of the "cividini_gioda" model."""
+    cividini_slope: Optional[Annotated[float, _quantity("dimensionless", minimum=0.0)]] = None
+    """alpha_er (-) of the "cividini_gioda" model."""
+    critical_gradient: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
+    """i_c (-): no erosion where |grad H| <= i_c (spec-notes item 3)."""
+    saturation_threshold: Fraction = 0.0
+    """No erosion where S_r is below this (-) (spec-notes item 3)."""
+    deposition_law: Annotated[str, _choice(DEPOSITION_LAWS, "deposition law")] = "none"
+    """Table 1: "none", "law1" lambda_d C |q|, "law2" lambda_d (1 - phi) C |q|, "law3" lambda_d (1 - phi) C |q|^2."""
+    deposition_coefficient: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
+    """lambda_d (1/m; s/m^2 for law3)."""
+    permeability: Annotated[str, _choice(PERMEABILITY_MODELS, "permeability model")] = "constant"
+    """k_sat against the state: "constant", "kozeny_carman" (Eq. 49) or "modified_kozeny_carman" (Eq. 94)."""
+    permeability_exponent: Annotated[float, _quantity("dimensionless", minimum=0.0, include_minimum=False)] = 3.0
+    """n_r (-) of Eq. 94."""
+    clogging_coefficient: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
+    """k_r (m^3/kg) of Eq. 94: f_r = 1 - k_r m_de."""
+    residual_permeability: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
+    """k_a (-) of Eq. 94."""
+    mixture_balance: Annotated[str, _choice(MIXTURE_BALANCES, "mixture balance")] = "volume"
+    """"volume" (beta = 1, water and fines volumes conserved) or "paper" (beta = rho_s / rho_f as printed in
+    Eqs. 76 and 80, which creates pore water as fines erode); see ``docs/decisions.md``."""
+    scheme: Annotated[str, _choice(TRANSPORT_SCHEMES, "transport scheme")] = "central"
+    """Transport of C: "central" (the paper's Eq. 90), "upwind" or "limited" (see the advection section)."""
+    regularisation_interval: Annotated[int, _integer(minimum=0)] = 0
+    """Steps between Shepard regularisations of C (Eq. 91); 0 for none."""
+    inflow_concentration: dict[str, Fraction] = {}
+    """Face name -> concentration of the water entering there (0 for clear water); other faces let C out freely."""
+    flow: Annotated[str, _choice(("transient", "steady"), "flow")] = "transient"
+    """"transient" (the head follows Eq. 80) or "steady": the head is held at its initial profile, which must be
+    the steady solution (a saturated specimen with constant k_sat, Sterpi's test); needs permeability "constant"."""
+
+    @model_validator(mode="after")
+    def _parameters_of_model(self):
+        needed = {"sterpi": ("sterpi",), "cividini_gioda": ("cividini_limit", "cividini_reference_flux",
+                                                             "cividini_slope")}.get(self.ultimate_fines, ())
+        for name in ("sterpi", "cividini_limit", "cividini_reference_flux", "cividini_slope"):
+            given = getattr(self, name) is not None
+            if name in needed and not given:
+                raise ValueError(f"ultimate_fines = {self.ultimate_fines!r} needs the key {name!r}")
+            if name not in needed and given:
+                raise ValueError(f"key {name!r} does not belong to ultimate_fines = {self.ultimate_fines!r}")
+        if self.sterpi is not None and not all(value > 0.0 for value in self.sterpi[:1]):
+            raise ValueError(f"sterpi = {list(self.sterpi)!r}: a must be positive")
+        if self.flow == "steady" and self.permeability != "constant":
+            raise ValueError(f"flow = 'steady' needs permeability = 'constant', not {self.permeability!r}")
+        return self
+
+    def ultimate_parameters(self):
+        """Parameter vector of :func:`sph.erosion.ultimate_fines_content` for this model."""
+        if self.ultimate_fines == "sterpi":
+            return (self.initial_fines, *self.sterpi)
+        if self.ultimate_fines == "cividini_gioda":
+            return (self.initial_fines, self.cividini_limit, self.cividini_reference_flux, self.cividini_slope)
+        return (self.ultimate_fines_content,)
+
+
 #: Section models of each physics, keyed by the physics name (= section name).
-_PHYSICS_SECTIONS = {"advection": Advection, "seepage": Seepage}
+_PHYSICS_SECTIONS = {"advection": Advection, "seepage": Seepage, "erosion": Erosion}
 
 #: Sections every case has, in file order.
 _COMMON_SECTIONS = {"case": CaseInfo, "domain": Domain, "time": TimeSettings}
@@ -338,6 +437,7 @@ class Case(_Section):
     time: TimeSettings
     advection: Optional[Advection] = None
     seepage: Optional[Seepage] = None
+    erosion: Optional[Erosion] = None
 
     @model_validator(mode="after")
     def _check_across_sections(self):
@@ -359,7 +459,7 @@ class Case(_Section):
 
     @property
     def physics_settings(self):
-        """The section of the chosen physics, e.g. ``self.advection``."""
+        """The section named after the chosen physics, e.g. ``self.advection``."""
         return getattr(self, self.case.physics)
 
     def to_dict(self):
@@ -549,10 +649,12 @@ def _cross_field_problems(data, sections):
 
     info = sections.get("case")
     if info is not None:
-        if info.physics not in data:
-            problems.append(f"{info.physics}: missing required section for physics {info.physics!r}")
+        wanted = PHYSICS_SECTIONS[info.physics]
+        for name in wanted:
+            if name not in data:
+                problems.append(f"{name}: missing required section for physics {info.physics!r}")
         for other in PHYSICS:
-            if other != info.physics and other in data:
+            if other not in wanted and other in data:
                 problems.append(f"{other}: section not allowed when case.physics = {info.physics!r}")
 
     domain = sections.get("domain")
@@ -638,6 +740,16 @@ def _cross_field_problems(data, sections):
                     problem(("domain", "spacing"), "must divide the box evenly for the ghost boundary layers of seepage")
                 if domain.jitter != 0.0:
                     problem(("domain", "jitter"), "must be 0 for seepage (the ghost boundaries need a regular lattice)")
+    erosion = sections.get("erosion")
+    if erosion is not None and domain is not None:
+        faces = {1: ("bottom", "top"), 2: ("left", "right", "bottom", "top"),
+                 3: ("left", "right", "front", "back", "bottom", "top")}[domain.dimension]
+        for face in erosion.inflow_concentration:
+            if face not in faces:
+                problems.append(
+                    f"erosion.inflow_concentration.{face}: unknown face of a {domain.dimension}D box "
+                    f"(use {', '.join(faces)})"
+                )
     return problems
 
 

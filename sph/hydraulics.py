@@ -196,6 +196,31 @@ def _map_all(quantity, heads, retention, conductivity_model, parameters, saturat
             out[i] = conductivity_of(heads[i], retention, conductivity_model, parameters, saturated_conductivity)
 
 
+#: Saturated-conductivity models of an eroding soil: held constant, Kozeny-Carman (Eq. 49), modified (Eq. 94).
+PERMEABILITY_MODELS = {"constant": 0, "kozeny_carman": 1, "modified_kozeny_carman": 2}
+
+
+@serial
+def saturated_conductivity_of(model, parameters, porosity, concentration, deposited_mass):
+    """k_sat (m/s) of one particle; ``parameters`` = [phi_0, k_sat0 (m/s), n_r, k_r (m^3/kg), k_a].
+
+    0 constant: k_sat0. 1 Kozeny-Carman (Eq. 49). 2 modified Kozeny-Carman
+    (Eq. 94) with f_r = 1 - k_r m_de kept in [0, 1] (``deposited_mass`` m_de
+    in kg/m^3, ``concentration`` C). Same formulas as :func:`kozeny_carman`
+    and :func:`modified_kozeny_carman`, for the compiled time loops.
+    """
+    initial_porosity, initial_conductivity = parameters[0], parameters[1]
+    if model == 0:
+        return initial_conductivity
+    if model == 1:
+        return (initial_conductivity * (1.0 - initial_porosity) ** 2 / initial_porosity**3
+                * porosity**3 / (1.0 - porosity) ** 2)
+    exponent, clogging_coefficient, residual_ratio = parameters[2], parameters[3], parameters[4]
+    clogging = min(max(1.0 - clogging_coefficient * deposited_mass, 0.0), 1.0)
+    base = (1.0 - clogging) * residual_ratio + clogging * porosity / initial_porosity
+    return initial_conductivity * base**exponent / (1.0 + 2.5 * concentration)
+
+
 def kozeny_carman(porosity, initial_porosity, initial_conductivity):
     """Eq. 49: saturated conductivity (m/s) at ``porosity`` from its initial value (m/s, porosities -)."""
     porosity = np.asarray(porosity, dtype=np.float64)

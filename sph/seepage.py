@@ -142,20 +142,24 @@ def _head_rates(total_head, conductivity, storage, interior, positions, volumes,
 
 
 @serial
-def _boundary_exchange(total_head, conductivity, is_ghost, face_of_particle, positions, volumes, indices, counts,
-                       smoothing_length, next_to_ghosts, face_flux):
-    """Volume rate (m^dim/s per unit of the missing dimensions) exchanged with each face's ghosts.
+def _boundary_exchange(total_head, conductivity, concentration, is_ghost, face_of_particle, positions, volumes,
+                       indices, counts, smoothing_length, next_to_ghosts, face_flux, face_fines):
+    """Volume rates (m^dim/s per unit of the missing dimensions) exchanged with each face's ghosts.
 
     The pair term of the Laplacian between soil particle i and ghost g,
     d / K_i * V_i V_g k_ig (H_g - H_i) F_ig, summed per face over the soil
     particles that have ghost neighbours; the gradient correction of Eq. 73 is
     left out, so this is an estimate of the flux through each face.
+    ``face_fines`` gets the same pair fluxes times the upwind concentration
+    (the ghost's where water enters, the particle's where it leaves): the
+    fluidised-fines volume carried in (pass zeros where there are no fines).
     """
     dim = positions.shape[1]
     scale = normalisation(smoothing_length, dim) / smoothing_length**2
     inverse_h = 1.0 / smoothing_length
     for f in range(face_flux.shape[0]):
         face_flux[f] = 0.0
+        face_fines[f] = 0.0
     for slot in range(next_to_ghosts.shape[0]):
         i = next_to_ghosts[slot]
         normaliser = 0.0
@@ -173,7 +177,9 @@ def _boundary_exchange(total_head, conductivity, is_ghost, face_of_particle, pos
                 factor = scale * gradient_shape(np.sqrt(r2) * inverse_h)
                 k_sum = conductivity[i] + conductivity[j]
                 k_ij = 2.0 * conductivity[i] * conductivity[j] / k_sum if k_sum > 0.0 else 0.0
-                face_flux[face_of_particle[j]] -= weight * volumes[j] * k_ij * (total_head[j] - total_head[i]) * factor
+                inflow = -weight * volumes[j] * k_ij * (total_head[j] - total_head[i]) * factor
+                face_flux[face_of_particle[j]] += inflow
+                face_fines[face_of_particle[j]] += inflow * (concentration[j] if inflow > 0.0 else concentration[i])
 
 
 @serial
@@ -194,6 +200,8 @@ def _advance(half_step, whole_step, rate, total_head, conductivity, storage, ele
              porosity, unit_weight, bulk_modulus, time_step, step_count, face_volume):
     """step_count leap-frog steps; face_volume accumulates the exchange with each face (m^3 per unit width)."""
     face_flux = np.zeros(face_volume.shape[0])
+    face_fines = np.zeros(face_volume.shape[0])
+    no_fines = np.zeros(total_head.shape[0])
     for _ in range(step_count):
         for slot in range(interior.shape[0]):
             i = interior[slot]
@@ -204,8 +212,8 @@ def _advance(half_step, whole_step, rate, total_head, conductivity, storage, ele
                        distances, retention, conductivity_model, parameters)
         _head_rates(total_head, conductivity, storage, interior, positions, volumes, indices, counts,
                     smoothing_length, renormalisation, rate)
-        _boundary_exchange(total_head, conductivity, is_ghost, face_of_particle, positions, volumes, indices, counts,
-                           smoothing_length, next_to_ghosts, face_flux)
+        _boundary_exchange(total_head, conductivity, no_fines, is_ghost, face_of_particle, positions, volumes,
+                           indices, counts, smoothing_length, next_to_ghosts, face_flux, face_fines)
         for f in range(face_volume.shape[0]):
             face_volume[f] += time_step * face_flux[f]
         for slot in range(interior.shape[0]):

@@ -17,6 +17,7 @@ from sph.neighbours import cell_sort_order
 from sph.particles import apply_order, lattice
 from sph.results import Result, ResultWriter
 from sph.seepage import SeepageColumn, StabilityError
+from sph.seepage_erosion import ErosionSettings, SeepageErosion
 from sph.transport import NonFiniteError, inflow_particles, iterate_advection
 
 
@@ -80,8 +81,8 @@ def _initial_head(settings, vertical):
     return lambda points: settings.initial_water_table - points[:, vertical]
 
 
-def _run_seepage(case, progress, summary):
-    """Eq. 80 on rigid soil with ghost boundaries (sph.seepage); writes the water balance into ``summary``."""
+def _seepage_column(case):
+    """The rigid soil box of the case's [seepage] section, with its ghosts (sph.seepage.SeepageColumn)."""
     settings = case.seepage
     model = HydraulicModel(
         settings.retention,
@@ -109,6 +110,13 @@ def _run_seepage(case, progress, summary):
         fluid_density=settings.fluid_density,
         gravity=settings.gravity,
     )
+    return column, model
+
+
+def _run_seepage(case, progress, summary):
+    """Eq. 80 on rigid soil with ghost boundaries (sph.seepage); writes the water balance into ``summary``."""
+    column, model = _seepage_column(case)
+    vertical = case.domain.dimension - 1
     positions = column.positions[column.interior]
     volumes = column.volumes[column.interior]
     axes = AXIS_NAMES[case.domain.dimension]
@@ -143,11 +151,79 @@ def _run_seepage(case, progress, summary):
         raise NonFiniteError(str(error), -1, -1) from error
 
 
+def erosion_settings(case):
+    """:class:`sph.seepage_erosion.ErosionSettings` from a validated case's [erosion] and [seepage] sections."""
+    section = case.erosion
+    return ErosionSettings(
+        erosion_law=section.erosion_law,
+        erosion_coefficient=section.erosion_coefficient,
+        ultimate_model=section.ultimate_fines,
+        ultimate_parameters=tuple(section.ultimate_parameters()),
+        critical_gradient=section.critical_gradient,
+        saturation_threshold=section.saturation_threshold,
+        deposition_law=section.deposition_law,
+        deposition_coefficient=section.deposition_coefficient,
+        permeability=section.permeability,
+        exponent=section.permeability_exponent,
+        clogging_coefficient=section.clogging_coefficient,
+        residual_ratio=section.residual_permeability,
+        solid_density=section.solid_density,
+        water_density=case.seepage.fluid_density,
+        mixture_balance=section.mixture_balance,
+        scheme=section.scheme,
+        regularisation_interval=section.regularisation_interval,
+        inflow_concentration=dict(section.inflow_concentration),
+        flow=section.flow,
+    )
+
+
+#: Fields written by the erosion runner besides the Darcy velocity components.
+EROSION_FIELDS = ("head", "total_head", "pressure", "saturation", "porosity", "fines_content", "concentration",
+                  "deposited_mass", "conductivity", "saturated_conductivity", "erosion_rate", "deposition_rate",
+                  "net_exchange", "hydraulic_gradient", "volume")
+
+
+def _run_erosion(case, progress, summary):
+    """Seepage with erosion, deposition and fines transport (sph.seepage_erosion); audits in ``summary``."""
+    column, _ = _seepage_column(case)
+    settings = erosion_settings(case)
+    soil = SeepageErosion(column, settings, case.erosion.initial_fines, case.erosion.initial_concentration)
+    vertical = case.domain.dimension - 1
+    positions = column.positions[column.interior]
+    volumes = column.volumes[column.interior]
+    axes = AXIS_NAMES[case.domain.dimension]
+    steps = _output_steps(case.time.output_times, case.time.time_step)
+    try:
+        for step, state in soil.iterate(case.time.time_step, steps, progress):
+            flux = state.pop("darcy_flux")
+            fields = {name: state[name] for name in EROSION_FIELDS if name in state}
+            fields["total_head"] = state["head"] + positions[:, vertical]
+            fields["volume"] = volumes
+            fields.update({f"darcy_velocity_{axis}": flux[:, k] for k, axis in enumerate(axes)})
+            yield step * case.time.time_step, positions, {name: fields[name] for name in field_names(case)}
+            fines = dict(zip(column.lattice.face_names, (settings.solid_density * soil.face_fines).tolist()))
+            summary.update(
+                {
+                    "steps": int(step),
+                    "solid_mass": soil.solid_mass(),
+                    "solid_mass_initial": soil.initial_solids,
+                    "solid_audit_drift": soil.solid_audit(),
+                    **{f"fines_mass_in_{face}": value for face, value in fines.items()},
+                    "eroded_volume": soil.eroded_volume(),
+                    "water_stored_change": soil.stored_water() - soil.initial_water,
+                    "water_net_boundary_exchange": float(column.face_volume.sum()),
+                    "water_balance_error": soil.water_balance_error(),
+                }
+            )
+    except (StabilityError, FloatingPointError) as error:
+        raise NonFiniteError(str(error), -1, -1) from error
+
+
 #: Axis names by dimension; the last axis is vertical.
 AXIS_NAMES = {1: ("z",), 2: ("x", "z"), 3: ("x", "y", "z")}
 
 #: physics name -> runner(case, progress, summary) yielding (time, positions, fields).
-RUNNERS = {"advection": _run_advection, "seepage": _run_seepage}
+RUNNERS = {"advection": _run_advection, "seepage": _run_seepage, "erosion": _run_erosion}
 
 
 def field_names(case):
@@ -155,7 +231,10 @@ def field_names(case):
     if case.case.physics == "advection":
         return ("concentration", "volume")
     axes = AXIS_NAMES[case.domain.dimension]
-    return ("head", "total_head", "saturation", "conductivity", "volume") + tuple(f"darcy_velocity_{a}" for a in axes)
+    velocity = tuple(f"darcy_velocity_{a}" for a in axes)
+    if case.case.physics == "erosion":
+        return EROSION_FIELDS + velocity
+    return ("head", "total_head", "saturation", "conductivity", "volume") + velocity
 
 
 def run(case, out=None, overwrite=False, progress=False):

@@ -1,0 +1,582 @@
+r"""Transient seepage with internal erosion, deposition and transport of fluidised fines (rigid soil).
+
+Paper Secs. 2.1, 2.3, 2.7, 3.2, 3.4.3; Eqs. 19, 20, 75, 76, 79, 80, 94. With
+no solid velocity, per soil particle i:
+
+Pressure head (Eq. 80, with the erosion source)
+    .. math::
+        C_{r,i}\,\frac{dh_i}{dt} = \nabla\cdot(k\nabla H)_i + (\beta_i - S_{r,i})\,\hat n^{ex}_i
+
+Porosity (Eq. 75) and fines content (Eq. 20)
+    .. math::
+        \frac{d\phi_i}{dt} = \hat n^{ex}_i, \qquad f_{c,i} = 1 - \frac{n_{ss,i}}{1 - \phi_i},
+
+    :math:`n_{ss} = (1 - f_c)(1 - \phi)` being the skeleton's volume fraction,
+    constant on rigid soil: this :math:`f_c` is the exact solution of
+    Eq. 20, :math:`\dot f_c = (f_c - 1)\hat n^{ex}/(1 - \phi)`, for the
+    integrated porosity, so the skeleton is conserved to round-off.
+
+Concentration (Eq. 76, :math:`\mathbf{v}_f - \mathbf{v}_s = \mathbf{q}/(S_r\phi)`, spec-notes item 8)
+    .. math::
+        \frac{dC_i}{dt} = \frac{\hat n^{ex}_i (1 - \beta_i C_i)}{S_{r,i}\phi_i}
+        - \frac{\mathbf{q}_i}{S_{r,i}\phi_i}\cdot\nabla C_i,
+
+    the gradient by one of the schemes of :mod:`sph.transport` (the
+    paper's central Eq. 90, or the upwind or limited ones), with the Shepard
+    regularisation of Eq. 91 every ``regularisation_interval`` steps.
+
+Deposited fines mass (kg/m^3) :math:`dm_{de}/dt = \rho_s \hat n_d`, and
+:math:`k_{sat}` from :math:`(\phi, C, m_{de})` by Eq. 94, Eq. 49 or held
+constant (:func:`sph.hydraulics.saturated_conductivity_of`).
+Exchange :math:`\hat n^{ex} = \hat n_e - \hat n_d` by the laws of
+:mod:`sph.erosion`, the erosion gated by :math:`|\nabla H| > i_c` and
+:math:`S_r` above a threshold; :math:`|\mathbf{q}|` from Eq. 79 and
+:math:`|\nabla H|` from the corrected gradient (Eq. 71).
+
+The mixture factor :math:`\beta` (``mixture_balance``)
+    ``"paper"``: :math:`\beta = \rho_s/\rho_f`, as printed in Eqs. 41, 46, 76
+    and 80. Those follow from Eq. 21 with :math:`d\rho_f/dt` replaced by the
+    compressibility term of Eq. 23 alone, dropping the change of
+    :math:`\rho_f = (1 - C)\rho_w + C\rho_s` with the concentration. The
+    resulting system conserves fines but creates pore water at the rate
+    :math:`(\rho_s/\rho_f - 1)\hat n^{ex}` (1.66 times the eroded volume at
+    C = 0). ``"volume"`` (the default): :math:`\beta = 1`, what Eqs. 16 and 17
+    give when :math:`d\rho_f/dt` keeps its concentration part; water and fines
+    volumes are then both conserved (``docs/decisions.md``).
+
+Boundary conditions: the hydraulic ghosts of :mod:`sph.boundaries`; the
+concentration of a ghost is the face's prescribed inflow concentration where
+the case gives one (clear water entering: 0) and its mirror's value
+otherwise (free outflow). Fines leaving through a face are counted with the
+upwind concentration of the ghost pair fluxes
+(:func:`sph.seepage._boundary_exchange`), for the solid-mass audit
+
+.. math::
+    M_s = \rho_s \sum_i V_i \big[(1 - \phi_i) + C_i S_{r,i}\phi_i\big] + \text{fines out} - \text{fines in}.
+
+Every step checks that :math:`\phi`, :math:`f_c`, :math:`C` and :math:`S_r`
+stay in [0, 1] (:class:`VolumeFractionError` otherwise, naming the field,
+particle, value and step); every check interval (1 % of the run) also
+checks Eq. 84 and the advection bound.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sph._jit import parallel, prange, serial
+from sph.erosion import (
+    DEPOSITION_LAWS,
+    EROSION_LAWS,
+    ULTIMATE_FINES,
+    deposition_rate,
+    erosion_active,
+    erosion_rate,
+    law_code,
+    ultimate_fines_content,
+)
+from sph.hydraulics import PERMEABILITY_MODELS, saturated_conductivity_of, saturation_of
+from sph.integrate import ADVECTION_COURANT, FLUID_COURANT, fluid_time_step
+from sph.kernels import gradient_shape, normalisation
+from sph.operators import _apply, _separation, _shepard_all
+from sph.seepage import StabilityError, _boundary_exchange, _head_rates, _hydraulic_state, _update_ghosts
+from sph.transport import SCHEMES, _rates as _transport_rates
+
+#: Rows of the packed field arrays.
+HEAD, POROSITY, CONCENTRATION, DEPOSIT = range(4)
+FIELD_NAMES = ("head", "porosity", "concentration", "deposited_mass")
+MIXTURE_BALANCES = {"volume": 0, "paper": 1}
+#: "transient": the head follows Eq. 80. "steady": the head is held at its initial profile, which must then
+#: be the steady solution (a saturated rigid specimen with constant k_sat, as in Sterpi's test, Sec. 4.4);
+#: the explicit bound of Eq. 84 does not apply, only the advection bound.
+FLOW_MODES = {"transient": 0, "steady": 1}
+#: Round-off allowed outside [0, 1] before a volume fraction counts as broken.
+FRACTION_TOLERANCE = 1.0e-12
+#: Codes of the volume-fraction check.
+_FRACTION_CODES = ("porosity", "fines_content", "concentration", "saturation")
+
+
+class VolumeFractionError(FloatingPointError):
+    """A volume fraction left [0, 1]; ``field``, ``particle`` (soil index), ``value``, ``step`` say where."""
+
+    def __init__(self, message, field_name, particle, value, step):
+        super().__init__(message)
+        self.field = field_name
+        self.particle = particle
+        self.value = value
+        self.step = step
+
+
+@dataclass(frozen=True)
+class ErosionSettings:
+    """Laws and coefficients of erosion, deposition, transport and permeability (SI units).
+
+    erosion_law "law1" | "law2" | "law3"; erosion_coefficient lambda_e (1/m);
+    ultimate_model "constant" | "cividini_gioda" | "sterpi" with
+    ultimate_parameters as in :func:`sph.erosion.ultimate_fines_content`;
+    critical_gradient i_c (-); saturation_threshold (-) of the gate;
+    deposition_law "none" | "law1" | "law2" | "law3" with deposition_coefficient
+    lambda_d (1/m; s/m^2 for law 3); permeability "constant" | "kozeny_carman"
+    | "modified_kozeny_carman" with exponent n_r, clogging_coefficient k_r
+    (m^3/kg), residual_ratio k_a; solid_density rho_s (kg/m^3); water_density
+    (kg/m^3); mixture_balance "volume" | "paper"; scheme "central" |
+    "upwind" | "limited"; regularisation_interval (steps, 0 = never);
+    inflow_concentration: face name -> C of the water entering there;
+    flow "transient" | "steady" (:data:`FLOW_MODES`).
+    """
+
+    erosion_law: str = "law1"
+    erosion_coefficient: float = 0.0
+    ultimate_model: str = "constant"
+    ultimate_parameters: tuple = (0.0,)
+    critical_gradient: float = 0.0
+    saturation_threshold: float = 0.0
+    deposition_law: str = "none"
+    deposition_coefficient: float = 0.0
+    permeability: str = "constant"
+    exponent: float = 3.0
+    clogging_coefficient: float = 0.0
+    residual_ratio: float = 0.0
+    solid_density: float = 2650.0
+    water_density: float = 1000.0
+    mixture_balance: str = "volume"
+    scheme: str = "central"
+    regularisation_interval: int = 0
+    inflow_concentration: dict = field(default_factory=dict)
+    flow: str = "transient"
+
+    def __post_init__(self):
+        law_code(FLOW_MODES, self.flow, "flow")
+        if self.flow == "steady" and self.permeability != "constant":
+            raise ValueError(f"flow = 'steady' needs permeability = 'constant', got {self.permeability!r}")
+        law_code(EROSION_LAWS, self.erosion_law, "erosion_law")
+        law_code(ULTIMATE_FINES, self.ultimate_model, "ultimate_model")
+        law_code(DEPOSITION_LAWS, self.deposition_law, "deposition_law")
+        law_code(PERMEABILITY_MODELS, self.permeability, "permeability")
+        law_code(MIXTURE_BALANCES, self.mixture_balance, "mixture_balance")
+        law_code(SCHEMES, self.scheme, "scheme")
+        for name in ("erosion_coefficient", "deposition_coefficient", "critical_gradient", "clogging_coefficient",
+                     "residual_ratio"):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f"{name} = {getattr(self, name)!r}: must be non-negative")
+        for name in ("solid_density", "water_density", "exponent"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name} = {getattr(self, name)!r}: must be positive")
+        if not 0.0 <= self.saturation_threshold <= 1.0:
+            raise ValueError(f"saturation_threshold = {self.saturation_threshold!r}: must lie in [0, 1]")
+        if int(self.regularisation_interval) != self.regularisation_interval or self.regularisation_interval < 0:
+            raise ValueError(f"regularisation_interval = {self.regularisation_interval!r}: a non-negative integer")
+        for face, value in self.inflow_concentration.items():
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"inflow_concentration.{face} = {value!r}: must lie in [0, 1]")
+
+    def codes(self):
+        return (EROSION_LAWS[self.erosion_law], ULTIMATE_FINES[self.ultimate_model],
+                DEPOSITION_LAWS[self.deposition_law], PERMEABILITY_MODELS[self.permeability],
+                MIXTURE_BALANCES[self.mixture_balance], SCHEMES[self.scheme], FLOW_MODES[self.flow])
+
+
+# --------------------------------------------------------------------------
+# compiled kernels
+# --------------------------------------------------------------------------
+@parallel
+def _flow(total_head, conductivity, interior, positions, volumes, indices, counts, smoothing_length,
+          renormalisation, flux, gradient_norm):
+    """Eq. 79 Darcy flux q_i (m/s) and |grad H|_i (corrected gradient, Eq. 71) at the soil particles."""
+    dim = positions.shape[1]
+    scale = normalisation(smoothing_length, dim) / smoothing_length**2
+    inverse_h = 1.0 / smoothing_length
+    for slot in prange(interior.shape[0]):
+        i = interior[slot]
+        qx = qy = qz = 0.0
+        gx = gy = gz = 0.0
+        for s in range(counts[i]):
+            j = indices[i, s]
+            sx, sy, sz, r2 = _separation(positions, i, j, dim)
+            k_sum = conductivity[i] + conductivity[j]
+            k_ij = 2.0 * conductivity[i] * conductivity[j] / k_sum if k_sum > 0.0 else 0.0
+            w = volumes[j] * (total_head[j] - total_head[i]) * scale * gradient_shape(np.sqrt(r2) * inverse_h)
+            gx += w * sx
+            gy += w * sy
+            gz += w * sz
+            qx += k_ij * w * sx
+            qy += k_ij * w * sy
+            qz += k_ij * w * sz
+        cx, cy, cz = _apply(renormalisation, i, dim, qx, qy, qz)
+        flux[i, 0] = -cx
+        if dim > 1:
+            flux[i, 1] = -cy
+        if dim > 2:
+            flux[i, 2] = -cz
+        cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
+        gradient_norm[i] = np.sqrt(cx * cx + cy * cy + cz * cz)
+
+
+@serial
+def _all_rates(time, fields, rates, skeleton, saturated_conductivity, total_head, conductivity, storage, saturation,
+               flux, gradient_norm, velocity, exchange, interior, is_ghost, ghosts, mirror, codes, values, distances,
+               ghost_concentration, ghost_prescribed, elevation, positions, volumes, indices, counts,
+               smoothing_length, renormalisation, retention, conductivity_model, hydraulic_parameters, unit_weight,
+               bulk_modulus, law_codes, erosion_parameters, ultimate_parameters, permeability_parameters):
+    """Rates of (h, phi, C, m_de) from the whole-step fields; fills the hydraulic and exchange work arrays.
+
+    ``exchange[0, i]`` is n_e, ``exchange[1, i]`` n_d (1/s). ``law_codes`` =
+    (erosion, ultimate, deposition, permeability, mixture, scheme, steady flow);
+    ``erosion_parameters`` = (lambda_e, i_c, Sr threshold, lambda_d, rho_s, rho_w).
+    """
+    erosion_law, ultimate_model, deposition_law, permeability_model, mixture, scheme, steady = (
+        law_codes[0], law_codes[1], law_codes[2], law_codes[3], law_codes[4], law_codes[5], law_codes[6])
+    erosion_coefficient, critical_gradient, threshold = erosion_parameters[0], erosion_parameters[1], erosion_parameters[2]
+    deposition_coefficient, solid_density, water_density = erosion_parameters[3], erosion_parameters[4], erosion_parameters[5]
+    head = fields[HEAD]
+    porosity = fields[POROSITY]
+    concentration = fields[CONCENTRATION]
+    for slot in range(interior.shape[0]):
+        i = interior[slot]
+        saturated_conductivity[i] = saturated_conductivity_of(permeability_model, permeability_parameters,
+                                                              porosity[i], concentration[i], fields[DEPOSIT, i])
+    _hydraulic_state(head, elevation, interior, retention, conductivity_model, hydraulic_parameters,
+                     saturated_conductivity, porosity, unit_weight, bulk_modulus, total_head, conductivity, storage)
+    _update_ghosts(total_head, conductivity, elevation, saturated_conductivity, ghosts, mirror, codes, values,
+                   distances, retention, conductivity_model, hydraulic_parameters)
+    for g in range(ghosts.shape[0]):
+        concentration[ghosts[g]] = ghost_concentration[g] if ghost_prescribed[g] else concentration[mirror[g]]
+    _flow(total_head, conductivity, interior, positions, volumes, indices, counts, smoothing_length,
+          renormalisation, flux, gradient_norm)
+    dim = positions.shape[1]
+    for slot in range(interior.shape[0]):
+        i = interior[slot]
+        sr = saturation_of(head[i], retention, hydraulic_parameters)
+        saturation[i] = sr
+        speed = 0.0
+        for axis in range(dim):
+            speed += flux[i, axis] ** 2
+        speed = np.sqrt(speed)
+        fines = 1.0 - skeleton[i] / (1.0 - porosity[i])
+        eroded = 0.0
+        if erosion_active(gradient_norm[i], sr, critical_gradient, threshold):
+            ultimate = ultimate_fines_content(ultimate_model, ultimate_parameters, speed, gradient_norm[i], time)
+            eroded = erosion_rate(erosion_law, erosion_coefficient, porosity[i], fines, ultimate, speed)
+        deposited = deposition_rate(deposition_law, deposition_coefficient, porosity[i], concentration[i], speed)
+        exchange[0, i] = eroded
+        exchange[1, i] = deposited
+        pore_water = sr * porosity[i]
+        for axis in range(dim):
+            velocity[i, axis] = flux[i, axis] / pore_water if pore_water > 0.0 else 0.0
+    _transport_rates(scheme, concentration, velocity, is_ghost, positions, volumes, indices, counts,
+                     smoothing_length, renormalisation, rates[CONCENTRATION])
+    _head_rates(total_head, conductivity, storage, interior, positions, volumes, indices, counts, smoothing_length,
+                renormalisation, rates[HEAD])
+    for slot in range(interior.shape[0]):
+        i = interior[slot]
+        net = exchange[0, i] - exchange[1, i]
+        c = concentration[i]
+        beta = 1.0
+        if mixture == 1:
+            beta = solid_density / ((1.0 - c) * water_density + c * solid_density)
+        if steady:
+            rates[HEAD, i] = 0.0
+        else:
+            rates[HEAD, i] += (beta - saturation[i]) * net / storage[i]
+        rates[POROSITY, i] = net
+        pore_water = saturation[i] * porosity[i]
+        if pore_water > 0.0:
+            rates[CONCENTRATION, i] += net * (1.0 - beta * c) / pore_water
+        rates[DEPOSIT, i] = solid_density * exchange[1, i]
+
+
+@serial
+def _fraction_problem(fields, skeleton, saturation, interior):
+    """(code, slot) of the first volume fraction outside [0, 1] (code -1 when all are inside)."""
+    low = -FRACTION_TOLERANCE
+    high = 1.0 + FRACTION_TOLERANCE
+    for slot in range(interior.shape[0]):
+        i = interior[slot]
+        phi = fields[POROSITY, i]
+        if not (0.0 < phi < 1.0):
+            return 0, slot
+        fines = 1.0 - skeleton[i] / (1.0 - phi)
+        if not (low <= fines <= high):
+            return 1, slot
+        c = fields[CONCENTRATION, i]
+        if not (low <= c <= high):
+            return 2, slot
+        if not (low <= saturation[i] <= high):
+            return 3, slot
+    return -1, -1
+
+
+@serial
+def _advance(half_step, whole_step, rates, first_step, step_count, time_step, regularisation_interval, scratch,
+             face_volume, face_fines, skeleton, saturated_conductivity, total_head, conductivity, storage, saturation,
+             flux, gradient_norm, velocity, exchange, interior, is_ghost, next_to_ghosts, face_of_particle, ghosts,
+             mirror, codes, values, distances, ghost_concentration, ghost_prescribed, elevation, positions, volumes,
+             indices, counts, smoothing_length, renormalisation, retention, conductivity_model, hydraulic_parameters,
+             unit_weight, bulk_modulus, law_codes, erosion_parameters, ultimate_parameters, permeability_parameters):
+    """Leap-frog steps first_step+1 .. first_step+step_count of all four fields (sph.integrate's predictor).
+
+    Returns (-1, -1, step) on success, or (code, slot, step) at the first
+    step whose whole-step state has a volume fraction outside [0, 1]; the
+    arrays then hold that step's state.
+    """
+    rows = half_step.shape[0]
+    step_flux = np.zeros(face_volume.shape[0])
+    step_fines = np.zeros(face_volume.shape[0])
+    for step in range(first_step + 1, first_step + step_count + 1):
+        for slot in range(interior.shape[0]):
+            i = interior[slot]
+            for row in range(rows):
+                whole_step[row, i] = half_step[row, i] + 0.5 * time_step * rates[row, i]
+        _all_rates(step * time_step, whole_step, rates, skeleton, saturated_conductivity, total_head, conductivity,
+                   storage, saturation, flux, gradient_norm, velocity, exchange, interior, is_ghost, ghosts, mirror,
+                   codes, values, distances, ghost_concentration, ghost_prescribed, elevation, positions, volumes,
+                   indices, counts, smoothing_length, renormalisation, retention, conductivity_model,
+                   hydraulic_parameters, unit_weight, bulk_modulus, law_codes, erosion_parameters,
+                   ultimate_parameters, permeability_parameters)
+        code, slot = _fraction_problem(whole_step, skeleton, saturation, interior)
+        if code >= 0:
+            return code, slot, step
+        _boundary_exchange(total_head, conductivity, whole_step[CONCENTRATION], is_ghost, face_of_particle,
+                           positions, volumes, indices, counts, smoothing_length, next_to_ghosts, step_flux,
+                           step_fines)
+        for f in range(face_volume.shape[0]):
+            face_volume[f] += time_step * step_flux[f]
+            face_fines[f] += time_step * step_fines[f]
+        for slot in range(interior.shape[0]):
+            i = interior[slot]
+            for row in range(rows):
+                half_step[row, i] += time_step * rates[row, i]
+        if regularisation_interval > 0 and step % regularisation_interval == 0:
+            concentration = half_step[CONCENTRATION]
+            for g in range(ghosts.shape[0]):
+                concentration[ghosts[g]] = ghost_concentration[g] if ghost_prescribed[g] else concentration[mirror[g]]
+            _shepard_all(concentration.reshape((-1, 1)), positions, volumes, indices, counts, smoothing_length,
+                         scratch)
+            for slot in range(interior.shape[0]):
+                i = interior[slot]
+                concentration[i] = scratch[i, 0]
+    return -1, -1, first_step + step_count
+
+
+# --------------------------------------------------------------------------
+# front end
+# --------------------------------------------------------------------------
+class SeepageErosion:
+    """Seepage with erosion, deposition and fines transport on a rigid box (:class:`sph.seepage.SeepageColumn`).
+
+    ``column`` gives the particles, ghosts, hydraulic model, initial head and
+    porosity; ``settings`` an :class:`ErosionSettings`; ``initial_fines``
+    f_c0 (-) and ``initial_concentration`` C_0 (-), scalars or per soil particle.
+    """
+
+    def __init__(self, column, settings, initial_fines, initial_concentration=0.0):
+        self.column = column
+        self.settings = settings
+        lattice = column.lattice
+        count = column.positions.shape[0]
+        interior = column.interior
+        fines = np.broadcast_to(np.asarray(initial_fines, dtype=np.float64), interior.shape)
+        concentration = np.broadcast_to(np.asarray(initial_concentration, dtype=np.float64), interior.shape)
+        for name, values in (("initial_fines", fines), ("initial_concentration", concentration)):
+            bad = np.flatnonzero(~((values >= 0.0) & (values <= 1.0)))
+            if bad.size:
+                raise ValueError(f"{name} = {float(values[bad[0]])!r} at soil particle {bad[0]}: outside [0, 1]")
+        self.fields = np.zeros((4, count))
+        self.fields[HEAD] = column.head
+        self.fields[POROSITY] = column.porosity
+        self.fields[CONCENTRATION, interior] = concentration
+        self.initial_porosity = column.porosity[interior].copy()
+        self.skeleton = np.zeros(count)
+        self.skeleton[interior] = (1.0 - fines) * (1.0 - self.initial_porosity)
+        self.rates = np.zeros((4, count))
+        dim = column.positions.shape[1]
+        self.saturation = np.ones(count)
+        self.flux = np.zeros((count, dim))
+        self.gradient_norm = np.zeros(count)
+        self.velocity = np.zeros((count, dim))
+        self.exchange = np.zeros((2, count))
+        self.face_fines = np.zeros(len(lattice.face_names))
+        self.ghost_prescribed = np.zeros(lattice.ghosts.size, dtype=np.bool_)
+        self.ghost_concentration = np.zeros(lattice.ghosts.size)
+        unknown = sorted(set(settings.inflow_concentration) - set(lattice.face_names))
+        if unknown:
+            raise ValueError(f"inflow_concentration faces {unknown}: this box has {', '.join(lattice.face_names)}")
+        for name, value in settings.inflow_concentration.items():
+            # a ghost beyond this face on any axis takes the prescribed value
+            face = lattice.face_names.index(name)
+            axis, side = divmod(face, 2)
+            coordinate = lattice.positions[lattice.ghosts, axis]
+            bounds = lattice.positions[interior, axis]
+            beyond = coordinate > bounds.max() if side else coordinate < bounds.min()
+            self.ghost_prescribed |= beyond
+            self.ghost_concentration[beyond] = value
+        hydraulic = column.model
+        k_sat0 = hydraulic.saturated_conductivity
+        self._permeability_parameters = np.array([
+            float(self.initial_porosity.mean()), k_sat0, settings.exponent, settings.clogging_coefficient,
+            settings.residual_ratio])
+        if settings.permeability != "constant" and np.ptp(self.initial_porosity) > 0.0:
+            raise ValueError("permeability: Eq. 49/94 need one initial porosity for the whole box")
+        self._law_codes = np.array(settings.codes(), dtype=np.int64)
+        self._erosion_parameters = np.array([
+            settings.erosion_coefficient, settings.critical_gradient, settings.saturation_threshold,
+            settings.deposition_coefficient, settings.solid_density, settings.water_density])
+        self._ultimate_parameters = np.asarray(settings.ultimate_parameters, dtype=np.float64)
+        self._scratch = np.zeros((count, 1))
+        self.time = 0.0
+        self._evaluate(self.fields, 0.0)
+        self.initial_solids = self.solid_mass()
+        self.initial_water = self.stored_water()
+
+    # ------------------------------------------------------------------
+    def _arguments(self):
+        column = self.column
+        lattice = column.lattice
+        retention, conductivity_model = column.model.codes
+        return (self.skeleton, column.saturated_conductivity, column.total_head, column.conductivity,
+                column.storage, self.saturation, self.flux, self.gradient_norm, self.velocity, self.exchange,
+                column.interior, lattice.is_ghost)
+
+    def _evaluate(self, fields, time):
+        column = self.column
+        lattice = column.lattice
+        retention, conductivity_model = column.model.codes
+        _all_rates(float(time), fields, self.rates, *self._arguments(), lattice.ghosts, lattice.mirror,
+                   lattice.codes, lattice.values, lattice.distances, self.ghost_concentration,
+                   self.ghost_prescribed, column.elevation, column.positions, column.volumes,
+                   column.neighbours.indices, column.neighbours.counts, column.smoothing_length,
+                   column.renormalisation, retention, conductivity_model, column.model.parameters,
+                   column.unit_weight, column.bulk_modulus, self._law_codes, self._erosion_parameters,
+                   self._ultimate_parameters, self._permeability_parameters)
+
+    def solid_mass(self, fields=None):
+        """Skeleton + erodible fines + fluidised fines in the pores (kg per unit of the missing dimensions)."""
+        fields = self.fields if fields is None else fields
+        i = self.column.interior
+        porosity = fields[POROSITY, i]
+        solids = (1.0 - porosity) + fields[CONCENTRATION, i] * self.saturation[i] * porosity
+        return float(self.settings.solid_density * np.sum(self.column.volumes[i] * solids))
+
+    def stored_water(self, fields=None):
+        """Pore fluid volume sum V phi Sr (1 + gamma h / K_f) (m^dim per unit of the missing dimensions)."""
+        fields = self.fields if fields is None else fields
+        column = self.column
+        i = column.interior
+        compression = 1.0 + column.unit_weight * fields[HEAD, i] / column.bulk_modulus
+        return float(np.sum(column.volumes[i] * fields[POROSITY, i] * self.saturation[i] * compression))
+
+    def eroded_volume(self, fields=None):
+        """Net volume of solids turned into fluidised fines, sum V (phi - phi_0) (m^dim per unit of the rest)."""
+        fields = self.fields if fields is None else fields
+        i = self.column.interior
+        return float(np.sum(self.column.volumes[i] * (fields[POROSITY, i] - self.initial_porosity)))
+
+    def water_balance_error(self, fields=None):
+        """(stored pore fluid change - boundary exchange - eroded volume) / |boundary exchange| (-).
+
+        With ``mixture_balance = "volume"`` the pore fluid gains exactly the eroded
+        volume; with "paper" it gains rho_s / rho_f times as much, which shows here
+        as an error of about 1.66 times the eroded volume.
+        """
+        exchanged = float(self.column.face_volume.sum())
+        error = self.stored_water(fields) - self.initial_water - exchanged - self.eroded_volume(fields)
+        return error / abs(exchanged) if exchanged else error
+
+    def solid_audit(self, fields=None):
+        """(solids in the box + fines out - fines in - initial solids) / initial solids (-)."""
+        passed_in = float(self.face_fines.sum()) * self.settings.solid_density
+        return (self.solid_mass(fields) - passed_in - self.initial_solids) / self.initial_solids
+
+    def snapshot(self, fields=None):
+        """The state at the soil particles: dict name -> array (SI units), from the last evaluation."""
+        fields = self.fields if fields is None else fields
+        column = self.column
+        i = column.interior
+        porosity = fields[POROSITY, i].copy()
+        return {
+            "head": fields[HEAD, i].copy(),
+            "pressure": column.unit_weight * fields[HEAD, i],
+            "saturation": self.saturation[i].copy(),
+            "porosity": porosity,
+            "fines_content": 1.0 - self.skeleton[i] / (1.0 - porosity),
+            "concentration": fields[CONCENTRATION, i].copy(),
+            "deposited_mass": fields[DEPOSIT, i].copy(),
+            "conductivity": column.conductivity[i].copy(),
+            "saturated_conductivity": column.saturated_conductivity[i].copy(),
+            "erosion_rate": self.exchange[0, i].copy(),
+            "deposition_rate": self.exchange[1, i].copy(),
+            "net_exchange": self.exchange[0, i] - self.exchange[1, i],
+            "darcy_flux": self.flux[i].copy(),
+            "hydraulic_gradient": self.gradient_norm[i].copy(),
+        }
+
+    def stable_time_step(self, fields=None):
+        """min(Eq. 84 with the current k and porosity, the advection bound 0.5 h / max |v_f - v_s|) (s)."""
+        fields = self.fields if fields is None else fields
+        column = self.column
+        i = column.interior
+        slope = column.model.saturation_slope(fields[HEAD, i])
+        seepage = np.inf if self.settings.flow == "steady" else fluid_time_step(column.smoothing_length, fields[POROSITY, i],
+                                  np.maximum(column.conductivity[i], 1e-300), slope, column.bulk_modulus,
+                                  column.unit_weight, FLUID_COURANT)
+        speed = np.max(np.linalg.norm(self.velocity[i], axis=1)) if i.size else 0.0
+        advection = np.inf if speed == 0.0 else ADVECTION_COURANT * column.smoothing_length / speed
+        return min(seepage, advection)
+
+    def iterate(self, time_step, output_steps, progress=None, check_every=None):
+        """Yield ``(step, snapshot)`` at each of ``output_steps``.
+
+        Stops with :class:`VolumeFractionError` at the first step where a volume
+        fraction leaves [0, 1], with :class:`sph.seepage.StabilityError` when
+        the step exceeds Eq. 84 or the advection bound at a check (every 1 %
+        of the run), and with FloatingPointError when the head stops being finite.
+        """
+        column = self.column
+        lattice = column.lattice
+        retention, conductivity_model = column.model.codes
+        time_step = float(time_step)
+        self._evaluate(self.fields, 0.0)
+        half_step = self.fields.copy()
+        half_step[:, column.interior] += 0.5 * time_step * self.rates[:, column.interior]
+        whole_step = self.fields.copy()
+        output_steps = np.asarray(output_steps, dtype=np.int64)
+        last = int(output_steps[-1]) if output_steps.size else 0
+        chunk = max(1, last // 100) if check_every is None else int(check_every)
+        step = 0
+        for target in output_steps:
+            while step < target:
+                bound = self.stable_time_step(whole_step)
+                if time_step > bound:
+                    raise StabilityError(
+                        f"time_step = {time_step:.6g} s exceeds the stable bound (Eq. 84 / advection), "
+                        f"{bound:.6g} s, at step {step} (t = {step * time_step:.6g} s)"
+                    )
+                todo = min(chunk, int(target) - step)
+                code, slot, reached = _advance(
+                    half_step, whole_step, self.rates, step, todo, time_step,
+                    int(self.settings.regularisation_interval), self._scratch, column.face_volume, self.face_fines,
+                    *self._arguments(), self.column.next_to_ghosts, column.face_of_particle, lattice.ghosts,
+                    lattice.mirror, lattice.codes, lattice.values, lattice.distances, self.ghost_concentration,
+                    self.ghost_prescribed, column.elevation, column.positions, column.volumes,
+                    column.neighbours.indices, column.neighbours.counts, column.smoothing_length,
+                    column.renormalisation, retention, conductivity_model, column.model.parameters,
+                    column.unit_weight, column.bulk_modulus, self._law_codes, self._erosion_parameters,
+                    self._ultimate_parameters, self._permeability_parameters)
+                if code >= 0:
+                    name = _FRACTION_CODES[code]
+                    value = self.snapshot(whole_step)[name][slot]
+                    raise VolumeFractionError(
+                        f"{name} = {value!r} at soil particle {slot} (z = {column.elevation[column.interior[slot]]:.6g} m) "
+                        f"left [0, 1] at step {reached} (t = {reached * time_step:.6g} s)",
+                        name, int(slot), float(value), int(reached))
+                step = reached
+                bad = np.flatnonzero(~np.isfinite(whole_step[HEAD, column.interior]))
+                if bad.size:
+                    raise FloatingPointError(f"head is not finite at step {step} (soil particle {bad[0]})")
+                if progress is not None:
+                    progress(step, last)
+            current = self.fields if target == 0 else whole_step
+            if target > 0:
+                self.fields = whole_step  # shared: later steps keep advancing it
+            self.time = int(target) * time_step
+            yield int(target), self.snapshot(current)
