@@ -37,6 +37,8 @@ __all__ = [
     "FaceBoundary",
     "Seepage",
     "Erosion",
+    "Soil",
+    "Shear",
     "Case",
     "CaseError",
     "CaseInfo",
@@ -49,10 +51,14 @@ __all__ = [
 ]
 
 #: Physics a case may ask for; each has a section of the same name.
-PHYSICS = ("advection", "seepage", "erosion")
+PHYSICS = ("advection", "seepage", "erosion", "simple_shear")
 
 #: Sections each physics needs besides the common ones ("erosion" builds on the seepage section).
-PHYSICS_SECTIONS = {"advection": ("advection",), "seepage": ("seepage",), "erosion": ("seepage", "erosion")}
+PHYSICS_SECTIONS = {"advection": ("advection",), "seepage": ("seepage",), "erosion": ("seepage", "erosion"),
+                    "simple_shear": ("soil", "shear")}
+
+#: Sections that belong to a physics without being named after one.
+EXTRA_SECTIONS = ("soil", "shear")
 
 #: Law names of the erosion section (see :mod:`sph.erosion`, :mod:`sph.hydraulics`, :mod:`sph.seepage_erosion`).
 EROSION_LAWS = ("law1", "law2", "law3")
@@ -417,8 +423,91 @@ class Erosion(_Section):
         return (self.ultimate_fines_content,)
 
 
+Angle = Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=90.0, include_minimum=False,
+                                   include_maximum=False)]
+Stress = Annotated[float, _quantity("pressure")]
+NonNegativeStress = Annotated[float, _quantity("pressure", minimum=0.0)]
+
+
+class Soil(_Section):
+    """The ``[soil]`` section: the suction- and erosion-dependent Drucker-Prager model (Sec. 2.8, Eqs. 51-65).
+
+    Angles in degrees, stresses in Pa (or with units). See :mod:`sph.constitutive`.
+    """
+
+    young_modulus: Annotated[float, _quantity("pressure", minimum=0.0, include_minimum=False)]
+    """E (Pa)."""
+    poisson_ratio: Annotated[float, _quantity("dimensionless", minimum=-1.0, maximum=0.5, include_minimum=False,
+                                              include_maximum=False)]
+    """nu (-), in (-1, 0.5)."""
+    density: Annotated[float, _quantity("dimensionless", minimum=0.0, include_minimum=False)]
+    """Density of the soil (kg/m^3)."""
+    peak_friction_angle: Angle
+    """phi'_pk0 (degrees), the initial (uneroded) peak effective friction angle, in (0, 90)."""
+    residual_friction_angle: Angle
+    """phi'_res (degrees), at most the peak."""
+    peak_cohesion: NonNegativeStress
+    """c'_pk0 (Pa)."""
+    residual_cohesion: NonNegativeStress = 0.0
+    """c'_res (Pa), at most the peak."""
+    suction_friction_angle: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=90.0,
+                                                       include_maximum=False)] = 0.0
+    """phi_s0 (degrees) of Eq. 53."""
+    suction_cohesion: NonNegativeStress = 0.0
+    """c_s0 (Pa) of Eq. 54."""
+    suction_cohesion_rate: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
+    """B_s (-) of Eq. 54."""
+    softening_rate: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
+    """eta (-) of Eqs. 55-56."""
+    dilatancy_decay: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
+    """alpha (-) of Eq. 62."""
+    initial_dilatancy_angle: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=90.0,
+                                                        include_maximum=False)] = 0.0
+    """psi_0 (degrees)."""
+    initial_fines: Fraction = 0.0
+    """f_c0 (-) of Eqs. 57-58."""
+    ultimate_fines: Fraction = 0.0
+    """f_c_inf (-) of Eqs. 57-58."""
+    atmospheric_pressure: Annotated[float, _quantity("pressure", minimum=0.0, include_minimum=False)] = 101.0e3
+    """p_atm (Pa)."""
+    friction_cap: Angle = 89.0
+    """Largest total friction angle (degrees): Eq. 53 grows without bound (spec-notes item 7)."""
+
+    @model_validator(mode="after")
+    def _residual_below_peak(self):
+        if self.residual_friction_angle > self.peak_friction_angle:
+            raise ValueError(f"residual_friction_angle = {self.residual_friction_angle!r} exceeds "
+                             f"peak_friction_angle = {self.peak_friction_angle!r}")
+        if self.residual_cohesion > self.peak_cohesion:
+            raise ValueError(f"residual_cohesion = {self.residual_cohesion!r} exceeds peak_cohesion = "
+                             f"{self.peak_cohesion!r}")
+        if self.ultimate_fines > self.initial_fines:
+            raise ValueError(f"ultimate_fines = {self.ultimate_fines!r} exceeds initial_fines = {self.initial_fines!r}")
+        if self.friction_cap < self.peak_friction_angle:
+            raise ValueError(f"friction_cap = {self.friction_cap!r} is below peak_friction_angle = "
+                             f"{self.peak_friction_angle!r}")
+        return self
+
+
+class Shear(_Section):
+    """The ``[shear]`` section: the simple-shear test of Sec. 4.1 (Fig. 4a) on the domain's box (2D)."""
+
+    shear_rate: Annotated[float, _quantity("dimensionless", minimum=0.0, include_minimum=False)]
+    """theta (1/s): the ring is driven with v_x = theta (y - y_centre), v_y = 0."""
+    ring_width: PositiveLength
+    """Width of the driven ring (m), at least one kernel support (2 h)."""
+    initial_stress: Stress
+    """Isotropic initial effective stress (Pa, compression negative)."""
+    suction: NonNegativeStress = 0.0
+    """Suction p_s (Pa), held constant."""
+    erosion_degree: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0)] = 0.0
+    """Degree of erosion (-): the fines content is f_c0 (1 - degree)."""
+    artificial_viscosity: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.1
+    """Monaghan's coefficient alpha of the viscous part of C_ij in Eq. 77 (spec-notes item 10); 0 for none."""
+
+
 #: Section models of each physics, keyed by the physics name (= section name).
-_PHYSICS_SECTIONS = {"advection": Advection, "seepage": Seepage, "erosion": Erosion}
+_PHYSICS_SECTIONS = {"advection": Advection, "seepage": Seepage, "erosion": Erosion, "soil": Soil, "shear": Shear}
 
 #: Sections every case has, in file order.
 _COMMON_SECTIONS = {"case": CaseInfo, "domain": Domain, "time": TimeSettings}
@@ -438,6 +527,8 @@ class Case(_Section):
     advection: Optional[Advection] = None
     seepage: Optional[Seepage] = None
     erosion: Optional[Erosion] = None
+    soil: Optional[Soil] = None
+    shear: Optional[Shear] = None
 
     @model_validator(mode="after")
     def _check_across_sections(self):
@@ -459,8 +550,8 @@ class Case(_Section):
 
     @property
     def physics_settings(self):
-        """The section named after the chosen physics, e.g. ``self.advection``."""
-        return getattr(self, self.case.physics)
+        """The main section of the chosen physics, e.g. ``self.advection`` (``self.shear`` for simple_shear)."""
+        return getattr(self, PHYSICS_SECTIONS[self.case.physics][-1])
 
     def to_dict(self):
         """Plain JSON-able dictionary of the case, SI units, defaults filled; load_case accepts it back."""
@@ -537,7 +628,7 @@ def case_path(name):
 def _validate(data, source):
     """Validate each section separately so that every problem is reported, then check across sections."""
     problems = []
-    allowed = list(_COMMON_SECTIONS) + list(PHYSICS)
+    allowed = list(_COMMON_SECTIONS) + list(PHYSICS[:3]) + list(EXTRA_SECTIONS)
     for key in data:
         if key not in allowed:
             problems.append(f"{_format_key((key,))}: unknown section{_suggest(key, allowed)} (allowed: {', '.join(allowed)})")
@@ -569,7 +660,7 @@ def _validate(data, source):
 def _sections_of(case):
     """The sections of a built case as a dict name -> section model (physics section only if set)."""
     sections = {name: getattr(case, name) for name in _COMMON_SECTIONS}
-    for name in PHYSICS:
+    for name in PHYSICS[:3] + EXTRA_SECTIONS:
         if getattr(case, name, None) is not None:
             sections[name] = getattr(case, name)
     return sections
@@ -653,7 +744,7 @@ def _cross_field_problems(data, sections):
         for name in wanted:
             if name not in data:
                 problems.append(f"{name}: missing required section for physics {info.physics!r}")
-        for other in PHYSICS:
+        for other in PHYSICS[:3] + EXTRA_SECTIONS:
             if other not in wanted and other in data:
                 problems.append(f"{other}: section not allowed when case.physics = {info.physics!r}")
 
@@ -740,6 +831,20 @@ def _cross_field_problems(data, sections):
                     problem(("domain", "spacing"), "must divide the box evenly for the ghost boundary layers of seepage")
                 if domain.jitter != 0.0:
                     problem(("domain", "jitter"), "must be 0 for seepage (the ghost boundaries need a regular lattice)")
+    shear = sections.get("shear")
+    if shear is not None and domain is not None:
+        if domain.dimension != 2:
+            problem(("domain", "dimension"), "must be 2 for simple_shear (plane strain)")
+        elif axes_ok:
+            smoothing_length = domain.smoothing_ratio * domain.spacing
+            if shear.ring_width < 2.0 * smoothing_length * (1.0 - 1e-9):
+                problem(("shear", "ring_width"), f"must be at least one kernel support, 2 h = {2 * smoothing_length:.6g} m")
+            if any(high - low <= 2.0 * shear.ring_width + domain.spacing for low, high in zip(domain.lower, domain.upper)):
+                problem(("shear", "ring_width"), "leaves no free particles in the box")
+            counts = [(high - low) / domain.spacing for low, high in zip(domain.lower, domain.upper)]
+            if any(abs(c - round(c)) > 1e-6 for c in counts):
+                problem(("domain", "spacing"), "must divide the box evenly for simple_shear")
+
     erosion = sections.get("erosion")
     if erosion is not None and domain is not None:
         faces = {1: ("bottom", "top"), 2: ("left", "right", "bottom", "top"),

@@ -12,12 +12,14 @@ import time
 import numpy as np
 
 from sph.boundaries import FaceCondition
+from sph.constitutive import DruckerPrager
 from sph.hydraulics import HydraulicModel
 from sph.neighbours import cell_sort_order
 from sph.particles import apply_order, lattice
 from sph.results import Result, ResultWriter
 from sph.seepage import SeepageColumn, StabilityError
 from sph.seepage_erosion import ErosionSettings, SeepageErosion
+from sph.simple_shear import SimpleShear
 from sph.transport import NonFiniteError, inflow_particles, iterate_advection
 
 
@@ -219,17 +221,63 @@ def _run_erosion(case, progress, summary):
         raise NonFiniteError(str(error), -1, -1) from error
 
 
+def soil_model(section):
+    """:class:`sph.constitutive.DruckerPrager` from a validated [soil] section."""
+    return DruckerPrager(
+        young_modulus=section.young_modulus, poisson_ratio=section.poisson_ratio,
+        peak_friction_angle=section.peak_friction_angle, residual_friction_angle=section.residual_friction_angle,
+        peak_cohesion=section.peak_cohesion, residual_cohesion=section.residual_cohesion,
+        suction_friction_angle=section.suction_friction_angle, suction_cohesion=section.suction_cohesion,
+        suction_cohesion_rate=section.suction_cohesion_rate, softening_rate=section.softening_rate,
+        dilatancy_decay=section.dilatancy_decay, initial_dilatancy_angle=section.initial_dilatancy_angle,
+        initial_fines=section.initial_fines, ultimate_fines=section.ultimate_fines,
+        atmospheric_pressure=section.atmospheric_pressure, friction_cap=section.friction_cap,
+    )
+
+
+SHEAR_FIELDS = ("stress_xx", "stress_yy", "stress_zz", "stress_xy", "plastic_strain", "driven", "velocity_x",
+                "velocity_y", "volume")
+
+
+def _run_simple_shear(case, progress, summary):
+    """The simple-shear test of Sec. 4.1 (sph.simple_shear); the free element's mean stresses go into ``summary``."""
+    soil, shear = case.soil, case.shear
+    model = soil_model(soil)
+    test = SimpleShear(model, case.domain.lower, case.domain.upper, shear.ring_width, case.domain.spacing,
+                       case.domain.smoothing_ratio, soil.density, shear.shear_rate, shear.suction,
+                       soil.initial_fines * (1.0 - shear.erosion_degree), shear.initial_stress,
+                       skin_ratio=max(case.domain.skin_ratio, 0.05), artificial_viscosity=shear.artificial_viscosity)
+    steps = _output_steps(case.time.output_times, case.time.time_step)
+    strains, shear_stress = [], []
+    try:
+        for step, fields in test.iterate(case.time.time_step, steps, progress):
+            fields["volume"] = test.volumes
+            average, plastic = test.free_average()
+            strains.append(step * case.time.time_step * shear.shear_rate)
+            shear_stress.append(float(average[0, 1]))
+            summary.update({"steps": int(step), "shear_strain": strains[-1], "free_shear_stress": shear_stress[-1],
+                            "free_plastic_strain": plastic, "peak_free_shear_stress": max(shear_stress)})
+            yield step * case.time.time_step, test.positions + test.centre, fields
+    except ValueError as error:
+        raise NonFiniteError(str(error), -1, -1) from error
+    except FloatingPointError as error:
+        raise NonFiniteError(str(error), -1, -1) from error
+
+
 #: Axis names by dimension; the last axis is vertical.
 AXIS_NAMES = {1: ("z",), 2: ("x", "z"), 3: ("x", "y", "z")}
 
 #: physics name -> runner(case, progress, summary) yielding (time, positions, fields).
-RUNNERS = {"advection": _run_advection, "seepage": _run_seepage, "erosion": _run_erosion}
+RUNNERS = {"advection": _run_advection, "seepage": _run_seepage, "erosion": _run_erosion,
+           "simple_shear": _run_simple_shear}
 
 
 def field_names(case):
     """The fields the runner of ``case`` writes at every snapshot."""
     if case.case.physics == "advection":
         return ("concentration", "volume")
+    if case.case.physics == "simple_shear":
+        return SHEAR_FIELDS
     axes = AXIS_NAMES[case.domain.dimension]
     velocity = tuple(f"darcy_velocity_{a}" for a in axes)
     if case.case.physics == "erosion":

@@ -52,9 +52,10 @@ def _report(arguments):
 
 
 def _bench(arguments):
-    from verification.bench import run_benchmarks
+    from verification.bench import run_benchmarks, run_stress_benchmark
 
     run_benchmarks(arguments.sizes, arguments.threads, arguments.repeats)
+    run_stress_benchmark(arguments.sizes, arguments.threads, arguments.repeats)
     return 0
 
 

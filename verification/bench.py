@@ -5,7 +5,9 @@ cell, it times a neighbour-list rebuild, a renormalisation-matrix pass, a
 corrected-gradient pass and a Laplacian pass, on each thread count, and prints
 the time per pass, the pair evaluations per second and the memory per
 particle (positions, volumes, the renormalisation matrices, one field, its
-gradient and the neighbour list).
+gradient and the neighbour list). It also times the soil model's stress update
+(Table 2 with the Jaumann rotation, every particle yielding under simple
+shear) per particle per step.
 """
 
 import time
@@ -66,5 +68,41 @@ def run_benchmarks(sizes, threads, repeats=20):
                     f"{len(positions):>10} {count:>7} {1e3 * rebuild:>10.2f} {1e3 * renorm:>10.2f} {1e3 * grad:>11.2f} "
                     f"{1e3 * lap:>12.2f} {pairs / grad / 1e6:>13.0f} {memory:>10.0f}"
                 )
+    finally:
+        set_threads(previous)
+
+
+def run_stress_benchmark(sizes, threads, repeats=20):
+    """Print the cost of the Drucker-Prager stress update (sph.constitutive) per particle per step."""
+    from sph._jit import set_threads
+    from sph.constitutive import DruckerPrager, update_stresses
+
+    model = DruckerPrager(2e6, 0.3, 35.0, 25.0, 1000.0, 0.0, suction_cohesion=500.0, suction_cohesion_rate=10.0,
+                          softening_rate=2.0, dilatancy_decay=25.0, initial_dilatancy_angle=5.0, initial_fines=0.1)
+    parameters = model.vector
+    header = f"{'particles':>10} {'threads':>7} {'stress update ms':>16} {'ns/particle':>11} {'plastic':>8}"
+    print()
+    print(header)
+    print("-" * len(header))
+    previous = set_threads(None)
+    try:
+        for size in sizes:
+            gradients = np.zeros((size, 3, 3))
+            gradients[:, 0, 1] = 1.0
+            active = np.ones(size, dtype=np.bool_)
+            modes = np.zeros(size, dtype=np.int64)
+            for count in threads:
+                set_threads(count)
+                stresses = np.zeros((size, 3, 3))
+                stresses[:, [0, 1, 2], [0, 1, 2]] = -50e3
+                states = np.zeros((size, 3))
+                states[:, 2] = 0.1
+                # shear onto the yield surface first, so that every timed update is plastic
+                for _ in range(300):
+                    update_stresses(stresses, gradients, 1e-3, states, parameters, active, modes)
+                seconds = _best_time(lambda: update_stresses(stresses, gradients, 1e-3, states, parameters, active,
+                                                             modes), repeats)
+                print(f"{size:>10} {count:>7} {1e3 * seconds:>16.3f} {1e9 * seconds / size:>11.1f} "
+                      f"{np.mean(modes > 0):>8.2f}")
     finally:
         set_threads(previous)

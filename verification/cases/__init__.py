@@ -1,3 +1,11 @@
 """Verification case modules; importing this package registers them all."""
 
-from verification.cases import advection, erosion_sterpi, operators, seepage, seepage_strip  # noqa: F401
+from verification.cases import (  # noqa: F401
+    advection,
+    erosion_column,
+    erosion_sterpi,
+    operators,
+    seepage,
+    seepage_strip,
+    simple_shear,
+)

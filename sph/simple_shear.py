@@ -1,0 +1,234 @@
+r"""The SPH simple-shear test of the soil model (paper Sec. 4.1, Fig. 4a).
+
+A square block of particles with the same soil; those in the outer ring
+(beyond ``free_half_width`` in x or y) are driven with :math:`v_x = \vartheta y`,
+:math:`v_y = 0`; those inside move freely under the dry-soil momentum
+equation (Eq. 34 without pore fluid or gravity),
+
+.. math:: \frac{d\mathbf{v}_i}{dt} = \frac{1}{\rho_i}(\nabla\cdot\boldsymbol\sigma)_i,
+
+with the symmetric divergence of Eq. 72. Every particle's stress follows the
+model of :mod:`sph.constitutive` (Table 2 with the Jaumann rate), driven by
+the velocity gradient :math:`L_i = \sum_j V_j (\mathbf{v}_j - \mathbf{v}_i)\otimes\hat\nabla_i W_{ij}`
+(the corrected gradient, Eq. 71, exact for the linear driven field on any
+support). Plane strain: :math:`L_{zz} = 0` and :math:`\sigma_{zz}` evolves.
+
+Time integration: kick-drift-kick leap-frog (Eqs. 81-82): half kick with
+the old acceleration, drift, velocity gradient from the mid-step velocities,
+stress update, acceleration, half kick. Neighbour lists are rebuilt when a
+particle has moved half the skin; the renormalisation matrices are rebuilt
+every step (the particles move). Density and volumes stay constant (the
+driven ring fixes the volume of the block).
+
+Output: the volume-averaged stress of the free particles against the
+engineering shear strain :math:`\gamma = \vartheta t`.
+"""
+
+import numpy as np
+
+from sph._jit import parallel, prange, serial
+from sph.constitutive import update_stresses
+from sph.integrate import SOLID_COURANT
+from sph.kernels import gradient_shape, normalisation
+from sph.neighbours import build_neighbour_list, max_displacement, rebuild_neighbour_list
+from sph.operators import _apply, _divergence_all, _raw_gradient_at, _renormalisation_all, _separation
+
+
+@parallel
+def _velocity_gradients(velocity, positions, volumes, indices, counts, smoothing_length, renormalisation, out):
+    """L_i^ab = sum_j V_j (v_j^a - v_i^a) grad-hat^b W_ij, into out (n, 3, 3) (1/s); out-of-plane zero."""
+    dim = positions.shape[1]
+    scale = normalisation(smoothing_length, dim) / smoothing_length**2
+    for i in prange(positions.shape[0]):
+        for a in range(3):
+            for b in range(3):
+                out[i, a, b] = 0.0
+        for a in range(dim):
+            gx, gy, gz = _raw_gradient_at(i, velocity[:, a], positions, volumes, indices, counts, smoothing_length,
+                                          scale)
+            cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
+            out[i, a, 0] = cx
+            if dim > 1:
+                out[i, a, 1] = cy
+            if dim > 2:
+                out[i, a, 2] = cz
+
+
+@parallel
+def _artificial_viscosity(velocity, positions, masses, densities, indices, counts, smoothing_length, coefficient,
+                          sound_speed, driven, divergence):
+    """Subtract rho_i sum_j m_j Pi_ij grad W_ij from ``divergence`` (the viscous part of C_ij in Eq. 77).
+
+    Monaghan's Pi_ij = -coefficient c h mu_ij / rho_ij for approaching pairs, mu_ij = v_ij . x_ij / (r^2 / h +
+    0.01 h) (Bui et al. 2008); it vanishes for a homogeneous flow, whose pairs cancel symmetrically.
+    """
+    dim = positions.shape[1]
+    scale = normalisation(smoothing_length, dim) / smoothing_length**2
+    inverse_h = 1.0 / smoothing_length
+    for i in prange(positions.shape[0]):
+        if driven[i]:
+            continue
+        for slot in range(counts[i]):
+            j = indices[i, slot]
+            sx, sy, sz, r2 = _separation(positions, i, j, dim)
+            approach = (velocity[i, 0] - velocity[j, 0]) * sx
+            if dim > 1:
+                approach += (velocity[i, 1] - velocity[j, 1]) * sy
+            if approach >= 0.0:
+                continue
+            mu = smoothing_length * approach / (r2 + 0.01 * smoothing_length**2)
+            pi = coefficient * sound_speed * mu / (0.5 * (densities[i] + densities[j]))
+            factor = masses[j] * scale * gradient_shape(np.sqrt(r2) * inverse_h) * densities[i]
+            divergence[i, 0] += factor * pi * sx
+            if dim > 1:
+                divergence[i, 1] += factor * pi * sy
+
+
+@serial
+def _advance(step_count, time_step, positions, velocity, acceleration, driven, shear_rate, volumes, masses, densities,
+             indices, counts, smoothing_length, renormalisation, gradients, stresses, in_plane, states, parameters,
+             modes, divergence, viscosity, sound_speed):
+    dim = positions.shape[1]
+    count = positions.shape[0]
+    active = np.ones(count, dtype=np.bool_)
+    for _ in range(step_count):
+        for i in range(count):
+            if driven[i]:
+                velocity[i, 0] = shear_rate * positions[i, 1]
+                velocity[i, 1] = 0.0
+            else:
+                for a in range(dim):
+                    velocity[i, a] += 0.5 * time_step * acceleration[i, a]
+        for i in range(count):
+            for a in range(dim):
+                positions[i, a] += time_step * velocity[i, a]
+        _renormalisation_all(positions, volumes, indices, counts, smoothing_length, renormalisation)
+        _velocity_gradients(velocity, positions, volumes, indices, counts, smoothing_length, renormalisation,
+                            gradients)
+        update_stresses(stresses, gradients, time_step, states, parameters, active, modes)
+        for i in range(count):
+            for a in range(dim):
+                for b in range(dim):
+                    in_plane[i, a, b] = stresses[i, a, b]
+        _divergence_all(in_plane, masses, densities, positions, indices, counts, smoothing_length, divergence)
+        if viscosity > 0.0:
+            _artificial_viscosity(velocity, positions, masses, densities, indices, counts, smoothing_length,
+                                  viscosity, sound_speed, driven, divergence)
+        for i in range(count):
+            if driven[i]:
+                continue
+            for a in range(dim):
+                acceleration[i, a] = divergence[i, a] / densities[i]
+                velocity[i, a] += 0.5 * time_step * acceleration[i, a]
+
+
+class SimpleShear:
+    """Simple shear of a block of ``model`` soil (a :class:`sph.constitutive.DruckerPrager`), SI units.
+
+    lower, upper: corners of the block (m, 2D); ring_width: width of the
+    driven ring (m, at least one kernel support); spacing dx (m);
+    smoothing_ratio h/dx; density (kg/m^3); shear_rate theta (1/s), with
+    v_x = theta (y - y_centre); suction (Pa); fines_content (-);
+    initial_stress: isotropic effective stress (Pa, compression negative).
+    """
+
+    def __init__(self, model, lower, upper, ring_width, spacing, smoothing_ratio, density, shear_rate, suction,
+                 fines_content, initial_stress, skin_ratio=0.2, artificial_viscosity=0.1):
+        lower = np.asarray(lower, dtype=np.float64)
+        upper = np.asarray(upper, dtype=np.float64)
+        if lower.shape != (2,) or upper.shape != (2,) or np.any(upper <= lower):
+            raise ValueError(f"lower = {lower.tolist()}, upper = {upper.tolist()}: need a 2D box, upper above lower")
+        smoothing_length = smoothing_ratio * spacing
+        if ring_width < 2.0 * smoothing_length:
+            raise ValueError(f"ring_width = {ring_width!r} m: the driven ring must be at least one kernel support "
+                             f"(2 h = {2 * smoothing_length:.6g} m) wide")
+        if np.any(upper - lower <= 2.0 * ring_width + spacing):
+            raise ValueError(f"ring_width = {ring_width!r} m: leaves no free particles in the box")
+        if not density > 0.0:
+            raise ValueError(f"density = {density!r}: must be positive (kg/m^3)")
+        counts = np.rint((upper - lower) / spacing).astype(int)
+        axes = [lower[a] + (np.arange(counts[a]) + 0.5) * spacing for a in range(2)]
+        x, y = np.meshgrid(*axes, indexing="ij")
+        self.centre = 0.5 * (lower + upper)
+        self.positions = np.ascontiguousarray(np.stack([x.ravel(), y.ravel()], axis=1) - self.centre)
+        n = self.positions.shape[0]
+        half = 0.5 * (upper - lower) - ring_width
+        self.driven = np.any(np.abs(self.positions) > half, axis=1)
+        self.model = model
+        self.parameters = model.vector
+        self.smoothing_length = smoothing_length
+        self.skin = skin_ratio * smoothing_length
+        self.volumes = np.full(n, spacing**2)
+        self.densities = np.full(n, float(density))
+        self.masses = self.volumes * self.densities
+        self.shear_rate = float(shear_rate)
+        self.velocity = np.zeros((n, 2))
+        self.velocity[:, 0] = self.shear_rate * self.positions[:, 1]
+        self.acceleration = np.zeros((n, 2))
+        self.stresses = np.zeros((n, 3, 3))
+        for a in range(3):
+            self.stresses[:, a, a] = initial_stress
+        self.states = np.zeros((n, 3))
+        self.states[:, 1] = suction
+        self.states[:, 2] = fines_content
+        self.modes = np.zeros(n, dtype=np.int64)
+        self.gradients = np.zeros((n, 3, 3))
+        self.in_plane = np.zeros((n, 2, 2))
+        self.divergence = np.zeros((n, 2))
+        self.neighbours = build_neighbour_list(self.positions, smoothing_length, self.skin)
+        self.renormalisation = np.zeros((n, 2, 2))
+        wave_speed = np.sqrt((model.bulk_modulus + 4.0 * model.shear_modulus / 3.0) / density)
+        #: Eq. 83 with the P-wave speed (s)
+        self.stable_time_step = SOLID_COURANT * smoothing_length / wave_speed
+        self.sound_speed = float(wave_speed)
+        if not artificial_viscosity >= 0.0:
+            raise ValueError(f"artificial_viscosity = {artificial_viscosity!r}: must be non-negative")
+        self.artificial_viscosity = float(artificial_viscosity)
+
+    def free_average(self):
+        """Volume average of the free particles' stress (3x3, Pa) and plastic strain (-)."""
+        free = ~self.driven
+        weights = self.volumes[free] / self.volumes[free].sum()
+        return np.tensordot(weights, self.stresses[free], axes=1), float(weights @ self.states[free, 0])
+
+    def snapshot(self):
+        """Per-particle fields (SI): stress components, accumulated plastic strain, driven flag, velocity."""
+        return {
+            "stress_xx": self.stresses[:, 0, 0].copy(), "stress_yy": self.stresses[:, 1, 1].copy(),
+            "stress_zz": self.stresses[:, 2, 2].copy(), "stress_xy": self.stresses[:, 0, 1].copy(),
+            "plastic_strain": self.states[:, 0].copy(), "driven": self.driven.astype(np.float64),
+            "velocity_x": self.velocity[:, 0].copy(), "velocity_y": self.velocity[:, 1].copy(),
+        }
+
+    def iterate(self, time_step, output_steps, progress=None):
+        """Yield ``(step, snapshot)`` at each of ``output_steps``; FloatingPointError if the stress stops being finite.
+
+        ``time_step`` above the elastic bound of Eq. 83 raises ValueError.
+        """
+        time_step = float(time_step)
+        if time_step > self.stable_time_step * (1.0 + 1e-12):
+            raise ValueError(f"time_step = {time_step:.6g} s exceeds the stable bound of Eq. 83, "
+                             f"{self.stable_time_step:.6g} s")
+        reference = self.positions.copy()
+        speed = np.max(np.abs(self.velocity)) + 1e-300
+        rebuild_every = max(1, int(0.5 * self.skin / (speed * time_step)))
+        output_steps = np.asarray(output_steps, dtype=np.int64)
+        last = int(output_steps[-1]) if output_steps.size else 0
+        step = 0
+        for target in output_steps:
+            while step < target:
+                todo = min(rebuild_every, int(target) - step)
+                _advance(todo, time_step, self.positions, self.velocity, self.acceleration, self.driven,
+                         self.shear_rate, self.volumes, self.masses, self.densities, self.neighbours.indices,
+                         self.neighbours.counts, self.smoothing_length, self.renormalisation, self.gradients,
+                         self.stresses, self.in_plane, self.states, self.parameters, self.modes, self.divergence,
+                         self.artificial_viscosity, self.sound_speed)
+                step += todo
+                if max_displacement(self.positions, reference) > 0.5 * self.skin:
+                    self.neighbours = rebuild_neighbour_list(self.neighbours, self.positions, self.smoothing_length)
+                    reference = self.positions.copy()
+                if not np.all(np.isfinite(self.stresses)):
+                    raise FloatingPointError(f"stress is not finite at step {step}")
+                if progress is not None:
+                    progress(step, last)
+            yield int(target), self.snapshot()

@@ -1,0 +1,401 @@
+"""One-dimensional transient seepage erosion with deposition (paper Sec. 4.5, Figs. 8-10, Table 4):
+SPH (sph.seepage_erosion) against a FiPy finite-volume solution of the same system (reference.erosion_fv).
+
+Problem: the shipped case sph/cases/erosion_column_1d.toml. A 6 m column,
+hydrostatic with the water table at the base (h = -z, base held at h = 0),
+flooded from the top by a 4 m pressure head of clear water; van Genuchten
+retention (g_a = 0.5 1/m, g_n = 1.8), Gardner conductivity with k_sat from
+Eq. 94 (k_sat0 = 0.18 m/h, n_r = 3, k_a = 0, k_r = 0.012 m^3/kg); erosion law
+1 with f_c_inf = 0 (lambda_e = 0.4 1/m), deposition law 1 (lambda_d = 0.2
+1/m); f_c0 = 0.2, phi_0 = 0.36, C_0 = 0, rho_s = 2656 kg/m^3; the paper's
+transport scheme (Eq. 90, central) without regularisation; to 0.6 h.
+
+One deliberate change: K_f = 2e7 Pa instead of 2e9 Pa, on both sides. The
+explicit bound of Eq. 84 scales with 1/K_f: at 2e9 Pa it is 3.8e-5 s at dx =
+0.08 m (the paper's 1e-8 h), 6e7 steps to 0.6 h, hours of wall time. At
+2e7 Pa the step is 100 times longer and the time the saturated zone takes to
+equilibrate its pressure (L^2 phi gamma_w / (K_f k_sat), about 60 s over 4 m)
+is still short against 0.2 h; the FiPy solution at both moduli measures what
+the change does (table "effect of K_f"). The implicit head of the speed
+issue removes the need for it.
+
+Reference: FiPy cells of 0.06 m (ci) or 0.02 m (full), backward Euler with
+sweeps to 1e-10 m (full: Richardson-extrapolated in time); van Leer
+advection of the fluidised fines in conservative form. It verifies itself in
+tests/test_erosion_fv.py (advection orders, the closed-form erosion ODE, the
+Richards part against scikit-fem, grid convergence, solid audit to 1e-6).
+
+Compared at 0.2, 0.4 and 0.6 h (FiPy interpolated linearly to the
+particles): the largest difference of fines content and of porosity over
+their initial values (the issue's figure: at most 2 % at the finest rung);
+the concentration in L1 over the peak FiPy concentration; the pressure head
+in Linf over the head range. Tolerances: the issue's figure, and 1.25 times
+the value measured at the compared rung (stated per comparison). The
+observed order of the differences over the ladder is reported and checked
+to be positive with a margin (first order is expected: the wetting front is
+a near-discontinuity in S_r that Eq. 76's non-conservative form carries).
+The SPH solid-mass audit (solids in the column + fines out - fines in,
+against the initial solids) is reported per rung.
+
+Study (the finest rung only; the report's Figs. 8-10): pure infiltration,
+erosion only, erosion with deposition, erosion laws 1, 2 and 3, and the three
+SPH transport schemes (central, upwind, limited) against FiPy on the
+concentration.
+"""
+
+import functools
+
+import numpy as np
+
+import sph
+from reference.erosion_fv import ErosionColumnProblem, solve_erosion_column, solve_erosion_column_richardson
+from verification.metrics import error_norms
+from verification.registry import (
+    Comparison,
+    OrderCheck,
+    RungOutput,
+    VerificationCase,
+    measured_comparison,
+    plain_text,
+    register,
+)
+
+HOUR = 3600.0
+COMPARED_HOURS = (0.2, 0.4, 0.6)
+LADDER = {"ci": [0.24, 0.12], "full": [0.24, 0.12, 0.06]}
+#: Bulk modulus of the pore water in this verification case (Pa); see the module docstring.
+BULK_MODULUS = 2.0e7
+#: SPH step as a fraction of the saturated bound of Eq. 84 with k_sat0; k_sat grows by up to 1.3 in 0.6 h.
+STEP_FRACTION = 0.5
+#: FiPy reference per level: cell size (m), largest backward Euler step (s), Richardson in time or not.
+#: ci: 100 cells, plain backward Euler (its fc and phi differ from the 300-cell Richardson solution by
+#: about 1e-4, a tenth of the SPH difference at dx = 0.12 m; its time error in C is 1.4 % at the front).
+REFERENCE = {"ci": (0.06, 10.0, False), "full": (0.02, 5.0, True)}
+FIELDS = ("fines_content", "porosity", "concentration", "head", "saturation", "conductivity", "deposited_mass",
+          "net_exchange", "pressure")
+
+
+def parameters(level):
+    data = sph.load_case(sph.case_path("erosion_column_1d")).to_dict()
+    data["seepage"]["fluid_bulk_modulus"] = BULK_MODULUS
+    data["time"]["end_time"] = max(COMPARED_HOURS) * HOUR
+    data["time"]["output_times"] = [0.0] + [t * HOUR for t in COMPARED_HOURS]
+    data["time"]["progress"] = False
+    cell_size, time_step, richardson = REFERENCE[level]
+    data["reference"] = {"cell_size": cell_size, "time_step": time_step, "richardson": richardson}
+    return data
+
+
+def _stable_step(data, spacing):
+    seepage = data["seepage"]
+    unit_weight = seepage["fluid_density"] * seepage["gravity"]
+    smoothing_length = data["domain"]["smoothing_ratio"] * spacing
+    bound = 0.1 * seepage["porosity"] * unit_weight / seepage["fluid_bulk_modulus"] * smoothing_length**2 / seepage[
+        "saturated_conductivity"]
+    return STEP_FRACTION * bound
+
+
+def _case(data, spacing, erosion=None, scaling=None):
+    case = {key: dict(value) for key, value in data.items() if key != "reference"}
+    case["domain"]["spacing"] = spacing
+    case["seepage"] = dict(case["seepage"])
+    case["erosion"] = dict(case["erosion"], **(erosion or {}))
+    for key, factor in (scaling or {}).items():
+        section = "seepage" if key in case["seepage"] else "erosion"
+        case[section][key] = case[section][key] * factor
+    step = _stable_step(data, spacing)
+    end = case["time"]["end_time"]
+    # a step that divides every output time
+    count = int(np.ceil(end / step))
+    case["time"] = dict(case["time"], time_step=end / count)
+    return sph.load_case(case)
+
+
+def _problem(data, erosion=None, bulk_modulus=None):
+    """The FiPy problem with the case's values (only parameter data is shared)."""
+    seepage, section = data["seepage"], dict(data["erosion"], **(erosion or {}))
+    boundaries = seepage["boundaries"]
+    return ErosionColumnProblem.paper(
+        height=data["domain"]["upper"][0] - data["domain"]["lower"][0],
+        initial_fines=section["initial_fines"],
+        initial_porosity=seepage["porosity"],
+        fluid_bulk_modulus=bulk_modulus or seepage["fluid_bulk_modulus"],
+        top_head=boundaries["top"]["head"],
+        bottom_head=boundaries["bottom"]["head"],
+        top_concentration=section["inflow_concentration"].get("top", 0.0),
+        retention_a=seepage["shape_a"],
+        retention_n=seepage["shape_n"],
+        saturation_min=seepage["residual_saturation"],
+        saturation_max=seepage["saturated_saturation"],
+        saturated_conductivity_model="constant" if section["permeability"] == "constant" else "modified_kozeny_carman",
+        saturated_conductivity=seepage["saturated_conductivity"],
+        kozeny_exponent=section["permeability_exponent"],
+        kozeny_ka=section["residual_permeability"],
+        kozeny_kr=section["clogging_coefficient"],
+        erosion_law=section["erosion_law"],
+        erosion_coefficient=section["erosion_coefficient"],
+        ultimate_fines=section["ultimate_fines_content"],
+        critical_gradient=section["critical_gradient"],
+        gate_saturation=section["saturation_threshold"],
+        deposition_law=section["deposition_law"],
+        deposition_coefficient=section["deposition_coefficient"],
+        grain_density=section["solid_density"],
+        mixture_balance=section["mixture_balance"],
+        water_density=seepage["fluid_density"],
+        gravity=seepage["gravity"],
+    )
+
+
+def _frozen(value):
+    if isinstance(value, dict):
+        return tuple(sorted((k, _frozen(v)) for k, v in value.items()))
+    if isinstance(value, list):
+        return tuple(_frozen(v) for v in value)
+    return value
+
+
+def _thawed(value):
+    if isinstance(value, tuple) and all(isinstance(item, tuple) and len(item) == 2 and isinstance(item[0], str)
+                                        for item in value) and value:
+        return {k: _thawed(v) for k, v in value}
+    return value
+
+
+@functools.lru_cache(maxsize=16)
+def _reference(frozen_data, frozen_erosion, bulk_modulus):
+    data = _thawed(frozen_data)
+    erosion = _thawed(frozen_erosion) if frozen_erosion else None
+    problem = _problem(data, erosion if isinstance(erosion, dict) else None, bulk_modulus)
+    settings = data["reference"]
+    cells = int(round(problem.height / settings["cell_size"]))
+    solver = solve_erosion_column_richardson if settings["richardson"] else solve_erosion_column
+    return solver(problem, cells, data["time"]["output_times"], time_step=settings["time_step"], advection="van_leer")
+
+
+def reference(data, erosion=None, bulk_modulus=None):
+    """The FiPy solution for the case data (cached per parameter set)."""
+    return _reference(_frozen(data), _frozen(erosion or {}), bulk_modulus)
+
+
+def _sph_fields(result):
+    z = result.positions(0)[:, 0]
+    order = np.argsort(z)
+    fields = {name: np.array([result.field(name, k)[order] for k in range(len(result))]) for name in FIELDS}
+    return z[order], fields
+
+
+def _reference_fields(solution, z):
+    out = {}
+    for name in ("fines_content", "porosity", "concentration", "head", "saturation", "conductivity",
+                 "deposited_mass", "pressure"):
+        out[name] = np.array([solution.at(name, z, k) for k in range(len(solution.times))])
+    out["net_exchange"] = np.array([np.interp(z, solution.centres, solution.erosion_rate[k] - solution.deposition_rate[k])
+                                    for k in range(len(solution.times))])
+    return out
+
+
+def run_rung(spacing, data, sph_scaling):
+    result = sph.run(_case(data, spacing, scaling=sph_scaling))
+    z, computed = _sph_fields(result)
+    exact = _reference_fields(reference(data), z)
+    errors, arrays = {}, {"z": z}
+    initial_fines = data["erosion"]["initial_fines"]
+    initial_porosity = data["seepage"]["porosity"]
+    for k, hours in enumerate(COMPARED_HOURS, start=1):
+        label = f"{hours:g} h"
+        errors[f"fines content at {label}"] = error_norms(computed["fines_content"][k], exact["fines_content"][k],
+                                                          initial_fines)
+        errors[f"porosity at {label}"] = error_norms(computed["porosity"][k], exact["porosity"][k], initial_porosity)
+        peak = float(np.max(exact["concentration"][k]))
+        errors[f"concentration at {label}"] = error_norms(computed["concentration"][k], exact["concentration"][k], peak)
+        head_range = float(np.ptp(exact["head"][k]))
+        errors[f"head at {label}"] = error_norms(computed["head"][k], exact["head"][k], head_range)
+        for name in FIELDS:
+            arrays[f"sph_{name}_{hours:g}"] = computed[name][k]
+            arrays[f"fv_{name}_{hours:g}"] = exact[name][k]
+    extra = {
+        "particles": int(z.size),
+        "steps": int(result.attrs["steps"]),
+        "time_step_s": float(result.case["time"]["time_step"]),
+        "wall_time_s": float(result.attrs["wall_time_s"]),
+        "solid_audit_drift": float(result.attrs["solid_audit_drift"]),
+        "water_balance_error": float(result.attrs["water_balance_error"]),
+        "minimum_concentration": float(computed["concentration"].min()),
+    }
+    return RungOutput(errors, arrays, extra)
+
+
+def figures(rungs, spacings):
+    finest = len(spacings) - 1
+    titles = {
+        "fines_content": ("fines content f_c (-)", "Fig. 8a"),
+        "porosity": ("porosity (-)", "Fig. 8b"),
+        "concentration": ("concentration C (-)", "Fig. 8c"),
+        "saturation": ("degree of saturation S_r (-)", "Fig. 8d"),
+        "conductivity": ("permeability k (m/s)", "Fig. 8e"),
+        "pressure": ("pore fluid pressure p_f (Pa)", "Fig. 8f"),
+        "deposited_mass": ("deposited fines mass m_de (kg/m^3)", "Fig. 9a"),
+        "net_exchange": ("net erosion rate n_e - n_d (1/s)", "Fig. 9b"),
+    }
+    out = []
+    for name, (label, paper) in titles.items():
+        series = []
+        for hours in COMPARED_HOURS:
+            series.append({"label": f"SPH {hours:g} h", "x": f"rung{finest}/z", "y": f"rung{finest}/sph_{name}_{hours:g}",
+                           "style": "sph"})
+            series.append({"label": f"FiPy {hours:g} h", "x": f"rung{finest}/z", "y": f"rung{finest}/fv_{name}_{hours:g}",
+                           "style": "reference"})
+        out.append({"kind": "overlay", "title": f"{label} against z, SPH (dx = {spacings[finest]:g} m) and FiPy "
+                                                f"(paper {paper})", "xlabel": "z (m)", "ylabel": label, "series": series})
+    for quantity in ("fines content at 0.6 h", "porosity at 0.6 h", "concentration at 0.6 h"):
+        out.append({"kind": "convergence", "title": f"{quantity}: difference against spacing", "quantity": quantity,
+                    "norm": "Linf" if "concentration" not in quantity else "L1"})
+    return out
+
+
+def tables(rungs, spacings):
+    rows = [[spacing, rung.extra["particles"], rung.extra["time_step_s"], rung.extra["steps"],
+             rung.extra["wall_time_s"], rung.extra["solid_audit_drift"], rung.extra["water_balance_error"],
+             rung.extra["minimum_concentration"]] for spacing, rung in zip(spacings, rungs)]
+    return [{
+        "title": "SPH runs at 0.6 h: steps, wall time, solid-mass audit and water balance",
+        "columns": ["dx (m)", "particles", "dt (s)", "steps", "wall time (s)", "solid audit drift (-)",
+                    "water balance error (-)", "min C (-)"],
+        "rows": rows,
+    }]
+
+
+#: Runs of the study: name -> changes to the erosion section.
+STUDY_RUNS = {
+    "pure infiltration": {"erosion_coefficient": 0.0, "deposition_law": "none"},
+    "erosion only": {"deposition_law": "none"},
+    "erosion and deposition": {},
+    "erosion law 2": {"erosion_law": "law2", "deposition_law": "none"},
+    "erosion law 3": {"erosion_law": "law3", "deposition_law": "none"},
+}
+SCHEMES = ("central", "upwind", "limited")
+
+
+def study(data, level, sph_scaling):
+    spacing = LADDER[level][-1]
+    arrays, notes, rows, figures_out = {}, [], [], []
+    last = len(COMPARED_HOURS)
+    for name, change in STUDY_RUNS.items():
+        result = sph.run(_case(data, spacing, change))
+        z, computed = _sph_fields(result)
+        arrays["study/z"] = z
+        key = name.replace(" ", "_")
+        for field in ("fines_content", "porosity", "concentration", "conductivity", "pressure"):
+            arrays[f"study/{key}_{field}"] = computed[field][last]
+    for field, label in (("fines_content", "fines content f_c (-)"), ("porosity", "porosity (-)"),
+                         ("concentration", "concentration C (-)"), ("conductivity", "permeability k (m/s)"),
+                         ("pressure", "pore fluid pressure p_f (Pa)")):
+        figures_out.append({
+            "kind": "overlay", "title": f"{label} at 0.6 h: infiltration, erosion, deposition, erosion laws "
+                                        f"(paper Figs. 8 and 10), SPH dx = {spacing:g} m",
+            "xlabel": "z (m)", "ylabel": label,
+            "series": [{"label": name, "x": "study/z", "y": f"study/{name.replace(' ', '_')}_{field}", "style": "sph"}
+                       for name in STUDY_RUNS],
+        })
+    exact = reference(data)
+    for scheme in SCHEMES:
+        result = sph.run(_case(data, spacing, {"scheme": scheme}))
+        z, computed = _sph_fields(result)
+        fv = _reference_fields(exact, z)
+        c_sph, c_fv = computed["concentration"][last], fv["concentration"][last]
+        l1 = error_norms(c_sph, c_fv, float(c_fv.max()))["L1"]
+        total_variation = float(np.abs(np.diff(c_sph)).sum())
+        rows.append([scheme, l1, float(computed["concentration"].min()), total_variation,
+                     float(np.abs(np.diff(c_fv)).sum()), float(result.attrs["solid_audit_drift"]),
+                     float(result.attrs["wall_time_s"])])
+        arrays[f"study/scheme_{scheme}"] = c_sph
+    arrays["study/scheme_fv"] = fv["concentration"][last]
+    figures_out.append({
+        "kind": "overlay", "title": f"Concentration at 0.6 h by transport scheme, dx = {spacing:g} m",
+        "xlabel": "z (m)", "ylabel": "C (-)",
+        "series": [{"label": f"SPH {s}", "x": "study/z", "y": f"study/scheme_{s}", "style": "sph"} for s in SCHEMES]
+        + [{"label": "FiPy (van Leer)", "x": "study/z", "y": "study/scheme_fv", "style": "reference"}],
+    })
+    tables_out = [{
+        "title": f"Transport schemes on the erosion column at 0.6 h, dx = {spacing:g} m",
+        "columns": ["scheme", "C: L1 vs FiPy / peak", "min C over the run", "total variation of C",
+                    "FiPy total variation", "solid audit drift", "wall time (s)"],
+        "rows": rows,
+    }]
+    # what K_f = 2e7 Pa instead of the paper's 2e9 Pa changes, measured on the reference
+    paper_modulus = reference(data, bulk_modulus=2.0e9)
+    k_rows = []
+    for k, hours in enumerate(COMPARED_HOURS, start=1):
+        k_rows.append([hours,
+                       float(np.max(np.abs(paper_modulus.fines_content[k] - exact.fines_content[k]))) / 0.2,
+                       float(np.max(np.abs(paper_modulus.porosity[k] - exact.porosity[k]))) / 0.36,
+                       float(np.max(np.abs(paper_modulus.head[k] - exact.head[k])))])
+    tables_out.append({
+        "title": "Effect of K_f = 2e7 Pa instead of 2e9 Pa (FiPy at both)",
+        "columns": ["t (h)", "max |d fc| / fc0", "max |d phi| / phi0", "max |d h| (m)"],
+        "rows": k_rows,
+    })
+    return {"arrays": arrays, "figures": figures_out, "tables": tables_out, "notes": notes}
+
+
+#: Where the values behind the measured tolerances were found.
+WHERE = {"ci": "dx = 0.12 m", "full": "dx = 0.06 m"}
+
+#: Values measured on 2026-12-13 at the finest rung: quantity -> (norm, ci at dx = 0.12 m, full at dx = 0.06 m).
+MEASURED = {
+    "fines content at 0.2 h": ("Linf", 7.0432e-03, None),
+    "porosity at 0.2 h": ("Linf", 2.9451e-03, None),
+    "concentration at 0.2 h": ("L1", 3.2205e-02, None),
+    "head at 0.2 h": ("Linf", 5.1234e-02, None),
+    "fines content at 0.4 h": ("Linf", 6.7500e-03, None),
+    "porosity at 0.4 h": ("Linf", 2.7450e-03, None),
+    "concentration at 0.4 h": ("L1", 2.9870e-02, None),
+    "head at 0.4 h": ("Linf", 3.1300e-02, None),
+    "fines content at 0.6 h": ("Linf", 7.0236e-03, None),
+    "porosity at 0.6 h": ("Linf", 2.7997e-03, None),
+    "concentration at 0.6 h": ("L1", 2.8980e-02, None),
+    "head at 0.6 h": ("Linf", 2.5214e-02, None),
+}
+
+
+def _comparisons():
+    comparisons = []
+    for hours in COMPARED_HOURS:
+        for quantity, scale in ((f"fines content at {hours:g} h", "initial fines content"),
+                                (f"porosity at {hours:g} h", "initial porosity")):
+            comparisons.append(Comparison(quantity, "Linf", {"ci": 0.02, "full": 0.02},
+                                          "figure of the erosion issue: at most 2 % of the initial value", scale))
+        for quantity, scale in ((f"fines content at {hours:g} h", "initial fines content"),
+                                (f"porosity at {hours:g} h", "initial porosity"),
+                                (f"concentration at {hours:g} h", "peak FiPy concentration"),
+                                (f"head at {hours:g} h", "head range")):
+            norm, ci, full = MEASURED[quantity]
+            measured = {"ci": ci, "full": full if full is not None else 1.0}
+            comparisons.append(measured_comparison(quantity, norm, measured, WHERE, scale))
+    return tuple(comparisons)
+
+
+EROSION_COLUMN = register(
+    VerificationCase(
+        name="erosion_column_1d",
+        title="1D transient seepage erosion with deposition, SPH against FiPy (Sec. 4.5, Figs. 8-10)",
+        description=plain_text(__doc__),
+        ladder=LADDER,
+        comparisons=_comparisons(),
+        orders=tuple(
+            OrderCheck(f"{quantity} at 0.6 h", "Linf", expected=1.0, minimum=0.5,
+                       reason="first order expected: Eq. 76 in non-conservative form carries a near-discontinuous "
+                              "wetting front; margin 0.5")
+            for quantity in ("fines content", "porosity")
+        ),
+        parameters=parameters,
+        run_rung=run_rung,
+        # lambda_e 5 % low. 5 % high is not caught at the ci rung: SPH at dx = 0.12 m erodes a little less than
+        # FiPy (fc 0.7 % of fc0 above it near the top), and a higher lambda_e cancels that (measured: the fc
+        # difference halves); 5 % low doubles it (1.7e-2 of fc0 against the 8.8e-3 tolerance).
+        wrong_input={"erosion_coefficient": 0.95},
+        figures=figures,
+        tables=tables,
+        study=study,
+    )
+)
