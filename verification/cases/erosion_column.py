@@ -343,18 +343,18 @@ WHERE = {"ci": "dx = 0.12 m", "full": "dx = 0.06 m"}
 
 #: Values measured on 2026-12-13 at the finest rung: quantity -> (norm, ci at dx = 0.12 m, full at dx = 0.06 m).
 MEASURED = {
-    "fines content at 0.2 h": ("Linf", 7.0432e-03, None),
-    "porosity at 0.2 h": ("Linf", 2.9451e-03, None),
-    "concentration at 0.2 h": ("L1", 3.2205e-02, None),
-    "head at 0.2 h": ("Linf", 5.1234e-02, None),
-    "fines content at 0.4 h": ("Linf", 6.7500e-03, None),
-    "porosity at 0.4 h": ("Linf", 2.7450e-03, None),
-    "concentration at 0.4 h": ("L1", 2.9870e-02, None),
-    "head at 0.4 h": ("Linf", 3.1300e-02, None),
-    "fines content at 0.6 h": ("Linf", 7.0236e-03, None),
-    "porosity at 0.6 h": ("Linf", 2.7997e-03, None),
-    "concentration at 0.6 h": ("L1", 2.8980e-02, None),
-    "head at 0.6 h": ("Linf", 2.5214e-02, None),
+    "fines content at 0.2 h": ("Linf", 7.0432e-03, 3.0404e-03),
+    "porosity at 0.2 h": ("Linf", 2.9451e-03, 1.2633e-03),
+    "concentration at 0.2 h": ("L1", 3.2205e-02, 1.3823e-02),
+    "head at 0.2 h": ("Linf", 5.1234e-02, 1.9703e-02),
+    "fines content at 0.4 h": ("Linf", 6.7500e-03, 3.1784e-03),
+    "porosity at 0.4 h": ("Linf", 2.7450e-03, 1.2843e-03),
+    "concentration at 0.4 h": ("L1", 2.9870e-02, 1.3072e-02),
+    "head at 0.4 h": ("Linf", 3.1300e-02, 1.3265e-02),
+    "fines content at 0.6 h": ("Linf", 7.0236e-03, 3.3890e-03),
+    "porosity at 0.6 h": ("Linf", 2.7997e-03, 1.3424e-03),
+    "concentration at 0.6 h": ("L1", 2.8980e-02, 1.2875e-02),
+    "head at 0.6 h": ("Linf", 2.5214e-02, 1.1706e-02),
 }
 
 
@@ -370,8 +370,7 @@ def _comparisons():
                                 (f"concentration at {hours:g} h", "peak FiPy concentration"),
                                 (f"head at {hours:g} h", "head range")):
             norm, ci, full = MEASURED[quantity]
-            measured = {"ci": ci, "full": full if full is not None else 1.0}
-            comparisons.append(measured_comparison(quantity, norm, measured, WHERE, scale))
+            comparisons.append(measured_comparison(quantity, norm, {"ci": ci, "full": full}, WHERE, scale))
     return tuple(comparisons)
 
 
