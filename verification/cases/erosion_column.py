@@ -44,6 +44,7 @@ concentration.
 """
 
 import functools
+import json
 
 import numpy as np
 
@@ -146,26 +147,10 @@ def _problem(data, erosion=None, bulk_modulus=None):
     )
 
 
-def _frozen(value):
-    if isinstance(value, dict):
-        return tuple(sorted((k, _frozen(v)) for k, v in value.items()))
-    if isinstance(value, list):
-        return tuple(_frozen(v) for v in value)
-    return value
-
-
-def _thawed(value):
-    if isinstance(value, tuple) and all(isinstance(item, tuple) and len(item) == 2 and isinstance(item[0], str)
-                                        for item in value) and value:
-        return {k: _thawed(v) for k, v in value}
-    return value
-
-
 @functools.lru_cache(maxsize=16)
-def _reference(frozen_data, frozen_erosion, bulk_modulus):
-    data = _thawed(frozen_data)
-    erosion = _thawed(frozen_erosion) if frozen_erosion else None
-    problem = _problem(data, erosion if isinstance(erosion, dict) else None, bulk_modulus)
+def _reference(data_json, erosion_json, bulk_modulus):
+    data = json.loads(data_json)
+    problem = _problem(data, json.loads(erosion_json) or None, bulk_modulus)
     settings = data["reference"]
     cells = int(round(problem.height / settings["cell_size"]))
     solver = solve_erosion_column_richardson if settings["richardson"] else solve_erosion_column
@@ -174,7 +159,7 @@ def _reference(frozen_data, frozen_erosion, bulk_modulus):
 
 def reference(data, erosion=None, bulk_modulus=None):
     """The FiPy solution for the case data (cached per parameter set)."""
-    return _reference(_frozen(data), _frozen(erosion or {}), bulk_modulus)
+    return _reference(json.dumps(data, sort_keys=True), json.dumps(erosion or {}, sort_keys=True), bulk_modulus)
 
 
 def _sph_fields(result):
