@@ -117,3 +117,35 @@ def drift_positions(positions, half_step_velocity, time_step):
     for i in prange(positions.shape[0]):
         for axis in range(positions.shape[1]):
             positions[i, axis] += time_step * half_step_velocity[i, axis]
+
+
+def run_plan(output_steps, check_every=None):
+    """How a time loop is cut into compiled chunks: yields (first_step, step_count) pairs.
+
+    ``step_count`` > 0: advance from ``first_step`` by that many steps (a chunk
+    between two checks; by default 1 % of the run). ``step_count`` = 0: the
+    output step ``first_step`` is reached. ``output_steps`` must increase.
+    """
+    output_steps = np.asarray(output_steps, dtype=np.int64)
+    last = int(output_steps[-1]) if output_steps.size else 0
+    chunk = max(1, last // 100) if check_every is None else int(check_every)
+    step = 0
+    for target in output_steps:
+        while step < target:
+            todo = min(chunk, int(target) - step)
+            yield step, todo
+            step += todo
+        yield int(target), 0
+
+
+def check_stable_step(time_step, bound, step, what="Eq. 84"):
+    """Raise :class:`StabilityError` when ``time_step`` exceeds ``bound`` (s), naming ``what`` and the time."""
+    if time_step > bound:
+        raise StabilityError(
+            f"time_step = {time_step:.6g} s exceeds the stable bound of {what}, {bound:.6g} s, "
+            f"at step {step} (t = {step * time_step:.6g} s)"
+        )
+
+
+class StabilityError(RuntimeError):
+    """The time step exceeds a stable bound (Eqs. 83-85)."""

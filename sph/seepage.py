@@ -31,17 +31,13 @@ import numpy as np
 from sph._jit import parallel, prange, serial
 from sph.boundaries import FLUX, HEAD, box_with_ghosts
 from sph.hydraulics import conductivity_of, saturation_of, storage_of
-from sph.integrate import FLUID_COURANT, fluid_time_step
+from sph.integrate import FLUID_COURANT, StabilityError, check_stable_step, fluid_time_step, run_plan  # noqa: F401
 from sph.kernels import gradient_shape, normalisation
 from sph.neighbours import build_neighbour_list
 from sph.operators import _apply, _diffusion_at, _separation, renormalisation_matrices
 
 GRAVITY = 9.81
 WATER_DENSITY = 1000.0
-
-
-class StabilityError(RuntimeError):
-    """The time step exceeds the stable bound of Eq. 84."""
 
 
 @serial
@@ -384,31 +380,23 @@ class SeepageColumn:
         whole_step = head.copy()
         output_steps = np.asarray(output_steps, dtype=np.int64)
         last = int(output_steps[-1]) if output_steps.size else 0
-        chunk = max(1, last // 100) if check_every is None else int(check_every)
-        step = 0
-        for target in output_steps:
-            while step < target:
-                bound = self.stable_time_step(whole_step)
-                if time_step > bound:
-                    raise StabilityError(
-                        f"time_step = {time_step:.6g} s exceeds the stable bound of Eq. 84, {bound:.6g} s, "
-                        f"at step {step} (t = {step * time_step:.6g} s)"
-                    )
-                todo = min(chunk, int(target) - step)
-                _advance(half_step, whole_step, self.rate, self.total_head, self.conductivity, self.storage,
-                         self.elevation, self.interior, lattice.is_ghost, self.next_to_ghosts,
-                         self.face_of_particle, lattice.ghosts,
-                         lattice.mirror, lattice.codes, lattice.values, lattice.distances, self.positions,
-                         self.volumes, self.neighbours.indices, self.neighbours.counts, self.smoothing_length,
-                         self.renormalisation, retention, conductivity_model, self.model.parameters,
-                         self.saturated_conductivity, self.porosity, self.unit_weight, self.bulk_modulus,
-                         float(time_step), todo, self.face_volume)
-                step += todo
-                bad = np.flatnonzero(~np.isfinite(whole_step[self.interior]))
-                if bad.size:
-                    raise FloatingPointError(f"head is not finite at step {step} (soil particle {bad[0]})")
-                if progress is not None:
-                    progress(step, last)
-            current = head if target == 0 else whole_step
-            self.head = current
-            yield int(target), current[self.interior]
+        for step, todo in run_plan(output_steps, check_every):
+            if todo == 0:
+                current = head if step == 0 else whole_step
+                self.head = current
+                yield step, current[self.interior]
+                continue
+            check_stable_step(time_step, self.stable_time_step(whole_step), step)
+            _advance(half_step, whole_step, self.rate, self.total_head, self.conductivity, self.storage,
+                     self.elevation, self.interior, lattice.is_ghost, self.next_to_ghosts,
+                     self.face_of_particle, lattice.ghosts,
+                     lattice.mirror, lattice.codes, lattice.values, lattice.distances, self.positions,
+                     self.volumes, self.neighbours.indices, self.neighbours.counts, self.smoothing_length,
+                     self.renormalisation, retention, conductivity_model, self.model.parameters,
+                     self.saturated_conductivity, self.porosity, self.unit_weight, self.bulk_modulus,
+                     float(time_step), todo, self.face_volume)
+            bad = np.flatnonzero(~np.isfinite(whole_step[self.interior]))
+            if bad.size:
+                raise FloatingPointError(f"head is not finite at step {step + todo} (soil particle {bad[0]})")
+            if progress is not None:
+                progress(step + todo, last)

@@ -76,10 +76,10 @@ from sph.erosion import (
     ultimate_fines_content,
 )
 from sph.hydraulics import PERMEABILITY_MODELS, saturated_conductivity_of, saturation_of
-from sph.integrate import ADVECTION_COURANT, FLUID_COURANT, fluid_time_step
+from sph.integrate import ADVECTION_COURANT, FLUID_COURANT, check_stable_step, fluid_time_step, run_plan
 from sph.kernels import gradient_shape, normalisation
 from sph.operators import _apply, _separation, _shepard_all
-from sph.seepage import StabilityError, _boundary_exchange, _head_rates, _hydraulic_state, _update_ghosts
+from sph.seepage import _boundary_exchange, _head_rates, _hydraulic_state, _update_ghosts
 from sph.transport import SCHEMES, _rates as _transport_rates
 
 #: Rows of the packed field arrays.
@@ -527,7 +527,7 @@ class SeepageErosion:
         """Yield ``(step, snapshot)`` at each of ``output_steps``.
 
         Stops with :class:`VolumeFractionError` at the first step where a volume
-        fraction leaves [0, 1], with :class:`sph.seepage.StabilityError` when
+        fraction leaves [0, 1], with :class:`sph.integrate.StabilityError` when
         the step exceeds Eq. 84 or the advection bound at a check (every 1 %
         of the run), and with FloatingPointError when the head stops being finite.
         """
@@ -541,42 +541,33 @@ class SeepageErosion:
         whole_step = self.fields.copy()
         output_steps = np.asarray(output_steps, dtype=np.int64)
         last = int(output_steps[-1]) if output_steps.size else 0
-        chunk = max(1, last // 100) if check_every is None else int(check_every)
-        step = 0
-        for target in output_steps:
-            while step < target:
-                bound = self.stable_time_step(whole_step)
-                if time_step > bound:
-                    raise StabilityError(
-                        f"time_step = {time_step:.6g} s exceeds the stable bound (Eq. 84 / advection), "
-                        f"{bound:.6g} s, at step {step} (t = {step * time_step:.6g} s)"
-                    )
-                todo = min(chunk, int(target) - step)
-                code, slot, reached = _advance(
-                    half_step, whole_step, self.rates, step, todo, time_step,
-                    int(self.settings.regularisation_interval), self._scratch, column.face_volume, self.face_fines,
-                    *self._arguments(), self.column.next_to_ghosts, column.face_of_particle, lattice.ghosts,
-                    lattice.mirror, lattice.codes, lattice.values, lattice.distances, self.ghost_concentration,
-                    self.ghost_prescribed, column.elevation, column.positions, column.volumes,
-                    column.neighbours.indices, column.neighbours.counts, column.smoothing_length,
-                    column.renormalisation, retention, conductivity_model, column.model.parameters,
-                    column.unit_weight, column.bulk_modulus, self._law_codes, self._erosion_parameters,
-                    self._ultimate_parameters, self._permeability_parameters)
-                if code >= 0:
-                    name = _FRACTION_CODES[code]
-                    value = self.snapshot(whole_step)[name][slot]
-                    raise VolumeFractionError(
-                        f"{name} = {value!r} at soil particle {slot} (z = {column.elevation[column.interior[slot]]:.6g} m) "
-                        f"left [0, 1] at step {reached} (t = {reached * time_step:.6g} s)",
-                        name, int(slot), float(value), int(reached))
-                step = reached
-                bad = np.flatnonzero(~np.isfinite(whole_step[HEAD, column.interior]))
-                if bad.size:
-                    raise FloatingPointError(f"head is not finite at step {step} (soil particle {bad[0]})")
-                if progress is not None:
-                    progress(step, last)
-            current = self.fields if target == 0 else whole_step
-            if target > 0:
-                self.fields = whole_step  # shared: later steps keep advancing it
-            self.time = int(target) * time_step
-            yield int(target), self.snapshot(current)
+        for step, todo in run_plan(output_steps, check_every):
+            if todo == 0:
+                if step > 0:
+                    self.fields = whole_step  # shared: later steps keep advancing it
+                self.time = step * time_step
+                yield step, self.snapshot()
+                continue
+            check_stable_step(time_step, self.stable_time_step(whole_step), step, "Eq. 84 / advection")
+            code, slot, reached = _advance(
+                half_step, whole_step, self.rates, step, todo, time_step,
+                int(self.settings.regularisation_interval), self._scratch, column.face_volume, self.face_fines,
+                *self._arguments(), self.column.next_to_ghosts, column.face_of_particle, lattice.ghosts,
+                lattice.mirror, lattice.codes, lattice.values, lattice.distances, self.ghost_concentration,
+                self.ghost_prescribed, column.elevation, column.positions, column.volumes,
+                column.neighbours.indices, column.neighbours.counts, column.smoothing_length,
+                column.renormalisation, retention, conductivity_model, column.model.parameters,
+                column.unit_weight, column.bulk_modulus, self._law_codes, self._erosion_parameters,
+                self._ultimate_parameters, self._permeability_parameters)
+            if code >= 0:
+                name = _FRACTION_CODES[code]
+                value = self.snapshot(whole_step)[name][slot]
+                raise VolumeFractionError(
+                    f"{name} = {value!r} at soil particle {slot} (z = {column.elevation[column.interior[slot]]:.6g} m) "
+                    f"left [0, 1] at step {reached} (t = {reached * time_step:.6g} s)",
+                    name, int(slot), float(value), int(reached))
+            bad = np.flatnonzero(~np.isfinite(whole_step[HEAD, column.interior]))
+            if bad.size:
+                raise FloatingPointError(f"head is not finite at step {reached} (soil particle {bad[0]})")
+            if progress is not None:
+                progress(reached, last)

@@ -17,7 +17,8 @@ from sph.hydraulics import HydraulicModel
 from sph.neighbours import cell_sort_order
 from sph.particles import apply_order, lattice
 from sph.results import Result, ResultWriter
-from sph.seepage import SeepageColumn, StabilityError
+from sph.integrate import StabilityError
+from sph.seepage import SeepageColumn
 from sph.seepage_erosion import ErosionSettings, SeepageErosion
 from sph.simple_shear import SimpleShear
 from sph.transport import NonFiniteError, inflow_particles, iterate_advection
