@@ -87,6 +87,10 @@ def box_with_ghosts(lower, upper, spacing, smoothing_length, skin, conditions):
     if np.any(counts < 1) or not np.allclose(counts * spacing, upper - lower, rtol=1e-9):
         raise ValueError(f"spacing = {spacing!r}: must divide the box {lower.tolist()} - {upper.tolist()} evenly")
     layers = int(np.ceil((2.0 * smoothing_length + skin) / spacing - 1e-9))
+    if np.any(counts < layers):
+        raise ValueError(f"spacing = {spacing!r}: the box {lower.tolist()} - {upper.tolist()} must be at least "
+                         f"{layers} particles across on every axis to mirror {layers} ghost layers "
+                         f"(it has {counts.tolist()})")
     ranges = [np.arange(-layers, counts[a] + layers) for a in range(dim)]
     grid = np.stack([g.ravel(order="F") for g in np.meshgrid(*ranges, indexing="ij")], axis=1)
     beyond_low = grid < 0

@@ -39,6 +39,7 @@ __all__ = [
     "Erosion",
     "Soil",
     "Shear",
+    "Consolidation",
     "Case",
     "CaseError",
     "CaseInfo",
@@ -51,14 +52,14 @@ __all__ = [
 ]
 
 #: Physics a case may ask for; each has a section of the same name.
-PHYSICS = ("advection", "seepage", "erosion", "simple_shear")
+PHYSICS = ("advection", "seepage", "erosion", "simple_shear", "consolidation")
 
 #: Sections each physics needs besides the common ones ("erosion" builds on the seepage section).
 PHYSICS_SECTIONS = {"advection": ("advection",), "seepage": ("seepage",), "erosion": ("seepage", "erosion"),
-                    "simple_shear": ("soil", "shear")}
+                    "simple_shear": ("soil", "shear"), "consolidation": ("seepage", "consolidation")}
 
 #: Sections that belong to a physics without being named after one.
-EXTRA_SECTIONS = ("soil", "shear")
+EXTRA_SECTIONS = ("soil", "shear", "consolidation")
 
 #: Law names of the erosion section (see :mod:`sph.erosion`, :mod:`sph.hydraulics`, :mod:`sph.seepage_erosion`).
 EROSION_LAWS = ("law1", "law2", "law3")
@@ -72,6 +73,8 @@ TRANSPORT_SCHEMES = ("central", "upwind", "limited")
 RETENTION_MODELS = ("gardner", "van_genuchten")
 CONDUCTIVITY_MODELS = ("gardner", "mualem")
 CONDITION_KINDS = ("impervious", "flux", "head")
+MECHANICAL_KINDS = ("fixed", "slip", "traction")
+MOMENTUM_EQUATIONS = ("mixture", "solid")
 
 #: Initial concentration profiles of the advection case (see :mod:`reference.analytical`).
 PROFILES = ("gaussian", "top_hat")
@@ -506,8 +509,55 @@ class Shear(_Section):
     """Monaghan's coefficient alpha of the viscous part of C_ij in Eq. 77 (spec-notes item 10); 0 for none."""
 
 
+class Consolidation(_Section):
+    """The ``[consolidation]`` section: an elastic skeleton coupled to the [seepage] head (Sec. 4.2, Eqs. 34-36, 77, 80).
+
+    Stage 1 (until ``undrained_duration``) uses ``seepage.boundaries``; stage 2 uses
+    ``drained_boundaries``. See :mod:`sph.coupled`.
+    """
+
+    young_modulus: Annotated[float, _quantity("pressure", minimum=0.0, include_minimum=False)]
+    """E of the skeleton (Pa)."""
+    poisson_ratio: Annotated[float, _quantity("dimensionless", minimum=-1.0, maximum=0.5, include_minimum=False,
+                                              include_maximum=False)]
+    """nu (-), in (-1, 0.5)."""
+    solid_density: Annotated[float, _quantity("dimensionless", minimum=0.0, include_minimum=False)]
+    """Density of the grains rho_s (kg/m^3)."""
+    momentum: Annotated[str, _choice(MOMENTUM_EQUATIONS, "momentum equation")] = "mixture"
+    """"mixture" (Eq. 34) or "solid" (Eq. 36, discretised as Eq. 77)."""
+    load: NonNegativeStress = 0.0
+    """Normal pressure on the traction face (Pa, compression positive)."""
+    ramp_duration: Annotated[float, _quantity("time", minimum=0.0)] = 0.0
+    """The load rises linearly from 0 over this time (s)."""
+    undrained_duration: Annotated[float, _quantity("time", minimum=0.0)] = 0.0
+    """End of stage 1 (s): from then on ``drained_boundaries`` replace ``seepage.boundaries``."""
+    damping: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
+    """theta of the viscous damping of Eq. 86 (-); the paper uses 0.02 for elastic soil."""
+    artificial_viscosity: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
+    """Monaghan's alpha in C_ij (-); 0 for none."""
+    artificial_viscosity_beta: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
+    """Monaghan's beta in C_ij (-)."""
+    artificial_stress: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
+    """epsilon of the artificial stress in C_ij (-); 0 for none (common value 0.5)."""
+    artificial_stress_exponent: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 2.55
+    """n of the artificial stress (-)."""
+    stress_regularisation_interval: Annotated[int, _integer(minimum=0)] = 0
+    """Shepard regularisation of the stress (Eq. 87) every this many steps; 0 for never."""
+    self_weight: Annotated[bool, BeforeValidator(_boolean)] = True
+    """Gravity on the mixture and H = h + z; false solves for the excess over the geostatic state."""
+    inertial_seepage: Annotated[bool, BeforeValidator(_boolean)] = True
+    """Keep the solid-acceleration terms of Eqs. 79-80."""
+    initial_stress: Stress = 0.0
+    """Isotropic initial effective stress (Pa, tension positive)."""
+    boundaries: dict[str, Annotated[str, _choice(MECHANICAL_KINDS, "mechanical boundary")]] = {}
+    """Face name -> "fixed" (no-slip), "slip" (free-slip) or "traction" (carries ``load``); unnamed faces are fixed."""
+    drained_boundaries: dict[str, FaceBoundary] = {}
+    """Hydraulic conditions of stage 2 (face -> condition); unnamed faces are impervious."""
+
+
 #: Section models of each physics, keyed by the physics name (= section name).
-_PHYSICS_SECTIONS = {"advection": Advection, "seepage": Seepage, "erosion": Erosion, "soil": Soil, "shear": Shear}
+_PHYSICS_SECTIONS = {"advection": Advection, "seepage": Seepage, "erosion": Erosion, "soil": Soil, "shear": Shear,
+                     "consolidation": Consolidation}
 
 #: Sections every case has, in file order.
 _COMMON_SECTIONS = {"case": CaseInfo, "domain": Domain, "time": TimeSettings}
@@ -529,6 +579,7 @@ class Case(_Section):
     erosion: Optional[Erosion] = None
     soil: Optional[Soil] = None
     shear: Optional[Shear] = None
+    consolidation: Optional[Consolidation] = None
 
     @model_validator(mode="after")
     def _check_across_sections(self):
@@ -550,7 +601,8 @@ class Case(_Section):
 
     @property
     def physics_settings(self):
-        """The main section of the chosen physics, e.g. ``self.advection`` (``self.shear`` for simple_shear)."""
+        """The main section of the chosen physics, e.g. ``self.advection`` (``self.shear`` for simple_shear,
+        ``self.consolidation`` for consolidation)."""
         return getattr(self, PHYSICS_SECTIONS[self.case.physics][-1])
 
     def to_dict(self):
@@ -844,6 +896,27 @@ def _cross_field_problems(data, sections):
             counts = [(high - low) / domain.spacing for low, high in zip(domain.lower, domain.upper)]
             if any(abs(c - round(c)) > 1e-6 for c in counts):
                 problem(("domain", "spacing"), "must divide the box evenly for simple_shear")
+
+    consolidation = sections.get("consolidation")
+    if consolidation is not None and domain is not None:
+        faces = {1: ("bottom", "top"), 2: ("left", "right", "bottom", "top"),
+                 3: ("left", "right", "front", "back", "bottom", "top")}[domain.dimension]
+        for key in ("boundaries", "drained_boundaries"):
+            for face in getattr(consolidation, key):
+                if face not in faces:
+                    problems.append(f"consolidation.{key}.{face}: unknown face of a {domain.dimension}D box "
+                                    f"(use {', '.join(faces)})")
+        if consolidation.load > 0.0 and "traction" not in consolidation.boundaries.values():
+            problem(("consolidation", "load"), "needs a face with the condition \"traction\" in consolidation.boundaries")
+        if seepage is not None:
+            for key, conditions in (("seepage.boundaries", seepage.boundaries),
+                                    ("consolidation.drained_boundaries", consolidation.drained_boundaries)):
+                for face, condition in conditions.items():
+                    if condition.type == "flux":
+                        problems.append(f"{key}.{face}: type 'flux' is not available with consolidation "
+                                        "(use 'head' or 'impervious')")
+        if time is not None and consolidation.undrained_duration > time.end_time:
+            problem(("consolidation", "undrained_duration"), f"must not exceed time.end_time = {time.end_time:.10g} s")
 
     erosion = sections.get("erosion")
     if erosion is not None and domain is not None:

@@ -13,6 +13,7 @@ import numpy as np
 
 from sph.boundaries import FaceCondition
 from sph.constitutive import DruckerPrager
+from sph.coupled import CoupledColumn, Skeleton
 from sph.hydraulics import HydraulicModel
 from sph.neighbours import cell_sort_order
 from sph.particles import apply_order, lattice
@@ -265,12 +266,63 @@ def _run_simple_shear(case, progress, summary):
         raise NonFiniteError(str(error), -1, -1) from error
 
 
+def _run_consolidation(case, progress, summary):
+    """Elastic skeleton coupled to the head (sph.coupled): stage 1 with seepage.boundaries, then drained_boundaries.
+
+    ``summary`` gets the surface displacement (m, positive upward, extrapolated to the traction face) at every
+    snapshot, the stage-switch time, the undrained wave speed and the stable step.
+    """
+    settings, coupled = case.seepage, case.consolidation
+    model = HydraulicModel(settings.retention, settings.conductivity, settings.residual_saturation,
+                           settings.saturated_saturation, settings.shape_a, settings.saturated_conductivity,
+                           settings.shape_n, settings.mualem_exponent)
+    skeleton = Skeleton(coupled.young_modulus, coupled.poisson_ratio, coupled.solid_density, coupled.momentum,
+                        coupled.load, coupled.ramp_duration, coupled.damping, coupled.artificial_viscosity,
+                        coupled.artificial_viscosity_beta, coupled.artificial_stress,
+                        coupled.artificial_stress_exponent, coupled.self_weight, coupled.inertial_seepage)
+    undrained = {face: FaceCondition(b.type, b.value) for face, b in settings.boundaries.items()}
+    drained = {face: FaceCondition(b.type, b.value) for face, b in coupled.drained_boundaries.items()}
+    vertical = case.domain.dimension - 1
+    column = CoupledColumn(case.domain.lower, case.domain.upper, case.domain.spacing, case.smoothing_length,
+                           skeleton, model, settings.porosity, settings.fluid_bulk_modulus, dict(coupled.boundaries),
+                           undrained, drained, coupled.undrained_duration, _initial_head(settings, vertical),
+                           coupled.initial_stress, skin=case.neighbour_skin, fluid_density=settings.fluid_density,
+                           gravity=settings.gravity, stress_regularisation_interval=coupled.stress_regularisation_interval)
+    traction = [face for face, kind in coupled.boundaries.items() if kind == "traction"]
+    steps = _output_steps(case.time.output_times, case.time.time_step)
+    surface = []
+    summary.update({"stage_time_s": coupled.undrained_duration, "wave_speed_m_per_s": column.wave_speed(),
+                    "stable_time_step_s": column.stable_time_step(), "particles": int(column.interior.size)})
+    try:
+        for step, fields in column.iterate(case.time.time_step, steps, progress):
+            if traction:
+                surface.append(column.surface_displacement(traction[0]))
+                summary["surface_displacement"] = list(surface)
+            summary["steps"] = int(step)
+            yield step * case.time.time_step, column.positions[column.interior], fields
+    except (StabilityError, FloatingPointError) as error:
+        raise NonFiniteError(str(error), -1, -1) from error
+    except ValueError as error:
+        raise NonFiniteError(str(error), -1, -1) from error
+
+
+def _consolidation_fields(dimension):
+    axes = AXIS_NAMES[dimension]
+    names = ["pore_pressure", "head", "porosity", "volume"]
+    for axis in axes:
+        names += [f"displacement_{axis}", f"velocity_{axis}", f"effective_stress_{axis}{axis}",
+                  f"total_stress_{axis}{axis}"]
+    if dimension > 1:
+        names.append("effective_stress_xz")
+    return tuple(names)
+
+
 #: Axis names by dimension; the last axis is vertical.
 AXIS_NAMES = {1: ("z",), 2: ("x", "z"), 3: ("x", "y", "z")}
 
 #: physics name -> runner(case, progress, summary) yielding (time, positions, fields).
 RUNNERS = {"advection": _run_advection, "seepage": _run_seepage, "erosion": _run_erosion,
-           "simple_shear": _run_simple_shear}
+           "simple_shear": _run_simple_shear, "consolidation": _run_consolidation}
 
 
 def field_names(case):
@@ -279,6 +331,8 @@ def field_names(case):
         return ("concentration", "volume")
     if case.case.physics == "simple_shear":
         return SHEAR_FIELDS
+    if case.case.physics == "consolidation":
+        return _consolidation_fields(case.domain.dimension)
     axes = AXIS_NAMES[case.domain.dimension]
     velocity = tuple(f"darcy_velocity_{a}" for a in axes)
     if case.case.physics == "erosion":

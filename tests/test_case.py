@@ -216,7 +216,7 @@ def test_hash_stable_and_sensitive():
         (with_change("advection", "profile", "square"), ["advection.profile = 'square': unknown profile"]),
         (with_change("advection", "width", 0), ["advection.width = 0: must be positive (m)"]),
         (with_change("advection", "regularisation_interval", 1.5), ["advection.regularisation_interval = 1.5: expected an integer"]),
-        (with_change("case", "physics", "magnetism"), ["case.physics = 'magnetism': unknown physics 'magnetism' (use advection, seepage, erosion, simple_shear)"]),
+        (with_change("case", "physics", "magnetism"), ["case.physics = 'magnetism': unknown physics 'magnetism' (use advection, seepage, erosion, simple_shear, consolidation)"]),
         (with_change("case", "name", "has space"), ["case.name = 'has space'"]),
         (with_change("time", "progress", "yes"), ["time.progress = 'yes': expected true or false"]),
         (with_change("time", "output_times", [0.0, 120.0]), ["time.output_times[1] = 120.0: must lie in [0, time.end_time = 60 s]"]),

@@ -2,6 +2,7 @@
 
 from verification.cases import (  # noqa: F401
     advection,
+    consolidation,
     erosion_column,
     erosion_sterpi,
     operators,

@@ -1,0 +1,131 @@
+r"""Kernels of the deforming soil skeleton: elastic stress update, stabilisation, damping.
+
+Stress is tension positive and effective (Eq. 11), a full 3x3 tensor per
+particle so that plane strain keeps :math:`\sigma_{zz}`.
+
+Elastic update with the Jaumann rate (Eq. 65 with :math:`\mathbf{D}^e`)
+    .. math:: \boldsymbol\sigma_{n+1} = Q\boldsymbol\sigma_n Q^T + \lambda\,\mathrm{tr}(d\boldsymbol\epsilon) I
+              + 2G\, d\boldsymbol\epsilon,\qquad d\boldsymbol\epsilon = \tfrac12(L + L^T)\Delta t,
+              \quad Q = \exp(W\Delta t),\ W = \tfrac12(L - L^T),
+
+    :math:`L_{ab} = \partial v_a/\partial x_b`; the rotation exactly (Rodrigues), as in
+    :mod:`sph.constitutive`, whose Drucker-Prager update uses the same trial state, so the
+    elastoplastic model drops in for :func:`elastic_update`.
+
+Stabilisation term C_ij of Eq. 77 (spec-notes item 10)
+    Artificial viscosity (Monaghan; Bui et al. 2008):
+    :math:`\Pi_{ij} = (-\alpha\, c\, \mu_{ij} + \beta \mu_{ij}^2)/\bar\rho_{ij}` for approaching pairs,
+    :math:`\mu_{ij} = h\,\mathbf{v}_{ij}\cdot\mathbf{x}_{ij}/(r_{ij}^2 + 0.01 h^2)`, zero otherwise.
+    Artificial stress (Gray, Monaghan & Swift 2001):
+    :math:`f_{ij}^n (R_i + R_j)`, :math:`f_{ij} = W(r_{ij})/W(\Delta x)`, with :math:`R_i` from the
+    principal in-plane stresses, :math:`R'^{aa} = -\epsilon\,\sigma'^{aa}/\rho_i^2` where
+    :math:`\sigma'^{aa} > 0` (tension) and zero otherwise, rotated back. Both enter the
+    acceleration as :math:`-\sum_j m_j (\Pi_{ij} I + f^n_{ij}(R_i + R_j))\cdot\nabla_i W_{ij}`.
+
+Viscous damping (Eq. 86)
+    :math:`\mathbf{F}_d = -\mu_d \mathbf{v}` per unit mass, :math:`\mu_d = \vartheta\sqrt{E/(\rho_s h^2)}` (1/s).
+"""
+
+import numpy as np
+
+from sph._jit import serial
+from sph.kernels import gradient_shape, value_shape
+
+#: Momentum equations: the whole mixture (Eq. 34) and the solid mixture with drag and buoyancy (Eqs. 36, 77).
+MIXTURE, SOLID = 0, 1
+MOMENTUM_EQUATIONS = {"mixture": MIXTURE, "solid": SOLID}
+
+
+def damping_coefficient(damping_ratio, young_modulus, solid_density, smoothing_length):
+    """mu_d of Eq. 86 (1/s): theta sqrt(E / (rho_s h^2)); damping_ratio theta (-), E (Pa), rho_s (kg/m^3), h (m)."""
+    if not damping_ratio >= 0.0:
+        raise ValueError(f"damping = {damping_ratio!r}: must be non-negative")
+    return float(damping_ratio * np.sqrt(young_modulus / (solid_density * smoothing_length**2)))
+
+
+def lame_constants(young_modulus, poisson_ratio):
+    """(lambda, G) in Pa from E (Pa) and nu (-)."""
+    if not young_modulus > 0.0:
+        raise ValueError(f"young_modulus = {young_modulus!r}: must be positive (Pa)")
+    if not -1.0 < poisson_ratio < 0.5:
+        raise ValueError(f"poisson_ratio = {poisson_ratio!r}: must lie in (-1, 0.5)")
+    shear = young_modulus / (2.0 * (1.0 + poisson_ratio))
+    return young_modulus * poisson_ratio / ((1.0 + poisson_ratio) * (1.0 - 2.0 * poisson_ratio)), shear
+
+
+@serial
+def elastic_update(stress, gradient, time_step, lame_lambda, shear, scratch):
+    """In place: stress (3, 3) Pa <- Q stress Q^T + D^e : d epsilon; gradient L (3, 3) 1/s; scratch (3, 3, 3)."""
+    spin = scratch[0]
+    rotation = scratch[1]
+    rotated = scratch[2]
+    for a in range(3):
+        for b in range(3):
+            spin[a, b] = 0.5 * (gradient[a, b] - gradient[b, a])
+    wx, wy, wz = spin[2, 1], spin[0, 2], spin[1, 0]
+    rate = np.sqrt(wx * wx + wy * wy + wz * wz)
+    first = time_step
+    second = 0.5 * time_step * time_step
+    if rate > 0.0:
+        angle = rate * time_step
+        first = np.sin(angle) / rate
+        second = (1.0 - np.cos(angle)) / (rate * rate)
+    for a in range(3):
+        for b in range(3):
+            square = spin[a, 0] * spin[0, b] + spin[a, 1] * spin[1, b] + spin[a, 2] * spin[2, b]
+            rotation[a, b] = (1.0 if a == b else 0.0) + first * spin[a, b] + second * square
+    for a in range(3):
+        for b in range(3):
+            total = 0.0
+            for c in range(3):
+                for d in range(3):
+                    total += rotation[a, c] * stress[c, d] * rotation[b, d]
+            rotated[a, b] = total
+    volumetric = (gradient[0, 0] + gradient[1, 1] + gradient[2, 2]) * time_step
+    for a in range(3):
+        for b in range(3):
+            strain = 0.5 * (gradient[a, b] + gradient[b, a]) * time_step
+            stress[a, b] = rotated[a, b] + 2.0 * shear * strain + (lame_lambda * volumetric if a == b else 0.0)
+
+
+@serial
+def artificial_stress_of(stress, density, dim, coefficient):
+    """R_i (xx, zz-in-plane yy, xy) of Gray, Monaghan & Swift for the in-plane stress (Pa) of one particle (m^5/kg s^2... per rho^2)."""
+    if coefficient == 0.0:
+        return 0.0, 0.0, 0.0
+    inverse = coefficient / (density * density)
+    if dim == 1:
+        return (-inverse * stress[0, 0] if stress[0, 0] > 0.0 else 0.0), 0.0, 0.0
+    sxx, syy, sxy = stress[0, 0], stress[1, 1], stress[0, 1]
+    angle = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
+    c, s = np.cos(angle), np.sin(angle)
+    first = c * c * sxx + 2.0 * c * s * sxy + s * s * syy
+    second = s * s * sxx - 2.0 * c * s * sxy + c * c * syy
+    r1 = -inverse * first if first > 0.0 else 0.0
+    r2 = -inverse * second if second > 0.0 else 0.0
+    return c * c * r1 + s * s * r2, s * s * r1 + c * c * r2, c * s * (r1 - r2)
+
+
+@serial
+def pair_viscosity(vx, vy, sx, sy, r2, smoothing_length, sound_speed, mean_density, alpha, beta):
+    """Monaghan's Pi_ij (m^5 / (kg s^2)) for relative velocity (vx, vy) and separation (sx, sy) = x_i - x_j."""
+    approach = vx * sx + vy * sy
+    if approach >= 0.0 or (alpha == 0.0 and beta == 0.0):
+        return 0.0
+    mu = smoothing_length * approach / (r2 + 0.01 * smoothing_length * smoothing_length)
+    return (-alpha * sound_speed * mu + beta * mu * mu) / mean_density
+
+
+@serial
+def stress_ratio_power(r, smoothing_length, spacing, exponent):
+    """f_ij^n = (W(r) / W(dx))^n of the artificial stress (-)."""
+    reference = value_shape(spacing / smoothing_length)
+    if reference <= 0.0:
+        return 0.0
+    return (value_shape(r / smoothing_length) / reference) ** exponent
+
+
+@serial
+def kernel_gradient_factor(r2, smoothing_length, scale):
+    """grad_i W_ij = factor * (x_i - x_j), with ``scale`` = alpha_d / h^2."""
+    return scale * gradient_shape(np.sqrt(r2) / smoothing_length)

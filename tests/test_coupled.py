@@ -1,0 +1,181 @@
+"""The coupled flow-deformation solver (sph.coupled, sph.mechanics) and the consolidation case files.
+
+Exact solutions used: the elastic update of a uniaxial strain (lambda + 2G) and of a rigid rotation
+(invariants kept); the undrained response of a loaded column, p_0 = q (K_f/phi) / (E_oed + K_f/phi)
+(Skempton's B for incompressible grains) with the effective stress q - p_0; the x-independence of the 2D
+column with free-slip sides. The consolidation against Terzaghi's series is the verification case
+``consolidation`` (verification/cases/consolidation.py).
+"""
+
+import copy
+
+import numpy as np
+import pytest
+
+import sph
+from sph.boundaries import FaceCondition
+from sph.coupled import CoupledColumn, Skeleton
+from sph.hydraulics import HydraulicModel
+from sph.mechanics import (artificial_stress_of, damping_coefficient, elastic_update, lame_constants,
+                           pair_viscosity)
+
+E, NU, RHO_S, PHI, LOAD = 2.0e7, 0.33, 2000.0, 0.36, 1.0e4
+
+
+def _undrained(bulk_modulus):
+    modulus = E * (1 - NU) / ((1 + NU) * (1 - 2 * NU))
+    fluid = bulk_modulus / PHI
+    return LOAD * fluid / (modulus + fluid)
+
+
+def _column(spacing, bulk_modulus, momentum="mixture", stage_time=10.0, inertial=True, dimension=1):
+    skeleton = Skeleton(E, NU, RHO_S, momentum=momentum, load=LOAD, ramp_duration=0.01, damping=0.02,
+                        viscosity_alpha=0.1, self_weight=False, inertial_seepage=inertial)
+    model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, 1.0e-4)
+    if dimension == 1:
+        lower, upper, mechanical = [0.0], [1.0], {"bottom": "fixed", "top": "traction"}
+    else:
+        lower, upper = [0.0, 0.0], [0.1, 1.0]
+        mechanical = {"left": "slip", "right": "slip", "bottom": "fixed", "top": "traction"}
+    return CoupledColumn(lower, upper, spacing, 1.3 * spacing, skeleton, model, PHI, bulk_modulus, mechanical, {},
+                         {"top": FaceCondition("head", 0.0)}, stage_time, skin=0.13 * spacing)
+
+
+def _run_to(column, times):
+    step = 0.9 * column.stable_time_step()
+    return [snapshot for _, snapshot in column.iterate(step, np.rint(np.asarray(times) / step).astype(int))]
+
+
+def test_elastic_update_uniaxial_strain():
+    stress = np.zeros((3, 3))
+    gradient = np.zeros((3, 3))
+    gradient[2, 2] = -1.0e-3  # 1/s
+    elastic_update(stress, gradient, 0.5, *lame_constants(E, NU), np.zeros((3, 3, 3)))
+    lame, shear = lame_constants(E, NU)
+    assert stress[2, 2] == pytest.approx(-(lame + 2 * shear) * 5e-4, rel=1e-12)
+    assert stress[0, 0] == pytest.approx(-lame * 5e-4, rel=1e-12)
+
+
+def test_elastic_update_rigid_rotation_keeps_invariants():
+    stress = np.diag([-3.0e4, -1.0e4, -2.0e4])
+    stress[0, 1] = stress[1, 0] = 5.0e3
+    before = np.sort(np.linalg.eigvalsh(stress))
+    gradient = np.zeros((3, 3))
+    gradient[0, 1], gradient[1, 0] = 2.0, -2.0  # pure spin
+    scratch = np.zeros((3, 3, 3))
+    for _ in range(100):
+        elastic_update(stress, gradient, np.pi / 400, *lame_constants(E, NU), scratch)
+    assert np.allclose(np.sort(np.linalg.eigvalsh(stress)), before, rtol=1e-12, atol=1e-8)
+
+
+def test_artificial_stress_only_in_tension():
+    compression = np.diag([-1.0e4, -2.0e4, -1.0e4])
+    assert artificial_stress_of(compression, 2000.0, 2, 0.5) == (0.0, 0.0, 0.0)
+    # uniaxial tension along 45 degrees: R = -eps sigma / rho^2 along that direction, rotated back
+    tension = np.zeros((3, 3))
+    tension[0, 0] = tension[1, 1] = tension[0, 1] = tension[1, 0] = 0.5e4
+    rxx, ryy, rxy = artificial_stress_of(tension, 2000.0, 2, 0.5)
+    expected = -0.5 * 1.0e4 / 2000.0**2
+    assert (rxx, ryy, rxy) == pytest.approx((0.5 * expected, 0.5 * expected, 0.5 * expected), rel=1e-12)
+
+
+def test_viscosity_only_for_approaching_pairs():
+    assert pair_viscosity(1.0, 0.0, 1.0, 0.0, 1.0, 0.1, 100.0, 2000.0, 0.1, 0.0) == 0.0  # separating
+    assert pair_viscosity(-1.0, 0.0, 1.0, 0.0, 1.0, 0.1, 100.0, 2000.0, 0.1, 0.0) > 0.0
+
+
+def test_damping_coefficient_of_eq_86():
+    assert damping_coefficient(0.02, E, RHO_S, 0.013) == pytest.approx(0.02 * np.sqrt(E / (RHO_S * 0.013**2)))
+    with pytest.raises(ValueError, match="damping"):
+        damping_coefficient(-0.1, E, RHO_S, 0.013)
+
+
+@pytest.mark.parametrize("momentum", ["mixture", "solid"])
+def test_undrained_loading_gives_skempton_pressure(momentum):
+    # K_f/phi = 23 E_oed; 0.2 s lets the damping remove the ramp's oscillation
+    column = _column(0.05, 2.5e8, momentum)
+    snapshot = _run_to(column, [0.2])[-1]
+    expected = _undrained(2.5e8)
+    assert np.max(np.abs(snapshot["pore_pressure"] - expected)) < 0.02 * expected
+    assert np.max(np.abs(snapshot["effective_stress_zz"] + (LOAD - expected))) < 0.01 * LOAD
+
+
+def test_impervious_loaded_face_holds_water_with_stiff_fluid():
+    # regression: with the acceleration term of Eq. 80, the loaded face must carry no inertial flux k a / g
+    # (its ghosts mirror the normal acceleration); before that, K_f = 2e9 Pa drained the column in 0.01 s
+    column = _column(0.04, 2.0e9)
+    snapshot = _run_to(column, [0.01])[-1]
+    assert np.max(np.abs(snapshot["pore_pressure"] - _undrained(2.0e9))) < 0.02 * LOAD
+
+
+def test_drained_stage_lowers_the_top_pressure():
+    column = _column(0.05, 2.5e8, stage_time=0.1)
+    before, after = _run_to(column, [0.1, 0.2])
+    assert after["pore_pressure"][-1] < 0.5 * before["pore_pressure"][-1]
+    assert after["pore_pressure"][0] == pytest.approx(before["pore_pressure"][0], rel=0.05)
+    assert column.surface_displacement() < 0.0  # settles
+
+
+def test_two_dimensional_column_is_one_dimensional():
+    one = _column(0.025, 2.5e8, stage_time=0.1)
+    two = _column(0.025, 2.5e8, stage_time=0.1, dimension=2)
+    step = 0.9 * min(one.stable_time_step(), two.stable_time_step())
+    steps = [int(round(0.15 / step))]
+    (_, first), = list(one.iterate(step, steps))
+    (_, second), = list(two.iterate(step, steps))
+    elevation = two.initial_positions[:, 1]
+    rows = [np.isclose(elevation, z) for z in np.unique(elevation)]
+    spread = max(np.ptp(second["pore_pressure"][row]) for row in rows)
+    assert spread < 1e-8 * LOAD  # free-slip sides: no x-dependence
+    row_mean = np.array([second["pore_pressure"][row].mean() for row in rows])
+    difference = np.max(np.abs(row_mean - first["pore_pressure"])) / LOAD
+    # the 2D and 1D kernels are different discretisations: measured 1.6e-3 of the load at dx = 0.025 m,
+    # 0.05 s into stage 2 (T_v = 0.014), on 2026-12-13
+    assert difference < 1.25 * 1.62e-3
+
+
+def _case_dict():
+    return copy.deepcopy(sph.load_case(sph.case_path("consolidation_k4_mixture")).to_dict())
+
+
+def test_shipped_case_files_load():
+    for name in ("consolidation_k4_mixture", "consolidation_k4_solid", "consolidation_k6_mixture",
+                 "consolidation_k6_solid"):
+        case = sph.load_case(sph.case_path(name))
+        assert case.consolidation.load == pytest.approx(1.0e4)
+        assert case.seepage.fluid_bulk_modulus == pytest.approx(2.0e9)
+        assert case.consolidation.boundaries["top"] == "traction"
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d["consolidation"].update(boundaries={"bottom": "fixed"}), "consolidation.load"),
+    (lambda d: d["consolidation"]["boundaries"].update(top="glued"), "mechanical boundary"),
+    (lambda d: d["consolidation"]["drained_boundaries"].update(front={"type": "impervious"}), "front"),
+    (lambda d: d["consolidation"]["drained_boundaries"].update(top={"type": "flux", "flux": 1e-6}), "flux"),
+    (lambda d: d["consolidation"].update(poisson_ratio=0.5), "poisson_ratio"),
+    (lambda d: d["consolidation"].update(momentum="fluid"), "momentum"),
+    (lambda d: d["consolidation"].update(undrained_duration=100.0), "undrained_duration"),
+])
+def test_bad_case_input_names_the_key(change, message):
+    data = _case_dict()
+    change(data)
+    with pytest.raises(sph.CaseError, match=message):
+        sph.load_case(data)
+
+
+def test_run_through_the_public_api_records_the_settlement(tmp_path):
+    data = _case_dict()
+    data["domain"].update(dimension=1, lower=[0.0], upper=[1.0], spacing=0.05)
+    data["consolidation"]["boundaries"] = {"bottom": "fixed", "top": "traction"}
+    data["seepage"]["fluid_bulk_modulus"] = 2.5e8
+    data["time"].update(time_step=1.25e-5, end_time=0.25, output_times=[0.0, 0.2, 0.25], progress=False)
+    result = sph.run(sph.load_case(data), out=tmp_path / "run")
+    assert len(result.attrs["surface_displacement"]) == 3
+    assert result.attrs["surface_displacement"][2] < result.attrs["surface_displacement"][1] < 0.0
+    assert (tmp_path / "run" / "result.h5").exists()
+
+
+def test_time_step_above_the_bound_is_refused():
+    column = _column(0.05, 2.5e8)
+    with pytest.raises(sph.integrate.StabilityError, match="Eqs. 83-85"):
+        list(column.iterate(2.0 * column.stable_time_step(), [10]))

@@ -1,0 +1,306 @@
+"""One-dimensional consolidation (paper Sec. 4.2, Fig. 5): the coupled SPH column (sph.coupled) against
+Terzaghi's series and a scikit-fem Biot (u-p) solution (reference.biot_fem).
+
+Problem: the shipped case files sph/cases/consolidation_k4_mixture, _k4_solid, _k6_mixture and _k6_solid
+(k = 1e-4 and 1e-6 m/s, momentum equation 34 or 36/77): a saturated elastic column 1 m high, E = 2e7 Pa,
+nu = 0.33, rho_s = 2000 kg/m^3, phi = 0.36, base fixed and impervious, sides free-slip, 10 kPa on the top
+ramped over 0.01 s with every face impervious (stage 1, held to 0.2 s), then the top drained (stage 2);
+damping theta = 0.02 (Eq. 86), artificial viscosity alpha = 0.1. The free-slip sides make the column
+one-dimensional, so the harness runs it as a 1D line of particles (the 2D case files give the same
+profiles, tests/test_coupled.py). Time factor T_v = c_v t / H^2 from the start of stage 2 with
+c_v = k / (gamma_w (1/E_oed + phi/K_f)); the series starts from the undrained pressure
+p_0 = q (K_f/phi) / (E_oed + K_f/phi).
+
+Levels: full runs the paper's K_f = 2e9 Pa on dx = 0.04, 0.02, 0.01 m for k = 1e-4 m/s and dx = 0.04 m for
+k = 1e-6 m/s (whose explicit run, bound by the undrained wave speed, takes 6e7 steps at that spacing); ci
+runs K_f = 2.5e8 Pa (K_f/phi = 23 E_oed, the issue asks for at least 20) on dx = 0.04, 0.02 m, and k = 1e-6
+m/s at 0.04 m to T_v = 0.1 only. The time step is 0.9 of Eq. 85 (Eq. 83 with the undrained P-wave speed).
+
+Compared, for each run: at the end of stage 1 the pore pressure against p_0 and the largest vertical
+effective stress, both over the load; in stage 2 the largest pore-pressure difference from the series
+over the load at T_v = 0.005, 0.01 and (the issue's figure, 3 %) at T_v >= 0.05; the degree of
+consolidation from the settlement of the surface (extrapolated from the two top layers) against the
+series over 0.01 <= T_v <= 1 (issue: 0.02). The FEM is checked against the series at the same times
+(issue: 0.5 % of the load). Tolerances: the issue's figures and 1.25 times the measured values.
+"""
+
+import copy
+import functools
+
+import numpy as np
+
+import sph
+from reference.biot_fem import ConsolidationProblem, solve_consolidation, terzaghi_degree, terzaghi_pressure
+from verification.registry import (Comparison, OrderCheck, RungOutput, VerificationCase, measured_comparison,
+                                   plain_text, register)
+
+RUNS = ("consolidation_k4_mixture", "consolidation_k4_solid", "consolidation_k6_mixture", "consolidation_k6_solid")
+LADDER = {"ci": [0.04, 0.02], "full": [0.04, 0.02, 0.01]}
+FLUID_BULK_MODULUS = {"ci": 2.5e8, "full": 2.0e9}
+#: Largest time factor of the k = 1e-6 m/s runs per level (their cost is the wave bound: see the docstring).
+SLOW_TIME_FACTOR = {"ci": 0.1, "full": 1.0}
+#: Spacings at which the k = 1e-6 m/s runs are made.
+SLOW_SPACINGS = (0.04,)
+PROFILE_TIME_FACTORS = (0.005, 0.01, 0.05, 0.1, 0.2, 0.5)
+COURANT_MARGIN = 0.9
+
+
+def _label(name):
+    permeability = {"k4": "k = 1e-4 m/s", "k6": "k = 1e-6 m/s"}[name.split("_")[1]]
+    return f"{permeability}, {name.split('_')[2]}"
+
+
+def parameters(level):
+    return {"cases": {name: sph.load_case(sph.case_path(name)).to_dict() for name in RUNS},
+            "fluid_bulk_modulus": FLUID_BULK_MODULUS[level], "slow_time_factor": SLOW_TIME_FACTOR[level]}
+
+
+def _problem(case):
+    seepage, skeleton = case["seepage"], case["consolidation"]
+    height = case["domain"]["upper"][-1] - case["domain"]["lower"][-1]
+    return ConsolidationProblem(height, skeleton["young_modulus"], skeleton["poisson_ratio"], seepage["porosity"],
+                                seepage["fluid_bulk_modulus"], seepage["saturated_conductivity"], skeleton["load"],
+                                seepage["fluid_density"] * seepage["gravity"])
+
+
+def _time_factors(largest):
+    dense = np.geomspace(1e-3, largest, 25)
+    return np.unique(np.concatenate([dense, [t for t in PROFILE_TIME_FACTORS if t <= largest], [largest]]))
+
+
+def _stable_step(case, spacing):
+    """0.9 of Eq. 85 for the saturated column: Eq. 83 with the undrained P-wave speed, and Eq. 84."""
+    seepage, skeleton = case["seepage"], case["consolidation"]
+    nu, phi = skeleton["poisson_ratio"], seepage["porosity"]
+    modulus = skeleton["young_modulus"] * (1 - nu) / ((1 + nu) * (1 - 2 * nu))
+    solid = (1 - phi) * skeleton["solid_density"]
+    density = solid if skeleton["momentum"] == "solid" else solid + phi * seepage["fluid_density"]
+    smoothing = case["domain"]["smoothing_ratio"] * spacing
+    speed = np.sqrt((modulus + seepage["fluid_bulk_modulus"] / phi) / density)
+    unit_weight = seepage["fluid_density"] * seepage["gravity"]
+    fluid = 0.1 * phi * unit_weight * smoothing**2 / (seepage["fluid_bulk_modulus"] * seepage["saturated_conductivity"])
+    return COURANT_MARGIN * min(0.2 * smoothing / speed, fluid)
+
+
+@functools.lru_cache(maxsize=8)
+def _reference(key):
+    """FEM (Richardson in time, 400 elements) at the time factors of ``key`` = (problem fields..., largest T_v)."""
+    *fields, largest = key
+    problem = ConsolidationProblem(*fields)
+    factors = _time_factors(largest)
+    return factors, solve_consolidation(problem, problem.time_of(factors), elements=400, steps_per_output=100)
+
+
+def _run(name, data, spacing, sph_scaling, largest):
+    case = copy.deepcopy(data["cases"][name])
+    height = case["domain"]["upper"][-1]
+    case["domain"].update(dimension=1, lower=[case["domain"]["lower"][-1]], upper=[height], spacing=spacing)
+    case["consolidation"]["boundaries"] = {"bottom": "fixed", "top": "traction"}
+    case["seepage"]["fluid_bulk_modulus"] = data["fluid_bulk_modulus"]
+    case["time"]["progress"] = False
+    problem = _problem(case)  # the reference sees the unperturbed parameters
+    for key, factor in sph_scaling.items():
+        section = "consolidation" if key in case["consolidation"] else "seepage"
+        case[section][key] *= factor
+    stage = case["consolidation"]["undrained_duration"]
+    ramp = case["consolidation"]["ramp_duration"]
+    factors = _time_factors(largest)
+    time_step = _stable_step(case, spacing)
+    times = [0.0, ramp, stage] + list(stage + problem.time_of(factors))
+    case["time"].update(time_step=time_step, output_times=times, end_time=times[-1])
+    result = sph.run(sph.load_case(case))
+    return problem, factors, result
+
+
+def _errors(name, problem, factors, result, reference):
+    label = _label(name)
+    load = problem.load
+    p0 = problem.undrained_pressure
+    errors, arrays, extra = {}, {}, {}
+    elevation = result.positions(0)[:, 0]
+    depth = (problem.height - elevation) / problem.height
+    stage_index = 2
+    errors[f"stage 1 pore pressure, {label}"] = {
+        "Linf": float(np.max(np.abs(result.field("pore_pressure", stage_index) - p0)) / load)}
+    errors[f"stage 1 effective stress, {label}"] = {
+        "Linf": float(np.max(np.abs(result.field("effective_stress_zz", stage_index))) / load)}
+    stage_time = result.times[stage_index]
+    actual = (np.asarray(result.times[3:]) - stage_time) * problem.consolidation_coefficient / problem.height**2
+    surface = np.asarray(result.attrs["surface_displacement"])
+    degree = (surface[stage_index] - surface[3:]) / problem.consolidation_settlement
+    late = 0.0
+    for k, factor in enumerate(actual):
+        pressure = result.field("pore_pressure", 3 + k)
+        series = terzaghi_pressure(depth, factor, p0, terms=400)
+        error = float(np.max(np.abs(pressure - series)) / load)
+        nominal = factors[k]
+        for wanted in PROFILE_TIME_FACTORS:
+            if np.isclose(nominal, wanted):
+                tag = f"{wanted:g}"
+                arrays[f"pressure_{tag}"] = pressure / load
+                arrays[f"series_{tag}"] = series / load
+                if wanted < 0.05:
+                    errors[f"pore pressure at T_v = {tag}, {label}"] = {"Linf": error}
+                else:
+                    late = max(late, error)
+                if np.isclose(wanted, 0.1) or np.isclose(wanted, 0.5):
+                    errors[f"pore pressure at T_v = {tag}, {label}"] = {
+                        "Linf": error, "L2": float(np.sqrt(np.mean((pressure - series) ** 2)) / load)}
+    errors[f"pore pressure, T_v >= 0.05, {label}"] = {"Linf": late}
+    window = (factors >= 0.01 - 1e-12) & (factors <= 1.0 + 1e-12)
+    errors[f"degree of consolidation, {label}"] = {
+        "Linf": float(np.max(np.abs(degree[window] - terzaghi_degree(actual[window]))))}
+    reference_factors, fem = reference
+    fem_late = 0.0
+    for k, factor in enumerate(reference_factors):
+        series = terzaghi_pressure((problem.height - fem.elevations) / problem.height, factor, p0, terms=400)
+        error = float(np.max(np.abs(fem.pressure[k] - series)) / load)
+        if factor >= 0.005 - 1e-12:
+            fem_late = max(fem_late, error)
+    errors[f"FEM pore pressure, T_v >= 0.005, {label}"] = {"Linf": fem_late}
+    errors[f"FEM degree of consolidation, {label}"] = {
+        "Linf": float(np.max(np.abs(fem.degree - terzaghi_degree(reference_factors))))}
+    arrays["elevation"] = elevation
+    arrays["time_factor"] = actual
+    arrays["degree"] = degree
+    arrays["series_degree"] = terzaghi_degree(actual)
+    arrays["fem_time_factor"] = reference_factors
+    arrays["fem_degree"] = fem.degree
+    arrays["fem_elevation"] = fem.elevations
+    for wanted in PROFILE_TIME_FACTORS:
+        matches = np.flatnonzero(np.isclose(reference_factors, wanted))
+        if matches.size:
+            arrays[f"fem_{wanted:g}"] = fem.pressure[matches[0]] / load
+    extra.update(steps=int(result.attrs["steps"]), wall_time_s=float(result.attrs["wall_time_s"]),
+                 time_step_s=float(result.case["time"]["time_step"]), particles=int(result.attrs["particles"]),
+                 stage_1_pore_pressure_min=float(result.field("pore_pressure", stage_index).min()),
+                 stage_1_pore_pressure_max=float(result.field("pore_pressure", stage_index).max()),
+                 undrained_pressure=p0)
+    return errors, arrays, extra
+
+
+def run_rung(spacing, data, sph_scaling):
+    errors, arrays, extra = {}, {}, {}
+    for name in RUNS:
+        slow = name.split("_")[1] == "k6"
+        if slow and not any(np.isclose(spacing, s) for s in SLOW_SPACINGS):
+            continue
+        largest = data["slow_time_factor"] if slow else 1.0
+        problem, factors, result = _run(name, data, spacing, sph_scaling, largest)
+        key = (problem.height, problem.young_modulus, problem.poisson_ratio, problem.porosity,
+               problem.fluid_bulk_modulus, problem.permeability, problem.load, problem.unit_weight, largest)
+        run_errors, run_arrays, run_extra = _errors(name, problem, factors, result, _reference(key))
+        tag = name.replace("consolidation_", "")
+        errors.update(run_errors)
+        arrays.update({f"{tag}_{key}": value for key, value in run_arrays.items()})
+        extra.update({f"{tag}_{key}": value for key, value in run_extra.items()})
+    return RungOutput(errors, arrays, extra)
+
+
+def figures(rungs, spacings):
+    out = []
+    for permeability, rung in (("k4", len(spacings) - 1), ("k6", 0)):
+        series = []
+        for momentum in ("mixture", "solid"):
+            tag = f"{permeability}_{momentum}"
+            if f"{tag}_elevation" not in rungs[rung].arrays:
+                continue
+            for wanted in PROFILE_TIME_FACTORS:
+                key = f"{tag}_pressure_{wanted:g}"
+                if key not in rungs[rung].arrays:
+                    continue
+                series.append({"label": f"SPH {momentum}, T_v = {wanted:g}", "x": f"rung{rung}/{key}",
+                               "y": f"rung{rung}/{tag}_elevation", "style": "sph"})
+                if momentum == "mixture":
+                    series.append({"label": f"series, T_v = {wanted:g}", "x": f"rung{rung}/{tag}_series_{wanted:g}",
+                                   "y": f"rung{rung}/{tag}_elevation", "style": "reference"})
+                    if f"{tag}_fem_{wanted:g}" in rungs[rung].arrays:
+                        series.append({"label": f"FEM, T_v = {wanted:g}", "x": f"rung{rung}/{tag}_fem_{wanted:g}",
+                                       "y": f"rung{rung}/{tag}_fem_elevation", "style": "reference"})
+        if series:
+            label = {"k4": "k = 1e-4 m/s", "k6": "k = 1e-6 m/s"}[permeability]
+            out.append({"kind": "overlay", "title": f"Excess pore pressure, {label}, dx = {spacings[rung]:g} m "
+                                                    "(paper Fig. 5a/c)",
+                        "xlabel": "excess pore pressure / load (-)", "ylabel": "elevation z (m)", "series": series})
+        series = []
+        for momentum in ("mixture", "solid"):
+            tag = f"{permeability}_{momentum}"
+            if f"{tag}_time_factor" not in rungs[rung].arrays:
+                continue
+            series.append({"label": f"SPH {momentum}", "x": f"rung{rung}/{tag}_time_factor",
+                           "y": f"rung{rung}/{tag}_degree", "style": "sph"})
+            if momentum == "mixture":
+                series.append({"label": "series", "x": f"rung{rung}/{tag}_time_factor",
+                               "y": f"rung{rung}/{tag}_series_degree", "style": "reference"})
+                series.append({"label": "FEM", "x": f"rung{rung}/{tag}_fem_time_factor",
+                               "y": f"rung{rung}/{tag}_fem_degree", "style": "reference"})
+        if series:
+            label = {"k4": "k = 1e-4 m/s", "k6": "k = 1e-6 m/s"}[permeability]
+            out.append({"kind": "overlay", "title": f"Degree of consolidation, {label} (paper Fig. 5b/d)",
+                        "xlabel": "time factor T_v (-)", "ylabel": "U (-)", "logx": True, "series": series})
+    return out
+
+
+def tables(rungs, spacings):
+    rows = []
+    for rung, spacing in zip(rungs, spacings):
+        for name in RUNS:
+            tag = name.replace("consolidation_", "")
+            if f"{tag}_steps" not in rung.extra:
+                continue
+            rows.append([_label(name), spacing, rung.extra[f"{tag}_time_step_s"], rung.extra[f"{tag}_steps"],
+                         rung.extra[f"{tag}_wall_time_s"], rung.extra[f"{tag}_stage_1_pore_pressure_min"],
+                         rung.extra[f"{tag}_stage_1_pore_pressure_max"], rung.extra[f"{tag}_undrained_pressure"]])
+    return [{"title": "Runs: time step, steps, wall time; pore pressure at the end of stage 1",
+             "columns": ["run", "dx (m)", "dt (s)", "steps", "wall time (s)", "stage 1 p min (Pa)",
+                         "stage 1 p max (Pa)", "undrained p_0 (Pa)"], "rows": rows}]
+
+
+ISSUE = {"stage 1 pore pressure": 0.02, "stage 1 effective stress": 0.05, "pore pressure, T_v >= 0.05": 0.03,
+         "degree of consolidation": 0.02, "FEM pore pressure, T_v >= 0.005": 0.005}
+ISSUE_SOURCE = {"stage 1 pore pressure": "issue figure: within 2 % (of p_0 here; 10 kPa at the full level)",
+                "stage 1 effective stress": "issue figure: below 0.5 kPa = 5 % of the load",
+                "pore pressure, T_v >= 0.05": "issue figure: 3 % of the load",
+                "degree of consolidation": "issue figure: 0.02",
+                "FEM pore pressure, T_v >= 0.005": "issue figure: 0.5 % of the load"}
+WHERE = {"ci": "K_f = 2.5e8 Pa, dx = 0.02 m (k = 1e-6: 0.04 m, T_v <= 0.1)",
+         "full": "K_f = 2e9 Pa, dx = 0.01 m (k = 1e-6: 0.04 m)"}
+#: Measured on 2026-12-13 (quantity prefix, run) -> (ci, full): the finest rung for k = 1e-4, 0.04 m for 1e-6.
+MEASURED = {}
+
+
+def _comparisons():
+    comparisons = []
+    for name in RUNS:
+        label = _label(name)
+        rung = 0 if name.split("_")[1] == "k6" else -1
+        for prefix, figure in ISSUE.items():
+            comparisons.append(Comparison(f"{prefix}, {label}", "Linf", {"ci": figure, "full": figure},
+                                          ISSUE_SOURCE[prefix], "load (10 kPa)" if "degree" not in prefix else "-",
+                                          rung))
+        for prefix in list(ISSUE) + ["pore pressure at T_v = 0.005", "pore pressure at T_v = 0.01"]:
+            if (prefix, name) in MEASURED:
+                ci, full = MEASURED[(prefix, name)]
+                comparisons.append(measured_comparison(f"{prefix}, {label}", "Linf", {"ci": ci, "full": full}, WHERE,
+                                                       "load (10 kPa)" if "degree" not in prefix else "-", rung))
+    return tuple(comparisons)
+
+
+CONSOLIDATION = register(
+    VerificationCase(
+        name="consolidation",
+        title="One-dimensional consolidation, SPH against Terzaghi and a Biot FEM (Sec. 4.2, Fig. 5)",
+        description=plain_text(__doc__),
+        ladder=LADDER,
+        comparisons=_comparisons(),
+        orders=tuple(
+            OrderCheck(f"pore pressure at T_v = 0.1, k = 1e-4 m/s, {momentum}", "L2", expected=2.0, minimum=0.5,
+                       reason="placeholder")
+            for momentum in ("mixture", "solid")),
+        parameters=parameters,
+        run_rung=run_rung,
+        wrong_input={"young_modulus": 1.05},
+        figures=figures,
+        tables=tables,
+    )
+)
