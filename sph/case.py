@@ -74,6 +74,7 @@ RETENTION_MODELS = ("gardner", "van_genuchten")
 CONDUCTIVITY_MODELS = ("gardner", "mualem")
 CONDITION_KINDS = ("impervious", "flux", "head")
 MECHANICAL_KINDS = ("fixed", "slip", "traction")
+INTEGRATION_MODES = ("explicit", "implicit")
 MOMENTUM_EQUATIONS = ("mixture", "solid")
 
 #: Initial concentration profiles of the advection case (see :mod:`reference.analytical`).
@@ -226,6 +227,13 @@ class TimeSettings(_Section):
     """Times of the stored snapshots (s), increasing, in [0, end_time]; default (0, end_time)."""
     progress: Annotated[bool, BeforeValidator(_boolean)] = True
     """Whether to show a progress bar."""
+    integration: Annotated[str, _choice(INTEGRATION_MODES, "integration")] = "explicit"
+    """Pressure head: "explicit" (the paper's leap-frog, bound by Eq. 84) or "implicit" (sph.implicit_head:
+    BDF2 in mixed form with Picard iterations; ``time_step`` is then the first step). Seepage only, for now."""
+    max_time_step: Optional[PositiveTime] = None
+    """Largest step of the implicit mode (s); default 100 time_step."""
+    picard_tolerance: Annotated[float, _quantity("length", minimum=0.0, include_minimum=False)] = 1.0e-8
+    """Convergence of the implicit mode's Picard iteration on the head (m)."""
 
     @model_validator(mode="before")
     @classmethod
@@ -860,6 +868,12 @@ def _cross_field_problems(data, sections):
                 if not low <= value <= high:
                     problem(("advection", "centre", axis), f"must lie inside the domain, [{low:.10g}, {high:.10g}] m")
 
+
+    if time is not None and info is not None and time.integration == "implicit" and info.physics != "seepage":
+        problem(("time", "integration"), f"the implicit mode is available for physics 'seepage' only, not "
+                                         f"{info.physics!r}")
+    if time is not None and time.max_time_step is not None and time.max_time_step < time.time_step:
+        problem(("time", "max_time_step"), f"must be at least time.time_step = {time.time_step:.10g} s")
 
     seepage = sections.get("seepage")
     if seepage is not None:

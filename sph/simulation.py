@@ -15,6 +15,7 @@ from sph.boundaries import FaceCondition
 from sph.constitutive import DruckerPrager
 from sph.coupled import CoupledColumn, Skeleton
 from sph.hydraulics import HydraulicModel
+from sph.implicit_head import ImplicitHead
 from sph.neighbours import cell_sort_order
 from sph.particles import apply_order, lattice
 from sph.results import Result, ResultWriter
@@ -124,9 +125,18 @@ def _run_seepage(case, progress, summary):
     positions = column.positions[column.interior]
     volumes = column.volumes[column.interior]
     axes = AXIS_NAMES[case.domain.dimension]
-    steps = _output_steps(case.time.output_times, case.time.time_step)
+    if case.time.integration == "implicit":
+        max_step = case.time.max_time_step or 100.0 * case.time.time_step
+        integrator = ImplicitHead(column, max_step, tolerance=case.time.picard_tolerance)
+        snapshots = ((elapsed, head, steps) for elapsed, head, steps in
+                     integrator.iterate(case.time.output_times, case.time.time_step, progress))
+        summary["integration"] = "implicit"
+    else:
+        steps = _output_steps(case.time.output_times, case.time.time_step)
+        snapshots = ((step * case.time.time_step, head, step) for step, head in
+                     column.iterate(case.time.time_step, steps, progress))
     try:
-        for step, head in column.iterate(case.time.time_step, steps, progress):
+        for elapsed, head, step in snapshots:
             velocity = column.darcy_velocity(column.head)
             fields = {
                 "head": head,
@@ -136,8 +146,7 @@ def _run_seepage(case, progress, summary):
                 "volume": volumes,
             }
             fields.update({f"darcy_velocity_{axis}": velocity[:, k] for k, axis in enumerate(axes)})
-            yield step * case.time.time_step, positions, fields
-            elapsed = step * case.time.time_step
+            yield elapsed, positions, fields
             stored = column.stored_water(column.head) - column.initial_water
             exchanged = dict(zip(column.lattice.face_names, column.face_volume.tolist()))
             prescribed = column.prescribed_inflow(elapsed)

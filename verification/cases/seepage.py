@@ -6,7 +6,10 @@ Problem: a 3 m column, water table held at its base (h = 0), initial head
 h = -z, 0.1 m/day into the top, Gardner's functions (S_res = 0.23, S_sat = 1,
 g_a = 2 1/m, k_sat = 1 m/day), porosity 0.4, K_f = 2e9 Pa; the shipped case
 sph/cases/seepage_infiltration_1d.toml, run through sph.load_case and sph.run.
-SPH keeps the paper's dt = 1e-5 day on every rung.
+SPH keeps the paper's dt = 1e-5 day on every rung. Each rung also runs the implicit head
+(sph.implicit_head: the same SPH operator as a sparse matrix, BDF2 in mixed form, Picard, steps up
+to 2e-3 day chosen on the iteration count), compared with the same FEM; the speed issue asks for its
+error within 10 % of the explicit one with at least 100 times fewer steps.
 
 Reference: P1 elements of 0.01 m; backward Euler is first order in time, so
 the reference is the Richardson extrapolation 2 u(dt/2) - u(dt) of two runs
@@ -26,6 +29,7 @@ inflow). Tolerances: 1.25 times the measured value at the compared rung
 most 1 % of the head range.
 """
 
+import copy
 import functools
 
 import numpy as np
@@ -43,6 +47,7 @@ HISTORY_DAYS = tuple(np.round(np.linspace(0.0, 2.0, 41), 6))
 LADDER = {"ci": [0.1, 0.05, 0.025], "full": [0.04, 0.02, 0.01]}
 REFERENCE_STEPS = {"ci": (2e-3, 1e-3), "full": (1e-3, 5e-4)}  # day
 REFERENCE_ELEMENT = 0.01  # m
+IMPLICIT_MAX_STEP_DAY = 2.0e-3  # largest step of the implicit mode (sph.implicit_head), 200 explicit steps
 
 
 def parameters(level):
@@ -104,6 +109,9 @@ def run_rung(spacing, data, sph_scaling):
     case["seepage"] = dict(case["seepage"])
     case["seepage"]["saturated_conductivity"] *= sph_scaling.get("saturated_conductivity", 1.0)
     result = sph.run(sph.load_case(case))
+    implicit_case = copy.deepcopy(case)
+    implicit_case["time"].update(integration="implicit", max_time_step=IMPLICIT_MAX_STEP_DAY * DAY)
+    implicit = sph.run(sph.load_case(implicit_case))
     nodes, heads = reference_heads(data)
     times = np.asarray(result.times)
     errors, arrays = {}, {}
@@ -116,6 +124,12 @@ def run_rung(spacing, data, sph_scaling):
         exact = np.interp(z[order], nodes, heads[k])
         head_range = float(heads[k].max() - heads[k].min())
         errors[f"head at {day:g} day"] = error_norms(computed, exact, head_range)
+        implicit_head = implicit.field("head", int(np.argmin(np.abs(np.asarray(implicit.times) - day * DAY))))[order]
+        errors[f"implicit head at {day:g} day"] = error_norms(implicit_head, exact, head_range)
+        explicit_error = errors[f"head at {day:g} day"]["Linf"]
+        errors[f"implicit excess error at {day:g} day"] = {
+            "relative": (errors[f"implicit head at {day:g} day"]["Linf"] - explicit_error) / explicit_error}
+        arrays[f"implicit_{day:g}"] = implicit_head
         arrays[f"sph_{day:g}"] = computed
         arrays[f"fem_{day:g}"] = exact
     history_sph, history_fem = [], []
@@ -130,7 +144,11 @@ def run_rung(spacing, data, sph_scaling):
     for index, elevation in enumerate(HISTORY_ELEVATIONS):
         arrays[f"history_sph_{elevation:g}"] = history_sph[index]
         arrays[f"history_fem_{elevation:g}"] = history_fem[index]
+    errors["implicit steps over explicit steps"] = {"ratio": int(implicit.attrs["steps"]) / int(result.attrs["steps"])}
     extra = {
+        "implicit_steps": int(implicit.attrs["steps"]),
+        "implicit_wall_time_s": float(implicit.attrs["wall_time_s"]),
+        "implicit_water_balance": float(implicit.attrs["water_balance_error"]),
         "particles": int(z.size),
         "steps": int(result.attrs["steps"]),
         "wall_time_s": float(result.attrs["wall_time_s"]),
@@ -154,6 +172,7 @@ def figures(rungs, spacings):
     for day in COMPARED_DAYS:
         profile["series"].append({"label": f"SPH {day:g} day", "x": f"rung{finest}/z", "y": f"rung{finest}/sph_{day:g}", "style": "sph"})
         profile["series"].append({"label": f"FEM {day:g} day", "x": f"rung{finest}/z", "y": f"rung{finest}/fem_{day:g}", "style": "reference"})
+        profile["series"].append({"label": f"SPH implicit {day:g} day", "x": f"rung{finest}/z", "y": f"rung{finest}/implicit_{day:g}", "style": "sph"})
     history = {
         "kind": "overlay",
         "title": "Suction head against time at several elevations (paper Fig. 6b)",
@@ -184,13 +203,26 @@ def tables(rungs, spacings):
         ]
         for spacing, rung in zip(spacings, rungs)
     ]
+    modes = []
+    for spacing, rung in zip(spacings, rungs):
+        for mode, steps, wall, prefix in (("explicit", rung.extra["steps"], rung.extra["wall_time_s"], "head"),
+                                          ("implicit", rung.extra["implicit_steps"], rung.extra["implicit_wall_time_s"],
+                                           "implicit head")):
+            modes.append([spacing, mode, steps, wall] + [rung.errors[f"{prefix} at {day:g} day"]["Linf"]
+                                                         for day in COMPARED_DAYS])
     return [
         {
             "title": "SPH water balance at 2 days (m^3 per m^2 of column cross-section)",
             "columns": ["dx (m)", "prescribed inflow", "entered at the top", "left at the base", "stored change",
                         "relative balance error", "steps", "wall time (s)"],
             "rows": rows,
-        }
+        },
+        {
+            "title": "Explicit (Eq. 84 step, dt = 1e-5 day) and implicit (BDF2, Picard, adaptive step) head side by "
+                     "side: steps, wall time, Linf error over the head range",
+            "columns": ["dx (m)", "mode", "steps", "wall time (s)"] + [f"{day:g} day" for day in COMPARED_DAYS],
+            "rows": modes,
+        },
     ]
 
 
@@ -218,6 +250,13 @@ def _comparisons():
         )
         norm, ci, full = MEASURED[quantity]
         comparisons.append(measured_comparison(quantity, norm, {"ci": ci, "full": full}, WHERE, "head range of the FEM profile"))
+        comparisons.append(
+            Comparison(f"implicit excess error at {day:g} day", "relative", {"ci": 0.1, "full": 0.1},
+                       "figure of the speed issue: the implicit head error against the FEM within 10 % of the "
+                       "explicit error (Linf; negative when smaller)", "explicit Linf error"))
+    comparisons.append(
+        Comparison("implicit steps over explicit steps", "ratio", {"ci": 0.01, "full": 0.01},
+                   "figure of the speed issue: at least 100 times fewer steps", "explicit steps (dt = 1e-5 day)"))
     for quantity, scale in (("suction history", "range of the FEM suction histories"), ("water balance", "prescribed inflow")):
         norm, ci, full = MEASURED[quantity]
         comparisons.append(measured_comparison(quantity, norm, {"ci": ci, "full": full}, WHERE, scale))
