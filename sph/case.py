@@ -229,7 +229,7 @@ class TimeSettings(_Section):
     """Whether to show a progress bar."""
     integration: Annotated[str, _choice(INTEGRATION_MODES, "integration")] = "explicit"
     """Pressure head: "explicit" (the paper's leap-frog, bound by Eq. 84) or "implicit" (sph.implicit_head:
-    BDF2 in mixed form with Picard iterations; ``time_step`` is then the first step). Seepage only, for now."""
+    BDF2 in mixed form with Picard iterations; ``time_step`` is then the first step). Seepage and erosion."""
     max_time_step: Optional[PositiveTime] = None
     """Largest step of the implicit mode (s); default 100 time_step."""
     picard_tolerance: Annotated[float, _quantity("length", minimum=0.0, include_minimum=False)] = 1.0e-8
@@ -869,9 +869,10 @@ def _cross_field_problems(data, sections):
                     problem(("advection", "centre", axis), f"must lie inside the domain, [{low:.10g}, {high:.10g}] m")
 
 
-    if time is not None and info is not None and time.integration == "implicit" and info.physics != "seepage":
-        problem(("time", "integration"), f"the implicit mode is available for physics 'seepage' only, not "
-                                         f"{info.physics!r}")
+    if time is not None and info is not None and time.integration == "implicit" and info.physics not in (
+            "seepage", "erosion"):
+        problem(("time", "integration"), f"the implicit mode is available for physics 'seepage' and 'erosion', "
+                                         f"not {info.physics!r}")
     if time is not None and time.max_time_step is not None and time.max_time_step < time.time_step:
         problem(("time", "max_time_step"), f"must be at least time.time_step = {time.time_step:.10g} s")
 

@@ -203,8 +203,12 @@ class ImplicitHead:
                column.bulk_modulus, self.water, self.capacity)
         return self.water.copy(), self.capacity.copy()
 
-    def _solve_step(self, head, history, alpha, step):
-        """Picard iterations for one step from ``head`` (full array); returns (head, iterations) or (None, n)."""
+    def _solve_step(self, head, history, alpha, step, source=None):
+        """Picard iterations for one step from ``head`` (full array); returns (head, iterations) or (None, n).
+
+        ``source``: a water volume rate per unit volume at the soil particles (1/s), e.g. the eroded solids
+        turned into pore fluid, added to the right-hand side.
+        """
         column = self.column
         interior = column.interior
         elevation = column.elevation[interior]
@@ -214,6 +218,8 @@ class ImplicitHead:
             water, capacity = self._stored(trial)
             total = trial[interior] + elevation
             residual = (alpha * water - history) / step - (matrix @ total + constant)
+            if source is not None:
+                residual -= source
             jacobian = sparse.diags(alpha * capacity / step) - matrix
             change = sparse_linalg.spsolve(jacobian.tocsc(), -residual)
             if not np.all(np.isfinite(change)):

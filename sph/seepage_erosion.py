@@ -77,6 +77,7 @@ from sph.erosion import (
 )
 from sph.hydraulics import PERMEABILITY_MODELS, saturated_conductivity_of, saturation_of
 from sph.integrate import ADVECTION_COURANT, FLUID_COURANT, check_stable_step, fluid_time_step, run_plan
+from sph.implicit_head import ImplicitHead
 from sph.kernels import gradient_shape, normalisation
 from sph.operators import _apply, _separation, _shepard_all
 from sph.seepage import _boundary_exchange, _head_rates, _hydraulic_state, _update_ghosts
@@ -358,6 +359,15 @@ def _advance(half_step, whole_step, rates, first_step, step_count, time_step, re
     return -1, -1, first_step + step_count
 
 
+@serial
+def _saturated_conductivities(fields, interior, permeability_model, permeability_parameters, out):
+    """k_sat of every soil particle from its porosity, concentration and deposited mass (Eq. 49 / 94)."""
+    for slot in range(interior.shape[0]):
+        i = interior[slot]
+        out[i] = saturated_conductivity_of(permeability_model, permeability_parameters, fields[POROSITY, i],
+                                           fields[CONCENTRATION, i], fields[DEPOSIT, i])
+
+
 # --------------------------------------------------------------------------
 # front end
 # --------------------------------------------------------------------------
@@ -522,6 +532,100 @@ class SeepageErosion:
         speed = np.max(np.linalg.norm(self.velocity[i], axis=1)) if i.size else 0.0
         advection = np.inf if speed == 0.0 else ADVECTION_COURANT * column.smoothing_length / speed
         return min(seepage, advection)
+
+    def iterate_implicit(self, output_times, initial_step, max_step, tolerance=1.0e-8, progress=None):
+        """Yield ``(time, snapshot, steps)`` at each of ``output_times`` (s), the head integrated implicitly.
+
+        Each step of length dt: the porosity, concentration and deposited mass advance by the rates of the
+        current state (forward Euler; their time scales are hours); then the head solves the mixed form
+        (W(h, phi_new) - W(h_old, phi_old)) / dt = div(k grad H) + beta n_ex at the new porosity and k_sat
+        (backward Euler with Picard iterations, :class:`sph.implicit_head.ImplicitHead`), which keeps the
+        water balance of the explicit scheme (d(phi S_r)/dt = -div q + beta n_ex, Eqs. 41/80). The step
+        grows on the Picard count as in :mod:`sph.implicit_head`, up to ``max_step`` and the advection bound
+        of the fines. Volume fractions are checked after every step as in :meth:`iterate`.
+        """
+        column = self.column
+        interior = column.interior
+        lattice = column.lattice
+        output_times = np.asarray(output_times, dtype=np.float64)
+        if output_times.size and (output_times[0] < 0.0 or np.any(np.diff(output_times) <= 0.0)):
+            raise ValueError(f"output_times = {output_times.tolist()}: need non-negative, increasing times (s)")
+        integrator = ImplicitHead(column, max_step, tolerance)
+        steady = self.settings.flow == "steady"
+        last = float(output_times[-1]) if output_times.size else 0.0
+        now, step, steps = self.time, min(float(initial_step), float(max_step)), 0
+        face_flux = np.zeros(column.face_volume.shape[0])
+        face_fines = np.zeros_like(face_flux)
+        mixture_paper = self._law_codes[4] == 1
+        interval = int(self.settings.regularisation_interval)
+        self._evaluate(self.fields, now)
+        for target in output_times:
+            while now < target * (1.0 - 1e-14) - 1e-300:
+                length = min(step, target - now)
+                speed = np.max(np.linalg.norm(self.velocity[interior], axis=1)) if interior.size else 0.0
+                if speed > 0.0:
+                    length = min(length, ADVECTION_COURANT * column.smoothing_length / speed)
+                old = self.fields
+                column.porosity = old[POROSITY]
+                history, _ = integrator._stored(old[HEAD])
+                new = old.copy()
+                for row in (POROSITY, CONCENTRATION, DEPOSIT):
+                    new[row, interior] += length * self.rates[row, interior]
+                net = self.exchange[0, interior] - self.exchange[1, interior]
+                beta = np.ones(interior.size)
+                if mixture_paper:
+                    c = old[CONCENTRATION, interior]
+                    beta = self.settings.solid_density / ((1.0 - c) * self.settings.water_density
+                                                          + c * self.settings.solid_density)
+                column.porosity = new[POROSITY]
+                _saturated_conductivities(new, interior, self._law_codes[3], self._permeability_parameters,
+                                          column.saturated_conductivity)
+                iterations = 0
+                if not steady:
+                    solved, iterations = integrator._solve_step(new[HEAD], history, 1.0, length, beta * net)
+                    if solved is None:
+                        step = 0.5 * length
+                        column.porosity = old[POROSITY]
+                        if step < 1e-12 * max(last, 1.0):
+                            raise FloatingPointError(f"Picard iteration does not converge at t = {now:.6g} s")
+                        continue
+                    new[HEAD] = solved
+                self._evaluate(new, now + length)
+                code, slot = _fraction_problem(new, self.skeleton, self.saturation, interior)
+                if code >= 0:
+                    name = _FRACTION_CODES[code]
+                    value = self.snapshot(new)[name][slot]
+                    raise VolumeFractionError(
+                        f"{name} = {value!r} at soil particle {slot} (z = {column.elevation[interior[slot]]:.6g} m) "
+                        f"left [0, 1] at t = {now + length:.6g} s (implicit step {steps + 1})",
+                        name, int(slot), float(value), int(steps + 1))
+                _boundary_exchange(column.total_head, column.conductivity, new[CONCENTRATION], lattice.is_ghost,
+                                   column.face_of_particle, column.positions, column.volumes,
+                                   column.neighbours.indices, column.neighbours.counts, column.smoothing_length,
+                                   column.next_to_ghosts, face_flux, face_fines)
+                column.face_volume += length * face_flux
+                self.face_fines += length * face_fines
+                self.fields = new
+                now += length
+                steps += 1
+                if interval > 0 and steps % interval == 0:
+                    concentration = new[CONCENTRATION]
+                    for g in range(lattice.ghosts.size):
+                        concentration[lattice.ghosts[g]] = (self.ghost_concentration[g] if self.ghost_prescribed[g]
+                                                            else concentration[lattice.mirror[g]])
+                    _shepard_all(concentration.reshape((-1, 1)), column.positions, column.volumes,
+                                 column.neighbours.indices, column.neighbours.counts, column.smoothing_length,
+                                 self._scratch)
+                    concentration[interior] = self._scratch[interior, 0]
+                    self._evaluate(new, now)
+                if steady or iterations <= 5:
+                    step = min(1.25 * max(step, length), float(max_step))
+                elif iterations > 10:
+                    step = 0.7 * length
+                if progress is not None:
+                    progress(now, last)
+            self.time = now
+            yield float(target), self.snapshot(), steps
 
     def iterate(self, time_step, output_steps, progress=None, check_every=None):
         """Yield ``(step, snapshot)`` at each of ``output_steps``.

@@ -205,15 +205,23 @@ def _run_erosion(case, progress, summary):
     positions = column.positions[column.interior]
     volumes = column.volumes[column.interior]
     axes = AXIS_NAMES[case.domain.dimension]
-    steps = _output_steps(case.time.output_times, case.time.time_step)
+    if case.time.integration == "implicit":
+        max_step = case.time.max_time_step or 100.0 * case.time.time_step
+        snapshots = soil.iterate_implicit(case.time.output_times, case.time.time_step, max_step,
+                                          case.time.picard_tolerance, progress)
+        summary["integration"] = "implicit"
+    else:
+        steps = _output_steps(case.time.output_times, case.time.time_step)
+        snapshots = ((step * case.time.time_step, state, step) for step, state in
+                     soil.iterate(case.time.time_step, steps, progress))
     try:
-        for step, state in soil.iterate(case.time.time_step, steps, progress):
+        for elapsed, state, step in snapshots:
             flux = state.pop("darcy_flux")
             fields = {name: state[name] for name in EROSION_FIELDS if name in state}
             fields["total_head"] = state["head"] + positions[:, vertical]
             fields["volume"] = volumes
             fields.update({f"darcy_velocity_{axis}": flux[:, k] for k, axis in enumerate(axes)})
-            yield step * case.time.time_step, positions, {name: fields[name] for name in field_names(case)}
+            yield elapsed, positions, {name: fields[name] for name in field_names(case)}
             fines = dict(zip(column.lattice.face_names, (settings.solid_density * soil.face_fines).tolist()))
             summary.update(
                 {

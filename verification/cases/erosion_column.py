@@ -96,6 +96,11 @@ def _stable_step(data, spacing):
     return STEP_FRACTION * bound
 
 
+#: Implicit mode (sph.seepage_erosion.SeepageErosion.iterate_implicit): first and largest step (s).
+IMPLICIT_FIRST_STEP = 1.0
+IMPLICIT_MAX_STEP = 10.0
+
+
 def _case(data, spacing, erosion=None, scaling=None):
     case = {key: dict(value) for key, value in data.items() if key != "reference"}
     case["domain"]["spacing"] = spacing
@@ -179,9 +184,18 @@ def _reference_fields(solution, z):
     return out
 
 
+def _implicit_case(case):
+    data = case.to_dict()
+    data["time"].update(integration="implicit", time_step=IMPLICIT_FIRST_STEP, max_time_step=IMPLICIT_MAX_STEP)
+    return sph.load_case(data)
+
+
 def run_rung(spacing, data, sph_scaling):
-    result = sph.run(_case(data, spacing, scaling=sph_scaling))
+    explicit_case = _case(data, spacing, scaling=sph_scaling)
+    result = sph.run(explicit_case)
+    implicit = sph.run(_implicit_case(explicit_case))
     z, computed = _sph_fields(result)
+    _, implicit_fields = _sph_fields(implicit)
     exact = _reference_fields(reference(data), z)
     errors, arrays = {}, {"z": z}
     initial_fines = data["erosion"]["initial_fines"]
@@ -195,6 +209,14 @@ def run_rung(spacing, data, sph_scaling):
         errors[f"concentration at {label}"] = error_norms(computed["concentration"][k], exact["concentration"][k], peak)
         head_range = float(np.ptp(exact["head"][k]))
         errors[f"head at {label}"] = error_norms(computed["head"][k], exact["head"][k], head_range)
+        errors[f"implicit fines content at {label}"] = error_norms(implicit_fields["fines_content"][k],
+                                                                   exact["fines_content"][k], initial_fines)
+        errors[f"implicit porosity at {label}"] = error_norms(implicit_fields["porosity"][k], exact["porosity"][k],
+                                                              initial_porosity)
+        errors[f"implicit minus explicit fines content at {label}"] = error_norms(
+            implicit_fields["fines_content"][k], computed["fines_content"][k], initial_fines)
+        errors[f"implicit minus explicit porosity at {label}"] = error_norms(
+            implicit_fields["porosity"][k], computed["porosity"][k], initial_porosity)
         for name in FIELDS:
             arrays[f"sph_{name}_{hours:g}"] = computed[name][k]
             arrays[f"fv_{name}_{hours:g}"] = exact[name][k]
@@ -206,6 +228,10 @@ def run_rung(spacing, data, sph_scaling):
         "solid_audit_drift": float(result.attrs["solid_audit_drift"]),
         "water_balance_error": float(result.attrs["water_balance_error"]),
         "minimum_concentration": float(computed["concentration"].min()),
+        "implicit_steps": int(implicit.attrs["steps"]),
+        "implicit_wall_time_s": float(implicit.attrs["wall_time_s"]),
+        "implicit_water_balance_error": float(implicit.attrs["water_balance_error"]),
+        "implicit_solid_audit_drift": float(implicit.attrs["solid_audit_drift"]),
     }
     return RungOutput(errors, arrays, extra)
 
@@ -247,6 +273,18 @@ def tables(rungs, spacings):
         "columns": ["dx (m)", "particles", "dt (s)", "steps", "wall time (s)", "solid audit drift (-)",
                     "water balance error (-)", "min C (-)"],
         "rows": rows,
+    }, {
+        "title": "Explicit (Eq. 84 step) and implicit head (backward Euler in mixed form, Picard, steps up to "
+                 f"{IMPLICIT_MAX_STEP:g} s) side by side: steps, wall time, Linf difference from FiPy over the "
+                 "initial value at 0.6 h",
+        "columns": ["dx (m)", "mode", "steps", "wall time (s)", "fc", "phi", "water balance", "solid audit"],
+        "rows": [row for spacing, rung in zip(spacings, rungs) for row in (
+            [spacing, "explicit", rung.extra["steps"], rung.extra["wall_time_s"],
+             rung.errors["fines content at 0.6 h"]["Linf"], rung.errors["porosity at 0.6 h"]["Linf"],
+             rung.extra["water_balance_error"], rung.extra["solid_audit_drift"]],
+            [spacing, "implicit", rung.extra["implicit_steps"], rung.extra["implicit_wall_time_s"],
+             rung.errors["implicit fines content at 0.6 h"]["Linf"], rung.errors["implicit porosity at 0.6 h"]["Linf"],
+             rung.extra["implicit_water_balance_error"], rung.extra["implicit_solid_audit_drift"]])],
     }]
 
 
@@ -356,6 +394,15 @@ def _comparisons():
                                 (f"head at {hours:g} h", "head range")):
             norm, ci, full = MEASURED[quantity]
             comparisons.append(measured_comparison(quantity, norm, {"ci": ci, "full": full}, WHERE, scale))
+        for field, scale in (("fines content", "initial fines content"), ("porosity", "initial porosity")):
+            comparisons.append(Comparison(f"implicit {field} at {hours:g} h", "Linf", {"ci": 0.02, "full": 0.02},
+                                          "figure of the erosion issue: at most 2 % of the initial value", scale))
+            norm, ci, full = MEASURED[f"{field} at {hours:g} h"]
+            comparisons.append(Comparison(
+                f"implicit minus explicit {field} at {hours:g} h", norm,
+                {"ci": float(f"{1.25 * ci:.3g}"), "full": float(f"{1.25 * full:.3g}")},
+                "figure of the speed issue: below the tolerance of the FiPy comparison (1.25 x the explicit "
+                "error measured at the finest rung)", scale))
     return tuple(comparisons)
 
 
