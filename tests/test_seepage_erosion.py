@@ -152,3 +152,34 @@ def test_sterpi_case_file_against_ode(scaling, passes):
     result = sph.run(load_case(data))
     difference = np.max(np.abs(eroded_percent(result) - sterpi_reference(result.times)))
     assert bool(difference <= 0.2) == passes, difference
+
+
+def _column_case(integration, bulk_modulus=2.0e7):
+    data = load_case(sph.case_path("erosion_column_1d")).to_dict()
+    data["domain"]["spacing"] = 0.24
+    data["seepage"]["fluid_bulk_modulus"] = bulk_modulus
+    data["time"].update(end_time=720.0, output_times=[0.0, 720.0], progress=False)
+    if integration == "implicit":
+        data["time"].update(integration="implicit", time_step=1.0, max_time_step=10.0)
+    else:
+        data["time"]["time_step"] = 720.0 / 150000
+    return load_case(data)
+
+
+def test_implicit_head_follows_the_explicit_run_and_conserves_water():
+    explicit = sph.run(_column_case("explicit"))
+    implicit = sph.run(_column_case("implicit"))
+    fines = 0.2
+    difference = np.max(np.abs(implicit.field("fines_content", 1) - explicit.field("fines_content", 1))) / fines
+    # measured 6e-4 of fc0 at 0.6 h at this spacing (the FiPy comparison allows 2 %)
+    assert difference < 2e-3
+    assert implicit.attrs["steps"] < explicit.attrs["steps"] / 100
+    # the mixed form keeps the water balance to the Picard tolerance; the explicit one to about 1e-3
+    assert abs(implicit.attrs["water_balance_error"]) < 1e-8
+
+
+def test_implicit_head_takes_the_paper_fluid_bulk_modulus():
+    # K_f = 2e9 Pa: Eq. 84 would need 6e-5 s steps here (1.2e7 of them); the implicit mode a few hundred
+    result = sph.run(_column_case("implicit", bulk_modulus=2.0e9))
+    assert result.attrs["steps"] < 1000
+    assert abs(result.attrs["water_balance_error"]) < 1e-8
