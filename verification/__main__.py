@@ -52,10 +52,11 @@ def _report(arguments):
 
 
 def _bench(arguments):
-    from verification.bench import run_benchmarks, run_stress_benchmark
+    from verification.bench import run_benchmarks, run_coupled_benchmark, run_stress_benchmark
 
     run_benchmarks(arguments.sizes, arguments.threads, arguments.repeats)
     run_stress_benchmark(arguments.sizes, arguments.threads, arguments.repeats)
+    run_coupled_benchmark(arguments.sizes, arguments.threads)
     return 0
 
 

@@ -106,3 +106,51 @@ def run_stress_benchmark(sizes, threads, repeats=20):
                       f"{np.mean(modes > 0):>8.2f}")
     finally:
         set_threads(previous)
+
+
+def run_coupled_benchmark(sizes, threads, repeats=5, steps=10):
+    """Print the cost of one coupled step of sph.coupled (head, stress, momentum) on 2D saturated boxes.
+
+    A square box of about ``size`` soil particles (plus ghosts), free-slip sides, fixed base, a loaded top,
+    K_f = 2e8 Pa, k = 1e-4 m/s, damping and artificial viscosity on; ``steps`` steps per timing (the
+    neighbour list is built once, the soil moves far less than the skin). The coupled loop is serial
+    (sph.coupled), so the thread count changes nothing yet; it is printed for the comparison.
+    """
+    from sph._jit import set_threads
+    from sph.boundaries import FaceCondition
+    from sph.coupled import CoupledColumn, Skeleton
+    from sph.hydraulics import HydraulicModel
+
+    header = (f"{'particles':>10} {'with ghosts':>11} {'threads':>7} {'coupled step ms':>15} "
+              f"{'particle-steps/s':>16} {'bytes/particle':>14}")
+    print()
+    print(header)
+    print("-" * len(header))
+    previous = set_threads(None)
+    try:
+        for size in sizes:
+            across = int(round(np.sqrt(size)))
+            spacing = 1.0 / across
+            skeleton = Skeleton(2.0e7, 0.33, 2000.0, load=1.0e4, ramp_duration=0.01, damping=0.02,
+                                viscosity_alpha=0.1, self_weight=False)
+            model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, 1.0e-4)
+            column = CoupledColumn([0.0, 0.0], [1.0, 1.0], spacing, 1.3 * spacing, skeleton, model, 0.36, 2.0e8,
+                                   {"left": "slip", "right": "slip", "bottom": "fixed", "top": "traction"}, {},
+                                   {"top": FaceCondition("head", 0.0)}, 1.0, skin=0.13 * spacing)
+            time_step = 0.9 * column.stable_time_step()
+
+            def advance():
+                # ``steps`` steps of the compiled loop from the current state (the load ramp restarts: no matter)
+                for _ in column.iterate(time_step, [steps], check_every=steps):
+                    pass
+
+            arrays = [value for value in vars(column).values() if isinstance(value, np.ndarray)]
+            memory = sum(a.nbytes for a in arrays) + column.neighbours.nbytes
+            count_all = column.positions.shape[0]
+            for count in threads:
+                set_threads(count)
+                seconds = _best_time(advance, repeats) / steps
+                print(f"{column.interior.size:>10} {count_all:>11} {count:>7} {1e3 * seconds:>15.3f} "
+                      f"{column.interior.size / seconds:>16.3e} {memory / count_all:>14.0f}")
+    finally:
+        set_threads(previous)
