@@ -541,6 +541,10 @@ class Consolidation(_Section):
     """End of stage 1 (s): from then on ``drained_boundaries`` replace ``seepage.boundaries``."""
     damping: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
     """theta of the viscous damping of Eq. 86 (-); the paper uses 0.02 for elastic soil."""
+    damping_form: Annotated[str, _choice(("absolute", "relative"), "damping form")] = "absolute"
+    """Eq. 86 on the particle velocity ("absolute") or on its difference from the neighbours' ("relative")."""
+    damping_duration: Optional[Annotated[float, _quantity("time", minimum=0.0)]] = None
+    """The damping acts until this time (s); not given: throughout."""
     artificial_viscosity: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
     """Monaghan's alpha in C_ij (-); 0 for none."""
     artificial_viscosity_beta: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0

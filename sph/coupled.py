@@ -79,7 +79,7 @@ DAMPING_FORMS = {"absolute": ABSOLUTE_DAMPING, "relative": RELATIVE_DAMPING}
 # rows of the packed scalar parameters of the compiled loop
 (_P_LAMBDA, _P_SHEAR, _P_SOLID_DENSITY, _P_FLUID_DENSITY, _P_GRAVITY, _P_BULK, _P_DAMPING, _P_LOAD, _P_RAMP,
  _P_VISCOSITY_ALPHA, _P_VISCOSITY_BETA, _P_SOUND, _P_STRESS_EPSILON, _P_STRESS_EXPONENT, _P_SPACING, _P_BODY,
- _P_ELEVATION, _P_INERTIAL, _P_DAMPING_FORM) = range(19)
+ _P_ELEVATION, _P_INERTIAL, _P_DAMPING_FORM, _P_DAMPING_END) = range(20)
 
 
 @dataclass(frozen=True)
@@ -90,7 +90,9 @@ class Skeleton:
     momentum "mixture" (Eq. 34) or "solid" (Eq. 36/77); load q (Pa, compression positive) on the
     traction face, ramped over ramp_duration (s); damping theta of Eq. 86 (-); artificial viscosity
     (alpha, beta) and artificial stress (epsilon, exponent n) of C_ij; self_weight: gravity acts on the
-    mixture and in H = h + z; inertial_seepage: the solid-acceleration terms of Eqs. 79-80.
+    mixture and in H = h + z; inertial_seepage: the solid-acceleration terms of Eqs. 79-80; damping_form
+    "absolute" (on v) or "relative" (on v minus its Shepard average); damping_duration (s): the damping
+    acts until then (None: throughout), as the paper does for elastoplastic soil (Sec. 3.4.1).
     """
 
     young_modulus: float
@@ -107,8 +109,11 @@ class Skeleton:
     self_weight: bool = True
     inertial_seepage: bool = True
     damping_form: str = "absolute"
+    damping_duration: float = None
 
     def __post_init__(self):
+        if self.damping_duration is not None and not self.damping_duration >= 0.0:
+            raise ValueError(f"damping_duration = {self.damping_duration!r}: must be non-negative (s) or None")
         if self.damping_form not in DAMPING_FORMS:
             raise ValueError(f"damping_form = {self.damping_form!r}: use one of {', '.join(DAMPING_FORMS)}")
         lame_constants(self.young_modulus, self.poisson_ratio)
@@ -564,7 +569,7 @@ class CoupledColumn:
         self.gradients = np.zeros((self.interior.size, 3, 3))
         self.head_rate = np.zeros(self.interior.size)
         lame, shear = lame_constants(skeleton.young_modulus, skeleton.poisson_ratio)
-        self.parameters = np.zeros(19)
+        self.parameters = np.zeros(20)
         self.parameters[[_P_LAMBDA, _P_SHEAR, _P_SOLID_DENSITY, _P_FLUID_DENSITY, _P_GRAVITY, _P_BULK]] = (
             lame, shear, skeleton.solid_density, self.fluid_density, self.gravity, self.bulk_modulus)
         self.parameters[_P_DAMPING] = damping_coefficient(skeleton.damping, skeleton.young_modulus,
@@ -577,6 +582,8 @@ class CoupledColumn:
         self.parameters[_P_ELEVATION] = self.elevation_factor
         self.parameters[_P_INERTIAL] = 1.0 if skeleton.inertial_seepage else 0.0
         self.parameters[_P_DAMPING_FORM] = DAMPING_FORMS[skeleton.damping_form]
+        self.parameters[_P_DAMPING_END] = np.inf if skeleton.damping_duration is None else skeleton.damping_duration
+        self._damping = self.parameters[_P_DAMPING]
         self.parameters[_P_SOUND] = self.wave_speed()
         self.momentum = MOMENTUM_EQUATIONS[skeleton.momentum]
         if int(stress_regularisation_interval) < 0:
@@ -702,7 +709,14 @@ class CoupledColumn:
             pieces = [(first, todo)]
             if first < stage_step < first + todo:
                 pieces = [(first, stage_step - first), (stage_step, first + todo - stage_step)]
+            damping_end = self.parameters[_P_DAMPING_END]
+            if np.isfinite(damping_end):
+                end_step = int(round(damping_end / time_step))
+                pieces = [piece for start, count in pieces for piece in (
+                    [(start, end_step - start), (end_step, start + count - end_step)]
+                    if start < end_step < start + count else [(start, count)])]
             for start, count in pieces:
+                self.parameters[_P_DAMPING] = self._damping if (start + 1) * time_step <= damping_end + 0.5 * time_step else 0.0
                 codes, values, acceleration_sign = self._stage(start, time_step)
                 _advance(start, count, time_step, self.momentum, self.interior, self.positions, self.velocity,
                          self.acceleration, self.stress, self.head, self.total_head, self.saturation,

@@ -296,7 +296,8 @@ def _run_consolidation(case, progress, summary):
     skeleton = Skeleton(coupled.young_modulus, coupled.poisson_ratio, coupled.solid_density, coupled.momentum,
                         coupled.load, coupled.ramp_duration, coupled.damping, coupled.artificial_viscosity,
                         coupled.artificial_viscosity_beta, coupled.artificial_stress,
-                        coupled.artificial_stress_exponent, coupled.self_weight, coupled.inertial_seepage)
+                        coupled.artificial_stress_exponent, coupled.self_weight, coupled.inertial_seepage,
+                        coupled.damping_form, coupled.damping_duration)
     undrained = {face: FaceCondition(b.type, b.value) for face, b in settings.boundaries.items()}
     drained = {face: FaceCondition(b.type, b.value) for face, b in coupled.drained_boundaries.items()}
     vertical = case.domain.dimension - 1

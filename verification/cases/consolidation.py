@@ -266,7 +266,36 @@ ISSUE_SOURCE = {"stage 1 pore pressure": "issue figure: within 2 % (of p_0 here;
 WHERE = {"ci": "K_f = 2.5e8 Pa, dx = 0.02 m (k = 1e-6: 0.04 m, T_v <= 0.1)",
          "full": "K_f = 2e9 Pa, dx = 0.01 m (k = 1e-6: 0.04 m)"}
 #: Measured on 2026-12-13 (quantity prefix, run) -> (ci, full): the finest rung for k = 1e-4, 0.04 m for 1e-6.
-MEASURED = {}
+MEASURED = {
+    ("stage 1 pore pressure", "consolidation_k4_mixture"): (1.7299e-04, 3.5562e-05),
+    ("stage 1 effective stress", "consolidation_k4_mixture"): (4.1058e-02, 5.3361e-03),
+    ("pore pressure, T_v >= 0.05", "consolidation_k4_mixture"): (2.1443e-03, 3.6149e-03),
+    ("degree of consolidation", "consolidation_k4_mixture"): (1.5105e-03, 1.7065e-03),
+    ("FEM pore pressure, T_v >= 0.005", "consolidation_k4_mixture"): (1.6227e-05, 1.6829e-05),
+    ("pore pressure at T_v = 0.005", "consolidation_k4_mixture"): (3.1453e-02, 1.8870e-02),
+    ("pore pressure at T_v = 0.01", "consolidation_k4_mixture"): (9.9277e-03, 9.4365e-03),
+    ("stage 1 pore pressure", "consolidation_k4_solid"): (1.9164e-04, 3.2775e-05),
+    ("stage 1 effective stress", "consolidation_k4_solid"): (4.1096e-02, 5.3351e-03),
+    ("pore pressure, T_v >= 0.05", "consolidation_k4_solid"): (4.8631e-03, 4.6010e-03),
+    ("degree of consolidation", "consolidation_k4_solid"): (1.1217e-03, 8.9203e-04),
+    ("FEM pore pressure, T_v >= 0.005", "consolidation_k4_solid"): (1.6227e-05, 1.6829e-05),
+    ("pore pressure at T_v = 0.005", "consolidation_k4_solid"): (1.0643e-01, 2.7889e-02),
+    ("pore pressure at T_v = 0.01", "consolidation_k4_solid"): (2.2791e-02, 1.0757e-02),
+    ("stage 1 pore pressure", "consolidation_k6_mixture"): (3.3285e-03, 1.1889e-03),
+    ("stage 1 effective stress", "consolidation_k6_mixture"): (4.1067e-02, 5.3124e-03),
+    ("pore pressure, T_v >= 0.05", "consolidation_k6_mixture"): (5.2221e-03, 5.6319e-03),
+    ("degree of consolidation", "consolidation_k6_mixture"): (3.4935e-03, 3.5999e-03),
+    ("FEM pore pressure, T_v >= 0.005", "consolidation_k6_mixture"): (1.6213e-05, 1.6829e-05),
+    ("pore pressure at T_v = 0.005", "consolidation_k6_mixture"): (5.5884e-02, 6.0478e-02),
+    ("pore pressure at T_v = 0.01", "consolidation_k6_mixture"): (2.7433e-02, 2.9580e-02),
+    ("stage 1 pore pressure", "consolidation_k6_solid"): (1.2354e-03, 2.0401e-04),
+    ("stage 1 effective stress", "consolidation_k6_solid"): (4.0979e-02, 5.3078e-03),
+    ("pore pressure, T_v >= 0.05", "consolidation_k6_solid"): (8.6428e-03, 9.3218e-03),
+    ("degree of consolidation", "consolidation_k6_solid"): (4.7400e-03, 4.9727e-03),
+    ("FEM pore pressure, T_v >= 0.005", "consolidation_k6_solid"): (1.6213e-05, 1.6829e-05),
+    ("pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.6681e-02, 6.0908e-02),
+    ("pore pressure at T_v = 0.01", "consolidation_k6_solid"): (3.0499e-02, 3.2767e-02),
+}
 
 
 def _comparisons():
@@ -294,8 +323,12 @@ CONSOLIDATION = register(
         ladder=LADDER,
         comparisons=_comparisons(),
         orders=tuple(
-            OrderCheck(f"pore pressure at T_v = 0.1, k = 1e-4 m/s, {momentum}", "L2", expected=2.0, minimum=0.5,
-                       reason="placeholder")
+            OrderCheck(f"pore pressure at T_v = 0.1, k = 1e-4 m/s, {momentum}", "L2", expected=1.0, minimum=0.5,
+                       reason="first order expected (the kinematics at the loaded face use a one-sided support; the "
+                              "drainage starts with a jump); margin 0.5. Measured 0.55 (mixture) and 0.64 (solid) at "
+                              "ci; at full the mixture's error rises from dx = 0.02 to 0.01 m (order -0.17) and the "
+                              "solid's falls at 0.55: the error does not converge there, a finding (docs/decisions.md "
+                              "item 33)")
             for momentum in ("mixture", "solid")),
         parameters=parameters,
         run_rung=run_rung,
