@@ -134,6 +134,19 @@ def _water(head, interior, porosity, retention, parameters, unit_weight, bulk_mo
                                         + saturation * unit_weight / bulk_modulus)
 
 
+#: Step control: grow by GROWTH after a step of at most FEW_ITERATIONS, shrink by SHRINKAGE after more than MANY.
+GROWTH, SHRINKAGE, FEW_ITERATIONS, MANY_ITERATIONS = 1.25, 0.7, 5, 10
+
+
+def next_step(step, length, iterations, max_step):
+    """The step (s) after one of ``length`` s that took ``iterations`` Picard iterations; ``step`` the last request."""
+    if iterations <= FEW_ITERATIONS:
+        return min(GROWTH * max(step, length), max_step)
+    if iterations > MANY_ITERATIONS:
+        return SHRINKAGE * length
+    return step
+
+
 class ImplicitHead:
     """Implicit, mass-conservative integrator of a :class:`sph.seepage.SeepageColumn` (module docstring).
 
@@ -276,10 +289,7 @@ class ImplicitHead:
                                    column.neighbours.indices, column.neighbours.counts, column.smoothing_length,
                                    column.next_to_ghosts, face_flux, face_fines)
                 column.face_volume += length * face_flux
-                if iterations <= 5:
-                    step = min(1.25 * max(step, length), self.max_step)
-                elif iterations > 10:
-                    step = 0.7 * length
+                step = next_step(step, length, iterations, self.max_step)
                 if progress is not None:
                     progress(now, last)
             column.head = head

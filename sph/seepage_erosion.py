@@ -77,7 +77,7 @@ from sph.erosion import (
 )
 from sph.hydraulics import PERMEABILITY_MODELS, saturated_conductivity_of, saturation_of
 from sph.integrate import ADVECTION_COURANT, FLUID_COURANT, check_stable_step, fluid_time_step, run_plan
-from sph.implicit_head import ImplicitHead
+from sph.implicit_head import ImplicitHead, next_step
 from sph.kernels import gradient_shape, normalisation
 from sph.operators import _apply, _separation, _shepard_all
 from sph.seepage import _boundary_exchange, _head_rates, _hydraulic_state, _update_ghosts
@@ -618,10 +618,7 @@ class SeepageErosion:
                                  self._scratch)
                     concentration[interior] = self._scratch[interior, 0]
                     self._evaluate(new, now)
-                if steady or iterations <= 5:
-                    step = min(1.25 * max(step, length), float(max_step))
-                elif iterations > 10:
-                    step = 0.7 * length
+                step = next_step(step, length, iterations, float(max_step))
                 if progress is not None:
                     progress(now, last)
             self.time = now
