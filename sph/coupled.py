@@ -64,9 +64,9 @@ from sph.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.integrate import FLUID_COURANT, SOLID_COURANT, check_stable_step, fluid_time_step, run_plan
 from sph.kernels import gradient_shape, normalisation, value_shape
 from sph.mechanics import (MOMENTUM_EQUATIONS, SOLID, artificial_stress_of, damping_coefficient, elastic_update,
-                           lame_constants, pair_viscosity, stress_ratio_power)
+                           lame_constants, pair_viscosity, stress_ratio_power, velocity_gradient_at)
 from sph.neighbours import build_neighbour_list, max_displacement, rebuild_neighbour_list
-from sph.operators import _apply, _diffusion_at, _raw_gradient_at, _renormalisation_at, _separation, _shepard_all
+from sph.operators import _apply, _diffusion_at, _renormalisation_at, _separation, _shepard_all
 
 #: Mechanical face conditions.
 FIXED, SLIP, TRACTION = 0, 1, 2
@@ -173,25 +173,6 @@ def _refresh_ghosts(positions, velocity, acceleration, stress, head, total_head,
         if t >= 0:
             # total normal stress -q: sigma' = sigma + S_r p (Eq. 11)
             stress[p, t, t] = -load + saturation[p] * unit_weight * head[p]
-
-
-@serial
-def _velocity_gradient_at(i, velocity, positions, kinematic_volumes, indices, counts, smoothing_length, scale,
-                          renormalisation, out):
-    """out (3, 3) <- L_i = sum_j V_j (v_j - v_i) (x) grad-hat W (Eq. 71) over the kinematic neighbours."""
-    dim = positions.shape[1]
-    for a in range(3):
-        for b in range(3):
-            out[a, b] = 0.0
-    for a in range(dim):
-        gx, gy, gz = _raw_gradient_at(i, velocity[:, a], positions, kinematic_volumes, indices, counts,
-                                      smoothing_length, scale)
-        cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
-        out[a, 0] = cx
-        if dim > 1:
-            out[a, 1] = cy
-        if dim > 2:
-            out[a, 2] = cz
 
 
 @serial
@@ -388,7 +369,7 @@ def _advance(first_step, step_count, time_step, momentum, interior, positions, v
         # rates from the half-step velocities (Eq. 81)
         for slot in range(interior.shape[0]):
             i = interior[slot]
-            _velocity_gradient_at(i, velocity, positions, kinematic_volumes, indices, counts, smoothing_length,
+            velocity_gradient_at(i, velocity, positions, kinematic_volumes, indices, counts, smoothing_length,
                                   scale, kinematic_renormalisation, gradients[slot])
             divergence = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
             seepage = _diffusion_at(i, total_head, conductivity, positions, volumes, indices, counts,

@@ -29,7 +29,8 @@ Viscous damping (Eq. 86)
 import numpy as np
 
 from sph._jit import serial
-from sph.kernels import gradient_shape, value_shape
+from sph.kernels import value_shape
+from sph.operators import _apply, _raw_gradient_at
 
 #: Momentum equations: the whole mixture (Eq. 34) and the solid mixture with drag and buoyancy (Eqs. 36, 77).
 MIXTURE, SOLID = 0, 1
@@ -126,6 +127,19 @@ def stress_ratio_power(r, smoothing_length, spacing, exponent):
 
 
 @serial
-def kernel_gradient_factor(r2, smoothing_length, scale):
-    """grad_i W_ij = factor * (x_i - x_j), with ``scale`` = alpha_d / h^2."""
-    return scale * gradient_shape(np.sqrt(r2) / smoothing_length)
+def velocity_gradient_at(i, velocity, positions, volumes, indices, counts, smoothing_length, scale, renormalisation,
+                         out):
+    """out (3, 3) <- L_i = sum_j V_j (v_j - v_i) (x) grad-hat W (Eq. 71), 1/s; zero volumes leave a neighbour out."""
+    dim = positions.shape[1]
+    for a in range(3):
+        for b in range(3):
+            out[a, b] = 0.0
+    for a in range(dim):
+        gx, gy, gz = _raw_gradient_at(i, velocity[:, a], positions, volumes, indices, counts, smoothing_length,
+                                      scale)
+        cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
+        out[a, 0] = cx
+        if dim > 1:
+            out[a, 1] = cy
+        if dim > 2:
+            out[a, 2] = cz

@@ -31,7 +31,8 @@ from sph.constitutive import update_stresses
 from sph.integrate import SOLID_COURANT
 from sph.kernels import gradient_shape, normalisation
 from sph.neighbours import build_neighbour_list, max_displacement, rebuild_neighbour_list
-from sph.operators import _apply, _divergence_all, _raw_gradient_at, _renormalisation_all, _separation
+from sph.mechanics import velocity_gradient_at
+from sph.operators import _divergence_all, _renormalisation_all, _separation
 
 
 @parallel
@@ -40,18 +41,8 @@ def _velocity_gradients(velocity, positions, volumes, indices, counts, smoothing
     dim = positions.shape[1]
     scale = normalisation(smoothing_length, dim) / smoothing_length**2
     for i in prange(positions.shape[0]):
-        for a in range(3):
-            for b in range(3):
-                out[i, a, b] = 0.0
-        for a in range(dim):
-            gx, gy, gz = _raw_gradient_at(i, velocity[:, a], positions, volumes, indices, counts, smoothing_length,
-                                          scale)
-            cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
-            out[i, a, 0] = cx
-            if dim > 1:
-                out[i, a, 1] = cy
-            if dim > 2:
-                out[i, a, 2] = cz
+        velocity_gradient_at(i, velocity, positions, volumes, indices, counts, smoothing_length, scale,
+                             renormalisation, out[i])
 
 
 @parallel
