@@ -45,3 +45,8 @@ def set_threads(count):
             )
         numba.set_num_threads(int(count))
     return previous
+
+
+def thread_count():
+    """Number of threads the parallel drivers use now."""
+    return numba.get_num_threads()

@@ -228,10 +228,12 @@ class TimeSettings(_Section):
     progress: Annotated[bool, BeforeValidator(_boolean)] = True
     """Whether to show a progress bar."""
     integration: Annotated[str, _choice(INTEGRATION_MODES, "integration")] = "explicit"
-    """Pressure head: "explicit" (the paper's leap-frog, bound by Eq. 84) or "implicit" (sph.implicit_head:
-    BDF2 in mixed form with Picard iterations; ``time_step`` is then the first step). Seepage and erosion."""
+    """Pressure head: "explicit" (the paper's leap-frog, bound by Eq. 84) or "implicit". Seepage and erosion
+    (sph.implicit_head): BDF2 in mixed form with Picard iterations, ``time_step`` the first step.
+    Consolidation (sph.coupled_implicit): the head and its coupling to the velocity implicit in every
+    step, the mechanics explicit; ``time_step`` is then bound by the drained wave speed only."""
     max_time_step: Optional[PositiveTime] = None
-    """Largest step of the implicit mode (s); default 100 time_step."""
+    """Largest step of the implicit mode (s); default 100 time_step. Seepage and erosion."""
     picard_tolerance: Annotated[float, _quantity("length", minimum=0.0, include_minimum=False)] = 1.0e-8
     """Convergence of the implicit mode's Picard iteration on the head (m)."""
 
@@ -874,9 +876,9 @@ def _cross_field_problems(data, sections):
 
 
     if time is not None and info is not None and time.integration == "implicit" and info.physics not in (
-            "seepage", "erosion"):
-        problem(("time", "integration"), f"the implicit mode is available for physics 'seepage' and 'erosion', "
-                                         f"not {info.physics!r}")
+            "seepage", "erosion", "consolidation"):
+        problem(("time", "integration"), f"the implicit mode is available for physics 'seepage', 'erosion' and "
+                                         f"'consolidation', not {info.physics!r}")
     if time is not None and time.max_time_step is not None and time.max_time_step < time.time_step:
         problem(("time", "max_time_step"), f"must be at least time.time_step = {time.time_step:.10g} s")
 

@@ -58,28 +58,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sph._jit import serial
+from sph._jit import serial, set_threads, thread_count
 from sph.boundaries import FACES, HEAD, IMPERVIOUS, FaceCondition, box_with_ghosts
+from sph.coupled_implicit import CoupledImplicitHead
+from sph.coupled_step import (ABSOLUTE_DAMPING, CARRIED_COUNT, OFFSET, P_BODY, P_BULK, P_DAMPING, P_DAMPING_END,
+                              P_DAMPING_FORM, P_ELEVATION, P_FLUID_DENSITY, P_GRAVITY, P_IMPLICIT_HEAD, P_INERTIAL,
+                              P_LAMBDA, P_LOAD, P_RAMP, P_SHEAR, P_SOLID_DENSITY, P_SOUND, P_SPACING, P_STRESS_EPSILON,
+                              P_STRESS_EXPONENT, P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, PARALLEL_MINIMUM,
+                              PARAMETER_COUNT, REFLECT, RELATIVE_DAMPING, _divergence_into, advance,
+                              advance_implicit)
 from sph.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.integrate import FLUID_COURANT, SOLID_COURANT, check_stable_step, fluid_time_step, run_plan
-from sph.kernels import gradient_shape, normalisation, value_shape
-from sph.mechanics import (MOMENTUM_EQUATIONS, SOLID, artificial_stress_of, damping_coefficient, elastic_update,
-                           lame_constants, pair_viscosity, stress_ratio_power, velocity_gradient_at)
+from sph.mechanics import MOMENTUM_EQUATIONS, damping_coefficient, lame_constants
 from sph.neighbours import build_neighbour_list, max_displacement, rebuild_neighbour_list
-from sph.operators import _apply, _diffusion_at, _renormalisation_at, _separation, _shepard_all
+from sph.operators import _shepard_all
 
 #: Mechanical face conditions.
 FIXED, SLIP, TRACTION = 0, 1, 2
 MECHANICAL_CODES = {"fixed": FIXED, "slip": SLIP, "traction": TRACTION}
-COPY, REFLECT, OFFSET = 0, 1, 2
-#: Forms of the damping of Eq. 86: on the particle's velocity, or on its velocity relative to its neighbours.
-ABSOLUTE_DAMPING, RELATIVE_DAMPING = 0, 1
 DAMPING_FORMS = {"absolute": ABSOLUTE_DAMPING, "relative": RELATIVE_DAMPING}
-
-# rows of the packed scalar parameters of the compiled loop
-(_P_LAMBDA, _P_SHEAR, _P_SOLID_DENSITY, _P_FLUID_DENSITY, _P_GRAVITY, _P_BULK, _P_DAMPING, _P_LOAD, _P_RAMP,
- _P_VISCOSITY_ALPHA, _P_VISCOSITY_BETA, _P_SOUND, _P_STRESS_EPSILON, _P_STRESS_EXPONENT, _P_SPACING, _P_BODY,
- _P_ELEVATION, _P_INERTIAL, _P_DAMPING_FORM, _P_DAMPING_END) = range(20)
 
 
 @dataclass(frozen=True)
@@ -131,287 +128,6 @@ class Skeleton:
         """E_oed = E (1 - nu) / ((1 + nu)(1 - 2 nu)) (Pa)."""
         lame, shear = lame_constants(self.young_modulus, self.poisson_ratio)
         return lame + 2.0 * shear
-
-
-@serial
-def _refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity, porosity,
-                    volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
-                    position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values, load,
-                    unit_weight, elevation_factor, retention, conductivity_model, hydraulic, saturated_conductivity):
-    """Set every ghost from its mirror: position, kinematics, head, hydraulic state and effective stress."""
-    dim = positions.shape[1]
-    for g in range(ghosts.shape[0]):
-        p = ghosts[g]
-        m = mirror[g]
-        for a in range(dim):
-            mode = position_mode[g, a]
-            if mode == COPY:
-                positions[p, a] = positions[m, a]
-            elif mode == REFLECT:
-                positions[p, a] = 2.0 * position_value[g, a] - positions[m, a]
-            else:
-                positions[p, a] = positions[m, a] + position_value[g, a]
-            velocity[p, a] = velocity_sign[g, a] * velocity[m, a]
-            acceleration[p, a] = acceleration_sign[g, a] * acceleration[m, a]
-        elevation[p] = elevation_factor * positions[p, dim - 1]
-        value = total_head[m]
-        for a in range(dim):
-            if codes[g, a] == HEAD:
-                value = 2.0 * values[g, a] - value
-        total_head[p] = value
-        head[p] = value - elevation[p]
-        saturation[p] = saturation_of(head[p], retention, hydraulic)
-        conductivity[p] = conductivity_of(head[p], retention, conductivity_model, hydraulic,
-                                          saturated_conductivity)
-        porosity[p] = porosity[m]
-        volumes[p] = volumes[m]
-        kinematic_volumes[p] = volumes[p] if is_kinematic[p] else 0.0
-        for a in range(3):
-            for b in range(3):
-                stress[p, a, b] = stress_sign[g, a, b] * stress[m, a, b]
-        t = traction_axis[g]
-        if t >= 0:
-            # total normal stress -q: sigma' = sigma + S_r p (Eq. 11)
-            stress[p, t, t] = -load + saturation[p] * unit_weight * head[p]
-
-
-@serial
-def _inertial_flux_divergence(i, acceleration, conductivity, positions, volumes, indices, counts,
-                              smoothing_length, scale, renormalisation, gravity):
-    """sum_j V_j k_ij / g (a_j - a_i) . grad-hat W_ij (m/s): the acceleration term of Eq. 80.
-
-    Over every neighbour: the ghosts carry the acceleration with the parity that makes the
-    inertial part of the Darcy flux, -k a / g, vanish on impervious faces (see :func:`_ghost_rules`).
-    """
-    dim = positions.shape[1]
-    inverse_h = 1.0 / smoothing_length
-    total = 0.0
-    for slot in range(counts[i]):
-        j = indices[i, slot]
-        sx, sy, sz, r2 = _separation(positions, i, j, dim)
-        factor = volumes[j] * scale * gradient_shape(np.sqrt(r2) * inverse_h)
-        k_sum = conductivity[i] + conductivity[j]
-        k_ij = 2.0 * conductivity[i] * conductivity[j] / k_sum if k_sum > 0.0 else 0.0
-        ax = acceleration[j, 0] - acceleration[i, 0]
-        ay = acceleration[j, 1] - acceleration[i, 1] if dim > 1 else 0.0
-        az = acceleration[j, 2] - acceleration[i, 2] if dim > 2 else 0.0
-        cx, cy, cz = _apply(renormalisation, i, dim, factor * sx, factor * sy, factor * sz)
-        total += k_ij * (ax * cx + ay * cy + az * cz) / gravity
-    return total
-
-
-@serial
-def _momentum_at(i, momentum, positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
-                 porosity, volumes, is_kinematic, indices, counts, smoothing_length, scale, renormalisation, parameters,
-                 out):
-    """Acceleration of soil particle i (m/s^2) into out[:dim], by Eq. 34 or Eq. 77, with C_ij and damping."""
-    dim = positions.shape[1]
-    inverse_h = 1.0 / smoothing_length
-    solid_density = parameters[_P_SOLID_DENSITY]
-    fluid_density = parameters[_P_FLUID_DENSITY]
-    gravity = parameters[_P_GRAVITY]
-    unit_weight = fluid_density * gravity
-    alpha = parameters[_P_VISCOSITY_ALPHA]
-    beta = parameters[_P_VISCOSITY_BETA]
-    sound = parameters[_P_SOUND]
-    epsilon = parameters[_P_STRESS_EPSILON]
-    exponent = parameters[_P_STRESS_EXPONENT]
-    spacing = parameters[_P_SPACING]
-    solid = momentum == SOLID
-    # density and stress carried by the momentum equation
-    if solid:
-        density_i = (1.0 - porosity[i]) * solid_density
-        pressure_share_i = (1.0 - porosity[i]) * saturation[i]
-    else:
-        density_i = (1.0 - porosity[i]) * solid_density + porosity[i] * saturation[i] * fluid_density
-        pressure_share_i = saturation[i]
-    pressure_i = unit_weight * head[i]
-    inv_i = 1.0 / (density_i * density_i)
-    rxx_i, ryy_i, rxy_i = artificial_stress_of(stress[i], density_i, dim, epsilon)
-    fx = fy = fz = 0.0
-    for slot in range(counts[i]):
-        j = indices[i, slot]
-        sx, sy, sz, r2 = _separation(positions, i, j, dim)
-        r = np.sqrt(r2)
-        factor = scale * gradient_shape(r * inverse_h)
-        if solid:
-            density_j = (1.0 - porosity[j]) * solid_density
-            pressure_share_j = (1.0 - porosity[j]) * saturation[j]
-        else:
-            density_j = (1.0 - porosity[j]) * solid_density + porosity[j] * saturation[j] * fluid_density
-            pressure_share_j = saturation[j]
-        mass_j = density_j * volumes[j]
-        inv_j = 1.0 / (density_j * density_j)
-        pressure_j = unit_weight * head[j]
-        viscous = 0.0
-        if alpha > 0.0 or beta > 0.0:
-            vx = velocity[i, 0] - velocity[j, 0]
-            vy = velocity[i, 1] - velocity[j, 1] if dim > 1 else 0.0
-            viscous = pair_viscosity(vx, vy, sx, sy, r2, smoothing_length, sound, 0.5 * (density_i + density_j),
-                                     alpha, beta)
-        power = 0.0
-        rxx_j = ryy_j = rxy_j = 0.0
-        if epsilon > 0.0:
-            power = stress_ratio_power(r, smoothing_length, spacing, exponent)
-            rxx_j, ryy_j, rxy_j = artificial_stress_of(stress[j], density_j, dim, epsilon)
-        # components of (T_i / rho_i^2 + T_j / rho_j^2 - Pi I - f^n (R_i + R_j)) . grad W, T the carried stress
-        txx = (stress[i, 0, 0] - pressure_share_i * pressure_i) * inv_i + (
-            stress[j, 0, 0] - pressure_share_j * pressure_j) * inv_j - viscous + power * (rxx_i + rxx_j)
-        if dim == 1:
-            fx += mass_j * factor * txx * sx
-            continue
-        tyy = (stress[i, 1, 1] - pressure_share_i * pressure_i) * inv_i + (
-            stress[j, 1, 1] - pressure_share_j * pressure_j) * inv_j - viscous + power * (ryy_i + ryy_j)
-        txy = stress[i, 0, 1] * inv_i + stress[j, 0, 1] * inv_j + power * (rxy_i + rxy_j)
-        fx += mass_j * factor * (txx * sx + txy * sy)
-        fy += mass_j * factor * (txy * sx + tyy * sy)
-    out[0] = fx
-    if dim > 1:
-        out[1] = fy
-    if dim > 2:
-        out[2] = fz
-    if solid:
-        # drag (rho_f-bar g / (rho_s-bar k)) q_f with q_f of Eq. 79, and the buoyancy -p grad n_f / rho_s-bar
-        gx = gy = gz = 0.0
-        nx = ny = nz = 0.0
-        fluid_i = porosity[i] * saturation[i]
-        k_i = conductivity[i]
-        for slot in range(counts[i]):
-            j = indices[i, slot]
-            sx, sy, sz, r2 = _separation(positions, i, j, dim)
-            factor = volumes[j] * scale * gradient_shape(np.sqrt(r2) * inverse_h)
-            k_sum = k_i + conductivity[j]
-            ratio = 2.0 * conductivity[j] / k_sum if k_sum > 0.0 else 0.0  # k_ij / k_i
-            w = ratio * (total_head[j] - total_head[i]) * factor
-            gx += w * sx
-            gy += w * sy
-            gz += w * sz
-            dn = (porosity[j] * saturation[j] - fluid_i) * factor
-            nx += dn * sx
-            ny += dn * sy
-            nz += dn * sz
-        cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
-        ex, ey, ez = _apply(renormalisation, i, dim, nx, ny, nz)
-        drag = fluid_i * fluid_density * gravity / density_i
-        buoyancy = pressure_i / density_i
-        out[0] += drag * (-cx - acceleration[i, 0] / gravity) - buoyancy * ex
-        if dim > 1:
-            out[1] += drag * (-cy - acceleration[i, 1] / gravity) - buoyancy * ey
-        if dim > 2:
-            out[2] += drag * (-cz - acceleration[i, 2] / gravity) - buoyancy * ez
-    out[dim - 1] -= parameters[_P_BODY] * gravity
-    damping = parameters[_P_DAMPING]
-    if damping > 0.0:
-        if parameters[_P_DAMPING_FORM] == RELATIVE_DAMPING:
-            # -mu_d (v_i - <v>_i), <v>_i the Shepard average over the kinematic support (Eq. 86 with v_ij)
-            weight_sum = volumes[i] * value_shape(0.0)
-            mx = weight_sum * velocity[i, 0]
-            my = weight_sum * velocity[i, 1] if dim > 1 else 0.0
-            mz = weight_sum * velocity[i, 2] if dim > 2 else 0.0
-            for slot in range(counts[i]):
-                j = indices[i, slot]
-                if not is_kinematic[j]:
-                    continue
-                sx, sy, sz, r2 = _separation(positions, i, j, dim)
-                w = volumes[j] * value_shape(np.sqrt(r2) * inverse_h)
-                weight_sum += w
-                mx += w * velocity[j, 0]
-                if dim > 1:
-                    my += w * velocity[j, 1]
-                if dim > 2:
-                    mz += w * velocity[j, 2]
-            out[0] -= damping * (velocity[i, 0] - mx / weight_sum)
-            if dim > 1:
-                out[1] -= damping * (velocity[i, 1] - my / weight_sum)
-            if dim > 2:
-                out[2] -= damping * (velocity[i, 2] - mz / weight_sum)
-        else:
-            for a in range(dim):
-                out[a] -= damping * velocity[i, a]
-
-
-@serial
-def _advance(first_step, step_count, time_step, momentum, interior, positions, velocity, acceleration, stress,
-             head, total_head, saturation, conductivity, storage, porosity, volumes, kinematic_volumes,
-             is_kinematic, elevation, indices, counts, smoothing_length, full_renormalisation,
-             kinematic_renormalisation, gradients, head_rate, ghosts, mirror, position_mode, position_value,
-             velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values, parameters, retention,
-             conductivity_model, hydraulic, saturated_conductivity):
-    """step_count steps of Eqs. 81-82 from step ``first_step``; all arrays updated in place."""
-    dim = positions.shape[1]
-    scale = normalisation(smoothing_length, dim) / smoothing_length**2
-    fluid_density = parameters[_P_FLUID_DENSITY]
-    gravity = parameters[_P_GRAVITY]
-    unit_weight = fluid_density * gravity
-    bulk = parameters[_P_BULK]
-    lame = parameters[_P_LAMBDA]
-    shear = parameters[_P_SHEAR]
-    load_full = parameters[_P_LOAD]
-    ramp = parameters[_P_RAMP]
-    elevation_factor = parameters[_P_ELEVATION]
-    inertial_factor = parameters[_P_INERTIAL]
-    scratch = np.zeros((3, 3, 3))
-    rate = np.zeros(3)
-    for step in range(first_step, first_step + step_count):
-        now = (step + 1) * time_step
-        load = load_full if ramp <= 0.0 or now >= ramp else load_full * now / ramp
-        _refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
-                        porosity, volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
-                        position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
-                        load, unit_weight, elevation_factor, retention, conductivity_model, hydraulic,
-                        saturated_conductivity)
-        for slot in range(interior.shape[0]):
-            i = interior[slot]
-            _renormalisation_at(i, positions, volumes, indices, counts, smoothing_length, scale,
-                                full_renormalisation)
-            _renormalisation_at(i, positions, kinematic_volumes, indices, counts, smoothing_length, scale,
-                                kinematic_renormalisation)
-        # rates from the half-step velocities (Eq. 81)
-        for slot in range(interior.shape[0]):
-            i = interior[slot]
-            velocity_gradient_at(i, velocity, positions, kinematic_volumes, indices, counts, smoothing_length,
-                                  scale, kinematic_renormalisation, gradients[slot])
-            divergence = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
-            seepage = _diffusion_at(i, total_head, conductivity, positions, volumes, indices, counts,
-                                    smoothing_length, scale, full_renormalisation)
-            inertial = 0.0
-            if inertial_factor != 0.0:
-                inertial = _inertial_flux_divergence(i, acceleration, conductivity, positions, volumes, indices,
-                                                     counts, smoothing_length, scale, full_renormalisation,
-                                                     gravity)
-            head_rate[slot] = (seepage + inertial_factor * inertial - saturation[i] * divergence) / storage[i]
-        for slot in range(interior.shape[0]):
-            i = interior[slot]
-            elastic_update(stress[i], gradients[slot], time_step, lame, shear, scratch)
-            divergence = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
-            porosity[i] += time_step * (1.0 - porosity[i]) * divergence
-            volumes[i] += time_step * volumes[i] * divergence
-            kinematic_volumes[i] = volumes[i]
-            head[i] += time_step * head_rate[slot]
-            total_head[i] = head[i] + elevation[i]
-            saturation[i] = saturation_of(head[i], retention, hydraulic)
-            conductivity[i] = conductivity_of(head[i], retention, conductivity_model, hydraulic,
-                                              saturated_conductivity)
-            storage[i] = storage_of(head[i], retention, hydraulic, porosity[i], unit_weight, bulk)
-        _refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
-                        porosity, volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
-                        position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
-                        load, unit_weight, elevation_factor, retention, conductivity_model, hydraulic,
-                        saturated_conductivity)
-        for slot in range(interior.shape[0]):
-            i = interior[slot]
-            _momentum_at(i, momentum, positions, velocity, acceleration, stress, head, total_head, saturation,
-                         conductivity, porosity, volumes, is_kinematic, indices, counts, smoothing_length, scale,
-                         full_renormalisation, parameters, rate)
-            gradients[slot, 0, 0] = rate[0]  # reuse as scratch for the new accelerations
-            gradients[slot, 0, 1] = rate[1]
-            gradients[slot, 0, 2] = rate[2]
-        for slot in range(interior.shape[0]):
-            i = interior[slot]
-            for a in range(dim):
-                acceleration[i, a] = gradients[slot, 0, a]
-                velocity[i, a] += time_step * acceleration[i, a]
-                positions[i, a] += time_step * velocity[i, a]
 
 
 def _ghost_rules(lattice, lower, upper, mechanical, hydraulic_sets, elevation_factor):
@@ -548,29 +264,39 @@ class CoupledColumn:
         self.full_renormalisation = np.zeros((count, dim, dim))
         self.kinematic_renormalisation = np.zeros((count, dim, dim))
         self.gradients = np.zeros((self.interior.size, 3, 3))
+        self.factors = np.zeros(self.neighbours.indices.shape)
+        self.near_traction = None
+        self.carried = np.zeros((count, CARRIED_COUNT))
         self.head_rate = np.zeros(self.interior.size)
+        self._implicit = None
         lame, shear = lame_constants(skeleton.young_modulus, skeleton.poisson_ratio)
-        self.parameters = np.zeros(20)
-        self.parameters[[_P_LAMBDA, _P_SHEAR, _P_SOLID_DENSITY, _P_FLUID_DENSITY, _P_GRAVITY, _P_BULK]] = (
+        self.parameters = np.zeros(PARAMETER_COUNT)
+        self.parameters[[P_LAMBDA, P_SHEAR, P_SOLID_DENSITY, P_FLUID_DENSITY, P_GRAVITY, P_BULK]] = (
             lame, shear, skeleton.solid_density, self.fluid_density, self.gravity, self.bulk_modulus)
-        self.parameters[_P_DAMPING] = damping_coefficient(skeleton.damping, skeleton.young_modulus,
+        self.parameters[P_DAMPING] = damping_coefficient(skeleton.damping, skeleton.young_modulus,
                                                           skeleton.solid_density, smoothing_length)
-        self.parameters[[_P_LOAD, _P_RAMP, _P_VISCOSITY_ALPHA, _P_VISCOSITY_BETA]] = (
+        self.parameters[[P_LOAD, P_RAMP, P_VISCOSITY_ALPHA, P_VISCOSITY_BETA]] = (
             skeleton.load, skeleton.ramp_duration, skeleton.viscosity_alpha, skeleton.viscosity_beta)
-        self.parameters[[_P_STRESS_EPSILON, _P_STRESS_EXPONENT, _P_SPACING]] = (
+        self.parameters[[P_STRESS_EPSILON, P_STRESS_EXPONENT, P_SPACING]] = (
             skeleton.stress_epsilon, skeleton.stress_exponent, spacing)
-        self.parameters[_P_BODY] = 1.0 if skeleton.self_weight else 0.0
-        self.parameters[_P_ELEVATION] = self.elevation_factor
-        self.parameters[_P_INERTIAL] = 1.0 if skeleton.inertial_seepage else 0.0
-        self.parameters[_P_DAMPING_FORM] = DAMPING_FORMS[skeleton.damping_form]
-        self.parameters[_P_DAMPING_END] = np.inf if skeleton.damping_duration is None else skeleton.damping_duration
-        self._damping = self.parameters[_P_DAMPING]
-        self.parameters[_P_SOUND] = self.wave_speed()
+        self.parameters[P_BODY] = 1.0 if skeleton.self_weight else 0.0
+        self.parameters[P_ELEVATION] = self.elevation_factor
+        self.parameters[P_INERTIAL] = 1.0 if skeleton.inertial_seepage else 0.0
+        self.parameters[P_DAMPING_FORM] = DAMPING_FORMS[skeleton.damping_form]
+        self.parameters[P_DAMPING_END] = np.inf if skeleton.damping_duration is None else skeleton.damping_duration
+        self._damping = self.parameters[P_DAMPING]
+        self.parameters[P_SOUND] = self.wave_speed()
         self.momentum = MOMENTUM_EQUATIONS[skeleton.momentum]
         if int(stress_regularisation_interval) < 0:
             raise ValueError(f"stress_regularisation_interval = {stress_regularisation_interval!r}: must be >= 0")
         self.stress_regularisation_interval = int(stress_regularisation_interval)
         self.step = 0
+
+    def _near_traction(self):
+        """(n,) bool: the particles with a traction ghost (left out of the kinematic support) as a neighbour."""
+        indices, counts = self.neighbours.indices, self.neighbours.counts
+        filled = np.arange(indices.shape[1])[None, :] < counts[:, None]
+        return np.any(filled & ~self.is_kinematic[np.where(filled, indices, 0)], axis=1)
 
     def regularise_stress(self):
         """Eq. 87 on the soil particles' effective stress: the Shepard average over each support."""
@@ -606,8 +332,20 @@ class CoupledColumn:
         density = solid if self.skeleton.momentum == "solid" else mixture
         return float(np.sqrt((self.skeleton.constrained_modulus + self.fluid_stiffness()) / np.min(density)))
 
-    def stable_time_step(self):
-        """Eq. 85: min of Eq. 83 (undrained P-wave speed) and Eq. 84 at the current state (s)."""
+    def drained_wave_speed(self):
+        """Drained P-wave speed sqrt(E_oed / rho) (m/s): the skeleton alone, the head held fixed."""
+        solid, mixture = self.densities()
+        density = solid if self.skeleton.momentum == "solid" else mixture
+        return float(np.sqrt(self.skeleton.constrained_modulus / np.min(density)))
+
+    def stable_time_step(self, implicit_head=False):
+        """Eq. 85: min of Eq. 83 (undrained P-wave speed) and Eq. 84 at the current state (s).
+
+        With ``implicit_head`` (the fixed-stress split of :mod:`sph.coupled_implicit`) only Eq. 83 at the
+        drained wave speed binds: the head is held fixed during the mechanical steps.
+        """
+        if implicit_head:
+            return SOLID_COURANT * self.smoothing_length / self.drained_wave_speed()
         solid = SOLID_COURANT * self.smoothing_length / self.wave_speed()
         interior = self.interior
         slope = self.model.saturation_slope(self.head[interior])
@@ -665,18 +403,25 @@ class CoupledColumn:
         drained = (step + 1) * time_step > self.stage_time + 0.5 * time_step
         return self.stage_codes[1] if drained else self.stage_codes[0]
 
-    def iterate(self, time_step, output_steps, progress=None, check_every=None):
+    def iterate(self, time_step, output_steps, progress=None, check_every=None, implicit_head=False,
+                refresh_interval=1000):
         """Yield ``(step, snapshot)`` at each of ``output_steps`` (increasing ints).
 
-        Raises StabilityError when ``time_step`` exceeds Eq. 85, FloatingPointError when a field stops being
+        implicit_head False: the explicit head of Eq. 80 in every step (the paper's scheme), bound by Eqs.
+        83-85. True: the head and its coupling to the velocity implicit (:mod:`sph.coupled_implicit`), the
+        step bound by Eq. 83 at the drained wave speed; the implicit matrix is factorised every
+        ``refresh_interval`` steps (``self.factorisations`` counts them).
+
+        Raises StabilityError when ``time_step`` exceeds the bound, FloatingPointError when a field stops being
         finite, ValueError when the porosity leaves (0, 1); the state of the last yield is the last good one.
         """
         time_step = float(time_step)
+        implicit = bool(implicit_head)
+        if implicit and (self._implicit is None or self._implicit.refresh_interval != int(refresh_interval)):
+            self._implicit = CoupledImplicitHead(self, refresh_interval)
         output_steps = np.asarray(output_steps, dtype=np.int64)
         last = int(output_steps[-1]) if output_steps.size else 0
         stage_step = int(round(self.stage_time / time_step))
-        retention, conductivity_model = self.model.codes
-        hydraulic = self.model.parameters
         reference = self.positions.copy()
         interval = self.stress_regularisation_interval
         if interval > 0:
@@ -685,29 +430,29 @@ class CoupledColumn:
             if todo == 0:
                 yield first, self.snapshot()
                 continue
-            check_stable_step(time_step, self.stable_time_step(), first, "Eqs. 83-85")
+            check_stable_step(time_step, self.stable_time_step(implicit), first,
+                              "Eq. 83 at the drained wave speed" if implicit else "Eqs. 83-85")
             # split the chunk at the stage switch so that each piece has one set of hydraulic conditions
             pieces = [(first, todo)]
             if first < stage_step < first + todo:
                 pieces = [(first, stage_step - first), (stage_step, first + todo - stage_step)]
-            damping_end = self.parameters[_P_DAMPING_END]
+            damping_end = self.parameters[P_DAMPING_END]
             if np.isfinite(damping_end):
                 end_step = int(round(damping_end / time_step))
                 pieces = [piece for start, count in pieces for piece in (
                     [(start, end_step - start), (end_step, start + count - end_step)]
                     if start < end_step < start + count else [(start, count)])]
             for start, count in pieces:
-                self.parameters[_P_DAMPING] = self._damping if (start + 1) * time_step <= damping_end + 0.5 * time_step else 0.0
+                self.parameters[P_DAMPING] = self._damping if (start + 1) * time_step <= damping_end + 0.5 * time_step else 0.0
                 codes, values, acceleration_sign = self._stage(start, time_step)
-                _advance(start, count, time_step, self.momentum, self.interior, self.positions, self.velocity,
-                         self.acceleration, self.stress, self.head, self.total_head, self.saturation,
-                         self.conductivity, self.storage, self.porosity, self.volumes, self.kinematic_volumes,
-                         self.is_kinematic, self.elevation, self.neighbours.indices, self.neighbours.counts,
-                         self.smoothing_length, self.full_renormalisation, self.kinematic_renormalisation,
-                         self.gradients, self.head_rate, self.lattice.ghosts, self.lattice.mirror,
-                         self.position_mode, self.position_value, self.velocity_sign, acceleration_sign,
-                         self.stress_sign, self.traction_axis, codes, values, self.parameters, retention, conductivity_model,
-                         hydraulic, self.saturated_conductivity)
+                if not implicit:
+                    self._advance(start, count, time_step, codes, values, acceleration_sign)
+                    continue
+                self.parameters[P_IMPLICIT_HEAD] = 1.0
+                try:
+                    self._implicit.run(start, count, time_step, codes, values, acceleration_sign)
+                finally:
+                    self.parameters[P_IMPLICIT_HEAD] = 0.0
             self.step = first + todo
             if interval > 0 and self.step % interval == 0:
                 self.regularise_stress()
@@ -723,9 +468,67 @@ class CoupledColumn:
                                  f"{self.step}")
             if max_displacement(self.positions, reference) > 0.5 * self.neighbours.skin:
                 self.neighbours = rebuild_neighbour_list(self.neighbours, self.positions, self.smoothing_length)
+                self.near_traction = None
+                if self._implicit is not None:
+                    self._implicit.invalidate()
                 reference = self.positions.copy()
             if progress is not None:
                 progress(self.step, last)
+
+    def _load(self, time):
+        """The ramped load q(t) (Pa)."""
+        ramp = self.skeleton.ramp_duration
+        return self.skeleton.load * (1.0 if ramp <= 0.0 or time >= ramp else time / ramp)
+
+    def velocity_divergence(self, codes, values, acceleration_sign, load):
+        """div v_s (1/s) of the soil particles' current velocities (Eq. 71, kinematic support), ghosts refreshed."""
+        retention, conductivity_model = self.model.codes
+        out = np.empty(self.interior.size)
+        previous = set_threads(1) if self.interior.size < PARALLEL_MINIMUM else None
+        try:
+            _divergence_into(self.interior, self.positions, self.velocity, self.acceleration, self.stress, self.head,
+                             self.total_head, self.saturation, self.conductivity, self.porosity, self.volumes,
+                             self.kinematic_volumes, self.is_kinematic, self.elevation, self.neighbours.indices,
+                             self.neighbours.counts, self.factors, self.full_renormalisation,
+                             self.kinematic_renormalisation, self.gradients, self.lattice.ghosts, self.lattice.mirror,
+                             self.position_mode, self.position_value, self.velocity_sign, acceleration_sign,
+                             self.stress_sign, self.traction_axis, codes, values, load, self.parameters, retention,
+                             conductivity_model, self.model.parameters, self.saturated_conductivity, out)
+        finally:
+            if previous is not None:
+                set_threads(previous)
+        return out
+
+    def _advance(self, start, count, time_step, codes, values, acceleration_sign, dense=None):
+        """``count`` compiled steps from step ``start`` under one set of hydraulic conditions.
+
+        dense: (inverse, G pointers, G columns, G entries) of :mod:`sph.coupled_implicit`: the implicit head
+        steps with that matrix (``P_IMPLICIT_HEAD`` set); None: :func:`sph.coupled_step.advance`.
+        """
+        retention, conductivity_model = self.model.codes
+        if self.factors.shape != self.neighbours.indices.shape:
+            self.factors = np.zeros(self.neighbours.indices.shape)
+        if self.near_traction is None:
+            self.near_traction = self._near_traction()
+        arguments = (start, count, time_step, self.momentum, self.interior, self.positions, self.velocity,
+                     self.acceleration, self.stress, self.head, self.total_head, self.saturation, self.conductivity,
+                     self.storage, self.porosity, self.volumes, self.kinematic_volumes, self.is_kinematic,
+                     self.near_traction, self.elevation, self.neighbours.indices, self.neighbours.counts,
+                     self.factors, self.carried, self.smoothing_length, self.full_renormalisation,
+                     self.kinematic_renormalisation, self.gradients, self.head_rate, self.lattice.ghosts,
+                     self.lattice.mirror, self.position_mode, self.position_value, self.velocity_sign,
+                     acceleration_sign, self.stress_sign, self.traction_axis, codes, values, self.parameters,
+                     retention, conductivity_model, self.model.parameters, self.saturated_conductivity,
+                     max(1, min(self.interior.size, 4 * thread_count())))
+        previous = set_threads(1) if self.interior.size < PARALLEL_MINIMUM else None
+        try:
+            if dense is None:
+                advance(*arguments)
+            else:
+                advance_implicit(*arguments, *dense, np.empty(self.interior.size), np.empty(self.interior.size))
+        finally:
+            if previous is not None:
+                set_threads(previous)
 
 
 @serial

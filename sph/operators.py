@@ -92,7 +92,7 @@ def _renormalisation_at(i, positions, volumes, indices, counts, smoothing_length
     """Store M_i^-1 in out[i] (identity where M_i is singular)."""
     dim = positions.shape[1]
     inverse_h = 1.0 / smoothing_length
-    m00 = m01 = m02 = m10 = m11 = m12 = m20 = m21 = m22 = 0.0
+    m00 = m01 = m02 = m11 = m12 = m22 = 0.0
     for slot in range(counts[i]):
         j = indices[i, slot]
         sx, sy, sz, r2 = _separation(positions, i, j, dim)
@@ -104,6 +104,12 @@ def _renormalisation_at(i, positions, volumes, indices, counts, smoothing_length
         m11 += w * sy * sy
         m12 += w * sy * sz
         m22 += w * sz * sz
+    store_inverse(out, i, dim, m00, m01, m02, m11, m12, m22)
+
+
+@serial
+def store_inverse(out, i, dim, m00, m01, m02, m11, m12, m22):
+    """out[i] <- M^-1 of the symmetric moment matrix M (upper triangle given); identity where M is singular."""
     m10 = m01
     m20 = m02
     m21 = m12

@@ -309,10 +309,14 @@ def _run_consolidation(case, progress, summary):
     traction = [face for face, kind in coupled.boundaries.items() if kind == "traction"]
     steps = _output_steps(case.time.output_times, case.time.time_step)
     surface = []
+    implicit = case.time.integration == "implicit"
     summary.update({"stage_time_s": coupled.undrained_duration, "wave_speed_m_per_s": column.wave_speed(),
-                    "stable_time_step_s": column.stable_time_step(), "particles": int(column.interior.size)})
+                    "stable_time_step_s": column.stable_time_step(implicit), "particles": int(column.interior.size),
+                    "integration": case.time.integration})
     try:
-        for step, fields in column.iterate(case.time.time_step, steps, progress):
+        for step, fields in column.iterate(case.time.time_step, steps, progress, implicit_head=implicit):
+            if implicit:
+                summary["factorisations"] = column._implicit.factorisations
             if traction:
                 surface.append(column.surface_displacement(traction[0]))
                 summary["surface_displacement"] = list(surface)

@@ -1,0 +1,302 @@
+r"""Implicit pressure head for the deforming soil of :mod:`sph.coupled`: pressure and velocity coupled in one solve.
+
+The explicit coupled step is bound twice: by Eq. 84 (head diffusion) and by the undrained P-wave speed
+:math:`\sqrt{(E_{oed} + S_r^2\gamma_f/C_r)/\rho}`, because the head answers each step's volume change with
+the stiffness of the pore water (190 times the skeleton's in Sec. 4.2). Here both are taken implicitly and
+only the skeleton's own stiffness, explicit, bounds the step (Eq. 83 at the drained wave speed
+:math:`\sqrt{E_{oed}/\rho}`). One step, from :math:`\mathbf{x}^k, \mathbf{v}^{k-1/2}, h^{k-1}`:
+
+1. predictor (:func:`sph.coupled_step.advance` with ``P_IMPLICIT_HEAD``): the stress, porosity and volume
+   from :math:`\mathbf{v}^{k-1/2}` as in the explicit step; the explicit part of Eq. 80,
+   :math:`F_i = \nabla\cdot(k\nabla H^{k-1})_i + \text{inertial}_i`; the momentum (Eq. 34 or 77) with
+   :math:`h^{k-1}` and the kick to :math:`\mathbf{v}^*`;
+2. the head change :math:`\delta = h^k - h^{k-1}` from Eq. 80 with the velocity that the new head will
+   produce, :math:`\mathbf{v}^{k+1/2} = \mathbf{v}^* - \Delta t\,G\delta`:
+
+   .. math:: \Big(\frac{C_r}{\Delta t} - A - \Delta t\, S_r D G\Big)\,\delta = F - S_r D\mathbf{v}^*,
+
+   A the Laplacian of Eq. 73 (:func:`sph.implicit_head._assemble`), D the velocity divergence of Eq. 71
+   (the trace of the corrected velocity gradient over the kinematic support) and G the head's share of
+   the momentum equation, :math:`-\partial\dot{\mathbf{v}}/\partial h`: the pressure part of the stress
+   divergence of Eq. 72 and, for Eq. 77, the drag and buoyancy. D and G fold the ghosts into their
+   mirrors (velocity parities, head scales; the traction ghosts carry a fixed total stress);
+3. corrector: :math:`h^k = h^{k-1} + \delta`, :math:`\mathbf{v}^{k+1/2} = \mathbf{v}^* - \Delta t\,G\delta`,
+   :math:`\mathbf{a}^k = \mathbf{a}^* - G\delta`, drift :math:`\mathbf{x}^{k+1} = \mathbf{x}^k +
+   \Delta t\,\mathbf{v}^{k+1/2}`.
+
+The explicit parts (F, the momentum, :math:`D\mathbf{v}^*`) are the explicit scheme's operators at the
+current state. The implicit matrix is assembled and factorised every ``refresh_interval`` steps (1000 by
+default), at each stage switch and at each neighbour rebuild, and reused in between: it carries only the
+increments, and the soil moves little in that time (a lagged Jacobian; its error is of the order of the
+strain since the factorisation times the head change). Sec. 4.2 at dx = 0.01 m gives the same errors to
+three digits with 20, 1000 and 5000 steps between factorisations. The coefficients C_r, k and S_r are
+those of the step's start (linearly implicit): exact for the saturated columns, first order in time where
+the soil is unsaturated. The coupling is then unconditionally stable in the
+model problem of a single mode (the pore water's stiffness is treated like backward Euler) and the scheme
+is first order in time, as the explicit one.
+
+The single-pass fixed-stress split (head first with the strain of the step before, then the mechanics)
+was tried first and is unstable with an inertial skeleton at any step size: its stabilisation term turns
+the head into a second-order recurrence that the delayed coupling amplifies (docs/decisions.md).
+"""
+
+import numpy as np
+import scipy.sparse as sparse
+import scipy.sparse.linalg as sparse_linalg
+
+from sph._jit import serial
+from sph.boundaries import HEAD
+from sph.coupled_step import C_DENSITY, C_MASS, P_FLUID_DENSITY, P_GRAVITY
+from sph.implicit_head import _assemble
+from sph.mechanics import SOLID
+from sph.operators import _apply, _separation
+
+
+#: Up to this many soil particles the implicit matrix is inverted densely and the steps between
+#: factorisations run in compiled code (an inverse of 400 x 400 takes about 10 ms here).
+DENSE_LIMIT = 400
+
+
+def ghost_maps(column, codes):
+    """(slot_of, mirror_of, ghost_scale) of the soil slots and the affine ghost heads H_g = s H_m + t."""
+    count = column.positions.shape[0]
+    slot_of = np.full(count, -1, dtype=np.int64)
+    slot_of[column.interior] = np.arange(column.interior.size)
+    ghosts, mirror = column.lattice.ghosts, column.lattice.mirror
+    if np.any(slot_of[mirror] < 0):
+        raise ValueError("a ghost mirrors another ghost: the implicit head needs soil-particle mirrors")
+    mirror_of = np.full(count, -1, dtype=np.int64)
+    mirror_of[ghosts] = slot_of[mirror]
+    ghost_scale = np.ones(count)
+    ghost_scale[ghosts] = (-1.0) ** np.sum(codes == HEAD, axis=1)
+    return slot_of, mirror_of, ghost_scale
+
+
+@serial
+def _assemble_coupling(momentum, interior, slot_of, mirror_of, ghost_scale, velocity_scale, traction_of, positions,
+                       volumes, kinematic_volumes, porosity, saturation, conductivity, carried, indices, counts,
+                       factors, full, kinematic, parameters, d_rows, d_columns, d_entries, g_rows, g_columns,
+                       g_entries):
+    """COO entries of D (n_soil x n_soil dim, 1/m) and G (n_soil dim x n_soil, m/s^2 per m of head).
+
+    Returns (entries of D, entries of G). ``velocity_scale[p, a]`` is the parity of a ghost's velocity
+    component (1 for soil particles); ``traction_of[p]`` the traction axis of a ghost (-1 otherwise).
+    """
+    dim = positions.shape[1]
+    unit_weight = parameters[P_FLUID_DENSITY] * parameters[P_GRAVITY]
+    gravity = parameters[P_GRAVITY]
+    solid = momentum == SOLID
+    written_d = 0
+    written_g = 0
+    for slot in range(interior.shape[0]):
+        i = interior[slot]
+        density_i = carried[i, C_DENSITY]
+        share_i = (1.0 - porosity[i]) * saturation[i] if solid else saturation[i]
+        fluid_i = porosity[i] * saturation[i]
+        drag = fluid_i * parameters[P_FLUID_DENSITY] * gravity / density_i
+        self_x = self_y = self_z = 0.0  # G[(i, a), i]
+        nx = ny = nz = 0.0
+        for s in range(counts[i]):
+            j = indices[i, s]
+            sx, sy, sz, r2 = _separation(positions, i, j, dim)
+            factor = factors[i, s]
+            target = slot_of[j]
+            scale = 1.0
+            if target < 0:
+                target = mirror_of[j]
+                scale = ghost_scale[j]
+            # D: sum_j V^k_j (v_j - v_i) . (M_k^-1 grad W)
+            lx, ly, lz = _apply(kinematic, i, dim, sx, sy, sz)
+            w = kinematic_volumes[j] * factor
+            if w != 0.0:
+                for a in range(dim):
+                    coefficient = w * (lx if a == 0 else (ly if a == 1 else lz))
+                    d_rows[written_d] = slot
+                    d_columns[written_d] = target * dim + a
+                    d_entries[written_d] = coefficient * velocity_scale[j, a]
+                    d_rows[written_d + 1] = slot
+                    d_columns[written_d + 1] = slot * dim + a
+                    d_entries[written_d + 1] = -coefficient
+                    written_d += 2
+            # G, stress part: -d/dh of m_j F (T_i/rho_i^2 + T_j/rho_j^2) s, T = sigma' - share p I
+            density_j = carried[j, C_DENSITY]
+            share_j = (1.0 - porosity[j]) * saturation[j] if solid else saturation[j]
+            mass_factor = carried[j, C_MASS] * factor * unit_weight
+            own = mass_factor * share_i / (density_i * density_i)
+            self_x += own * sx
+            self_y += own * sy
+            self_z += own * sz
+            for a in range(dim):
+                carried_share = share_j
+                if traction_of[j] == a:
+                    # the traction ghost's normal total stress is the load: only S_r p - share p is left
+                    carried_share = share_j - saturation[j]
+                component = sx if a == 0 else (sy if a == 1 else sz)
+                g_rows[written_g] = slot * dim + a
+                g_columns[written_g] = target
+                g_entries[written_g] = mass_factor * carried_share / (density_j * density_j) * component * scale
+                written_g += 1
+            if solid:
+                # drag: + drag_i M^-1 sum_j V_j (k_ij / k_i) (h_j - h_i) F s
+                k_sum = conductivity[i] + conductivity[j]
+                ratio = 2.0 * conductivity[j] / k_sum if k_sum > 0.0 else 0.0
+                cx, cy, cz = _apply(full, i, dim, sx, sy, sz)
+                w = drag * volumes[j] * ratio * factor
+                for a in range(dim):
+                    component = cx if a == 0 else (cy if a == 1 else cz)
+                    g_rows[written_g] = slot * dim + a
+                    g_columns[written_g] = target
+                    g_entries[written_g] = w * component * scale
+                    written_g += 1
+                self_x -= w * cx
+                self_y -= w * cy
+                self_z -= w * cz
+                fluid_term = (porosity[j] * saturation[j] - fluid_i) * volumes[j] * factor
+                nx += fluid_term * sx
+                ny += fluid_term * sy
+                nz += fluid_term * sz
+        if solid:
+            # buoyancy -p grad n_f / rho_s-bar: + gamma (M^-1 sum_j V_j (n_f,j - n_f,i) grad W) / rho_s-bar
+            ex, ey, ez = _apply(full, i, dim, nx, ny, nz)
+            self_x += unit_weight * ex / density_i
+            self_y += unit_weight * ey / density_i
+            self_z += unit_weight * ez / density_i
+        for a in range(dim):
+            g_rows[written_g] = slot * dim + a
+            g_columns[written_g] = slot
+            g_entries[written_g] = self_x if a == 0 else (self_y if a == 1 else self_z)
+            written_g += 1
+    return written_d, written_g
+
+
+class CoupledImplicitHead:
+    """The implicit head of the module docstring for a :class:`sph.coupled.CoupledColumn` (SI units).
+
+    refresh_interval: steps between factorisations of the implicit matrix.
+    """
+
+    def __init__(self, column, refresh_interval=1000):
+        if int(refresh_interval) < 1:
+            raise ValueError(f"refresh_interval = {refresh_interval!r}: must be a positive number of steps")
+        self.column = column
+        self.refresh_interval = int(refresh_interval)
+        self.factorisations = 0
+        self._solve = None
+        self._inverse = None
+        self._coupling = None
+        self._age = 0
+        self._key = None
+        dim = column.positions.shape[1]
+        count = column.positions.shape[0]
+        self._velocity_scale = np.ones((count, dim))
+        self._velocity_scale[column.lattice.ghosts] = column.velocity_sign
+        self._traction_of = np.full(count, -1, dtype=np.int64)
+        self._traction_of[column.lattice.ghosts] = column.traction_axis
+
+    def invalidate(self):
+        """Factorise again before the next step (the neighbour list or the conditions changed)."""
+        self._solve = None
+
+    def operators(self, codes):
+        """(A, D, G) at the current state as scipy CSR matrices (module docstring), ghosts folded."""
+        column = self.column
+        interior = column.interior
+        soil = interior.size
+        dim = column.positions.shape[1]
+        slot_of, mirror_of, ghost_scale = ghost_maps(column, codes)
+        width = column.neighbours.indices.shape[1]
+        rows = np.empty(soil * (width + 1), dtype=np.int64)
+        columns = np.empty_like(rows)
+        entries = np.empty(soil * (width + 1))
+        constant = np.empty(soil)
+        written = _assemble(column.total_head, column.conductivity, slot_of, mirror_of, ghost_scale, interior,
+                            column.positions, column.volumes, column.neighbours.indices, column.neighbours.counts,
+                            column.smoothing_length, column.full_renormalisation, rows, columns, entries, constant)
+        laplacian = sparse.csr_matrix((entries[:written], (rows[:written], columns[:written])), shape=(soil, soil))
+        size = soil * dim * (2 * width + 2)
+        d_rows, d_columns = np.empty(size, dtype=np.int64), np.empty(size, dtype=np.int64)
+        g_rows, g_columns = np.empty(size, dtype=np.int64), np.empty(size, dtype=np.int64)
+        d_entries, g_entries = np.empty(size), np.empty(size)
+        written_d, written_g = _assemble_coupling(
+            column.momentum, interior, slot_of, mirror_of, ghost_scale, self._velocity_scale, self._traction_of,
+            column.positions, column.volumes, column.kinematic_volumes, column.porosity, column.saturation,
+            column.conductivity, column.carried, column.neighbours.indices, column.neighbours.counts, column.factors,
+            column.full_renormalisation, column.kinematic_renormalisation, column.parameters, d_rows, d_columns,
+            d_entries, g_rows, g_columns, g_entries)
+        divergence = sparse.csr_matrix((d_entries[:written_d], (d_rows[:written_d], d_columns[:written_d])),
+                                       shape=(soil, soil * dim))
+        coupling = sparse.csr_matrix((g_entries[:written_g], (g_rows[:written_g], g_columns[:written_g])),
+                                     shape=(soil * dim, soil))
+        return laplacian, divergence, coupling
+
+    def _factorise(self, time_step, codes):
+        column = self.column
+        interior = column.interior
+        soil = interior.size
+        laplacian, divergence, coupling = self.operators(codes)
+        saturation = column.saturation[interior]
+        matrix = (sparse.diags(column.storage[interior] / time_step) - laplacian
+                  - time_step * sparse.diags(saturation) @ (divergence @ coupling))
+        if soil <= DENSE_LIMIT:
+            self._inverse = np.linalg.inv(matrix.toarray())
+            self._solve = self._inverse.__matmul__
+        else:
+            self._inverse = None
+            self._solve = sparse_linalg.splu(sparse.csc_matrix(matrix)).solve
+        self._coupling = sparse.csr_matrix(coupling)
+        self._coupling.sort_indices()
+        self._age = 0
+        self.factorisations += 1
+
+    def run(self, start, count, time_step, codes, values, acceleration_sign):
+        """Steps start .. start + count - 1 (predictor, solve, corrector), factorising when due.
+
+        Up to DENSE_LIMIT soil particles the steps between factorisations run in compiled code with the
+        dense inverse (:func:`sph.coupled_step.advance_implicit`); above, each step solves with SuperLU.
+        """
+        column = self.column
+        step, end = start, start + count
+        key = (codes.tobytes(), float(time_step))
+        while step < end:
+            # the first step after a factorisation is taken here: its predictor provides the pair factors,
+            # renormalisations and carried densities that the matrix is assembled from
+            column._advance(step, 1, time_step, codes, values, acceleration_sign)
+            if self._solve is None or self._age >= self.refresh_interval or key != self._key:
+                self._factorise(time_step, codes)
+                self._key = key
+            self._finish(step, time_step, codes, values, acceleration_sign, column._load((step + 1) * time_step))
+            step += 1
+            self._age += 1
+            todo = min(self.refresh_interval - self._age, end - step)
+            if todo <= 0:
+                continue
+            if self._inverse is not None:
+                coupling = self._coupling
+                column._advance(step, todo, time_step, codes, values, acceleration_sign,
+                                dense=(self._inverse, coupling.indptr, coupling.indices, coupling.data))
+                step += todo
+                self._age += todo
+            else:
+                for _ in range(todo):
+                    column._advance(step, 1, time_step, codes, values, acceleration_sign)
+                    self._finish(step, time_step, codes, values, acceleration_sign,
+                                 column._load((step + 1) * time_step))
+                    step += 1
+                    self._age += 1
+
+    def _finish(self, step, time_step, codes, values, acceleration_sign, load):
+        """After the predictor of ``step``: solve for the head change, correct, drift."""
+        column = self.column
+        interior = column.interior
+        dim = column.positions.shape[1]
+        divergence = column.velocity_divergence(codes, values, acceleration_sign, load)
+        change = self._solve(column.head_rate - column.saturation[interior] * divergence)
+        if not np.all(np.isfinite(change)):
+            raise FloatingPointError(f"the implicit head change is not finite at step {step}")
+        correction = (self._coupling @ change).reshape(-1, dim)
+        column.head[interior] += change
+        column._hydraulic_state()
+        column.total_head[interior] = column.head[interior] + column.elevation[interior]
+        column.acceleration[interior] -= correction
+        column.velocity[interior] -= time_step * correction
+        column.positions[interior] += time_step * column.velocity[interior]

@@ -1,0 +1,552 @@
+r"""The compiled time step of :mod:`sph.coupled`, in three neighbour passes per step.
+
+One leap-frog step (Eqs. 81-82) of the equations listed in :mod:`sph.coupled`:
+
+1. *moments*, per soil particle: the pair factors :math:`F_{ij} = \alpha_d/h^2\,(dW/dq)/q`
+   (so that :math:`\nabla_i W_{ij} = F_{ij}(\mathbf{x}_i - \mathbf{x}_j)`), stored for the two passes that
+   follow, and the renormalisation matrices :math:`M_i^{-1}` of Eq. 71 over the full support and over the
+   kinematic support (traction ghosts left out);
+2. *rates*, per soil particle, from the half-step velocities: the velocity gradient (Eq. 71), the
+   Laplacian :math:`\nabla\cdot(k\nabla H)` (Eq. 73) and the acceleration term of Eq. 80; then, per
+   particle, the Jaumann stress update, porosity (Eq. 75), volume and head (Eq. 80) and the hydraulic
+   state; the ghosts are refreshed;
+3. *momentum*, per soil particle: Eq. 34 or Eq. 77 with :math:`\mathbf{C}_{ij}`, drag, buoyancy and the
+   damping of Eq. 86, from per-particle carried stresses :math:`\mathbf{T}/\rho^2` computed once per step;
+   then the kick and drift.
+
+Sums over a particle's neighbours are accumulated raw and the renormalisation applied once at the end
+(:math:`\sum_j c_j \hat\nabla_i W_{ij} = M_i^{-1}\sum_j c_j\nabla_i W_{ij}`). Each particle writes only its
+own entries, so the loops over particles run in parallel (``prange``); the ghosts, a few per cent of the
+particles, are refreshed serially. Below :data:`PARALLEL_MINIMUM` soil particles the caller runs the step
+on one thread, where thread launches would cost more than they save.
+
+Memory: the pair factors add one float64 per stored neighbour slot (about 260 B per particle in 2D with
+h = 1.3 dx), the carried stresses seven float64 per particle.
+"""
+
+import numpy as np
+
+from sph._jit import parallel, prange, serial
+from sph.boundaries import HEAD
+from sph.hydraulics import conductivity_of, saturation_of, storage_of
+from sph.kernels import gradient_shape, normalisation, value_shape
+from sph.mechanics import SOLID, artificial_stress_of, elastic_update, pair_viscosity, stress_ratio_power
+from sph.operators import _apply, _separation, store_inverse
+
+#: Below this many soil particles a step runs on one thread (measured: parallel launches cost more than
+#: the work of a 1D column of a few hundred particles; see the benchmark in ``verification.bench``).
+PARALLEL_MINIMUM = 4000
+
+#: How a ghost's coordinate follows its mirror's: copied, reflected across a face, or shifted.
+COPY, REFLECT, OFFSET = 0, 1, 2
+#: Forms of the damping of Eq. 86: on the particle's velocity, or on its velocity relative to its neighbours.
+ABSOLUTE_DAMPING, RELATIVE_DAMPING = 0, 1
+
+# rows of the packed scalar parameters of the compiled loop
+(P_LAMBDA, P_SHEAR, P_SOLID_DENSITY, P_FLUID_DENSITY, P_GRAVITY, P_BULK, P_DAMPING, P_LOAD, P_RAMP,
+ P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, P_SOUND, P_STRESS_EPSILON, P_STRESS_EXPONENT, P_SPACING, P_BODY,
+ P_ELEVATION, P_INERTIAL, P_DAMPING_FORM, P_DAMPING_END, P_IMPLICIT_HEAD) = range(21)
+PARAMETER_COUNT = 21
+
+# columns of the per-particle carried state of the momentum pass
+(C_XX, C_YY, C_XY, C_DENSITY, C_RXX, C_RYY, C_RXY, C_MASS) = range(8)
+CARRIED_COUNT = 8
+
+
+@serial
+def refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity, porosity,
+                   volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
+                   position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values, load,
+                   unit_weight, elevation_factor, retention, conductivity_model, hydraulic, saturated_conductivity):
+    """Set every ghost from its mirror: position, kinematics, head, hydraulic state and effective stress."""
+    dim = positions.shape[1]
+    for g in range(ghosts.shape[0]):
+        p = ghosts[g]
+        m = mirror[g]
+        for a in range(dim):
+            mode = position_mode[g, a]
+            if mode == COPY:
+                positions[p, a] = positions[m, a]
+            elif mode == REFLECT:
+                positions[p, a] = 2.0 * position_value[g, a] - positions[m, a]
+            else:
+                positions[p, a] = positions[m, a] + position_value[g, a]
+            velocity[p, a] = velocity_sign[g, a] * velocity[m, a]
+            acceleration[p, a] = acceleration_sign[g, a] * acceleration[m, a]
+        elevation[p] = elevation_factor * positions[p, dim - 1]
+        value = total_head[m]
+        for a in range(dim):
+            if codes[g, a] == HEAD:
+                value = 2.0 * values[g, a] - value
+        total_head[p] = value
+        head[p] = value - elevation[p]
+        saturation[p] = saturation_of(head[p], retention, hydraulic)
+        conductivity[p] = conductivity_of(head[p], retention, conductivity_model, hydraulic,
+                                          saturated_conductivity)
+        porosity[p] = porosity[m]
+        volumes[p] = volumes[m]
+        kinematic_volumes[p] = volumes[p] if is_kinematic[p] else 0.0
+        for a in range(3):
+            for b in range(3):
+                stress[p, a, b] = stress_sign[g, a, b] * stress[m, a, b]
+        t = traction_axis[g]
+        if t >= 0:
+            # total normal stress -q: sigma' = sigma + S_r p (Eq. 11)
+            stress[p, t, t] = -load + saturation[p] * unit_weight * head[p]
+
+
+@serial
+def _moments_at(i, positions, volumes, kinematic_volumes, near_traction, indices, counts, inverse_h, scale, factors,
+                full, kinematic):
+    """Pass 1 for particle i: factors[i, slot] <- F_ij; full[i], kinematic[i] <- M_i^-1 of the two supports.
+
+    The two supports differ only by the traction ghosts (zero kinematic volume), so the kinematic moments
+    are the full ones minus those ghosts' terms, accumulated only for the particles ``near_traction``.
+    """
+    dim = positions.shape[1]
+    m00 = m01 = m02 = m11 = m12 = m22 = 0.0
+    k00 = k01 = k02 = k11 = k12 = k22 = 0.0
+    for slot in range(counts[i]):
+        j = indices[i, slot]
+        sx, sy, sz, r2 = _separation(positions, i, j, dim)
+        factor = scale * gradient_shape(np.sqrt(r2) * inverse_h)
+        factors[i, slot] = factor
+        # grad_i W = F s and x_ji = -s: M^ab = -V F s^a s^b
+        w = -volumes[j] * factor
+        m00 += w * sx * sx
+        m01 += w * sx * sy
+        m02 += w * sx * sz
+        m11 += w * sy * sy
+        m12 += w * sy * sz
+        m22 += w * sz * sz
+    if near_traction[i]:
+        for slot in range(counts[i]):
+            j = indices[i, slot]
+            sx, sy, sz, r2 = _separation(positions, i, j, dim)
+            w = (kinematic_volumes[j] - volumes[j]) * factors[i, slot]
+            k00 += w * sx * sx
+            k01 += w * sx * sy
+            k02 += w * sx * sz
+            k11 += w * sy * sy
+            k12 += w * sy * sz
+            k22 += w * sz * sz
+    store_inverse(full, i, dim, m00, m01, m02, m11, m12, m22)
+    if near_traction[i]:
+        store_inverse(kinematic, i, dim, m00 - k00, m01 - k01, m02 - k02, m11 - k11, m12 - k12, m22 - k22)
+    else:
+        for a in range(dim):
+            for b in range(dim):
+                kinematic[i, a, b] = full[i, a, b]
+
+
+@serial
+def _store_row(matrix, row, values, dim):
+    for b in range(dim):
+        matrix[row, b] = values[b]
+
+
+@serial
+def _rates_at(i, velocity, acceleration, total_head, conductivity, positions, volumes, kinematic_volumes, indices,
+              counts, factors, full, kinematic, gravity, with_inertia, with_seepage, gradient):
+    """Pass 2 for particle i: gradient (3, 3) <- L_i (1/s); returns (div(k grad H)_i, inertial term) in 1/s.
+
+    L_i = M_k^-1-corrected sum_j V^k_j (v_j - v_i) (x) grad W (Eq. 71 over the kinematic support);
+    div(k grad H) by Eq. 73 as :func:`sph.operators._diffusion_at`; the inertial term
+    sum_j V_j k_ij / g (a_j - a_i) . grad-hat W_ij of Eq. 80 (zero unless ``with_inertia``); the Laplacian is
+    zero unless ``with_seepage``.
+    """
+    dim = positions.shape[1]
+    g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
+    pair_sum = 0.0
+    normaliser = 0.0
+    dx = dy = dz = 0.0
+    mx = my = mz = 0.0
+    inertial = 0.0
+    k_i = conductivity[i]
+    head_i = total_head[i]
+    for slot in range(counts[i]):
+        j = indices[i, slot]
+        sx, sy, sz, r2 = _separation(positions, i, j, dim)
+        factor = factors[i, slot]
+        # velocity gradient, raw
+        w = kinematic_volumes[j] * factor
+        dvx = velocity[j, 0] - velocity[i, 0]
+        g00 += w * dvx * sx
+        g01 += w * dvx * sy
+        g02 += w * dvx * sz
+        if dim > 1:
+            dvy = velocity[j, 1] - velocity[i, 1]
+            g10 += w * dvy * sx
+            g11 += w * dvy * sy
+            g12 += w * dvy * sz
+        if dim > 2:
+            dvz = velocity[j, 2] - velocity[i, 2]
+            g20 += w * dvz * sx
+            g21 += w * dvz * sy
+            g22 += w * dvz * sz
+        if with_seepage or with_inertia:
+            k_j = conductivity[j]
+            k_sum = k_i + k_j
+            k_ij = 2.0 * k_i * k_j / k_sum if k_sum > 0.0 else 0.0
+        if with_seepage:
+            # Laplacian of Eq. 73: x_ji . grad_i W / |x_ji|^2 = -F
+            weighted = volumes[j] * k_ij * (total_head[j] - head_i) * factor
+            pair_sum -= weighted
+            normaliser -= volumes[j] * r2 * factor
+            dx += weighted * sx
+            dy += weighted * sy
+            dz += weighted * sz
+            w = volumes[j] * factor
+            mx += w * sx
+            my += w * sy
+            mz += w * sz
+        if with_inertia:
+            lx, ly, lz = _apply(full, i, dim, sx, sy, sz)
+            ax = acceleration[j, 0] - acceleration[i, 0]
+            ay = acceleration[j, 1] - acceleration[i, 1] if dim > 1 else 0.0
+            az = acceleration[j, 2] - acceleration[i, 2] if dim > 2 else 0.0
+            inertial += volumes[j] * k_ij * factor * (ax * lx + ay * ly + az * lz)
+    for a in range(3):
+        for b in range(3):
+            gradient[a, b] = 0.0
+    _store_row(gradient, 0, _apply(kinematic, i, dim, g00, g01, g02), dim)
+    if dim > 1:
+        _store_row(gradient, 1, _apply(kinematic, i, dim, g10, g11, g12), dim)
+    if dim > 2:
+        _store_row(gradient, 2, _apply(kinematic, i, dim, g20, g21, g22), dim)
+    seepage = 0.0
+    if normaliser > 0.0:
+        cx, cy, cz = _apply(full, i, dim, dx, dy, dz)
+        seepage = dim * (pair_sum - (cx * mx + cy * my + cz * mz)) / (0.5 * normaliser)
+    return seepage, inertial / gravity
+
+
+@serial
+def _carried_at(p, momentum, stress, head, saturation, porosity, volumes, parameters, dim, carried):
+    """Per particle p: density (kg/m^3) and mass (kg) of the momentum equation, carried stress T/rho^2, R of C_ij."""
+    solid_density = parameters[P_SOLID_DENSITY]
+    fluid_density = parameters[P_FLUID_DENSITY]
+    pressure = fluid_density * parameters[P_GRAVITY] * head[p]
+    if momentum == SOLID:
+        density = (1.0 - porosity[p]) * solid_density
+        share = (1.0 - porosity[p]) * saturation[p]
+    else:
+        density = (1.0 - porosity[p]) * solid_density + porosity[p] * saturation[p] * fluid_density
+        share = saturation[p]
+    inverse = 1.0 / (density * density)
+    carried[p, C_DENSITY] = density
+    carried[p, C_MASS] = density * volumes[p]
+    carried[p, C_XX] = (stress[p, 0, 0] - share * pressure) * inverse
+    carried[p, C_YY] = (stress[p, 1, 1] - share * pressure) * inverse
+    carried[p, C_XY] = stress[p, 0, 1] * inverse
+    rxx, ryy, rxy = artificial_stress_of(stress[p], density, dim, parameters[P_STRESS_EPSILON])
+    carried[p, C_RXX] = rxx
+    carried[p, C_RYY] = ryy
+    carried[p, C_RXY] = rxy
+
+
+@serial
+def _momentum_at(i, momentum, positions, velocity, acceleration, head, total_head, saturation, conductivity,
+                 porosity, volumes, is_kinematic, indices, counts, factors, carried, smoothing_length, full,
+                 parameters, out):
+    """Pass 3 for soil particle i: acceleration (m/s^2) into out[:dim], by Eq. 34 or Eq. 77, C_ij, damping."""
+    dim = positions.shape[1]
+    inverse_h = 1.0 / smoothing_length
+    fluid_density = parameters[P_FLUID_DENSITY]
+    gravity = parameters[P_GRAVITY]
+    alpha = parameters[P_VISCOSITY_ALPHA]
+    beta = parameters[P_VISCOSITY_BETA]
+    with_viscosity = alpha > 0.0 or beta > 0.0
+    sound = parameters[P_SOUND]
+    epsilon = parameters[P_STRESS_EPSILON]
+    exponent = parameters[P_STRESS_EXPONENT]
+    spacing = parameters[P_SPACING]
+    solid = momentum == SOLID
+    relative = parameters[P_DAMPING] > 0.0 and parameters[P_DAMPING_FORM] == RELATIVE_DAMPING
+    density_i = carried[i, C_DENSITY]
+    txx_i = carried[i, C_XX]
+    tyy_i = carried[i, C_YY]
+    txy_i = carried[i, C_XY]
+    rxx_i = carried[i, C_RXX]
+    ryy_i = carried[i, C_RYY]
+    rxy_i = carried[i, C_RXY]
+    fluid_i = porosity[i] * saturation[i]
+    k_i = conductivity[i]
+    head_i = total_head[i]
+    fx = fy = 0.0
+    gx = gy = gz = 0.0  # sum V_j (k_ij / k_i) (H_j - H_i) grad W, for q_f of Eq. 79
+    nx = ny = nz = 0.0  # sum V_j (n_f,j - n_f,i) grad W, the buoyancy
+    weight_sum = volumes[i] * value_shape(0.0)
+    mean_x = weight_sum * velocity[i, 0]
+    mean_y = weight_sum * velocity[i, 1] if dim > 1 else 0.0
+    for slot in range(counts[i]):
+        j = indices[i, slot]
+        sx, sy, sz, r2 = _separation(positions, i, j, dim)
+        factor = factors[i, slot]
+        mass_factor = carried[j, C_MASS] * factor
+        viscous = 0.0
+        if with_viscosity:
+            density_j = carried[j, C_DENSITY]
+            vx = velocity[i, 0] - velocity[j, 0]
+            vy = velocity[i, 1] - velocity[j, 1] if dim > 1 else 0.0
+            viscous = pair_viscosity(vx, vy, sx, sy, r2, smoothing_length, sound, 0.5 * (density_i + density_j),
+                                     alpha, beta)
+        power = 0.0
+        if epsilon > 0.0:
+            power = stress_ratio_power(np.sqrt(r2), smoothing_length, spacing, exponent)
+        # components of (T_i / rho_i^2 + T_j / rho_j^2 - Pi I - f^n (R_i + R_j)) . grad W, T the carried stress
+        txx = txx_i + carried[j, C_XX] - viscous + power * (rxx_i + carried[j, C_RXX])
+        if dim == 1:
+            fx += mass_factor * txx * sx
+        else:
+            tyy = tyy_i + carried[j, C_YY] - viscous + power * (ryy_i + carried[j, C_RYY])
+            txy = txy_i + carried[j, C_XY] + power * (rxy_i + carried[j, C_RXY])
+            fx += mass_factor * (txx * sx + txy * sy)
+            fy += mass_factor * (txy * sx + tyy * sy)
+        if solid:
+            w = volumes[j] * factor
+            k_sum = k_i + conductivity[j]
+            ratio = 2.0 * conductivity[j] / k_sum if k_sum > 0.0 else 0.0  # k_ij / k_i
+            head_term = ratio * (total_head[j] - head_i) * w
+            gx += head_term * sx
+            gy += head_term * sy
+            gz += head_term * sz
+            fluid_term = (porosity[j] * saturation[j] - fluid_i) * w
+            nx += fluid_term * sx
+            ny += fluid_term * sy
+            nz += fluid_term * sz
+        if relative and is_kinematic[j]:
+            w = volumes[j] * value_shape(np.sqrt(r2) * inverse_h)
+            weight_sum += w
+            mean_x += w * velocity[j, 0]
+            if dim > 1:
+                mean_y += w * velocity[j, 1]
+    out[0] = fx
+    if dim > 1:
+        out[1] = fy
+    if dim > 2:
+        out[2] = 0.0
+    if solid:
+        # drag (rho_f-bar g / (rho_s-bar k)) q_f with q_f of Eq. 79, and the buoyancy -p grad n_f / rho_s-bar
+        cx, cy, cz = _apply(full, i, dim, gx, gy, gz)
+        ex, ey, ez = _apply(full, i, dim, nx, ny, nz)
+        drag = fluid_i * fluid_density * gravity / density_i
+        buoyancy = fluid_density * gravity * head[i] / density_i
+        out[0] += drag * (-cx - acceleration[i, 0] / gravity) - buoyancy * ex
+        if dim > 1:
+            out[1] += drag * (-cy - acceleration[i, 1] / gravity) - buoyancy * ey
+        if dim > 2:
+            out[2] += drag * (-cz - acceleration[i, 2] / gravity) - buoyancy * ez
+    out[dim - 1] -= parameters[P_BODY] * gravity
+    damping = parameters[P_DAMPING]
+    if damping > 0.0:
+        if relative:
+            # -mu_d (v_i - <v>_i), <v>_i the Shepard average over the kinematic support (Eq. 86 with v_ij)
+            out[0] -= damping * (velocity[i, 0] - mean_x / weight_sum)
+            if dim > 1:
+                out[1] -= damping * (velocity[i, 1] - mean_y / weight_sum)
+        else:
+            for a in range(dim):
+                out[a] -= damping * velocity[i, a]
+
+
+@parallel
+def _one_step(step, time_step, momentum, interior, positions, velocity, acceleration, stress, head, total_head,
+              saturation, conductivity, storage, porosity, volumes, kinematic_volumes, is_kinematic, near_traction,
+              elevation, indices, counts, factors, carried, smoothing_length, full_renormalisation,
+              kinematic_renormalisation, gradients, head_rate, ghosts, mirror, position_mode, position_value,
+              velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values, parameters, retention,
+              conductivity_model, hydraulic, saturated_conductivity, chunks):
+    """Step ``step`` of :func:`advance` (the same arguments, one step)."""
+    dim = positions.shape[1]
+    soil_count = interior.shape[0]
+    particle_count = positions.shape[0]
+    scale = normalisation(smoothing_length, dim) / smoothing_length**2
+    inverse_h = 1.0 / smoothing_length
+    fluid_density = parameters[P_FLUID_DENSITY]
+    gravity = parameters[P_GRAVITY]
+    unit_weight = fluid_density * gravity
+    bulk = parameters[P_BULK]
+    lame = parameters[P_LAMBDA]
+    shear = parameters[P_SHEAR]
+    load_full = parameters[P_LOAD]
+    ramp = parameters[P_RAMP]
+    elevation_factor = parameters[P_ELEVATION]
+    inertial_factor = parameters[P_INERTIAL]
+    with_inertia = inertial_factor != 0.0
+    implicit = parameters[P_IMPLICIT_HEAD] != 0.0
+    now = (step + 1) * time_step
+    load = load_full if ramp <= 0.0 or now >= ramp else load_full * now / ramp
+    refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
+                   porosity, volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
+                   position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
+                   load, unit_weight, elevation_factor, retention, conductivity_model, hydraulic,
+                   saturated_conductivity)
+    for slot in prange(soil_count):
+        _moments_at(interior[slot], positions, volumes, kinematic_volumes, near_traction, indices, counts,
+                    inverse_h, scale, factors, full_renormalisation, kinematic_renormalisation)
+    # rates from the half-step velocities (Eq. 81)
+    for slot in prange(soil_count):
+        i = interior[slot]
+        seepage, inertial = _rates_at(i, velocity, acceleration, total_head, conductivity, positions, volumes,
+                                      kinematic_volumes, indices, counts, factors, full_renormalisation,
+                                      kinematic_renormalisation, gravity, with_inertia, True, gradients[slot])
+        divergence = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
+        if implicit:
+            head_rate[slot] = seepage + inertial_factor * inertial
+        else:
+            head_rate[slot] = (seepage + inertial_factor * inertial - saturation[i] * divergence) / storage[i]
+    for chunk in prange(chunks):
+        scratch = np.empty((3, 3, 3))
+        for slot in range(chunk * soil_count // chunks, (chunk + 1) * soil_count // chunks):
+            i = interior[slot]
+            elastic_update(stress[i], gradients[slot], time_step, lame, shear, scratch)
+            divergence = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
+            porosity[i] += time_step * (1.0 - porosity[i]) * divergence
+            volumes[i] += time_step * volumes[i] * divergence
+            kinematic_volumes[i] = volumes[i]
+            if implicit:
+                continue
+            head[i] += time_step * head_rate[slot]
+            total_head[i] = head[i] + elevation[i]
+            saturation[i] = saturation_of(head[i], retention, hydraulic)
+            conductivity[i] = conductivity_of(head[i], retention, conductivity_model, hydraulic,
+                                              saturated_conductivity)
+            storage[i] = storage_of(head[i], retention, hydraulic, porosity[i], unit_weight, bulk)
+    refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
+                   porosity, volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
+                   position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
+                   load, unit_weight, elevation_factor, retention, conductivity_model, hydraulic,
+                   saturated_conductivity)
+    for p in prange(particle_count):
+        _carried_at(p, momentum, stress, head, saturation, porosity, volumes, parameters, dim, carried)
+    for slot in prange(soil_count):
+        # gradients[slot, 0] is free again: scratch for the new acceleration
+        _momentum_at(interior[slot], momentum, positions, velocity, acceleration, head, total_head, saturation,
+                     conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
+                     smoothing_length, full_renormalisation, parameters, gradients[slot, 0])
+    for slot in prange(soil_count):
+        i = interior[slot]
+        for a in range(dim):
+            acceleration[i, a] = gradients[slot, 0, a]
+            velocity[i, a] += time_step * acceleration[i, a]
+            if not implicit:
+                positions[i, a] += time_step * velocity[i, a]
+
+
+
+
+@serial
+def advance(first_step, step_count, time_step, momentum, interior, positions, velocity, acceleration, stress,
+            head, total_head, saturation, conductivity, storage, porosity, volumes, kinematic_volumes,
+            is_kinematic, near_traction, elevation, indices, counts, factors, carried, smoothing_length,
+            full_renormalisation, kinematic_renormalisation, gradients, head_rate, ghosts, mirror,
+            position_mode, position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes,
+            values, parameters, retention, conductivity_model, hydraulic, saturated_conductivity, chunks):
+    """step_count steps of Eqs. 81-82 from step ``first_step``; all arrays updated in place.
+
+    ``near_traction`` (n,) flags the particles with a traction ghost among their neighbours;
+    ``factors`` has the shape of ``indices``; ``carried`` is (n, CARRIED_COUNT); ``gradients`` (n_soil, 3, 3)
+    and ``head_rate`` (n_soil,) are scratch; ``chunks``: the number of blocks of the stress update (each with
+    its own scratch), a few per thread.
+
+    With ``parameters[P_IMPLICIT_HEAD]`` set (the predictor of :mod:`sph.coupled_implicit`), the head and the
+    hydraulic state stay as they are, ``head_rate`` receives the explicit part of Eq. 80's right-hand side,
+    div(k grad H) + inertial term (1/s), and the step ends after the kick with the head of the step before
+    (v* of the predictor): no drift.
+    """
+    for step in range(first_step, first_step + step_count):
+        _one_step(step, time_step, momentum, interior, positions, velocity, acceleration, stress, head, total_head,
+                  saturation, conductivity, storage, porosity, volumes, kinematic_volumes, is_kinematic,
+                  near_traction, elevation, indices, counts, factors, carried, smoothing_length,
+                  full_renormalisation, kinematic_renormalisation, gradients, head_rate, ghosts, mirror,
+                  position_mode, position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis,
+                  codes, values, parameters, retention, conductivity_model, hydraulic, saturated_conductivity,
+                  chunks)
+
+
+@parallel
+def _divergence_into(interior, positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
+                     porosity, volumes, kinematic_volumes, is_kinematic, elevation, indices, counts, factors,
+                     full_renormalisation, kinematic_renormalisation, gradients, ghosts, mirror, position_mode,
+                     position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
+                     load, parameters, retention, conductivity_model, hydraulic, saturated_conductivity, out):
+    """out[slot] <- div v_s (1/s) of the current velocities by Eq. 71 over the kinematic support.
+
+    The ghosts are refreshed first; the pair factors and renormalisations are those of the last step of
+    :func:`advance` (the positions have not moved since: the predictor does not drift).
+    """
+    soil_count = interior.shape[0]
+    gravity = parameters[P_GRAVITY]
+    refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
+                   porosity, volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
+                   position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
+                   load, parameters[P_FLUID_DENSITY] * gravity, parameters[P_ELEVATION], retention,
+                   conductivity_model, hydraulic, saturated_conductivity)
+    for slot in prange(soil_count):
+        _rates_at(interior[slot], velocity, acceleration, total_head, conductivity, positions, volumes,
+                  kinematic_volumes, indices, counts, factors, full_renormalisation, kinematic_renormalisation,
+                  gravity, False, False, gradients[slot])
+        out[slot] = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
+
+
+@serial
+def advance_implicit(first_step, step_count, time_step, momentum, interior, positions, velocity, acceleration,
+                     stress, head, total_head, saturation, conductivity, storage, porosity, volumes,
+                     kinematic_volumes, is_kinematic, near_traction, elevation, indices, counts, factors, carried,
+                     smoothing_length, full_renormalisation, kinematic_renormalisation, gradients, head_rate, ghosts,
+                     mirror, position_mode, position_value, velocity_sign, acceleration_sign, stress_sign,
+                     traction_axis, codes, values, parameters, retention, conductivity_model, hydraulic,
+                     saturated_conductivity, chunks, inverse, coupling_pointers, coupling_columns, coupling_entries,
+                     divergence, change):
+    """step_count steps of the implicit head of :mod:`sph.coupled_implicit` with a dense inverse matrix.
+
+    The arguments of :func:`advance` (``parameters[P_IMPLICIT_HEAD]`` set), then the inverse of the implicit
+    matrix (n_soil, n_soil), G in CSR form (n_soil dim rows) and two (n_soil,) scratch arrays.
+    """
+    dim = positions.shape[1]
+    soil_count = interior.shape[0]
+    gravity = parameters[P_GRAVITY]
+    unit_weight = parameters[P_FLUID_DENSITY] * gravity
+    bulk = parameters[P_BULK]
+    load_full = parameters[P_LOAD]
+    ramp = parameters[P_RAMP]
+    for step in range(first_step, first_step + step_count):
+        _one_step(step, time_step, momentum, interior, positions, velocity, acceleration, stress, head, total_head,
+                  saturation, conductivity, storage, porosity, volumes, kinematic_volumes, is_kinematic,
+                  near_traction, elevation, indices, counts, factors, carried, smoothing_length,
+                  full_renormalisation, kinematic_renormalisation, gradients, head_rate, ghosts, mirror,
+                  position_mode, position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis,
+                  codes, values, parameters, retention, conductivity_model, hydraulic, saturated_conductivity,
+                  chunks)
+        now = (step + 1) * time_step
+        load = load_full if ramp <= 0.0 or now >= ramp else load_full * now / ramp
+        _divergence_into(interior, positions, velocity, acceleration, stress, head, total_head, saturation,
+                         conductivity, porosity, volumes, kinematic_volumes, is_kinematic, elevation, indices,
+                         counts, factors, full_renormalisation, kinematic_renormalisation, gradients, ghosts, mirror,
+                         position_mode, position_value, velocity_sign, acceleration_sign, stress_sign,
+                         traction_axis, codes, values, load, parameters, retention, conductivity_model, hydraulic,
+                         saturated_conductivity, divergence)
+        for slot in range(soil_count):
+            divergence[slot] = head_rate[slot] - saturation[interior[slot]] * divergence[slot]
+        for row in range(soil_count):
+            total = 0.0
+            for col in range(soil_count):
+                total += inverse[row, col] * divergence[col]
+            change[row] = total
+        for slot in range(soil_count):
+            i = interior[slot]
+            head[i] += change[slot]
+            total_head[i] = head[i] + elevation[i]
+            saturation[i] = saturation_of(head[i], retention, hydraulic)
+            conductivity[i] = conductivity_of(head[i], retention, conductivity_model, hydraulic,
+                                              saturated_conductivity)
+            storage[i] = storage_of(head[i], retention, hydraulic, porosity[i], unit_weight, bulk)
+            for a in range(dim):
+                row = slot * dim + a
+                correction = 0.0
+                for k in range(coupling_pointers[row], coupling_pointers[row + 1]):
+                    correction += coupling_entries[k] * change[coupling_columns[k]]
+                acceleration[i, a] -= correction
+                velocity[i, a] -= time_step * correction
+                positions[i, a] += time_step * velocity[i, a]
