@@ -16,6 +16,11 @@ conditions. Two things are measured at 0.1, 0.5, 1 and 2 days:
    different second-order discretisations of the same equation and their
    difference must vanish at second order as dx falls. Tolerance 1.25 x
    measured; order asserted at least 1.5.
+
+Both are measured twice: with the explicit head (dt = 1e-5 day) and with the
+implicit head (sph.implicit_head, steps up to 2e-3 day), strip and column in
+the same mode. The implicit strip and column take the same steps (the step
+control sees the same Picard counts), so the same two statements hold.
 """
 
 import numpy as np
@@ -25,6 +30,8 @@ from verification.metrics import error_norms
 from verification.registry import Comparison, OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text, register
 
 DAY = 86400.0
+#: Largest step of the implicit runs (s), as in the 1D infiltration case.
+IMPLICIT_MAX_STEP = 2.0e-3 * DAY
 COMPARED_DAYS = (0.1, 0.5, 1.0, 2.0)
 LADDER = {"ci": [0.1, 0.05, 0.025], "full": [0.04, 0.02, 0.01]}
 STRIP_COLUMNS = 4
@@ -53,61 +60,103 @@ def run_rung(spacing, data, sph_scaling):
     strip["domain"]["spacing"] = spacing
     strip["seepage"] = dict(strip["seepage"])
     strip["seepage"]["saturated_conductivity"] *= sph_scaling.get("strip_saturated_conductivity", 1.0)
-    two = sph.run(sph.load_case(strip))
-    one = sph.run(sph.load_case(_column_case(data, spacing)))
-    z1 = one.positions(0)[:, 0]
-    order = np.argsort(z1)
-    z2 = two.positions(0)[:, 1]
-    rows = np.rint((z2 - z1.min()) / spacing).astype(int)
-    errors, arrays = {}, {"z": z1[order]}
-    for k, day in enumerate(COMPARED_DAYS, start=1):
-        head_two, head_one = two.field("head", k), one.field("head", k)[order]
-        head_range = float(np.ptp(head_one))
-        row_max = np.full(len(z1), -np.inf)
-        row_min = np.full(len(z1), np.inf)
-        np.maximum.at(row_max, rows, head_two)
-        np.minimum.at(row_min, rows, head_two)
-        errors[f"lateral spread at {day:g} day"] = {"Linf": float((row_max - row_min).max() / head_range)}
-        errors[f"strip - column at {day:g} day"] = error_norms(row_max, head_one, head_range)
-        arrays[f"strip_{day:g}"] = row_max
-        arrays[f"column_{day:g}"] = head_one
-    return RungOutput(errors, arrays, {"particles_2d": int(len(z2)), "wall_time_2d_s": float(two.attrs["wall_time_s"])})
+    column = _column_case(data, spacing)
+    errors, arrays, extra = {}, {}, {}
+    for mode in ("explicit", "implicit"):
+        prefix = "" if mode == "explicit" else "implicit "
+        cases = [dict(strip), dict(column)]
+        for case in cases:
+            case["time"] = dict(case["time"])
+            if mode == "implicit":
+                case["time"].update(integration="implicit", max_time_step=IMPLICIT_MAX_STEP)
+        two = sph.run(sph.load_case(cases[0]))
+        one = sph.run(sph.load_case(cases[1]))
+        z1 = one.positions(0)[:, 0]
+        order = np.argsort(z1)
+        z2 = two.positions(0)[:, 1]
+        rows = np.rint((z2 - z1.min()) / spacing).astype(int)
+        arrays["z"] = z1[order]
+        for k, day in enumerate(COMPARED_DAYS, start=1):
+            head_two, head_one = two.field("head", k), one.field("head", k)[order]
+            head_range = float(np.ptp(head_one))
+            row_max = np.full(len(z1), -np.inf)
+            row_min = np.full(len(z1), np.inf)
+            np.maximum.at(row_max, rows, head_two)
+            np.minimum.at(row_min, rows, head_two)
+            errors[f"{prefix}lateral spread at {day:g} day"] = {"Linf": float((row_max - row_min).max() / head_range)}
+            errors[f"{prefix}strip - column at {day:g} day"] = error_norms(row_max, head_one, head_range)
+            tag = "" if mode == "explicit" else "implicit_"
+            arrays[f"{tag}strip_{day:g}"] = row_max
+            arrays[f"{tag}column_{day:g}"] = head_one
+        tag = "" if mode == "explicit" else "implicit_"
+        extra.update({f"{tag}particles_2d": int(len(z2)), f"{tag}wall_time_2d_s": float(two.attrs["wall_time_s"]),
+                      f"{tag}steps_2d": int(two.attrs["steps"]), f"{tag}steps_1d": int(one.attrs["steps"])})
+    return RungOutput(errors, arrays, extra)
 
 
 def figures(rungs, spacings):
     finest = len(spacings) - 1
+    z = f"rung{finest}/z"
     series = []
     for day in COMPARED_DAYS:
-        series.append({"label": f"2D strip {day:g} day", "x": f"rung{finest}/z", "y": f"rung{finest}/strip_{day:g}", "style": "sph"})
-        series.append({"label": f"1D column {day:g} day", "x": f"rung{finest}/z", "y": f"rung{finest}/column_{day:g}", "style": "reference"})
+        series.append({"label": f"2D strip {day:g} day", "x": z, "y": f"rung{finest}/strip_{day:g}", "style": "sph"})
+        series.append({"label": f"1D column {day:g} day", "x": z, "y": f"rung{finest}/column_{day:g}",
+                       "style": "reference"})
+        series.append({"label": f"2D strip, implicit, {day:g} day", "x": z,
+                       "y": f"rung{finest}/implicit_strip_{day:g}", "style": "sph"})
     return [
         {"kind": "overlay", "title": f"Head profiles, strip and column, dx = {spacings[finest]:g} m", "xlabel": "z (m)",
          "ylabel": "pressure head h (m)", "series": series},
-        {"kind": "convergence", "title": "Strip - column difference at 0.1 day", "quantity": "strip - column at 0.1 day", "norm": "Linf"},
+        {"kind": "convergence", "title": "Strip - column difference at 0.1 day",
+         "quantity": "strip - column at 0.1 day", "norm": "Linf"},
+        {"kind": "convergence", "title": "Strip - column difference at 0.1 day, implicit head",
+         "quantity": "implicit strip - column at 0.1 day", "norm": "Linf"},
     ]
 
 
-#: Linf of strip - column over the head range at the finest rung, measured 2026-12-13: day -> (ci, full).
+def tables(rungs, spacings):
+    rows = []
+    for spacing, rung in zip(spacings, rungs):
+        for mode, tag, prefix in (("explicit", "", ""), ("implicit", "implicit_", "implicit ")):
+            rows.append([spacing, mode, rung.extra[f"{tag}steps_2d"], rung.extra[f"{tag}steps_1d"],
+                         rung.extra[f"{tag}wall_time_2d_s"]]
+                        + [rung.errors[f"{prefix}strip - column at {day:g} day"]["Linf"] for day in COMPARED_DAYS])
+    return [{"title": "Explicit and implicit head side by side: steps (strip, column), wall time of the strip, "
+                      "Linf of strip - column over the head range",
+             "columns": ["dx (m)", "mode", "steps 2D", "steps 1D", "wall time 2D (s)"]
+                        + [f"{day:g} day" for day in COMPARED_DAYS],
+             "rows": rows}]
+
+
+#: Linf of strip - column over the head range at the finest rung, measured 2026-12-13: day -> (ci, full),
+#: explicit and implicit head.
 MEASURED = {
     0.1: (2.4918e-05, 4.1038e-06),
     0.5: (4.3827e-06, 7.1664e-07),
     1.0: (1.2638e-06, 2.0434e-07),
     2.0: (8.2380e-07, 1.3190e-07),
 }
+MEASURED_IMPLICIT = {
+    0.1: (2.49e-05, 4.12e-06),
+    0.5: (4.39e-06, 7.18e-07),
+    1.0: (1.27e-06, 2.05e-07),
+    2.0: (8.24e-07, 1.32e-07),
+}
 
 
 def _comparisons():
     comparisons = []
-    for day in COMPARED_DAYS:
-        comparisons.append(
-            Comparison(f"lateral spread at {day:g} day", "Linf", {"ci": 1e-10, "full": 1e-10},
-                       "round-off bound: the strip is exactly x-independent", "head range")
-        )
-        ci, full = MEASURED[day]
-        comparisons.append(
-            measured_comparison(f"strip - column at {day:g} day", "Linf", {"ci": ci, "full": full},
-                                {"ci": "dx = 0.025 m", "full": "dx = 0.01 m"}, "head range")
-        )
+    for prefix, measured in (("", MEASURED), ("implicit ", MEASURED_IMPLICIT)):
+        for day in COMPARED_DAYS:
+            comparisons.append(
+                Comparison(f"{prefix}lateral spread at {day:g} day", "Linf", {"ci": 1e-10, "full": 1e-10},
+                           "round-off bound: the strip is exactly x-independent", "head range")
+            )
+            ci, full = measured[day]
+            comparisons.append(
+                measured_comparison(f"{prefix}strip - column at {day:g} day", "Linf", {"ci": ci, "full": full},
+                                    {"ci": "dx = 0.025 m", "full": "dx = 0.01 m"}, "head range")
+            )
     return tuple(comparisons)
 
 
@@ -119,14 +168,15 @@ STRIP = register(
         ladder=LADDER,
         comparisons=_comparisons(),
         orders=tuple(
-            OrderCheck(f"strip - column at {day:g} day", "Linf", 2.0, 1.5,
+            OrderCheck(f"{prefix}strip - column at {day:g} day", "Linf", 2.0, 1.5,
                        "two second-order discretisations of one equation differ at second order; "
-                       "measured 1.9-2.0 (ci and full)")
-            for day in COMPARED_DAYS
+                       "measured 1.9-2.0 (ci and full, both modes)")
+            for prefix in ("", "implicit ") for day in COMPARED_DAYS
         ),
         parameters=parameters,
         run_rung=run_rung,
         wrong_input={"strip_saturated_conductivity": 1.05},
         figures=figures,
+        tables=tables,
     )
 )
