@@ -52,6 +52,8 @@ from sph._jit import parallel, prange, serial
 #: Relative tolerance of the return: |y| <= RETURN_TOLERANCE (k_c + |alpha I1|).
 RETURN_TOLERANCE = 1.0e-10
 _MAX_CORRECTIONS = 50
+#: Particles per block of update_stresses (one scratch allocation per block; blocks are shared among threads).
+UPDATE_BLOCK = 256
 ELASTIC, CONE, APEX = 0, 1, 2
 
 
@@ -173,21 +175,26 @@ def strength(parameters, plastic_strain, suction, fines_content):
 
 
 @serial
-def _rotation(spin, time_step):
-    """Q = exp(W dt) for a skew W (Rodrigues): the Jaumann term of Eq. 65 integrated exactly over the step."""
+def _rotation_into(spin, time_step, rotation):
+    """rotation (3x3) <- Q = exp(W dt) for a skew W (Rodrigues): the Jaumann term of Eq. 65 integrated exactly.
+
+    Scalar loops on a caller's array: a 3x3 ``@`` in numba goes through BLAS, and a small heap array per call
+    costs more than the arithmetic.
+    """
     wx, wy, wz = spin[2, 1], spin[0, 2], spin[1, 0]
     rate = np.sqrt(wx * wx + wy * wy + wz * wz)
-    rotation = np.eye(3)
+    for a in range(3):
+        for b in range(3):
+            rotation[a, b] = 1.0 if a == b else 0.0
     if rate == 0.0:
-        return rotation
+        return
     angle = rate * time_step
     first = np.sin(angle) / rate
     second = (1.0 - np.cos(angle)) / (rate * rate)
-    square = spin @ spin
     for a in range(3):
         for b in range(3):
-            rotation[a, b] += first * spin[a, b] + second * square[a, b]
-    return rotation
+            square = spin[a, 0] * spin[0, b] + spin[a, 1] * spin[1, b] + spin[a, 2] * spin[2, b]
+            rotation[a, b] += first * spin[a, b] + second * square
 
 
 @serial
@@ -209,19 +216,28 @@ def update_stress(stress, strain_increment, spin, time_step, state, parameters):
     ``state`` = [accumulated plastic strain, suction (Pa), fines content (-)];
     the plastic strain is updated in place. Returns the mode (ELASTIC, CONE, APEX).
     """
+    return _update_stress_into(stress, strain_increment, spin, time_step, state, parameters, np.empty((2, 3, 3)))
+
+
+@serial
+def _update_stress_into(stress, strain_increment, spin, time_step, state, parameters, work):
+    """:func:`update_stress` with work[0] and work[1] (3x3 each) as scratch space (rotation, trial stress)."""
     young, poisson = parameters[_YOUNG], parameters[_POISSON]
     bulk = young / (3.0 * (1.0 - 2.0 * poisson))
     shear = young / (2.0 * (1.0 + poisson))
     volumetric = strain_increment[0, 0] + strain_increment[1, 1] + strain_increment[2, 2]
-    rotation = _rotation(spin, time_step)
-    rotated = rotation @ stress @ rotation.T
-    trial = np.empty((3, 3))
+    rotation, trial = work[0], work[1]
+    _rotation_into(spin, time_step, rotation)
     for a in range(3):
         for b in range(3):
+            rotated = 0.0  # (Q sigma Q^T)_ab
+            for c in range(3):
+                rotated += rotation[a, c] * (stress[c, 0] * rotation[b, 0] + stress[c, 1] * rotation[b, 1]
+                                             + stress[c, 2] * rotation[b, 2])
             elastic = 2.0 * shear * strain_increment[a, b]
             if a == b:
                 elastic += (bulk - 2.0 * shear / 3.0) * volumetric
-            trial[a, b] = rotated[a, b] + elastic
+            trial[a, b] = rotated + elastic
     first, root_j2 = _invariants(trial)
     plastic = state[0]
     alpha, k_c, alpha_psi, d_alpha, d_k = strength(parameters, plastic, state[1], state[2])
@@ -275,17 +291,23 @@ def yield_value(stress, state, parameters):
 
 @parallel
 def update_stresses(stresses, velocity_gradients, time_step, states, parameters, active, modes):
-    """Table 2 at every particle with ``active``: stresses (n, 3, 3), velocity_gradients (n, 3, 3) L (1/s)."""
-    for i in prange(stresses.shape[0]):
-        if not active[i]:
-            continue
-        strain = np.empty((3, 3))
-        spin = np.empty((3, 3))
-        for a in range(3):
-            for b in range(3):
-                strain[a, b] = 0.5 * (velocity_gradients[i, a, b] + velocity_gradients[i, b, a]) * time_step
-                spin[a, b] = 0.5 * (velocity_gradients[i, a, b] - velocity_gradients[i, b, a])
-        modes[i] = update_stress(stresses[i], strain, spin, time_step, states[i], parameters)
+    """Table 2 at every particle with ``active``: stresses (n, 3, 3), velocity_gradients (n, 3, 3) L (1/s).
+
+    The particles go in blocks of UPDATE_BLOCK, each with its own scratch arrays, so that nothing is
+    allocated per particle.
+    """
+    count = stresses.shape[0]
+    for block in prange((count + UPDATE_BLOCK - 1) // UPDATE_BLOCK):
+        work = np.empty((4, 3, 3))
+        strain, spin = work[2], work[3]
+        for i in range(block * UPDATE_BLOCK, min(count, (block + 1) * UPDATE_BLOCK)):
+            if not active[i]:
+                continue
+            for a in range(3):
+                for b in range(3):
+                    strain[a, b] = 0.5 * (velocity_gradients[i, a, b] + velocity_gradients[i, b, a]) * time_step
+                    spin[a, b] = 0.5 * (velocity_gradients[i, a, b] - velocity_gradients[i, b, a])
+            modes[i] = _update_stress_into(stresses[i], strain, spin, time_step, states[i], parameters, work)
 
 
 def material_point_simple_shear(model, suction, fines_content, shear_rate, duration, steps, initial_stress=-50.0e3,
