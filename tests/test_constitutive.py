@@ -8,7 +8,8 @@ import pytest
 
 import sph
 from sph.case import CaseError, load_case
-from sph.constitutive import APEX, CONE, ELASTIC, DruckerPrager, material_point_simple_shear, strength, update_stress, yield_value
+from sph.constitutive import (APEX, CONE, ELASTIC, UPDATE_BLOCK, DruckerPrager, material_point_simple_shear, strength,
+                              update_stress, update_stresses, yield_value)
 
 
 def model(**changes):
@@ -36,6 +37,36 @@ def test_elastic_step_is_exact():
     assert mode == ELASTIC
     np.testing.assert_allclose(stress, expected, rtol=0, atol=1e-12 * 50e3)
     assert state[0] == 0.0
+
+
+def test_blocked_update_of_many_particles_equals_the_single_update():
+    """update_stresses (blocks of UPDATE_BLOCK, shared scratch) gives each particle what update_stress gives it.
+
+    2.5 blocks of particles with random gradients (elastic, cone and apex returns among them) and every
+    seventh particle inactive: equal to round-off, inactive ones untouched.
+    """
+    m = model()
+    parameters = m.vector
+    count = 5 * UPDATE_BLOCK // 2
+    generator = np.random.default_rng(3)
+    gradients = generator.normal(scale=5.0, size=(count, 3, 3))
+    stresses = np.tile(np.diag([-50e3, -50e3, -50e3]), (count, 1, 1)) + generator.normal(scale=5e3, size=(count, 3, 3))
+    stresses = 0.5 * (stresses + stresses.transpose(0, 2, 1))
+    states = np.column_stack([np.zeros(count), generator.uniform(0, 10e3, count), np.full(count, 0.1)])
+    active = np.arange(count) % 7 != 0
+    modes = np.full(count, -1, dtype=np.int64)
+    expected_stresses, expected_states = stresses.copy(), states.copy()
+    expected_modes = modes.copy()
+    dt = 1e-3
+    for i in np.flatnonzero(active):
+        strain = 0.5 * (gradients[i] + gradients[i].T) * dt
+        spin = 0.5 * (gradients[i] - gradients[i].T)
+        expected_modes[i] = update_stress(expected_stresses[i], strain, spin, dt, expected_states[i], parameters)
+    update_stresses(stresses, gradients, dt, states, parameters, active, modes)
+    np.testing.assert_allclose(stresses, expected_stresses, rtol=0, atol=1e-9 * 50e3)
+    np.testing.assert_allclose(states, expected_states, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(modes, expected_modes)
+    assert {ELASTIC, CONE} <= set(modes[active].tolist())
 
 
 @pytest.mark.parametrize("suction, fines", [(0.0, 0.1), (10e3, 0.1), (0.0, 0.05)])
