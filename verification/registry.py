@@ -99,15 +99,15 @@ class VerificationCase:
 TOLERANCE_FACTOR = 1.25
 
 
-def measured_comparison(quantity, norm, measured, where, scale, rung=-1):
+def measured_comparison(quantity, norm, measured, where, scale, rung=-1, date="2026-12-13"):
     """A :class:`Comparison` with tolerance TOLERANCE_FACTOR x the error ``measured`` per level.
 
     ``measured`` and ``where`` map each level to the measured value and to
-    where it was measured (for example "dx = 0.005 m").
+    where it was measured (for example "dx = 0.005 m"); ``date``: when.
     """
     tolerance = {level: float(f"{TOLERANCE_FACTOR * value:.3g}") for level, value in measured.items()}
     details = "; ".join(f"{level}: {measured[level]:.3g} at {where[level]}" for level in measured)
-    source = f"{TOLERANCE_FACTOR:g} x measured on 2026-12-13 ({details})"
+    source = f"{TOLERANCE_FACTOR:g} x measured on {date} ({details})"
     return Comparison(quantity, norm, tolerance, source, scale, rung)
 
 

@@ -22,6 +22,12 @@ over the load at T_v = 0.005, 0.01 and (the issue's figure, 3 %) at T_v >= 0.05;
 consolidation from the settlement of the surface (extrapolated from the two top layers) against the
 series over 0.01 <= T_v <= 1 (issue: 0.02). The FEM is checked against the series at the same times
 (issue: 0.5 % of the load). Tolerances: the issue's figures and 1.25 times the measured values.
+
+Every run is made twice: with the paper's explicit head, and with the implicit head of
+sph.coupled_implicit (head and its coupling to the velocity solved together each step, the step 0.9 of
+Eq. 83 at the drained wave speed sqrt(E_oed / rho)). The implicit run meets the same figures; its errors
+at T_v >= 0.05 and in U may exceed the explicit run's by at most 10 %, and its step count is compared
+with the explicit one (full: at most a tenth, the issue's figure; ci: 1.02 x the measured 0.2023).
 """
 
 import copy
@@ -43,6 +49,8 @@ SLOW_TIME_FACTOR = {"ci": 0.1, "full": 1.0}
 SLOW_SPACINGS = (0.04,)
 PROFILE_TIME_FACTORS = (0.005, 0.01, 0.05, 0.1, 0.2, 0.5)
 COURANT_MARGIN = 0.9
+#: Pressure-head modes each run is made in: the paper's explicit head and sph.coupled_implicit.
+MODES = ("explicit", "implicit")
 
 
 def _label(name):
@@ -68,14 +76,19 @@ def _time_factors(largest):
     return np.unique(np.concatenate([dense, [t for t in PROFILE_TIME_FACTORS if t <= largest], [largest]]))
 
 
-def _stable_step(case, spacing):
-    """0.9 of Eq. 85 for the saturated column: Eq. 83 with the undrained P-wave speed, and Eq. 84."""
+def _stable_step(case, spacing, implicit=False):
+    """0.9 of Eq. 85 for the saturated column: Eq. 83 with the undrained P-wave speed, and Eq. 84.
+
+    implicit: 0.9 of Eq. 83 at the drained wave speed sqrt(E_oed / rho), the bound of sph.coupled_implicit.
+    """
     seepage, skeleton = case["seepage"], case["consolidation"]
     nu, phi = skeleton["poisson_ratio"], seepage["porosity"]
     modulus = skeleton["young_modulus"] * (1 - nu) / ((1 + nu) * (1 - 2 * nu))
     solid = (1 - phi) * skeleton["solid_density"]
     density = solid if skeleton["momentum"] == "solid" else solid + phi * seepage["fluid_density"]
     smoothing = case["domain"]["smoothing_ratio"] * spacing
+    if implicit:
+        return COURANT_MARGIN * 0.2 * smoothing / np.sqrt(modulus / density)
     speed = np.sqrt((modulus + seepage["fluid_bulk_modulus"] / phi) / density)
     unit_weight = seepage["fluid_density"] * seepage["gravity"]
     fluid = 0.1 * phi * unit_weight * smoothing**2 / (seepage["fluid_bulk_modulus"] * seepage["saturated_conductivity"])
@@ -91,7 +104,7 @@ def _reference(key):
     return factors, solve_consolidation(problem, problem.time_of(factors), elements=400, steps_per_output=100)
 
 
-def _run(name, data, spacing, sph_scaling, largest):
+def _run(name, data, spacing, sph_scaling, largest, implicit=False):
     case = copy.deepcopy(data["cases"][name])
     height = case["domain"]["upper"][-1]
     case["domain"].update(dimension=1, lower=[case["domain"]["lower"][-1]], upper=[height], spacing=spacing)
@@ -105,9 +118,10 @@ def _run(name, data, spacing, sph_scaling, largest):
     stage = case["consolidation"]["undrained_duration"]
     ramp = case["consolidation"]["ramp_duration"]
     factors = _time_factors(largest)
-    time_step = _stable_step(case, spacing)
+    time_step = _stable_step(case, spacing, implicit)
     times = [0.0, ramp, stage] + list(stage + problem.time_of(factors))
-    case["time"].update(time_step=time_step, output_times=times, end_time=times[-1])
+    case["time"].update(time_step=time_step, output_times=times, end_time=times[-1],
+                        integration="implicit" if implicit else "explicit")
     result = sph.run(sph.load_case(case))
     return problem, factors, result
 
@@ -186,14 +200,26 @@ def run_rung(spacing, data, sph_scaling):
         if slow and not any(np.isclose(spacing, s) for s in SLOW_SPACINGS):
             continue
         largest = data["slow_time_factor"] if slow else 1.0
-        problem, factors, result = _run(name, data, spacing, sph_scaling, largest)
-        key = (problem.height, problem.young_modulus, problem.poisson_ratio, problem.porosity,
-               problem.fluid_bulk_modulus, problem.permeability, problem.load, problem.unit_weight, largest)
-        run_errors, run_arrays, run_extra = _errors(name, problem, factors, result, _reference(key))
         tag = name.replace("consolidation_", "")
-        errors.update(run_errors)
-        arrays.update({f"{tag}_{key}": value for key, value in run_arrays.items()})
-        extra.update({f"{tag}_{key}": value for key, value in run_extra.items()})
+        for mode in MODES:
+            problem, factors, result = _run(name, data, spacing, sph_scaling, largest, mode == "implicit")
+            key = (problem.height, problem.young_modulus, problem.poisson_ratio, problem.porosity,
+                   problem.fluid_bulk_modulus, problem.permeability, problem.load, problem.unit_weight, largest)
+            run_errors, run_arrays, run_extra = _errors(name, problem, factors, result, _reference(key))
+            prefix = "" if mode == "explicit" else "implicit "
+            if mode == "implicit":
+                run_errors = {key: value for key, value in run_errors.items() if not key.startswith("FEM")}
+            errors.update({f"{prefix}{key}": value for key, value in run_errors.items()})
+            tag_mode = tag if mode == "explicit" else f"{tag}_implicit"
+            arrays.update({f"{tag_mode}_{key}": value for key, value in run_arrays.items()})
+            extra.update({f"{tag_mode}_{key}": value for key, value in run_extra.items()})
+        label = _label(name)
+        for prefix in ("pore pressure, T_v >= 0.05", "degree of consolidation"):
+            explicit_error = errors[f"{prefix}, {label}"]["Linf"]
+            errors[f"implicit excess error, {prefix}, {label}"] = {
+                "relative": (errors[f"implicit {prefix}, {label}"]["Linf"] - explicit_error) / explicit_error}
+        errors[f"implicit steps over explicit steps, {label}"] = {
+            "ratio": extra[f"{tag}_implicit_steps"] / extra[f"{tag}_steps"]}
     return RungOutput(errors, arrays, extra)
 
 
@@ -211,6 +237,11 @@ def figures(rungs, spacings):
                     continue
                 series.append({"label": f"SPH {momentum}, T_v = {wanted:g}", "x": f"rung{rung}/{key}",
                                "y": f"rung{rung}/{tag}_elevation", "style": "sph"})
+                implicit_key = f"{tag}_implicit_pressure_{wanted:g}"
+                if momentum == "mixture" and implicit_key in rungs[rung].arrays:
+                    series.append({"label": f"SPH implicit {momentum}, T_v = {wanted:g}",
+                                   "x": f"rung{rung}/{implicit_key}", "y": f"rung{rung}/{tag}_implicit_elevation",
+                                   "style": "sph"})
                 if momentum == "mixture":
                     series.append({"label": f"series, T_v = {wanted:g}", "x": f"rung{rung}/{tag}_series_{wanted:g}",
                                    "y": f"rung{rung}/{tag}_elevation", "style": "reference"})
@@ -229,6 +260,9 @@ def figures(rungs, spacings):
                 continue
             series.append({"label": f"SPH {momentum}", "x": f"rung{rung}/{tag}_time_factor",
                            "y": f"rung{rung}/{tag}_degree", "style": "sph"})
+            if f"{tag}_implicit_degree" in rungs[rung].arrays:
+                series.append({"label": f"SPH implicit {momentum}", "x": f"rung{rung}/{tag}_implicit_time_factor",
+                               "y": f"rung{rung}/{tag}_implicit_degree", "style": "sph"})
             if momentum == "mixture":
                 series.append({"label": "series", "x": f"rung{rung}/{tag}_time_factor",
                                "y": f"rung{rung}/{tag}_series_degree", "style": "reference"})
@@ -245,15 +279,25 @@ def tables(rungs, spacings):
     rows = []
     for rung, spacing in zip(rungs, spacings):
         for name in RUNS:
-            tag = name.replace("consolidation_", "")
-            if f"{tag}_steps" not in rung.extra:
-                continue
-            rows.append([_label(name), spacing, rung.extra[f"{tag}_time_step_s"], rung.extra[f"{tag}_steps"],
-                         rung.extra[f"{tag}_wall_time_s"], rung.extra[f"{tag}_stage_1_pore_pressure_min"],
-                         rung.extra[f"{tag}_stage_1_pore_pressure_max"], rung.extra[f"{tag}_undrained_pressure"]])
-    return [{"title": "Runs: time step, steps, wall time; pore pressure at the end of stage 1",
-             "columns": ["run", "dx (m)", "dt (s)", "steps", "wall time (s)", "stage 1 p min (Pa)",
-                         "stage 1 p max (Pa)", "undrained p_0 (Pa)"], "rows": rows}]
+            label = _label(name)
+            for mode in MODES:
+                tag = name.replace("consolidation_", "") + ("" if mode == "explicit" else "_implicit")
+                if f"{tag}_steps" not in rung.extra:
+                    continue
+                prefix = "" if mode == "explicit" else "implicit "
+                rows.append([label, mode, spacing, rung.extra[f"{tag}_time_step_s"], rung.extra[f"{tag}_steps"],
+                             rung.extra[f"{tag}_wall_time_s"],
+                             rung.errors[f"{prefix}stage 1 pore pressure, {label}"]["Linf"],
+                             rung.errors[f"{prefix}pore pressure, T_v >= 0.05, {label}"]["Linf"],
+                             rung.errors[f"{prefix}degree of consolidation, {label}"]["Linf"],
+                             rung.extra[f"{tag}_stage_1_pore_pressure_min"],
+                             rung.extra[f"{tag}_stage_1_pore_pressure_max"], rung.extra[f"{tag}_undrained_pressure"]])
+    return [{"title": "Explicit (Eqs. 83-85 step) and implicit (sph.coupled_implicit, drained wave bound) head side by "
+                      "side: time step, steps, wall time, errors against Terzaghi's series (Linf over the load; U "
+                      "absolute), pore pressure at the end of stage 1",
+             "columns": ["run", "mode", "dx (m)", "dt (s)", "steps", "wall time (s)", "stage 1 p vs p_0",
+                         "p, T_v >= 0.05", "U", "stage 1 p min (Pa)", "stage 1 p max (Pa)", "undrained p_0 (Pa)"],
+             "rows": rows}]
 
 
 ISSUE = {"stage 1 pore pressure": 0.02, "stage 1 effective stress": 0.05, "pore pressure, T_v >= 0.05": 0.03,
@@ -295,7 +339,45 @@ MEASURED = {
     ("FEM pore pressure, T_v >= 0.005", "consolidation_k6_solid"): (1.6213e-05, 1.6829e-05),
     ("pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.6681e-02, 6.0908e-02),
     ("pore pressure at T_v = 0.01", "consolidation_k6_solid"): (3.0499e-02, 3.2767e-02),
+    # the implicit head (sph.coupled_implicit), measured on 2026-12-15
+    ("implicit stage 1 pore pressure", "consolidation_k4_mixture"): (1.0952e-04, 2.3438e-05),
+    ("implicit stage 1 effective stress", "consolidation_k4_mixture"): (4.0996e-02, 5.3240e-03),
+    ("implicit pore pressure, T_v >= 0.05", "consolidation_k4_mixture"): (2.1471e-03, 3.6089e-03),
+    ("implicit degree of consolidation", "consolidation_k4_mixture"): (1.4846e-03, 1.7000e-03),
+    ("implicit pore pressure at T_v = 0.005", "consolidation_k4_mixture"): (2.2662e-02, 4.4265e-03),
+    ("implicit pore pressure at T_v = 0.01", "consolidation_k4_mixture"): (7.7169e-03, 4.1198e-03),
+    ("implicit stage 1 pore pressure", "consolidation_k4_solid"): (7.9791e-05, 1.7439e-05),
+    ("implicit stage 1 effective stress", "consolidation_k4_solid"): (4.0979e-02, 5.3198e-03),
+    ("implicit pore pressure, T_v >= 0.05", "consolidation_k4_solid"): (5.0958e-03, 4.6071e-03),
+    ("implicit degree of consolidation", "consolidation_k4_solid"): (1.0331e-03, 8.9864e-04),
+    ("implicit pore pressure at T_v = 0.005", "consolidation_k4_solid"): (7.0875e-02, 8.8443e-03),
+    ("implicit pore pressure at T_v = 0.01", "consolidation_k4_solid"): (1.5051e-02, 4.5493e-03),
+    ("implicit stage 1 pore pressure", "consolidation_k6_mixture"): (4.4709e-05, 6.1773e-06),
+    ("implicit stage 1 effective stress", "consolidation_k6_mixture"): (4.0930e-02, 5.3062e-03),
+    ("implicit pore pressure, T_v >= 0.05", "consolidation_k6_mixture"): (5.2226e-03, 5.6327e-03),
+    ("implicit degree of consolidation", "consolidation_k6_mixture"): (3.3971e-03, 3.5960e-03),
+    ("implicit pore pressure at T_v = 0.005", "consolidation_k6_mixture"): (5.5893e-02, 6.0489e-02),
+    ("implicit pore pressure at T_v = 0.01", "consolidation_k6_mixture"): (2.7437e-02, 2.9584e-02),
+    ("implicit stage 1 pore pressure", "consolidation_k6_solid"): (3.1996e-05, 4.0213e-06),
+    ("implicit stage 1 effective stress", "consolidation_k6_solid"): (4.0929e-02, 5.3060e-03),
+    ("implicit pore pressure, T_v >= 0.05", "consolidation_k6_solid"): (8.6434e-03, 9.3228e-03),
+    ("implicit degree of consolidation", "consolidation_k6_solid"): (4.7001e-03, 4.9723e-03),
+    ("implicit pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.6690e-02, 6.0918e-02),
+    ("implicit pore pressure at T_v = 0.01", "consolidation_k6_solid"): (3.0504e-02, 3.2772e-02),
 }
+
+
+#: Implicit steps over explicit steps, measured on 2026-12-15 (ci, full): deterministic, the ratio of the
+#: two stable steps (Eq. 83 at the drained wave speed over Eqs. 83-85).
+MEASURED_STEP_RATIO = {
+    "consolidation_k4_mixture": (0.2023, 0.0154),
+    "consolidation_k4_solid": (0.2023, 0.0175),
+    "consolidation_k6_mixture": (0.2023, 0.0728),
+    "consolidation_k6_solid": (0.2023, 0.0728),
+}
+#: The implicit run's error may exceed the explicit run's by this fraction (the issue asks for the same accuracy
+#: figures; 10 % is the margin of the Sec. 4.3 comparison of the two modes).
+EXCESS_ERROR = 0.1
 
 
 def _comparisons():
@@ -303,15 +385,35 @@ def _comparisons():
     for name in RUNS:
         label = _label(name)
         rung = 0 if name.split("_")[1] == "k6" else -1
-        for prefix, figure in ISSUE.items():
-            comparisons.append(Comparison(f"{prefix}, {label}", "Linf", {"ci": figure, "full": figure},
-                                          ISSUE_SOURCE[prefix], "load (10 kPa)" if "degree" not in prefix else "-",
-                                          rung))
-        for prefix in list(ISSUE) + ["pore pressure at T_v = 0.005", "pore pressure at T_v = 0.01"]:
-            if (prefix, name) in MEASURED:
-                ci, full = MEASURED[(prefix, name)]
-                comparisons.append(measured_comparison(f"{prefix}, {label}", "Linf", {"ci": ci, "full": full}, WHERE,
-                                                       "load (10 kPa)" if "degree" not in prefix else "-", rung))
+        for mode in MODES:
+            head = "" if mode == "explicit" else "implicit "
+            for prefix, figure in ISSUE.items():
+                if mode == "implicit" and prefix.startswith("FEM"):
+                    continue
+                comparisons.append(Comparison(f"{head}{prefix}, {label}", "Linf", {"ci": figure, "full": figure},
+                                              ISSUE_SOURCE[prefix], "load (10 kPa)" if "degree" not in prefix else "-",
+                                              rung))
+            for prefix in list(ISSUE) + ["pore pressure at T_v = 0.005", "pore pressure at T_v = 0.01"]:
+                if (head + prefix, name) in MEASURED:
+                    ci, full = MEASURED[(head + prefix, name)]
+                    comparisons.append(measured_comparison(f"{head}{prefix}, {label}", "Linf",
+                                                           {"ci": ci, "full": full}, WHERE,
+                                                           "load (10 kPa)" if "degree" not in prefix else "-", rung,
+                                                           "2026-12-15" if head else "2026-12-13"))
+        for prefix in ("pore pressure, T_v >= 0.05", "degree of consolidation"):
+            comparisons.append(Comparison(
+                f"implicit excess error, {prefix}, {label}", "relative", {"ci": EXCESS_ERROR, "full": EXCESS_ERROR},
+                "the implicit run's error within 10 % of the explicit run's (negative when smaller)",
+                "explicit Linf error", rung))
+        if name in MEASURED_STEP_RATIO:
+            ci, full = MEASURED_STEP_RATIO[name]
+            comparisons.append(Comparison(
+                f"implicit steps over explicit steps, {label}", "ratio",
+                {"ci": float(f"{1.02 * ci:.3g}"), "full": 0.1},
+                f"full: the issue's factor of 10 (stated for the wall time at k = 1e-4 m/s; the steps are its "
+                f"deterministic part, and an implicit step costs 1.2-1.5 explicit ones: wall times in the runs "
+                f"table); ci: 1.02 x measured ({ci:.3g}; full {full:.3g}), the ratio of the drained-wave step to "
+                f"the explicit step of Eqs. 83-85", "explicit steps", rung))
     return tuple(comparisons)
 
 
@@ -323,13 +425,13 @@ CONSOLIDATION = register(
         ladder=LADDER,
         comparisons=_comparisons(),
         orders=tuple(
-            OrderCheck(f"pore pressure at T_v = 0.1, k = 1e-4 m/s, {momentum}", "L2", expected=1.0, minimum=0.5,
+            OrderCheck(f"{head}pore pressure at T_v = 0.1, k = 1e-4 m/s, {momentum}", "L2", expected=1.0, minimum=0.5,
                        reason="first order expected (the kinematics at the loaded face use a one-sided support; the "
                               "drainage starts with a jump); margin 0.5. Measured 0.55 (mixture) and 0.64 (solid) at "
                               "ci; at full the mixture's error rises from dx = 0.02 to 0.01 m (order -0.17) and the "
                               "solid's falls at 0.55: the error does not converge there, a finding (docs/decisions.md "
-                              "item 33)")
-            for momentum in ("mixture", "solid")),
+                              "item 33). The implicit runs repeat the pattern (their time error is not the cause)")
+            for momentum in ("mixture", "solid") for head in ("", "implicit ")),
         parameters=parameters,
         run_rung=run_rung,
         wrong_input={"young_modulus": 1.05},
