@@ -44,6 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sph._jit import parallel, prange, serial
+from sph.mechanics import jaumann_rotation_into, rotated_into
 
 #: Positions in the parameter vector of the compiled functions.
 (_YOUNG, _POISSON, _PHI_PEAK, _PHI_RES, _C_PEAK, _C_RES, _PHI_SUCTION, _C_SUCTION, _B_SUCTION, _ETA, _ALPHA,
@@ -175,29 +176,6 @@ def strength(parameters, plastic_strain, suction, fines_content):
 
 
 @serial
-def _rotation_into(spin, time_step, rotation):
-    """rotation (3x3) <- Q = exp(W dt) for a skew W (Rodrigues): the Jaumann term of Eq. 65 integrated exactly.
-
-    Scalar loops on a caller's array: a 3x3 ``@`` in numba goes through BLAS, and a small heap array per call
-    costs more than the arithmetic.
-    """
-    wx, wy, wz = spin[2, 1], spin[0, 2], spin[1, 0]
-    rate = np.sqrt(wx * wx + wy * wy + wz * wz)
-    for a in range(3):
-        for b in range(3):
-            rotation[a, b] = 1.0 if a == b else 0.0
-    if rate == 0.0:
-        return
-    angle = rate * time_step
-    first = np.sin(angle) / rate
-    second = (1.0 - np.cos(angle)) / (rate * rate)
-    for a in range(3):
-        for b in range(3):
-            square = spin[a, 0] * spin[0, b] + spin[a, 1] * spin[1, b] + spin[a, 2] * spin[2, b]
-            rotation[a, b] += first * spin[a, b] + second * square
-
-
-@serial
 def _invariants(stress):
     mean = (stress[0, 0] + stress[1, 1] + stress[2, 2]) / 3.0
     j2 = 0.0
@@ -227,17 +205,13 @@ def _update_stress_into(stress, strain_increment, spin, time_step, state, parame
     shear = young / (2.0 * (1.0 + poisson))
     volumetric = strain_increment[0, 0] + strain_increment[1, 1] + strain_increment[2, 2]
     rotation, trial = work[0], work[1]
-    _rotation_into(spin, time_step, rotation)
+    jaumann_rotation_into(spin, time_step, rotation)
+    rotated_into(stress, rotation, trial)
     for a in range(3):
         for b in range(3):
-            rotated = 0.0  # (Q sigma Q^T)_ab
-            for c in range(3):
-                rotated += rotation[a, c] * (stress[c, 0] * rotation[b, 0] + stress[c, 1] * rotation[b, 1]
-                                             + stress[c, 2] * rotation[b, 2])
-            elastic = 2.0 * shear * strain_increment[a, b]
+            trial[a, b] += 2.0 * shear * strain_increment[a, b]
             if a == b:
-                elastic += (bulk - 2.0 * shear / 3.0) * volumetric
-            trial[a, b] = rotated + elastic
+                trial[a, b] += (bulk - 2.0 * shear / 3.0) * volumetric
     first, root_j2 = _invariants(trial)
     plastic = state[0]
     alpha, k_c, alpha_psi, d_alpha, d_k = strength(parameters, plastic, state[1], state[2])

@@ -55,14 +55,13 @@ def lame_constants(young_modulus, poisson_ratio):
 
 
 @serial
-def elastic_update(stress, gradient, time_step, lame_lambda, shear, scratch):
-    """In place: stress (3, 3) Pa <- Q stress Q^T + D^e : d epsilon; gradient L (3, 3) 1/s; scratch (3, 3, 3)."""
-    spin = scratch[0]
-    rotation = scratch[1]
-    rotated = scratch[2]
-    for a in range(3):
-        for b in range(3):
-            spin[a, b] = 0.5 * (gradient[a, b] - gradient[b, a])
+def jaumann_rotation_into(spin, time_step, rotation):
+    """rotation (3, 3) <- Q = exp(W dt) for the skew spin W (1/s), by Rodrigues' formula.
+
+    Q sigma Q^T integrates the Jaumann terms W sigma - sigma W of Eq. 65 exactly over a step of constant W.
+    Scalar loops into the caller's array: a 3x3 ``@`` in numba goes through BLAS, and a small heap array
+    per particle costs more than the arithmetic.
+    """
     wx, wy, wz = spin[2, 1], spin[0, 2], spin[1, 0]
     rate = np.sqrt(wx * wx + wy * wy + wz * wz)
     first = time_step
@@ -75,13 +74,31 @@ def elastic_update(stress, gradient, time_step, lame_lambda, shear, scratch):
         for b in range(3):
             square = spin[a, 0] * spin[0, b] + spin[a, 1] * spin[1, b] + spin[a, 2] * spin[2, b]
             rotation[a, b] = (1.0 if a == b else 0.0) + first * spin[a, b] + second * square
+
+
+@serial
+def rotated_into(stress, rotation, out):
+    """out (3, 3) <- Q stress Q^T for the rotation Q (3, 3); out must not be stress."""
     for a in range(3):
         for b in range(3):
             total = 0.0
             for c in range(3):
                 for d in range(3):
                     total += rotation[a, c] * stress[c, d] * rotation[b, d]
-            rotated[a, b] = total
+            out[a, b] = total
+
+
+@serial
+def elastic_update(stress, gradient, time_step, lame_lambda, shear, scratch):
+    """In place: stress (3, 3) Pa <- Q stress Q^T + D^e : d epsilon; gradient L (3, 3) 1/s; scratch (3, 3, 3)."""
+    spin = scratch[0]
+    rotation = scratch[1]
+    rotated = scratch[2]
+    for a in range(3):
+        for b in range(3):
+            spin[a, b] = 0.5 * (gradient[a, b] - gradient[b, a])
+    jaumann_rotation_into(spin, time_step, rotation)
+    rotated_into(stress, rotation, rotated)
     volumetric = (gradient[0, 0] + gradient[1, 1] + gradient[2, 2]) * time_step
     for a in range(3):
         for b in range(3):
