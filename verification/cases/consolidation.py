@@ -226,33 +226,27 @@ def run_rung(spacing, data, sph_scaling):
 def figures(rungs, spacings):
     out = []
     for permeability, rung in (("k4", len(spacings) - 1), ("k6", 0)):
-        series = []
-        for momentum in ("mixture", "solid"):
-            tag = f"{permeability}_{momentum}"
-            if f"{tag}_elevation" not in rungs[rung].arrays:
-                continue
+        label = {"k4": "k = 1e-4 m/s", "k6": "k = 1e-6 m/s"}[permeability]
+        # one figure per head mode, so that each legend stays readable; the FEM lies on the series (1.7e-5)
+        for mode, suffix in (("explicit", ""), ("implicit", "_implicit")):
+            series = []
             for wanted in PROFILE_TIME_FACTORS:
-                key = f"{tag}_pressure_{wanted:g}"
-                if key not in rungs[rung].arrays:
-                    continue
-                series.append({"label": f"SPH {momentum}, T_v = {wanted:g}", "x": f"rung{rung}/{key}",
-                               "y": f"rung{rung}/{tag}_elevation", "style": "sph"})
-                implicit_key = f"{tag}_implicit_pressure_{wanted:g}"
-                if momentum == "mixture" and implicit_key in rungs[rung].arrays:
-                    series.append({"label": f"SPH implicit {momentum}, T_v = {wanted:g}",
-                                   "x": f"rung{rung}/{implicit_key}", "y": f"rung{rung}/{tag}_implicit_elevation",
-                                   "style": "sph"})
-                if momentum == "mixture":
-                    series.append({"label": f"series, T_v = {wanted:g}", "x": f"rung{rung}/{tag}_series_{wanted:g}",
-                                   "y": f"rung{rung}/{tag}_elevation", "style": "reference"})
-                    if f"{tag}_fem_{wanted:g}" in rungs[rung].arrays:
-                        series.append({"label": f"FEM, T_v = {wanted:g}", "x": f"rung{rung}/{tag}_fem_{wanted:g}",
-                                       "y": f"rung{rung}/{tag}_fem_elevation", "style": "reference"})
-        if series:
-            label = {"k4": "k = 1e-4 m/s", "k6": "k = 1e-6 m/s"}[permeability]
-            out.append({"kind": "overlay", "title": f"Excess pore pressure, {label}, dx = {spacings[rung]:g} m "
-                                                    "(paper Fig. 5a/c)",
-                        "xlabel": "excess pore pressure / load (-)", "ylabel": "elevation z (m)", "series": series})
+                for momentum in ("mixture", "solid"):
+                    tag = f"{permeability}_{momentum}"
+                    key = f"{tag}{suffix}_pressure_{wanted:g}"
+                    if key not in rungs[rung].arrays:
+                        continue
+                    series.append({"label": f"SPH {momentum}, T_v = {wanted:g}", "x": f"rung{rung}/{key}",
+                                   "y": f"rung{rung}/{tag}{suffix}_elevation", "style": "sph"})
+                    if momentum == "mixture":
+                        series.append({"label": f"series, T_v = {wanted:g}",
+                                       "x": f"rung{rung}/{tag}_series_{wanted:g}",
+                                       "y": f"rung{rung}/{tag}_elevation", "style": "reference"})
+            if series:
+                out.append({"kind": "overlay", "title": f"Excess pore pressure, {mode} head, {label}, "
+                                                        f"dx = {spacings[rung]:g} m (paper Fig. 5a/c)",
+                            "xlabel": "excess pore pressure / load (-)", "ylabel": "elevation z (m)",
+                            "series": series})
         series = []
         for momentum in ("mixture", "solid"):
             tag = f"{permeability}_{momentum}"
@@ -269,7 +263,6 @@ def figures(rungs, spacings):
                 series.append({"label": "FEM", "x": f"rung{rung}/{tag}_fem_time_factor",
                                "y": f"rung{rung}/{tag}_fem_degree", "style": "reference"})
         if series:
-            label = {"k4": "k = 1e-4 m/s", "k6": "k = 1e-6 m/s"}[permeability]
             out.append({"kind": "overlay", "title": f"Degree of consolidation, {label} (paper Fig. 5b/d)",
                         "xlabel": "time factor T_v (-)", "ylabel": "U (-)", "logx": True, "series": series})
     return out

@@ -16,6 +16,8 @@ FIGURE_SIZE_INCHES = (6.4, 3.2)
 MOST_MARKERS = 60
 FIGURE_DPI = 150
 FONT_SIZE = 8.5
+#: Legend entries per column.
+LEGEND_ROWS = 12
 
 
 class FigureDataError(ValueError):
@@ -54,7 +56,9 @@ def add_legend(axes):
     """Draw a legend if any artist carries a label."""
     handles, labels = axes.get_legend_handles_labels()
     if labels:
-        axes.legend(handles, labels, fontsize=FONT_SIZE, frameon=False)
+        # a column holds about LEGEND_ROWS entries in the figure's height; more go into further columns
+        columns = -(-len(labels) // LEGEND_ROWS)
+        axes.legend(handles, labels, fontsize=FONT_SIZE, frameon=False, ncols=columns)
 
 
 def series_data(series, arrays):
