@@ -63,7 +63,8 @@ def run_rung(spacing, data, sph_scaling):
     column = _column_case(data, spacing)
     errors, arrays, extra = {}, {}, {}
     for mode in ("explicit", "implicit"):
-        prefix = "" if mode == "explicit" else "implicit "
+        prefix = "" if mode == "explicit" else "implicit "  # of the error names
+        tag = prefix.replace(" ", "_")  # of the array and extra keys
         cases = [dict(strip), dict(column)]
         for case in cases:
             case["time"] = dict(case["time"])
@@ -85,10 +86,8 @@ def run_rung(spacing, data, sph_scaling):
             np.minimum.at(row_min, rows, head_two)
             errors[f"{prefix}lateral spread at {day:g} day"] = {"Linf": float((row_max - row_min).max() / head_range)}
             errors[f"{prefix}strip - column at {day:g} day"] = error_norms(row_max, head_one, head_range)
-            tag = "" if mode == "explicit" else "implicit_"
             arrays[f"{tag}strip_{day:g}"] = row_max
             arrays[f"{tag}column_{day:g}"] = head_one
-        tag = "" if mode == "explicit" else "implicit_"
         extra.update({f"{tag}particles_2d": int(len(z2)), f"{tag}wall_time_2d_s": float(two.attrs["wall_time_s"]),
                       f"{tag}steps_2d": int(two.attrs["steps"]), f"{tag}steps_1d": int(one.attrs["steps"])})
     return RungOutput(errors, arrays, extra)
