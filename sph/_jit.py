@@ -1,7 +1,8 @@
 """The one place where numba options are set.
 
 Every compiled function in :mod:`sph` is decorated with :func:`serial` (a
-kernel for one particle or pair, or a loop that must stay in order) or
+kernel for one particle or pair, or a loop that must stay in order),
+:func:`inlined` (a small kernel of a hot loop, inlined into its callers) or
 :func:`parallel` (a driver that loops over particles with ``prange``).
 
 ``cache=True`` keeps compiled machine code on disk next to the sources, so the
@@ -24,6 +25,16 @@ prange = numba.prange
 def serial(function):
     """Compile ``function`` as a serial numba kernel with the shared options."""
     return numba.njit(**JIT_OPTIONS)(function)
+
+
+def inlined(function):
+    """Compile ``function`` as a serial kernel that numba inlines into every compiled caller.
+
+    For the small per-particle and per-pair kernels of the hot loops: a call that is not inlined passes
+    each array argument as a reference-counted structure, which measured about 40 ns per call with ten
+    arrays (the moments pass of the coupled step, 40k particles: 4.0 ms called against 2.3 ms inlined).
+    """
+    return numba.njit(inline="always", **JIT_OPTIONS)(function)
 
 
 def parallel(function):

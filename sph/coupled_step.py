@@ -26,7 +26,7 @@ h = 1.3 dx), the carried stresses seven float64 per particle.
 
 import numpy as np
 
-from sph._jit import parallel, prange, serial
+from sph._jit import inlined, parallel, prange, serial
 from sph.boundaries import HEAD
 from sph.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.kernels import gradient_shape, normalisation, value_shape
@@ -95,7 +95,7 @@ def refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, 
             stress[p, t, t] = -load + saturation[p] * unit_weight * head[p]
 
 
-@serial
+@inlined
 def _moments_at(i, positions, volumes, kinematic_volumes, near_traction, indices, counts, inverse_h, scale, factors,
                 full, kinematic):
     """Pass 1 for particle i: factors[i, slot] <- F_ij; full[i], kinematic[i] <- M_i^-1 of the two supports.
@@ -139,13 +139,13 @@ def _moments_at(i, positions, volumes, kinematic_volumes, near_traction, indices
                 kinematic[i, a, b] = full[i, a, b]
 
 
-@serial
+@inlined
 def _store_row(matrix, row, values, dim):
     for b in range(dim):
         matrix[row, b] = values[b]
 
 
-@serial
+@inlined
 def _rates_at(i, velocity, acceleration, total_head, conductivity, positions, volumes, kinematic_volumes, indices,
               counts, factors, full, kinematic, gravity, with_inertia, with_seepage, gradient):
     """Pass 2 for particle i: gradient (3, 3) <- L_i (1/s); returns (div(k grad H)_i, inertial term) in 1/s.
@@ -221,7 +221,7 @@ def _rates_at(i, velocity, acceleration, total_head, conductivity, positions, vo
     return seepage, inertial / gravity
 
 
-@serial
+@inlined
 def _carried_at(p, momentum, stress, head, saturation, porosity, volumes, parameters, dim, carried):
     """Per particle p: density (kg/m^3) and mass (kg) of the momentum equation, carried stress T/rho^2, R of C_ij."""
     solid_density = parameters[P_SOLID_DENSITY]
@@ -245,7 +245,7 @@ def _carried_at(p, momentum, stress, head, saturation, porosity, volumes, parame
     carried[p, C_RXY] = rxy
 
 
-@serial
+@inlined
 def _momentum_at(i, momentum, positions, velocity, acceleration, head, total_head, saturation, conductivity,
                  porosity, volumes, is_kinematic, indices, counts, factors, carried, smoothing_length, full,
                  parameters, out):

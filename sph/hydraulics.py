@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sph._jit import parallel, prange, serial
+from sph._jit import inlined, parallel, prange, serial
 
 RETENTION_MODELS = {"gardner": 0, "van_genuchten": 1}
 CONDUCTIVITY_MODELS = {"gardner": 0, "mualem": 1}
@@ -41,7 +41,7 @@ CONDUCTIVITY_MODELS = {"gardner": 0, "mualem": 1}
 _RESIDUAL, _SATURATED, _SHAPE_A, _SHAPE_N, _MUALEM_L, _K_SAT = range(6)
 
 
-@serial
+@inlined
 def saturation_of(head, retention, parameters):
     """Degree of saturation S_r (-) at pressure head ``head`` (m)."""
     residual = parameters[_RESIDUAL]
@@ -74,7 +74,7 @@ def saturation_slope_of(head, retention, parameters):
     return -span * exponent * (1.0 + power) ** (exponent - 1.0) * shape_n * power / suction
 
 
-@serial
+@inlined
 def conductivity_of(head, retention, conductivity_model, parameters, saturated_conductivity):
     """k (m/s) at pressure head ``head`` (m) for a local saturated conductivity (m/s)."""
     if head >= 0.0:
@@ -90,7 +90,7 @@ def conductivity_of(head, retention, conductivity_model, parameters, saturated_c
     return saturated_conductivity * effective ** parameters[_MUALEM_L] * inner * inner
 
 
-@serial
+@inlined
 def storage_of(head, retention, parameters, porosity, fluid_unit_weight, fluid_bulk_modulus):
     """Storage coefficient C_r of Eq. 46 (1/m)."""
     saturation = saturation_of(head, retention, parameters)

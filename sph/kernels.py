@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from sph._jit import parallel, prange, serial
+from sph._jit import inlined, parallel, prange, serial
 
 #: Support radius in units of the smoothing length.
 SUPPORT_RADIUS = 2.0
@@ -74,7 +74,7 @@ def gradient_factor(distance, smoothing_length, dim):
     return scale * gradient_shape(distance / smoothing_length)
 
 
-@serial
+@inlined
 def gradient_shape(q):
     """Dimensionless (dW/dq) / q of Eq. 69 without alpha_d; times alpha_d / h^2 gives (dW/dr) / r."""
     if q < 1.0:
@@ -84,7 +84,7 @@ def gradient_shape(q):
     return 0.0
 
 
-@serial
+@inlined
 def value_shape(q):
     """Dimensionless shape of Eq. 69 without alpha_d; times alpha_d gives W."""
     if q < 1.0:

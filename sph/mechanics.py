@@ -28,7 +28,7 @@ Viscous damping (Eq. 86)
 
 import numpy as np
 
-from sph._jit import serial
+from sph._jit import inlined, serial
 from sph.kernels import value_shape
 from sph.operators import _apply, _raw_gradient_at
 
@@ -54,7 +54,7 @@ def lame_constants(young_modulus, poisson_ratio):
     return young_modulus * poisson_ratio / ((1.0 + poisson_ratio) * (1.0 - 2.0 * poisson_ratio)), shear
 
 
-@serial
+@inlined
 def jaumann_rotation_into(spin, time_step, rotation):
     """rotation (3, 3) <- Q = exp(W dt) for the skew spin W (1/s), by Rodrigues' formula.
 
@@ -76,7 +76,7 @@ def jaumann_rotation_into(spin, time_step, rotation):
             rotation[a, b] = (1.0 if a == b else 0.0) + first * spin[a, b] + second * square
 
 
-@serial
+@inlined
 def rotated_into(stress, rotation, out):
     """out (3, 3) <- Q stress Q^T for the rotation Q (3, 3); out must not be stress."""
     for a in range(3):
@@ -88,7 +88,7 @@ def rotated_into(stress, rotation, out):
             out[a, b] = total
 
 
-@serial
+@inlined
 def elastic_update(stress, gradient, time_step, lame_lambda, shear, scratch):
     """In place: stress (3, 3) Pa <- Q stress Q^T + D^e : d epsilon; gradient L (3, 3) 1/s; scratch (3, 3, 3)."""
     spin = scratch[0]
@@ -106,7 +106,7 @@ def elastic_update(stress, gradient, time_step, lame_lambda, shear, scratch):
             stress[a, b] = rotated[a, b] + 2.0 * shear * strain + (lame_lambda * volumetric if a == b else 0.0)
 
 
-@serial
+@inlined
 def artificial_stress_of(stress, density, dim, coefficient):
     """R_i (xx, zz-in-plane yy, xy) of Gray, Monaghan & Swift for the in-plane stress (Pa) of one particle (m^5/kg s^2... per rho^2)."""
     if coefficient == 0.0:
@@ -124,7 +124,7 @@ def artificial_stress_of(stress, density, dim, coefficient):
     return c * c * r1 + s * s * r2, s * s * r1 + c * c * r2, c * s * (r1 - r2)
 
 
-@serial
+@inlined
 def pair_viscosity(vx, vy, sx, sy, r2, smoothing_length, sound_speed, mean_density, alpha, beta):
     """Monaghan's Pi_ij (m^5 / (kg s^2)) for relative velocity (vx, vy) and separation (sx, sy) = x_i - x_j."""
     approach = vx * sx + vy * sy
@@ -134,7 +134,7 @@ def pair_viscosity(vx, vy, sx, sy, r2, smoothing_length, sound_speed, mean_densi
     return (-alpha * sound_speed * mu + beta * mu * mu) / mean_density
 
 
-@serial
+@inlined
 def stress_ratio_power(r, smoothing_length, spacing, exponent):
     """f_ij^n = (W(r) / W(dx))^n of the artificial stress (-)."""
     reference = value_shape(spacing / smoothing_length)

@@ -46,7 +46,7 @@ Shepard regularisation (Eqs. 87, 88, 91)
 
 import numpy as np
 
-from sph._jit import parallel, prange, serial
+from sph._jit import inlined, parallel, prange, serial
 from sph.kernels import gradient_shape, normalisation, value_shape
 from sph.neighbours import NeighbourList
 
@@ -60,7 +60,7 @@ SINGULAR_DETERMINANT = 1.0e-8
 # --------------------------------------------------------------------------
 
 
-@serial
+@inlined
 def _separation(positions, i, j, dim):
     """Components of x_i - x_j, padded to three, and the squared distance (m^2)."""
     sx = positions[i, 0] - positions[j, 0]
@@ -69,7 +69,7 @@ def _separation(positions, i, j, dim):
     return sx, sy, sz, sx * sx + sy * sy + sz * sz
 
 
-@serial
+@inlined
 def _apply(matrix, i, dim, vx, vy, vz):
     """matrix[i] @ (vx, vy, vz) restricted to ``dim`` components."""
     if dim == 1:
@@ -107,7 +107,7 @@ def _renormalisation_at(i, positions, volumes, indices, counts, smoothing_length
     store_inverse(out, i, dim, m00, m01, m02, m11, m12, m22)
 
 
-@serial
+@inlined
 def store_inverse(out, i, dim, m00, m01, m02, m11, m12, m22):
     """out[i] <- M^-1 of the symmetric moment matrix M (upper triangle given); identity where M is singular."""
     m10 = m01
