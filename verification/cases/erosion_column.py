@@ -37,10 +37,12 @@ a near-discontinuity in S_r that Eq. 76's non-conservative form carries).
 The SPH solid-mass audit (solids in the column + fines out - fines in,
 against the initial solids) is reported per rung.
 
-Study (the finest rung only; the report's Figs. 8-10): pure infiltration,
-erosion only, erosion with deposition, erosion laws 1, 2 and 3, and the three
-SPH transport schemes (central, upwind, limited) against FiPy on the
-concentration.
+Study (the report's Figs. 8-10; at the finest rung of the full level, at the
+coarsest of the ci level, where it carries no comparison and only shows that
+the study runs): pure infiltration, erosion only, erosion with deposition,
+erosion laws 1, 2 and 3, and the three SPH transport schemes (central, upwind,
+limited) against FiPy on the concentration. The effect-of-K_f table needs a
+second FiPy run (50 s at the ci grid), so it is made at the full level only.
 """
 
 import functools
@@ -297,10 +299,14 @@ STUDY_RUNS = {
     "erosion law 3": {"erosion_law": "law3", "deposition_law": "none"},
 }
 SCHEMES = ("central", "upwind", "limited")
+#: Spacing of the study's eight SPH runs per level (m): at ci the coarse rung, 2.8 s a run against 13 s.
+STUDY_SPACING = {"ci": LADDER["ci"][0], "full": LADDER["full"][-1]}
+#: Levels at which the study makes the effect-of-K_f table (a FiPy run at K_f = 2e9 Pa).
+BULK_MODULUS_TABLE_LEVELS = ("full",)
 
 
 def study(data, level, sph_scaling):
-    spacing = LADDER[level][-1]
+    spacing = STUDY_SPACING[level]
     arrays, notes, rows, figures_out = {}, [], [], []
     last = len(COMPARED_HOURS)
     for name, change in STUDY_RUNS.items():
@@ -345,19 +351,23 @@ def study(data, level, sph_scaling):
                     "FiPy total variation", "solid audit drift", "wall time (s)"],
         "rows": rows,
     }]
-    # what K_f = 2e7 Pa instead of the paper's 2e9 Pa changes, measured on the reference
-    paper_modulus = reference(data, bulk_modulus=2.0e9)
-    k_rows = []
-    for k, hours in enumerate(COMPARED_HOURS, start=1):
-        k_rows.append([hours,
-                       float(np.max(np.abs(paper_modulus.fines_content[k] - exact.fines_content[k]))) / 0.2,
-                       float(np.max(np.abs(paper_modulus.porosity[k] - exact.porosity[k]))) / 0.36,
-                       float(np.max(np.abs(paper_modulus.head[k] - exact.head[k])))])
-    tables_out.append({
-        "title": "Effect of K_f = 2e7 Pa instead of 2e9 Pa (FiPy at both)",
-        "columns": ["t (h)", "max |d fc| / fc0", "max |d phi| / phi0", "max |d h| (m)"],
-        "rows": k_rows,
-    })
+    if level in BULK_MODULUS_TABLE_LEVELS:
+        # what K_f = 2e7 Pa instead of the paper's 2e9 Pa changes, measured on the reference
+        paper_modulus = reference(data, bulk_modulus=2.0e9)
+        k_rows = []
+        for k, hours in enumerate(COMPARED_HOURS, start=1):
+            k_rows.append([hours,
+                           float(np.max(np.abs(paper_modulus.fines_content[k] - exact.fines_content[k]))) / 0.2,
+                           float(np.max(np.abs(paper_modulus.porosity[k] - exact.porosity[k]))) / 0.36,
+                           float(np.max(np.abs(paper_modulus.head[k] - exact.head[k])))])
+        tables_out.append({
+            "title": "Effect of K_f = 2e7 Pa instead of 2e9 Pa (FiPy at both)",
+            "columns": ["t (h)", "max |d fc| / fc0", "max |d phi| / phi0", "max |d h| (m)"],
+            "rows": k_rows,
+        })
+    else:
+        notes.append(f"The effect-of-K_f table (FiPy at K_f = 2e9 Pa against {BULK_MODULUS:g} Pa) is made at the "
+                     f"{', '.join(BULK_MODULUS_TABLE_LEVELS)} level only.")
     return {"arrays": arrays, "figures": figures_out, "tables": tables_out, "notes": notes}
 
 
