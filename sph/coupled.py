@@ -293,10 +293,11 @@ class CoupledColumn:
         self.step = 0
 
     def _near_traction(self):
-        """(n,) bool: the particles with a traction ghost (left out of the kinematic support) as a neighbour."""
+        """Indices of the soil particles with a traction ghost (left out of the kinematic support) as a neighbour."""
         indices, counts = self.neighbours.indices, self.neighbours.counts
         filled = np.arange(indices.shape[1])[None, :] < counts[:, None]
-        return np.any(filled & ~self.is_kinematic[np.where(filled, indices, 0)], axis=1)
+        near = np.any(filled & ~self.is_kinematic[np.where(filled, indices, 0)], axis=1)
+        return self.interior[near[self.interior]]
 
     def regularise_stress(self):
         """Eq. 87 on the soil particles' effective stress: the Shepard average over each support."""

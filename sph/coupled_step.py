@@ -96,16 +96,13 @@ def refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, 
 
 
 @inlined
-def _moments_at(i, positions, volumes, kinematic_volumes, near_traction, indices, counts, inverse_h, scale, factors,
-                full, kinematic):
-    """Pass 1 for particle i: factors[i, slot] <- F_ij; full[i], kinematic[i] <- M_i^-1 of the two supports.
+def _moments_at(dim, i, positions, volumes, indices, counts, inverse_h, scale, factors, full, kinematic):
+    """Pass 1 for particle i: factors[i, slot] <- F_ij; full[i] and kinematic[i] <- M_i^-1 of the full support.
 
-    The two supports differ only by the traction ghosts (zero kinematic volume), so the kinematic moments
-    are the full ones minus those ghosts' terms, accumulated only for the particles ``near_traction``.
+    The kinematic support differs from the full one only next to traction ghosts (zero kinematic volume);
+    :func:`_kinematic_moments_at` then overwrites kinematic[i] for those few particles.
     """
-    dim = positions.shape[1]
     m00 = m01 = m02 = m11 = m12 = m22 = 0.0
-    k00 = k01 = k02 = k11 = k12 = k22 = 0.0
     for slot in range(counts[i]):
         j = indices[i, slot]
         sx, sy, sz, r2 = _separation(positions, i, j, dim)
@@ -119,24 +116,27 @@ def _moments_at(i, positions, volumes, kinematic_volumes, near_traction, indices
         m11 += w * sy * sy
         m12 += w * sy * sz
         m22 += w * sz * sz
-    if near_traction[i]:
-        for slot in range(counts[i]):
-            j = indices[i, slot]
-            sx, sy, sz, r2 = _separation(positions, i, j, dim)
-            w = (kinematic_volumes[j] - volumes[j]) * factors[i, slot]
-            k00 += w * sx * sx
-            k01 += w * sx * sy
-            k02 += w * sx * sz
-            k11 += w * sy * sy
-            k12 += w * sy * sz
-            k22 += w * sz * sz
+    # storing both costs less than testing per particle which one is needed (measured: 3.2 against 4.7 ms
+    # for the pass at 40k particles, 1 thread)
     store_inverse(full, i, dim, m00, m01, m02, m11, m12, m22)
-    if near_traction[i]:
-        store_inverse(kinematic, i, dim, m00 - k00, m01 - k01, m02 - k02, m11 - k11, m12 - k12, m22 - k22)
-    else:
-        for a in range(dim):
-            for b in range(dim):
-                kinematic[i, a, b] = full[i, a, b]
+    store_inverse(kinematic, i, dim, m00, m01, m02, m11, m12, m22)
+
+
+@inlined
+def _kinematic_moments_at(dim, i, positions, kinematic_volumes, indices, counts, factors, kinematic):
+    """kinematic[i] <- M_i^-1 over the kinematic support (traction ghosts left out), from the stored F_ij."""
+    m00 = m01 = m02 = m11 = m12 = m22 = 0.0
+    for slot in range(counts[i]):
+        j = indices[i, slot]
+        sx, sy, sz, r2 = _separation(positions, i, j, dim)
+        w = -kinematic_volumes[j] * factors[i, slot]
+        m00 += w * sx * sx
+        m01 += w * sx * sy
+        m02 += w * sx * sz
+        m11 += w * sy * sy
+        m12 += w * sy * sz
+        m22 += w * sz * sz
+    store_inverse(kinematic, i, dim, m00, m01, m02, m11, m12, m22)
 
 
 @inlined
@@ -146,7 +146,7 @@ def _store_row(matrix, row, values, dim):
 
 
 @inlined
-def _rates_at(i, velocity, acceleration, total_head, conductivity, positions, volumes, kinematic_volumes, indices,
+def _rates_at(dim, i, velocity, acceleration, total_head, conductivity, positions, volumes, kinematic_volumes, indices,
               counts, factors, full, kinematic, gravity, with_inertia, with_seepage, gradient):
     """Pass 2 for particle i: gradient (3, 3) <- L_i (1/s); returns (div(k grad H)_i, inertial term) in 1/s.
 
@@ -155,7 +155,6 @@ def _rates_at(i, velocity, acceleration, total_head, conductivity, positions, vo
     sum_j V_j k_ij / g (a_j - a_i) . grad-hat W_ij of Eq. 80 (zero unless ``with_inertia``); the Laplacian is
     zero unless ``with_seepage``.
     """
-    dim = positions.shape[1]
     g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
     pair_sum = 0.0
     normaliser = 0.0
@@ -246,11 +245,10 @@ def _carried_at(p, momentum, stress, head, saturation, porosity, volumes, parame
 
 
 @inlined
-def _momentum_at(i, momentum, positions, velocity, acceleration, head, total_head, saturation, conductivity,
+def _momentum_at(dim, i, momentum, positions, velocity, acceleration, head, total_head, saturation, conductivity,
                  porosity, volumes, is_kinematic, indices, counts, factors, carried, smoothing_length, full,
                  parameters, out):
     """Pass 3 for soil particle i: acceleration (m/s^2) into out[:dim], by Eq. 34 or Eq. 77, C_ij, damping."""
-    dim = positions.shape[1]
     inverse_h = 1.0 / smoothing_length
     fluid_density = parameters[P_FLUID_DENSITY]
     gravity = parameters[P_GRAVITY]
@@ -357,7 +355,12 @@ def _one_step(step, time_step, momentum, interior, positions, velocity, accelera
               kinematic_renormalisation, gradients, head_rate, ghosts, mirror, position_mode, position_value,
               velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values, parameters, retention,
               conductivity_model, hydraulic, saturated_conductivity, chunks):
-    """Step ``step`` of :func:`advance` (the same arguments, one step)."""
+    """Step ``step`` of :func:`advance` (the same arguments, one step).
+
+    In 2D the pair kernels are called with ``dim`` a constant, so that the unused components and the
+    dimension tests drop out of the pair loops (measured: the rates pass at 40k particles, 4.6-4.9 against
+    7.2-7.6 ms on one thread); other dimensions take the general code.
+    """
     dim = positions.shape[1]
     soil_count = interior.shape[0]
     particle_count = positions.shape[0]
@@ -383,14 +386,26 @@ def _one_step(step, time_step, momentum, interior, positions, velocity, accelera
                    load, unit_weight, elevation_factor, retention, conductivity_model, hydraulic,
                    saturated_conductivity)
     for slot in prange(soil_count):
-        _moments_at(interior[slot], positions, volumes, kinematic_volumes, near_traction, indices, counts,
-                    inverse_h, scale, factors, full_renormalisation, kinematic_renormalisation)
+        if dim == 2:
+            _moments_at(2, interior[slot], positions, volumes, indices, counts, inverse_h, scale, factors,
+                        full_renormalisation, kinematic_renormalisation)
+        else:
+            _moments_at(dim, interior[slot], positions, volumes, indices, counts, inverse_h, scale, factors,
+                        full_renormalisation, kinematic_renormalisation)
+    for k in prange(near_traction.shape[0]):
+        _kinematic_moments_at(dim, near_traction[k], positions, kinematic_volumes, indices, counts, factors,
+                              kinematic_renormalisation)
     # rates from the half-step velocities (Eq. 81)
     for slot in prange(soil_count):
         i = interior[slot]
-        seepage, inertial = _rates_at(i, velocity, acceleration, total_head, conductivity, positions, volumes,
-                                      kinematic_volumes, indices, counts, factors, full_renormalisation,
-                                      kinematic_renormalisation, gravity, with_inertia, True, gradients[slot])
+        if dim == 2:
+            seepage, inertial = _rates_at(2, i, velocity, acceleration, total_head, conductivity, positions,
+                                          volumes, kinematic_volumes, indices, counts, factors, full_renormalisation,
+                                          kinematic_renormalisation, gravity, with_inertia, True, gradients[slot])
+        else:
+            seepage, inertial = _rates_at(dim, i, velocity, acceleration, total_head, conductivity, positions,
+                                          volumes, kinematic_volumes, indices, counts, factors, full_renormalisation,
+                                          kinematic_renormalisation, gravity, with_inertia, True, gradients[slot])
         divergence = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
         if implicit:
             head_rate[slot] = seepage + inertial_factor * inertial
@@ -422,9 +437,14 @@ def _one_step(step, time_step, momentum, interior, positions, velocity, accelera
         _carried_at(p, momentum, stress, head, saturation, porosity, volumes, parameters, dim, carried)
     for slot in prange(soil_count):
         # gradients[slot, 0] is free again: scratch for the new acceleration
-        _momentum_at(interior[slot], momentum, positions, velocity, acceleration, head, total_head, saturation,
-                     conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
-                     smoothing_length, full_renormalisation, parameters, gradients[slot, 0])
+        if dim == 2:
+            _momentum_at(2, interior[slot], momentum, positions, velocity, acceleration, head, total_head,
+                         saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
+                         smoothing_length, full_renormalisation, parameters, gradients[slot, 0])
+        else:
+            _momentum_at(dim, interior[slot], momentum, positions, velocity, acceleration, head, total_head,
+                         saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
+                         smoothing_length, full_renormalisation, parameters, gradients[slot, 0])
     for slot in prange(soil_count):
         i = interior[slot]
         for a in range(dim):
@@ -432,8 +452,6 @@ def _one_step(step, time_step, momentum, interior, positions, velocity, accelera
             velocity[i, a] += time_step * acceleration[i, a]
             if not implicit:
                 positions[i, a] += time_step * velocity[i, a]
-
-
 
 
 @serial
@@ -445,7 +463,7 @@ def advance(first_step, step_count, time_step, momentum, interior, positions, ve
             values, parameters, retention, conductivity_model, hydraulic, saturated_conductivity, chunks):
     """step_count steps of Eqs. 81-82 from step ``first_step``; all arrays updated in place.
 
-    ``near_traction`` (n,) flags the particles with a traction ghost among their neighbours;
+    ``near_traction``: the indices of the soil particles with a traction ghost among their neighbours;
     ``factors`` has the shape of ``indices``; ``carried`` is (n, CARRIED_COUNT); ``gradients`` (n_soil, 3, 3)
     and ``head_rate`` (n_soil,) are scratch; ``chunks``: the number of blocks of the stress update (each with
     its own scratch), a few per thread.
@@ -476,6 +494,7 @@ def _divergence_into(interior, positions, velocity, acceleration, stress, head, 
     The ghosts are refreshed first; the pair factors and renormalisations are those of the last step of
     :func:`advance` (the positions have not moved since: the predictor does not drift).
     """
+    dim = positions.shape[1]
     soil_count = interior.shape[0]
     gravity = parameters[P_GRAVITY]
     refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
@@ -484,7 +503,7 @@ def _divergence_into(interior, positions, velocity, acceleration, stress, head, 
                    load, parameters[P_FLUID_DENSITY] * gravity, parameters[P_ELEVATION], retention,
                    conductivity_model, hydraulic, saturated_conductivity)
     for slot in prange(soil_count):
-        _rates_at(interior[slot], velocity, acceleration, total_head, conductivity, positions, volumes,
+        _rates_at(dim, interior[slot], velocity, acceleration, total_head, conductivity, positions, volumes,
                   kinematic_volumes, indices, counts, factors, full_renormalisation, kinematic_renormalisation,
                   gravity, False, False, gradients[slot])
         out[slot] = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]

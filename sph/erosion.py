@@ -31,7 +31,7 @@ Net exchange (Eq. 50 corrected, spec-notes item 2)
 
 import numpy as np
 
-from sph._jit import serial
+from sph._jit import inlined, serial
 
 EROSION_LAWS = {"law1": 1, "law2": 2, "law3": 3}
 DEPOSITION_LAWS = {"none": 0, "law1": 1, "law2": 2, "law3": 3}
@@ -39,7 +39,7 @@ ULTIMATE_FINES = {"constant": 0, "cividini_gioda": 1, "sterpi": 2}
 HOUR = 3600.0
 
 
-@serial
+@inlined
 def ultimate_fines_content(model, parameters, darcy_speed, gradient, time):
     """f_c_inf (-). ``parameters``: constant [fc_inf]; cividini_gioda [fc0, fc_inf*, q* (m/s), alpha_er];
     sterpi [fc0, a, b, c]; ``time`` in s (converted to hours for Sterpi's law), ``gradient`` |grad H| (-)."""
@@ -57,7 +57,7 @@ def ultimate_fines_content(model, parameters, darcy_speed, gradient, time):
     return initial * np.exp(-(hours**b) * gradient**c / a)
 
 
-@serial
+@inlined
 def erosion_rate(law, coefficient, porosity, fines_content, ultimate, darcy_speed):
     """n_e (1/s) of erosion law 1, 2 or 3; ``coefficient`` lambda_e (1/m), ``darcy_speed`` |q| (m/s)."""
     if law == 3:
@@ -70,7 +70,7 @@ def erosion_rate(law, coefficient, porosity, fines_content, ultimate, darcy_spee
     return coefficient * excess * darcy_speed
 
 
-@serial
+@inlined
 def deposition_rate(law, coefficient, porosity, concentration, darcy_speed):
     """n_d (1/s) of deposition law 1, 2 or 3 (0 for none); ``coefficient`` lambda_d (1/m; s/m^2 for law 3)."""
     if law == 0 or concentration <= 0.0:
@@ -87,19 +87,19 @@ def deposition_rate(law, coefficient, porosity, concentration, darcy_speed):
 GATE_TOLERANCE = 1.0e-9
 
 
-@serial
+@inlined
 def erosion_active(gradient, saturation, critical_gradient, saturation_threshold):
     """The gate: erosion only where |grad H| > i_c (1 + GATE_TOLERANCE) and S_r >= the threshold."""
     return gradient > critical_gradient * (1.0 + GATE_TOLERANCE) and saturation >= saturation_threshold
 
 
-@serial
+@inlined
 def porosity_rate(exchange):
     """Eq. 19 on rigid soil: d phi / dt = n_ex (1/s)."""
     return exchange
 
 
-@serial
+@inlined
 def fines_content_rate(exchange, porosity, fines_content):
     """Eq. 20: d fc / dt = (fc - 1) n_ex / (1 - phi) (1/s)."""
     return (fines_content - 1.0) * exchange / (1.0 - porosity)

@@ -87,7 +87,7 @@ def _apply(matrix, i, dim, vx, vy, vz):
     )
 
 
-@serial
+@inlined
 def _renormalisation_at(i, positions, volumes, indices, counts, smoothing_length, scale, out):
     """Store M_i^-1 in out[i] (identity where M_i is singular)."""
     dim = positions.shape[1]
@@ -141,7 +141,7 @@ def store_inverse(out, i, dim, m00, m01, m02, m11, m12, m22):
         out[i, 2, 2] = (m00 * m11 - m01 * m10) / det
 
 
-@serial
+@inlined
 def _raw_gradient_at(i, field, positions, volumes, indices, counts, smoothing_length, scale):
     """sum_j V_j f_ji grad_i W_ij, three components."""
     dim = positions.shape[1]
@@ -158,7 +158,7 @@ def _raw_gradient_at(i, field, positions, volumes, indices, counts, smoothing_le
     return gx, gy, gz
 
 
-@serial
+@inlined
 def _diffusion_at(i, field, conductivity, positions, volumes, indices, counts, smoothing_length, scale, renormalisation):
     """div(k grad f) at particle i by the corrected Laplacian (Eq. 73 with d/K_i)."""
     dim = positions.shape[1]

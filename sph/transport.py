@@ -20,7 +20,7 @@ that the solution is finite.
 
 import numpy as np
 
-from sph._jit import parallel, prange, serial
+from sph._jit import inlined, parallel, prange, serial
 from sph.integrate import advance_half_step, predict_whole_step
 from sph.kernels import normalisation
 from sph.neighbours import build_neighbour_list
@@ -44,7 +44,7 @@ class NonFiniteError(FloatingPointError):
         self.particle = particle
 
 
-@serial
+@inlined
 def _padded(vectors, i, dim):
     """Row i of an (n, dim) array as three scalars, zero beyond ``dim``."""
     return vectors[i, 0], vectors[i, 1] if dim > 1 else 0.0, vectors[i, 2] if dim > 2 else 0.0
@@ -125,7 +125,7 @@ def _upwind_rates(
                 rate[i] = -(vx * cx + vy * cy + vz * cz)
 
 
-@serial
+@inlined
 def _minmod(first, second):
     if first * second <= 0.0:
         return 0.0
