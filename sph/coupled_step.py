@@ -357,9 +357,9 @@ def _one_step(step, time_step, momentum, interior, positions, velocity, accelera
               conductivity_model, hydraulic, saturated_conductivity, chunks):
     """Step ``step`` of :func:`advance` (the same arguments, one step).
 
-    In 2D the pair kernels are called with ``dim`` a constant, so that the unused components and the
-    dimension tests drop out of the pair loops (measured: the rates pass at 40k particles, 4.6-4.9 against
-    7.2-7.6 ms on one thread); other dimensions take the general code.
+    In 1D and 2D the pair kernels are called with ``dim`` a constant, so that the unused components and the
+    dimension tests drop out of the pair loops (measured: the rates pass at 40k particles in 2D, 4.6-4.9
+    against 7.2-7.6 ms on one thread; a 1D consolidation column 9 % faster); 3D takes the general code.
     """
     dim = positions.shape[1]
     soil_count = interior.shape[0]
@@ -389,6 +389,9 @@ def _one_step(step, time_step, momentum, interior, positions, velocity, accelera
         if dim == 2:
             _moments_at(2, interior[slot], positions, volumes, indices, counts, inverse_h, scale, factors,
                         full_renormalisation, kinematic_renormalisation)
+        elif dim == 1:
+            _moments_at(1, interior[slot], positions, volumes, indices, counts, inverse_h, scale, factors,
+                        full_renormalisation, kinematic_renormalisation)
         else:
             _moments_at(dim, interior[slot], positions, volumes, indices, counts, inverse_h, scale, factors,
                         full_renormalisation, kinematic_renormalisation)
@@ -400,6 +403,10 @@ def _one_step(step, time_step, momentum, interior, positions, velocity, accelera
         i = interior[slot]
         if dim == 2:
             seepage, inertial = _rates_at(2, i, velocity, acceleration, total_head, conductivity, positions,
+                                          volumes, kinematic_volumes, indices, counts, factors, full_renormalisation,
+                                          kinematic_renormalisation, gravity, with_inertia, True, gradients[slot])
+        elif dim == 1:
+            seepage, inertial = _rates_at(1, i, velocity, acceleration, total_head, conductivity, positions,
                                           volumes, kinematic_volumes, indices, counts, factors, full_renormalisation,
                                           kinematic_renormalisation, gravity, with_inertia, True, gradients[slot])
         else:
@@ -439,6 +446,10 @@ def _one_step(step, time_step, momentum, interior, positions, velocity, accelera
         # gradients[slot, 0] is free again: scratch for the new acceleration
         if dim == 2:
             _momentum_at(2, interior[slot], momentum, positions, velocity, acceleration, head, total_head,
+                         saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
+                         smoothing_length, full_renormalisation, parameters, gradients[slot, 0])
+        elif dim == 1:
+            _momentum_at(1, interior[slot], momentum, positions, velocity, acceleration, head, total_head,
                          saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
                          smoothing_length, full_renormalisation, parameters, gradients[slot, 0])
         else:
