@@ -18,6 +18,7 @@ from sph.coupled import CoupledColumn, Skeleton
 from sph.hydraulics import HydraulicModel
 from sph.mechanics import (artificial_stress_of, damping_coefficient, elastic_update, lame_constants,
                            pair_viscosity)
+from sph.operators import renormalisation_matrices
 
 E, NU, RHO_S, PHI, LOAD = 2.0e7, 0.33, 2000.0, 0.36, 1.0e4
 
@@ -132,6 +133,28 @@ def test_two_dimensional_column_is_one_dimensional():
     # the 2D and 1D kernels are different discretisations: measured 1.6e-3 of the load at dx = 0.025 m,
     # 0.05 s into stage 2 (T_v = 0.014), on 2026-12-13
     assert difference < 1.25 * 1.62e-3
+
+
+@pytest.mark.parametrize("dimension", [1, 2])
+def test_step_renormalisations_equal_the_operator_module(dimension):
+    # The step computes M^-1 over the full support for every soil particle and, for the particles next to the
+    # traction ghosts (an index list), over the kinematic support; sph.operators computes both independently.
+    column = _column(0.025, 2.5e8, dimension=dimension)
+    step = 0.9 * column.stable_time_step()
+    positions, volumes = column.positions.copy(), column.volumes.copy()
+    kinematic_volumes = column.kinematic_volumes.copy()
+    list(column.iterate(step, [1]))  # the moments of a step use the positions and volumes at its start
+    interior = column.interior
+    full = renormalisation_matrices(positions, volumes, column.neighbours, column.smoothing_length)
+    kinematic = renormalisation_matrices(positions, kinematic_volumes, column.neighbours, column.smoothing_length)
+    assert np.allclose(column.full_renormalisation[interior], full[interior], rtol=1e-12, atol=1e-12)
+    assert np.allclose(column.kinematic_renormalisation[interior], kinematic[interior], rtol=1e-12, atol=1e-12)
+    near = np.isin(interior, column.near_traction)
+    assert near.any() and not near.all()
+    # away from the traction face both supports are the same; next to it they differ
+    assert np.array_equal(column.kinematic_renormalisation[interior[~near]],
+                          column.full_renormalisation[interior[~near]])
+    assert np.all(np.abs(kinematic[interior[near]] - full[interior[near]]).max(axis=(1, 2)) > 1e-3)
 
 
 def _case_dict():
