@@ -257,6 +257,7 @@ def _momentum_at(dim, i, momentum, positions, velocity, acceleration, head, tota
     with_viscosity = alpha > 0.0 or beta > 0.0
     sound = parameters[P_SOUND]
     epsilon = parameters[P_STRESS_EPSILON]
+    with_artificial_stress = epsilon > 0.0
     exponent = parameters[P_STRESS_EXPONENT]
     spacing = parameters[P_SPACING]
     solid = momentum == SOLID
@@ -289,16 +290,20 @@ def _momentum_at(dim, i, momentum, positions, velocity, acceleration, head, tota
             vy = velocity[i, 1] - velocity[j, 1] if dim > 1 else 0.0
             viscous = pair_viscosity(vx, vy, sx, sy, r2, smoothing_length, sound, 0.5 * (density_i + density_j),
                                      alpha, beta)
-        power = 0.0
-        if epsilon > 0.0:
+        # components of (T_i / rho_i^2 + T_j / rho_j^2 - Pi I - f^n (R_i + R_j)) . grad W, T the carried stress;
+        # the R terms only with the artificial stress on (skipping their loads: 3.1 against 3.9 ms at 40k)
+        txx = txx_i + carried[j, C_XX] - viscous
+        tyy = tyy_i + carried[j, C_YY] - viscous if dim > 1 else 0.0
+        txy = txy_i + carried[j, C_XY] if dim > 1 else 0.0
+        if with_artificial_stress:
             power = stress_ratio_power(np.sqrt(r2), smoothing_length, spacing, exponent)
-        # components of (T_i / rho_i^2 + T_j / rho_j^2 - Pi I - f^n (R_i + R_j)) . grad W, T the carried stress
-        txx = txx_i + carried[j, C_XX] - viscous + power * (rxx_i + carried[j, C_RXX])
+            txx += power * (rxx_i + carried[j, C_RXX])
+            if dim > 1:
+                tyy += power * (ryy_i + carried[j, C_RYY])
+                txy += power * (rxy_i + carried[j, C_RXY])
         if dim == 1:
             fx += mass_factor * txx * sx
         else:
-            tyy = tyy_i + carried[j, C_YY] - viscous + power * (ryy_i + carried[j, C_RYY])
-            txy = txy_i + carried[j, C_XY] + power * (rxy_i + carried[j, C_RXY])
             fx += mass_factor * (txx * sx + txy * sy)
             fy += mass_factor * (txy * sx + tyy * sy)
         if solid:
