@@ -20,7 +20,8 @@ Stabilisation term C_ij of Eq. 77 (spec-notes item 10)
     :math:`f_{ij}^n (R_i + R_j)`, :math:`f_{ij} = W(r_{ij})/W(\Delta x)`, with :math:`R_i` from the
     principal in-plane stresses, :math:`R'^{aa} = -\epsilon\,\sigma'^{aa}/\rho_i^2` where
     :math:`\sigma'^{aa} > 0` (tension) and zero otherwise, rotated back. Both enter the
-    acceleration as :math:`-\sum_j m_j (\Pi_{ij} I + f^n_{ij}(R_i + R_j))\cdot\nabla_i W_{ij}`.
+    acceleration as :math:`\sum_j m_j (-\Pi_{ij} I + f^n_{ij}(R_i + R_j))\cdot\nabla_i W_{ij}`
+    (tension positive; R is negative, so the term acts against tension).
 
 Viscous damping (Eq. 86)
     :math:`\mathbf{F}_d = -\mu_d \mathbf{v}` per unit mass, :math:`\mu_d = \vartheta\sqrt{E/(\rho_s h^2)}` (1/s).

@@ -157,6 +157,60 @@ def test_step_renormalisations_equal_the_operator_module(dimension):
     assert np.all(np.abs(kinematic[interior[near]] - full[interior[near]]).max(axis=(1, 2)) > 1e-3)
 
 
+def _cubic_spline_shape(q):
+    """W / alpha_d of Eq. 69 and (dW/dq) / q / alpha_d, written out here independently of sph.kernels."""
+    value = np.where(q < 1.0, 2.0 / 3.0 - q**2 + 0.5 * q**3, np.where(q < 2.0, (2.0 - q) ** 3 / 6.0, 0.0))
+    slope = np.where(q < 1.0, -2.0 + 1.5 * q, np.where(q < 2.0, -0.5 * (2.0 - q) ** 2 / np.maximum(q, 1e-300), 0.0))
+    return value, slope
+
+
+def test_artificial_stress_term_of_the_momentum_pass():
+    # Gray, Monaghan & Swift (2001): the acceleration gains sum_j m_j f_ij^n (R_i + R_j) . grad_i W_ij, with
+    # R = -epsilon sigma_k / rho^2 on each tensile principal stress sigma_k. Two columns under isotropic tension,
+    # with and without the artificial stress, take one step from rest; only their accelerations differ, by
+    # that sum, evaluated here with numpy from the principal stresses (numpy.linalg.eigh).
+    epsilon, exponent, tension = 0.3, 2.55, 1.0e3
+    model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, 1.0e-4)
+    mechanical = {"left": "slip", "right": "slip", "bottom": "fixed", "top": "traction"}
+    spacing = 0.025
+    columns = []
+    for coefficient in (epsilon, 0.0):
+        skeleton = Skeleton(E, NU, RHO_S, self_weight=False, stress_epsilon=coefficient, stress_exponent=exponent)
+        columns.append(CoupledColumn([0.0, 0.0], [0.1, 0.5], spacing, 1.3 * spacing, skeleton, model, PHI, 2.5e8,
+                                     mechanical, {}, {"top": FaceCondition("head", 0.0)}, 1.0,
+                                     initial_stress=tension, skin=0.13 * spacing))
+    positions = columns[0].positions.copy()
+    step = 0.9 * columns[0].stable_time_step()
+    for column in columns:
+        list(column.iterate(step, [1]))
+    column = columns[0]
+    smoothing_length = column.smoothing_length
+    density = (1.0 - column.porosity) * RHO_S + column.porosity * column.saturation * 1000.0
+    mass = density * column.volumes
+    artificial = np.zeros((positions.shape[0], 2, 2))
+    for p in range(positions.shape[0]):
+        principal, axes = np.linalg.eigh(column.stress[p, :2, :2])
+        for value, axis in zip(principal, axes.T):
+            if value > 0.0:
+                artificial[p] -= epsilon * value / density[p] ** 2 * np.outer(axis, axis)
+    reference_value, _ = _cubic_spline_shape(np.array(spacing / smoothing_length))
+    alpha = 15.0 / (7.0 * np.pi * smoothing_length**2)
+    expected = np.zeros((column.interior.size, 2))
+    for slot, i in enumerate(column.interior):
+        neighbours = column.neighbours.indices[i, :column.neighbours.counts[i]]
+        separation = positions[i] - positions[neighbours]
+        q = np.linalg.norm(separation, axis=1) / smoothing_length
+        value, slope = _cubic_spline_shape(q)
+        gradient = (alpha / smoothing_length**2 * slope)[:, None] * separation
+        pair = (value / reference_value) ** exponent
+        stress = artificial[i][None] + artificial[neighbours]
+        expected[slot] = np.einsum("j,j,jab,jb->a", mass[neighbours], pair, stress, gradient)
+    difference = columns[0].acceleration[column.interior] - columns[1].acceleration[column.interior]
+    scale = np.abs(expected).max()
+    assert scale > 1e-6  # the traction ghosts carry no tension, so the rows below the top feel the term
+    assert np.abs(difference - expected).max() < 1e-9 * scale
+
+
 def _case_dict():
     return copy.deepcopy(sph.load_case(sph.case_path("consolidation_k4_mixture")).to_dict())
 
