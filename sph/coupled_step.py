@@ -31,7 +31,7 @@ from sph.boundaries import HEAD
 from sph.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.kernels import gradient_shape, normalisation, value_shape
 from sph.mechanics import SOLID, artificial_stress_of, elastic_update, pair_viscosity, stress_ratio_power
-from sph.operators import _apply, _separation, store_inverse
+from sph.operators import _apply, _renormalisation_at, _separation, store_inverse
 
 #: Below this many soil particles a step runs on one thread (measured: parallel launches cost more than
 #: the work of a 1D column of a few hundred particles; see the benchmark in ``verification.bench``).
@@ -100,7 +100,7 @@ def _moments_at(dim, i, positions, volumes, indices, counts, inverse_h, scale, f
     """Pass 1 for particle i: factors[i, slot] <- F_ij; full[i] and kinematic[i] <- M_i^-1 of the full support.
 
     The kinematic support differs from the full one only next to traction ghosts (zero kinematic volume);
-    :func:`_kinematic_moments_at` then overwrites kinematic[i] for those few particles.
+    :func:`sph.operators._renormalisation_at` then overwrites kinematic[i] for those few particles.
     """
     m00 = m01 = m02 = m11 = m12 = m22 = 0.0
     for slot in range(counts[i]):
@@ -119,23 +119,6 @@ def _moments_at(dim, i, positions, volumes, indices, counts, inverse_h, scale, f
     # storing both costs less than testing per particle which one is needed (measured: 3.2 against 4.7 ms
     # for the pass at 40k particles, 1 thread)
     store_inverse(full, i, dim, m00, m01, m02, m11, m12, m22)
-    store_inverse(kinematic, i, dim, m00, m01, m02, m11, m12, m22)
-
-
-@inlined
-def _kinematic_moments_at(dim, i, positions, kinematic_volumes, indices, counts, factors, kinematic):
-    """kinematic[i] <- M_i^-1 over the kinematic support (traction ghosts left out), from the stored F_ij."""
-    m00 = m01 = m02 = m11 = m12 = m22 = 0.0
-    for slot in range(counts[i]):
-        j = indices[i, slot]
-        sx, sy, sz, r2 = _separation(positions, i, j, dim)
-        w = -kinematic_volumes[j] * factors[i, slot]
-        m00 += w * sx * sx
-        m01 += w * sx * sy
-        m02 += w * sx * sz
-        m11 += w * sy * sy
-        m12 += w * sy * sz
-        m22 += w * sz * sz
     store_inverse(kinematic, i, dim, m00, m01, m02, m11, m12, m22)
 
 
@@ -401,8 +384,9 @@ def _one_step(step, time_step, momentum, interior, positions, velocity, accelera
             _moments_at(dim, interior[slot], positions, volumes, indices, counts, inverse_h, scale, factors,
                         full_renormalisation, kinematic_renormalisation)
     for k in prange(near_traction.shape[0]):
-        _kinematic_moments_at(dim, near_traction[k], positions, kinematic_volumes, indices, counts, factors,
-                              kinematic_renormalisation)
+        # M^-1 over the kinematic support (the traction ghosts have zero kinematic volume)
+        _renormalisation_at(near_traction[k], positions, kinematic_volumes, indices, counts, smoothing_length,
+                            scale, kinematic_renormalisation)
     # rates from the half-step velocities (Eq. 81)
     for slot in prange(soil_count):
         i = interior[slot]
