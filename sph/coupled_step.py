@@ -274,7 +274,7 @@ def _momentum_at(dim, i, momentum, positions, velocity, acceleration, head, tota
             viscous = pair_viscosity(vx, vy, sx, sy, r2, smoothing_length, sound, 0.5 * (density_i + density_j),
                                      alpha, beta)
         # components of (T_i / rho_i^2 + T_j / rho_j^2 - Pi I + f^n (R_i + R_j)) . grad W, T the carried stress;
-        # the R terms only with the artificial stress on (skipping their loads: 3.1 against 3.9 ms at 40k)
+        # the R terms only with the artificial stress on (skipping their loads: the pass 3.5 against 4.2 ms at 40k)
         txx = txx_i + carried[j, C_XX] - viscous
         tyy = tyy_i + carried[j, C_YY] - viscous if dim > 1 else 0.0
         txy = txy_i + carried[j, C_XY] if dim > 1 else 0.0
