@@ -265,7 +265,6 @@ class CoupledColumn:
         self.kinematic_renormalisation = np.zeros((count, dim, dim))
         self.gradients = np.zeros((self.interior.size, 3, 3))
         self.factors = np.zeros(self.neighbours.indices.shape)
-        self.near_traction = None
         self.carried = np.zeros((count, CARRIED_COUNT))
         self.head_rate = np.zeros(self.interior.size)
         self._implicit = None
@@ -291,13 +290,6 @@ class CoupledColumn:
             raise ValueError(f"stress_regularisation_interval = {stress_regularisation_interval!r}: must be >= 0")
         self.stress_regularisation_interval = int(stress_regularisation_interval)
         self.step = 0
-
-    def _near_traction(self):
-        """Indices of the soil particles with a traction ghost (left out of the kinematic support) as a neighbour."""
-        indices, counts = self.neighbours.indices, self.neighbours.counts
-        filled = np.arange(indices.shape[1])[None, :] < counts[:, None]
-        near = np.any(filled & ~self.is_kinematic[np.where(filled, indices, 0)], axis=1)
-        return self.interior[near[self.interior]]
 
     def regularise_stress(self):
         """Eq. 87 on the soil particles' effective stress: the Shepard average over each support."""
@@ -469,7 +461,6 @@ class CoupledColumn:
                                  f"{self.step}")
             if max_displacement(self.positions, reference) > 0.5 * self.neighbours.skin:
                 self.neighbours = rebuild_neighbour_list(self.neighbours, self.positions, self.smoothing_length)
-                self.near_traction = None
                 if self._implicit is not None:
                     self._implicit.invalidate()
                 reference = self.positions.copy()
@@ -490,7 +481,7 @@ class CoupledColumn:
             _divergence_into(self.interior, self.positions, self.velocity, self.acceleration, self.stress, self.head,
                              self.total_head, self.saturation, self.conductivity, self.porosity, self.volumes,
                              self.kinematic_volumes, self.is_kinematic, self.elevation, self.neighbours.indices,
-                             self.neighbours.counts, self.factors, self.full_renormalisation,
+                             self.neighbours.counts, self.smoothing_length,
                              self.kinematic_renormalisation, self.gradients, self.lattice.ghosts, self.lattice.mirror,
                              self.position_mode, self.position_value, self.velocity_sign, acceleration_sign,
                              self.stress_sign, self.traction_axis, codes, values, load, self.parameters, retention,
@@ -509,12 +500,10 @@ class CoupledColumn:
         retention, conductivity_model = self.model.codes
         if self.factors.shape != self.neighbours.indices.shape:
             self.factors = np.zeros(self.neighbours.indices.shape)
-        if self.near_traction is None:
-            self.near_traction = self._near_traction()
         arguments = (start, count, time_step, self.momentum, self.interior, self.positions, self.velocity,
                      self.acceleration, self.stress, self.head, self.total_head, self.saturation, self.conductivity,
                      self.storage, self.porosity, self.volumes, self.kinematic_volumes, self.is_kinematic,
-                     self.near_traction, self.elevation, self.neighbours.indices, self.neighbours.counts,
+                     self.elevation, self.neighbours.indices, self.neighbours.counts,
                      self.factors, self.carried, self.smoothing_length, self.full_renormalisation,
                      self.kinematic_renormalisation, self.gradients, self.head_rate, self.lattice.ghosts,
                      self.lattice.mirror, self.position_mode, self.position_value, self.velocity_sign,

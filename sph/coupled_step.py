@@ -1,18 +1,17 @@
-r"""The compiled time step of :mod:`sph.coupled`, in three neighbour passes per step.
+r"""The compiled time step of :mod:`sph.coupled`, in two neighbour passes per step.
 
 One leap-frog step (Eqs. 81-82) of the equations listed in :mod:`sph.coupled`:
 
-1. *moments*, per soil particle: the pair factors :math:`F_{ij} = \alpha_d/h^2\,(dW/dq)/q`
-   (so that :math:`\nabla_i W_{ij} = F_{ij}(\mathbf{x}_i - \mathbf{x}_j)`), stored for the two passes that
-   follow, and the renormalisation matrices :math:`M_i^{-1}` of Eq. 71 over the full support and over the
-   kinematic support (traction ghosts left out);
-2. *rates*, per soil particle, from the half-step velocities: the velocity gradient (Eq. 71), the
-   Laplacian :math:`\nabla\cdot(k\nabla H)` (Eq. 73) and the acceleration term of Eq. 80; then, per
-   particle, the Jaumann stress update, porosity (Eq. 75), volume and head (Eq. 80) and the hydraulic
-   state; the ghosts are refreshed;
-3. *momentum*, per soil particle: Eq. 34 or Eq. 77 with :math:`\mathbf{C}_{ij}`, drag, buoyancy and the
-   damping of Eq. 86, from per-particle carried stresses :math:`\mathbf{T}/\rho^2` computed once per step;
-   then the kick and drift.
+1. *rates*, per soil particle, from the positions and half-step velocities, in one loop over the
+   neighbours: the pair factors :math:`F_{ij} = \alpha_d/h^2\,(dW/dq)/q` (so that
+   :math:`\nabla_i W_{ij} = F_{ij}(\mathbf{x}_i - \mathbf{x}_j)`), stored for the momentum pass; the
+   renormalisation matrices :math:`M_i^{-1}` of Eq. 71 over the full support and over the kinematic support
+   (traction ghosts left out); the velocity gradient (Eq. 71), the Laplacian :math:`\nabla\cdot(k\nabla H)`
+   (Eq. 73) and the acceleration term of Eq. 80. Then, per particle, the Jaumann stress update, porosity
+   (Eq. 75), volume and head (Eq. 80), the hydraulic state and the carried stresses
+   :math:`\mathbf{T}/\rho^2` of the momentum pass; the ghosts are refreshed;
+2. *momentum*, per soil particle: Eq. 34 or Eq. 77 with :math:`\mathbf{C}_{ij}`, drag, buoyancy and the
+   damping of Eq. 86; then the kick and drift.
 
 Sums over a particle's neighbours are accumulated raw and the renormalisation applied once at the end
 (:math:`\sum_j c_j \hat\nabla_i W_{ij} = M_i^{-1}\sum_j c_j\nabla_i W_{ij}`). Each particle writes only its
@@ -21,7 +20,7 @@ particles, are refreshed serially. Below :data:`PARALLEL_MINIMUM` soil particles
 on one thread, where thread launches would cost more than they save.
 
 Memory: the pair factors add one float64 per stored neighbour slot (about 260 B per particle in 2D with
-h = 1.3 dx), the carried stresses seven float64 per particle.
+h = 1.3 dx), the carried stresses eight float64 per particle.
 """
 
 import numpy as np
@@ -30,8 +29,9 @@ from sph._jit import inlined, parallel, prange, serial
 from sph.boundaries import HEAD
 from sph.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.kernels import gradient_shape, normalisation, value_shape
-from sph.mechanics import SOLID, artificial_stress_of, elastic_update, pair_viscosity, stress_ratio_power
-from sph.operators import _apply, _renormalisation_at, _separation, store_inverse
+from sph.mechanics import (SOLID, artificial_stress_of, elastic_update, pair_viscosity, stress_ratio_power,
+                           velocity_gradient_at)
+from sph.operators import _apply, _separation, store_inverse
 
 #: Below this many soil particles a step runs on one thread (measured: parallel launches cost more than
 #: the work of a 1D column of a few hundred particles; see the benchmark in ``verification.bench``).
@@ -96,110 +96,139 @@ def refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, 
 
 
 @inlined
-def _moments_at(dim, i, positions, volumes, indices, counts, inverse_h, scale, factors, full, kinematic):
-    """Pass 1 for particle i: factors[i, slot] <- F_ij; full[i] and kinematic[i] <- M_i^-1 of the full support.
-
-    The kinematic support differs from the full one only next to traction ghosts (zero kinematic volume);
-    :func:`sph.operators._renormalisation_at` then overwrites kinematic[i] for those few particles.
-    """
-    m00 = m01 = m02 = m11 = m12 = m22 = 0.0
-    for slot in range(counts[i]):
-        j = indices[i, slot]
-        sx, sy, sz, r2 = _separation(positions, i, j, dim)
-        factor = scale * gradient_shape(np.sqrt(r2) * inverse_h)
-        factors[i, slot] = factor
-        # grad_i W = F s and x_ji = -s: M^ab = -V F s^a s^b
-        w = -volumes[j] * factor
-        m00 += w * sx * sx
-        m01 += w * sx * sy
-        m02 += w * sx * sz
-        m11 += w * sy * sy
-        m12 += w * sy * sz
-        m22 += w * sz * sz
-    # storing both costs less than testing per particle which one is needed (measured: 3.2 against 4.7 ms
-    # for the pass at 40k particles, 1 thread)
-    store_inverse(full, i, dim, m00, m01, m02, m11, m12, m22)
-    store_inverse(kinematic, i, dim, m00, m01, m02, m11, m12, m22)
-
-
-@inlined
-def _store_row(matrix, row, values, dim):
+def _store_row(matrices, slot, row, values, dim):
     for b in range(dim):
-        matrix[row, b] = values[b]
+        matrices[slot, row, b] = values[b]
 
 
 @inlined
-def _rates_at(dim, i, velocity, acceleration, total_head, conductivity, positions, volumes, kinematic_volumes, indices,
-              counts, factors, full, kinematic, gravity, with_inertia, with_seepage, gradient):
-    """Pass 2 for particle i: gradient (3, 3) <- L_i (1/s); returns (div(k grad H)_i, inertial term) in 1/s.
+def _row(values, i, dim):
+    """values[i, :dim], padded with zeros to three components."""
+    return values[i, 0], values[i, 1] if dim > 1 else 0.0, values[i, 2] if dim > 2 else 0.0
 
-    L_i = M_k^-1-corrected sum_j V^k_j (v_j - v_i) (x) grad W (Eq. 71 over the kinematic support);
-    div(k grad H) by Eq. 73 as :func:`sph.operators._diffusion_at`; the inertial term
-    sum_j V_j k_ij / g (a_j - a_i) . grad-hat W_ij of Eq. 80 (zero unless ``with_inertia``); the Laplacian is
-    zero unless ``with_seepage``.
+
+@inlined
+def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity, volumes, kinematic_volumes,
+              indices, counts, inverse_h, scale, factors, full, kinematic, gravity, with_inertia, gradients, slot):
+    """Pass 1 for particle i (``slot`` in ``interior``): returns (div(k grad H)_i, inertial term) in 1/s.
+
+    In one loop over the neighbours: the pair factors factors[i, pair] <- F_ij, the renormalisations
+    full[i] <- M_i^-1 over the full support and kinematic[i] <- M_i^-1 over the kinematic support (traction
+    ghosts have zero kinematic volume), and the raw sums of
+    gradients[slot] (3, 3) <- L_i = M_k^-1-corrected sum_j V^k_j (v_j - v_i) (x) grad W (Eq. 71, kinematic
+    support); div(k grad H) by Eq. 73 as :func:`sph.operators._diffusion_at`; the inertial term
+    sum_j V_j k_ij / g (a_j - a_i) . grad-hat W_ij of Eq. 80 (zero unless ``with_inertia``). Each sum is linear
+    in M^-1, so M^-1 is applied once after the loop:
+    sum_j c_j (a_j - a_i) . M^-1 s_ij = sum_ab M^-1_ab sum_j c_j (a_j - a_i)_a s_ij_b.
+
+    The gradient is written through (``gradients``, ``slot``), not a view ``gradients[slot]``: a view
+    argument kept numba from vectorising the neighbour loop (measured: 8.2 against 5.1 ms at 40k particles,
+    one thread).
     """
+    m00 = m01 = m02 = m11 = m12 = m22 = 0.0  # M over the full support
+    n00 = n01 = n02 = n11 = n12 = n22 = 0.0  # M over the kinematic support
     g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
     pair_sum = 0.0
     normaliser = 0.0
     dx = dy = dz = 0.0
     mx = my = mz = 0.0
-    inertial = 0.0
+    q00 = q01 = q02 = q10 = q11 = q12 = q20 = q21 = q22 = 0.0
     k_i = conductivity[i]
     head_i = total_head[i]
-    for slot in range(counts[i]):
-        j = indices[i, slot]
-        sx, sy, sz, r2 = _separation(positions, i, j, dim)
-        factor = factors[i, slot]
-        # velocity gradient, raw
+    # particle i's values are read once, before the loop: read inside it, next to the store of the factors,
+    # they kept the loop from being vectorised (measured: 9.3 against 5.2 ms at 40k particles, one thread)
+    xi, yi, zi = _row(positions, i, dim)
+    vxi, vyi, vzi = _row(velocity, i, dim)
+    axi, ayi, azi = _row(acceleration, i, dim)
+    for pair in range(counts[i]):
+        j = indices[i, pair]
+        sx = xi - positions[j, 0]
+        sy = yi - positions[j, 1] if dim > 1 else 0.0
+        sz = zi - positions[j, 2] if dim > 2 else 0.0
+        r2 = sx * sx + sy * sy + sz * sz
+        factor = scale * gradient_shape(np.sqrt(r2) * inverse_h)
+        factors[i, pair] = factor
+        # grad_i W = F s and x_ji = -s: M^ab = -V F s^a s^b
+        full_weight = volumes[j] * factor
+        m00 -= full_weight * sx * sx
+        m01 -= full_weight * sx * sy
+        m02 -= full_weight * sx * sz
+        m11 -= full_weight * sy * sy
+        m12 -= full_weight * sy * sz
+        m22 -= full_weight * sz * sz
         w = kinematic_volumes[j] * factor
-        dvx = velocity[j, 0] - velocity[i, 0]
+        n00 -= w * sx * sx
+        n01 -= w * sx * sy
+        n02 -= w * sx * sz
+        n11 -= w * sy * sy
+        n12 -= w * sy * sz
+        n22 -= w * sz * sz
+        # velocity gradient, raw
+        dvx = velocity[j, 0] - vxi
         g00 += w * dvx * sx
         g01 += w * dvx * sy
         g02 += w * dvx * sz
         if dim > 1:
-            dvy = velocity[j, 1] - velocity[i, 1]
+            dvy = velocity[j, 1] - vyi
             g10 += w * dvy * sx
             g11 += w * dvy * sy
             g12 += w * dvy * sz
         if dim > 2:
-            dvz = velocity[j, 2] - velocity[i, 2]
+            dvz = velocity[j, 2] - vzi
             g20 += w * dvz * sx
             g21 += w * dvz * sy
             g22 += w * dvz * sz
-        if with_seepage or with_inertia:
-            k_j = conductivity[j]
-            k_sum = k_i + k_j
-            k_ij = 2.0 * k_i * k_j / k_sum if k_sum > 0.0 else 0.0
-        if with_seepage:
-            # Laplacian of Eq. 73: x_ji . grad_i W / |x_ji|^2 = -F
-            weighted = volumes[j] * k_ij * (total_head[j] - head_i) * factor
-            pair_sum -= weighted
-            normaliser -= volumes[j] * r2 * factor
-            dx += weighted * sx
-            dy += weighted * sy
-            dz += weighted * sz
-            w = volumes[j] * factor
-            mx += w * sx
-            my += w * sy
-            mz += w * sz
+        k_j = conductivity[j]
+        k_sum = k_i + k_j
+        k_ij = 2.0 * k_i * k_j / k_sum if k_sum > 0.0 else 0.0
+        # Laplacian of Eq. 73: x_ji . grad_i W / |x_ji|^2 = -F
+        weighted = full_weight * k_ij * (total_head[j] - head_i)
+        pair_sum -= weighted
+        normaliser -= full_weight * r2
+        dx += weighted * sx
+        dy += weighted * sy
+        dz += weighted * sz
+        mx += full_weight * sx
+        my += full_weight * sy
+        mz += full_weight * sz
         if with_inertia:
-            lx, ly, lz = _apply(full, i, dim, sx, sy, sz)
-            ax = acceleration[j, 0] - acceleration[i, 0]
-            ay = acceleration[j, 1] - acceleration[i, 1] if dim > 1 else 0.0
-            az = acceleration[j, 2] - acceleration[i, 2] if dim > 2 else 0.0
-            inertial += volumes[j] * k_ij * factor * (ax * lx + ay * ly + az * lz)
+            c = full_weight * k_ij
+            ax = c * (acceleration[j, 0] - axi)
+            q00 += ax * sx
+            q01 += ax * sy
+            q02 += ax * sz
+            if dim > 1:
+                ay = c * (acceleration[j, 1] - ayi)
+                q10 += ay * sx
+                q11 += ay * sy
+                q12 += ay * sz
+            if dim > 2:
+                az = c * (acceleration[j, 2] - azi)
+                q20 += az * sx
+                q21 += az * sy
+                q22 += az * sz
+    store_inverse(full, i, dim, m00, m01, m02, m11, m12, m22)
+    store_inverse(kinematic, i, dim, n00, n01, n02, n11, n12, n22)
     for a in range(3):
         for b in range(3):
-            gradient[a, b] = 0.0
-    _store_row(gradient, 0, _apply(kinematic, i, dim, g00, g01, g02), dim)
+            gradients[slot, a, b] = 0.0
+    _store_row(gradients, slot, 0, _apply(kinematic, i, dim, g00, g01, g02), dim)
     if dim > 1:
-        _store_row(gradient, 1, _apply(kinematic, i, dim, g10, g11, g12), dim)
+        _store_row(gradients, slot, 1, _apply(kinematic, i, dim, g10, g11, g12), dim)
     if dim > 2:
-        _store_row(gradient, 2, _apply(kinematic, i, dim, g20, g21, g22), dim)
+        _store_row(gradients, slot, 2, _apply(kinematic, i, dim, g20, g21, g22), dim)
     seepage = 0.0
     if normaliser > 0.0:
         cx, cy, cz = _apply(full, i, dim, dx, dy, dz)
         seepage = dim * (pair_sum - (cx * mx + cy * my + cz * mz)) / (0.5 * normaliser)
+    inertial = 0.0
+    if with_inertia:
+        inertial = full[i, 0, 0] * q00
+        if dim > 1:
+            inertial += full[i, 0, 1] * q01 + full[i, 1, 0] * q10 + full[i, 1, 1] * q11
+        if dim > 2:
+            inertial += (full[i, 0, 2] * q02 + full[i, 1, 2] * q12 + full[i, 2, 0] * q20 + full[i, 2, 1] * q21
+                         + full[i, 2, 2] * q22)
     return seepage, inertial / gravity
 
 
@@ -230,8 +259,13 @@ def _carried_at(p, momentum, stress, head, saturation, porosity, volumes, parame
 @inlined
 def _momentum_at(dim, i, momentum, positions, velocity, acceleration, head, total_head, saturation, conductivity,
                  porosity, volumes, is_kinematic, indices, counts, factors, carried, smoothing_length, full,
-                 parameters, out):
-    """Pass 3 for soil particle i: acceleration (m/s^2) into out[:dim], by Eq. 34 or Eq. 77, C_ij, damping."""
+                 parameters, gradients, slot):
+    """Pass 2 for soil particle i: acceleration (m/s^2) into gradients[slot, 0, :dim] by Eq. 34 or 77, C_ij, damping.
+
+    (``gradients``, ``slot``) rather than a view, as in :func:`_rates_at`. This loop is not vectorised:
+    loading every neighbour field unconditionally, so that numba does vectorise it, made it slower
+    (measured: 5.3 against 3.1 ms at 40k particles, one thread).
+    """
     inverse_h = 1.0 / smoothing_length
     fluid_density = parameters[P_FLUID_DENSITY]
     gravity = parameters[P_GRAVITY]
@@ -261,10 +295,10 @@ def _momentum_at(dim, i, momentum, positions, velocity, acceleration, head, tota
     weight_sum = volumes[i] * value_shape(0.0)
     mean_x = weight_sum * velocity[i, 0]
     mean_y = weight_sum * velocity[i, 1] if dim > 1 else 0.0
-    for slot in range(counts[i]):
-        j = indices[i, slot]
+    for pair in range(counts[i]):
+        j = indices[i, pair]
         sx, sy, sz, r2 = _separation(positions, i, j, dim)
-        factor = factors[i, slot]
+        factor = factors[i, pair]
         mass_factor = carried[j, C_MASS] * factor
         viscous = 0.0
         if with_viscosity:
@@ -307,38 +341,38 @@ def _momentum_at(dim, i, momentum, positions, velocity, acceleration, head, tota
             mean_x += w * velocity[j, 0]
             if dim > 1:
                 mean_y += w * velocity[j, 1]
-    out[0] = fx
+    gradients[slot, 0, 0] = fx
     if dim > 1:
-        out[1] = fy
+        gradients[slot, 0, 1] = fy
     if dim > 2:
-        out[2] = 0.0
+        gradients[slot, 0, 2] = 0.0
     if solid:
         # drag (rho_f-bar g / (rho_s-bar k)) q_f with q_f of Eq. 79, and the buoyancy -p grad n_f / rho_s-bar
         cx, cy, cz = _apply(full, i, dim, gx, gy, gz)
         ex, ey, ez = _apply(full, i, dim, nx, ny, nz)
         drag = fluid_i * fluid_density * gravity / density_i
         buoyancy = fluid_density * gravity * head[i] / density_i
-        out[0] += drag * (-cx - acceleration[i, 0] / gravity) - buoyancy * ex
+        gradients[slot, 0, 0] += drag * (-cx - acceleration[i, 0] / gravity) - buoyancy * ex
         if dim > 1:
-            out[1] += drag * (-cy - acceleration[i, 1] / gravity) - buoyancy * ey
+            gradients[slot, 0, 1] += drag * (-cy - acceleration[i, 1] / gravity) - buoyancy * ey
         if dim > 2:
-            out[2] += drag * (-cz - acceleration[i, 2] / gravity) - buoyancy * ez
-    out[dim - 1] -= parameters[P_BODY] * gravity
+            gradients[slot, 0, 2] += drag * (-cz - acceleration[i, 2] / gravity) - buoyancy * ez
+    gradients[slot, 0, dim - 1] -= parameters[P_BODY] * gravity
     damping = parameters[P_DAMPING]
     if damping > 0.0:
         if relative:
             # -mu_d (v_i - <v>_i), <v>_i the Shepard average over the kinematic support (Eq. 86 with v_ij)
-            out[0] -= damping * (velocity[i, 0] - mean_x / weight_sum)
+            gradients[slot, 0, 0] -= damping * (velocity[i, 0] - mean_x / weight_sum)
             if dim > 1:
-                out[1] -= damping * (velocity[i, 1] - mean_y / weight_sum)
+                gradients[slot, 0, 1] -= damping * (velocity[i, 1] - mean_y / weight_sum)
         else:
             for a in range(dim):
-                out[a] -= damping * velocity[i, a]
+                gradients[slot, 0, a] -= damping * velocity[i, a]
 
 
 @parallel
 def _one_step(step, time_step, momentum, interior, positions, velocity, acceleration, stress, head, total_head,
-              saturation, conductivity, storage, porosity, volumes, kinematic_volumes, is_kinematic, near_traction,
+              saturation, conductivity, storage, porosity, volumes, kinematic_volumes, is_kinematic,
               elevation, indices, counts, factors, carried, smoothing_length, full_renormalisation,
               kinematic_renormalisation, gradients, head_rate, ghosts, mirror, position_mode, position_value,
               velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values, parameters, retention,
@@ -351,7 +385,6 @@ def _one_step(step, time_step, momentum, interior, positions, velocity, accelera
     """
     dim = positions.shape[1]
     soil_count = interior.shape[0]
-    particle_count = positions.shape[0]
     scale = normalisation(smoothing_length, dim) / smoothing_length**2
     inverse_h = 1.0 / smoothing_length
     fluid_density = parameters[P_FLUID_DENSITY]
@@ -373,35 +406,41 @@ def _one_step(step, time_step, momentum, interior, positions, velocity, accelera
                    position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
                    load, unit_weight, elevation_factor, retention, conductivity_model, hydraulic,
                    saturated_conductivity)
-    for slot in prange(soil_count):
-        if dim == 2:
-            _moments_at(2, interior[slot], positions, volumes, indices, counts, inverse_h, scale, factors,
-                        full_renormalisation, kinematic_renormalisation)
-        elif dim == 1:
-            _moments_at(1, interior[slot], positions, volumes, indices, counts, inverse_h, scale, factors,
-                        full_renormalisation, kinematic_renormalisation)
-        else:
-            _moments_at(dim, interior[slot], positions, volumes, indices, counts, inverse_h, scale, factors,
-                        full_renormalisation, kinematic_renormalisation)
-    for k in prange(near_traction.shape[0]):
-        # M^-1 over the kinematic support (the traction ghosts have zero kinematic volume)
-        _renormalisation_at(near_traction[k], positions, kinematic_volumes, indices, counts, smoothing_length,
-                            scale, kinematic_renormalisation)
-    # rates from the half-step velocities (Eq. 81)
+    # moments and rates from the positions and half-step velocities (Eq. 81) in one pass. Every copy takes
+    # the dimension and the inertial switch as constants: one copy with a variable dimension kept numba from
+    # vectorising the loops of all of them (measured at 40k particles in 2D, one thread: 8.0 against 4.7 ms)
     for slot in prange(soil_count):
         i = interior[slot]
-        if dim == 2:
-            seepage, inertial = _rates_at(2, i, velocity, acceleration, total_head, conductivity, positions,
-                                          volumes, kinematic_volumes, indices, counts, factors, full_renormalisation,
-                                          kinematic_renormalisation, gravity, with_inertia, True, gradients[slot])
+        if dim == 2 and with_inertia:
+            seepage, inertial = _rates_at(2, i, positions, velocity, acceleration, total_head, conductivity, volumes,
+                                          kinematic_volumes, indices, counts, inverse_h, scale, factors,
+                                          full_renormalisation, kinematic_renormalisation, gravity, True,
+                                          gradients, slot)
+        elif dim == 2:
+            seepage, inertial = _rates_at(2, i, positions, velocity, acceleration, total_head, conductivity, volumes,
+                                          kinematic_volumes, indices, counts, inverse_h, scale, factors,
+                                          full_renormalisation, kinematic_renormalisation, gravity, False,
+                                          gradients, slot)
+        elif dim == 1 and with_inertia:
+            seepage, inertial = _rates_at(1, i, positions, velocity, acceleration, total_head, conductivity, volumes,
+                                          kinematic_volumes, indices, counts, inverse_h, scale, factors,
+                                          full_renormalisation, kinematic_renormalisation, gravity, True,
+                                          gradients, slot)
         elif dim == 1:
-            seepage, inertial = _rates_at(1, i, velocity, acceleration, total_head, conductivity, positions,
-                                          volumes, kinematic_volumes, indices, counts, factors, full_renormalisation,
-                                          kinematic_renormalisation, gravity, with_inertia, True, gradients[slot])
+            seepage, inertial = _rates_at(1, i, positions, velocity, acceleration, total_head, conductivity, volumes,
+                                          kinematic_volumes, indices, counts, inverse_h, scale, factors,
+                                          full_renormalisation, kinematic_renormalisation, gravity, False,
+                                          gradients, slot)
+        elif with_inertia:
+            seepage, inertial = _rates_at(3, i, positions, velocity, acceleration, total_head, conductivity, volumes,
+                                          kinematic_volumes, indices, counts, inverse_h, scale, factors,
+                                          full_renormalisation, kinematic_renormalisation, gravity, True,
+                                          gradients, slot)
         else:
-            seepage, inertial = _rates_at(dim, i, velocity, acceleration, total_head, conductivity, positions,
-                                          volumes, kinematic_volumes, indices, counts, factors, full_renormalisation,
-                                          kinematic_renormalisation, gravity, with_inertia, True, gradients[slot])
+            seepage, inertial = _rates_at(3, i, positions, velocity, acceleration, total_head, conductivity, volumes,
+                                          kinematic_volumes, indices, counts, inverse_h, scale, factors,
+                                          full_renormalisation, kinematic_renormalisation, gravity, False,
+                                          gradients, slot)
         divergence = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
         if implicit:
             head_rate[slot] = seepage + inertial_factor * inertial
@@ -416,35 +455,35 @@ def _one_step(step, time_step, momentum, interior, positions, velocity, accelera
             porosity[i] += time_step * (1.0 - porosity[i]) * divergence
             volumes[i] += time_step * volumes[i] * divergence
             kinematic_volumes[i] = volumes[i]
-            if implicit:
-                continue
-            head[i] += time_step * head_rate[slot]
-            total_head[i] = head[i] + elevation[i]
-            saturation[i] = saturation_of(head[i], retention, hydraulic)
-            conductivity[i] = conductivity_of(head[i], retention, conductivity_model, hydraulic,
-                                              saturated_conductivity)
-            storage[i] = storage_of(head[i], retention, hydraulic, porosity[i], unit_weight, bulk)
+            if not implicit:
+                head[i] += time_step * head_rate[slot]
+                total_head[i] = head[i] + elevation[i]
+                saturation[i] = saturation_of(head[i], retention, hydraulic)
+                conductivity[i] = conductivity_of(head[i], retention, conductivity_model, hydraulic,
+                                                  saturated_conductivity)
+                storage[i] = storage_of(head[i], retention, hydraulic, porosity[i], unit_weight, bulk)
+            _carried_at(i, momentum, stress, head, saturation, porosity, volumes, parameters, dim, carried)
     refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
                    porosity, volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
                    position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
                    load, unit_weight, elevation_factor, retention, conductivity_model, hydraulic,
                    saturated_conductivity)
-    for p in prange(particle_count):
-        _carried_at(p, momentum, stress, head, saturation, porosity, volumes, parameters, dim, carried)
+    for g in prange(ghosts.shape[0]):
+        _carried_at(ghosts[g], momentum, stress, head, saturation, porosity, volumes, parameters, dim, carried)
     for slot in prange(soil_count):
         # gradients[slot, 0] is free again: scratch for the new acceleration
         if dim == 2:
             _momentum_at(2, interior[slot], momentum, positions, velocity, acceleration, head, total_head,
                          saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
-                         smoothing_length, full_renormalisation, parameters, gradients[slot, 0])
+                         smoothing_length, full_renormalisation, parameters, gradients, slot)
         elif dim == 1:
             _momentum_at(1, interior[slot], momentum, positions, velocity, acceleration, head, total_head,
                          saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
-                         smoothing_length, full_renormalisation, parameters, gradients[slot, 0])
+                         smoothing_length, full_renormalisation, parameters, gradients, slot)
         else:
-            _momentum_at(dim, interior[slot], momentum, positions, velocity, acceleration, head, total_head,
+            _momentum_at(3, interior[slot], momentum, positions, velocity, acceleration, head, total_head,
                          saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
-                         smoothing_length, full_renormalisation, parameters, gradients[slot, 0])
+                         smoothing_length, full_renormalisation, parameters, gradients, slot)
     for slot in prange(soil_count):
         i = interior[slot]
         for a in range(dim):
@@ -457,13 +496,12 @@ def _one_step(step, time_step, momentum, interior, positions, velocity, accelera
 @serial
 def advance(first_step, step_count, time_step, momentum, interior, positions, velocity, acceleration, stress,
             head, total_head, saturation, conductivity, storage, porosity, volumes, kinematic_volumes,
-            is_kinematic, near_traction, elevation, indices, counts, factors, carried, smoothing_length,
+            is_kinematic, elevation, indices, counts, factors, carried, smoothing_length,
             full_renormalisation, kinematic_renormalisation, gradients, head_rate, ghosts, mirror,
             position_mode, position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes,
             values, parameters, retention, conductivity_model, hydraulic, saturated_conductivity, chunks):
     """step_count steps of Eqs. 81-82 from step ``first_step``; all arrays updated in place.
 
-    ``near_traction``: the indices of the soil particles with a traction ghost among their neighbours;
     ``factors`` has the shape of ``indices``; ``carried`` is (n, CARRIED_COUNT); ``gradients`` (n_soil, 3, 3)
     and ``head_rate`` (n_soil,) are scratch; ``chunks``: the number of blocks of the stress update (each with
     its own scratch), a few per thread.
@@ -476,7 +514,7 @@ def advance(first_step, step_count, time_step, momentum, interior, positions, ve
     for step in range(first_step, first_step + step_count):
         _one_step(step, time_step, momentum, interior, positions, velocity, acceleration, stress, head, total_head,
                   saturation, conductivity, storage, porosity, volumes, kinematic_volumes, is_kinematic,
-                  near_traction, elevation, indices, counts, factors, carried, smoothing_length,
+                  elevation, indices, counts, factors, carried, smoothing_length,
                   full_renormalisation, kinematic_renormalisation, gradients, head_rate, ghosts, mirror,
                   position_mode, position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis,
                   codes, values, parameters, retention, conductivity_model, hydraulic, saturated_conductivity,
@@ -485,14 +523,14 @@ def advance(first_step, step_count, time_step, momentum, interior, positions, ve
 
 @parallel
 def _divergence_into(interior, positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
-                     porosity, volumes, kinematic_volumes, is_kinematic, elevation, indices, counts, factors,
-                     full_renormalisation, kinematic_renormalisation, gradients, ghosts, mirror, position_mode,
+                     porosity, volumes, kinematic_volumes, is_kinematic, elevation, indices, counts, smoothing_length,
+                     kinematic_renormalisation, gradients, ghosts, mirror, position_mode,
                      position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
                      load, parameters, retention, conductivity_model, hydraulic, saturated_conductivity, out):
     """out[slot] <- div v_s (1/s) of the current velocities by Eq. 71 over the kinematic support.
 
-    The ghosts are refreshed first; the pair factors and renormalisations are those of the last step of
-    :func:`advance` (the positions have not moved since: the predictor does not drift).
+    The ghosts are refreshed first; the kinematic renormalisation is that of the last step of :func:`advance`
+    (the positions have not moved since: the predictor does not drift).
     """
     dim = positions.shape[1]
     soil_count = interior.shape[0]
@@ -502,17 +540,17 @@ def _divergence_into(interior, positions, velocity, acceleration, stress, head, 
                    position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
                    load, parameters[P_FLUID_DENSITY] * gravity, parameters[P_ELEVATION], retention,
                    conductivity_model, hydraulic, saturated_conductivity)
+    scale = normalisation(smoothing_length, dim) / smoothing_length**2
     for slot in prange(soil_count):
-        _rates_at(dim, interior[slot], velocity, acceleration, total_head, conductivity, positions, volumes,
-                  kinematic_volumes, indices, counts, factors, full_renormalisation, kinematic_renormalisation,
-                  gravity, False, False, gradients[slot])
+        velocity_gradient_at(interior[slot], velocity, positions, kinematic_volumes, indices, counts,
+                             smoothing_length, scale, kinematic_renormalisation, gradients[slot])
         out[slot] = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
 
 
 @serial
 def advance_implicit(first_step, step_count, time_step, momentum, interior, positions, velocity, acceleration,
                      stress, head, total_head, saturation, conductivity, storage, porosity, volumes,
-                     kinematic_volumes, is_kinematic, near_traction, elevation, indices, counts, factors, carried,
+                     kinematic_volumes, is_kinematic, elevation, indices, counts, factors, carried,
                      smoothing_length, full_renormalisation, kinematic_renormalisation, gradients, head_rate, ghosts,
                      mirror, position_mode, position_value, velocity_sign, acceleration_sign, stress_sign,
                      traction_axis, codes, values, parameters, retention, conductivity_model, hydraulic,
@@ -533,7 +571,7 @@ def advance_implicit(first_step, step_count, time_step, momentum, interior, posi
     for step in range(first_step, first_step + step_count):
         _one_step(step, time_step, momentum, interior, positions, velocity, acceleration, stress, head, total_head,
                   saturation, conductivity, storage, porosity, volumes, kinematic_volumes, is_kinematic,
-                  near_traction, elevation, indices, counts, factors, carried, smoothing_length,
+                  elevation, indices, counts, factors, carried, smoothing_length,
                   full_renormalisation, kinematic_renormalisation, gradients, head_rate, ghosts, mirror,
                   position_mode, position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis,
                   codes, values, parameters, retention, conductivity_model, hydraulic, saturated_conductivity,
@@ -542,7 +580,7 @@ def advance_implicit(first_step, step_count, time_step, momentum, interior, posi
         load = load_full if ramp <= 0.0 or now >= ramp else load_full * now / ramp
         _divergence_into(interior, positions, velocity, acceleration, stress, head, total_head, saturation,
                          conductivity, porosity, volumes, kinematic_volumes, is_kinematic, elevation, indices,
-                         counts, factors, full_renormalisation, kinematic_renormalisation, gradients, ghosts, mirror,
+                         counts, smoothing_length, kinematic_renormalisation, gradients, ghosts, mirror,
                          position_mode, position_value, velocity_sign, acceleration_sign, stress_sign,
                          traction_axis, codes, values, load, parameters, retention, conductivity_model, hydraulic,
                          saturated_conductivity, divergence)

@@ -61,16 +61,22 @@ def jaumann_rotation_into(spin, time_step, rotation):
 
     Q sigma Q^T integrates the Jaumann terms W sigma - sigma W of Eq. 65 exactly over a step of constant W.
     Scalar loops into the caller's array: a 3x3 ``@`` in numba goes through BLAS, and a small heap array
-    per particle costs more than the arithmetic.
+    per particle costs more than the arithmetic. Below a rotation angle of 0.01 rad (every explicit step of
+    this package) sin(a)/a and (1 - cos a)/a^2 are taken from their Taylor series to a^6, whose remainder
+    a^8/9! is below 1e-21: the same numbers to rounding, without the sine and cosine.
     """
     wx, wy, wz = spin[2, 1], spin[0, 2], spin[1, 0]
-    rate = np.sqrt(wx * wx + wy * wy + wz * wz)
-    first = time_step
-    second = 0.5 * time_step * time_step
-    if rate > 0.0:
+    rate_squared = wx * wx + wy * wy + wz * wz
+    angle_squared = rate_squared * time_step * time_step
+    if angle_squared < 1.0e-4:
+        first = time_step * (1.0 - angle_squared / 6.0 * (1.0 - angle_squared / 20.0 * (1.0 - angle_squared / 42.0)))
+        second = time_step * time_step * (0.5 - angle_squared / 24.0
+                                          * (1.0 - angle_squared / 30.0 * (1.0 - angle_squared / 56.0)))
+    else:
+        rate = np.sqrt(rate_squared)
         angle = rate * time_step
         first = np.sin(angle) / rate
-        second = (1.0 - np.cos(angle)) / (rate * rate)
+        second = (1.0 - np.cos(angle)) / rate_squared
     for a in range(3):
         for b in range(3):
             square = spin[a, 0] * spin[0, b] + spin[a, 1] * spin[1, b] + spin[a, 2] * spin[2, b]
@@ -79,14 +85,16 @@ def jaumann_rotation_into(spin, time_step, rotation):
 
 @inlined
 def rotated_into(stress, rotation, out):
-    """out (3, 3) <- Q stress Q^T for the rotation Q (3, 3); out must not be stress."""
+    """out (3, 3) <- Q stress Q^T for the rotation Q (3, 3); out must not be stress.
+
+    As two 3x3 products, row by row (54 multiply-adds instead of 162 for the quadruple sum).
+    """
     for a in range(3):
+        row0 = rotation[a, 0] * stress[0, 0] + rotation[a, 1] * stress[1, 0] + rotation[a, 2] * stress[2, 0]
+        row1 = rotation[a, 0] * stress[0, 1] + rotation[a, 1] * stress[1, 1] + rotation[a, 2] * stress[2, 1]
+        row2 = rotation[a, 0] * stress[0, 2] + rotation[a, 1] * stress[1, 2] + rotation[a, 2] * stress[2, 2]
         for b in range(3):
-            total = 0.0
-            for c in range(3):
-                for d in range(3):
-                    total += rotation[a, c] * stress[c, d] * rotation[b, d]
-            out[a, b] = total
+            out[a, b] = row0 * rotation[b, 0] + row1 * rotation[b, 1] + row2 * rotation[b, 2]
 
 
 @inlined

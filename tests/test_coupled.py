@@ -137,8 +137,8 @@ def test_two_dimensional_column_is_one_dimensional():
 
 @pytest.mark.parametrize("dimension", [1, 2])
 def test_step_renormalisations_equal_the_operator_module(dimension):
-    # The step computes M^-1 over the full support for every soil particle and, for the particles next to the
-    # traction ghosts (an index list), over the kinematic support; sph.operators computes both independently.
+    # The step computes M^-1 over the full and over the kinematic support (traction ghosts left out) for every
+    # soil particle in its first pass; sph.operators computes both independently.
     column = _column(0.025, 2.5e8, dimension=dimension)
     step = 0.9 * column.stable_time_step()
     positions, volumes = column.positions.copy(), column.volumes.copy()
@@ -149,11 +149,14 @@ def test_step_renormalisations_equal_the_operator_module(dimension):
     kinematic = renormalisation_matrices(positions, kinematic_volumes, column.neighbours, column.smoothing_length)
     assert np.allclose(column.full_renormalisation[interior], full[interior], rtol=1e-12, atol=1e-12)
     assert np.allclose(column.kinematic_renormalisation[interior], kinematic[interior], rtol=1e-12, atol=1e-12)
-    near = np.isin(interior, column.near_traction)
+    # the soil particles with a traction ghost (zero kinematic volume) among their neighbours
+    indices, counts = column.neighbours.indices, column.neighbours.counts
+    near = np.array([np.any(kinematic_volumes[indices[i, :counts[i]]] == 0.0) for i in interior])
     assert near.any() and not near.all()
-    # away from the traction face both supports are the same; next to it they differ
-    assert np.array_equal(column.kinematic_renormalisation[interior[~near]],
-                          column.full_renormalisation[interior[~near]])
+    # away from the traction face both supports are the same (two sums over the same terms, to rounding);
+    # next to it they differ
+    assert np.allclose(column.kinematic_renormalisation[interior[~near]],
+                       column.full_renormalisation[interior[~near]], rtol=1e-13, atol=0.0)
     assert np.all(np.abs(kinematic[interior[near]] - full[interior[near]]).max(axis=(1, 2)) > 1e-3)
 
 
