@@ -37,6 +37,22 @@ from sph.operators import _apply, _separation, store_inverse
 #: the work of a 1D column of a few hundred particles; see the benchmark in ``verification.bench``).
 PARALLEL_MINIMUM = 4000
 
+#: Velocity components (m/s) and pressure heads (m) of smaller magnitude are set to zero where they are
+#: updated. Ahead of a wave or seepage front the explicit scheme carries a numerical precursor whose
+#: amplitude falls by a constant factor per neighbour spacing; without the cut its values reach subnormal
+#: numbers, whose arithmetic is up to a hundred times slower (measured on the benchmark column after 200
+#: steps: 14,000 of 160,000 velocities subnormal, the step on two threads 141 ms against 53 ms on one).
+#: 1e-150 keeps squares and products of these fields normal.
+NEGLIGIBLE_SPEED = 1.0e-150
+NEGLIGIBLE_HEAD = 1.0e-150
+
+
+@inlined
+def _cut(value, negligible):
+    """value, or zero where its magnitude is below ``negligible``."""
+    return value if abs(value) >= negligible else 0.0
+
+
 #: How a ghost's coordinate follows its mirror's: copied, reflected across a face, or shifted.
 COPY, REFLECT, OFFSET = 0, 1, 2
 #: Forms of the damping of Eq. 86: on the particle's velocity, or on its velocity relative to its neighbours.
@@ -456,7 +472,7 @@ def _one_step(step, time_step, momentum, interior, positions, velocity, accelera
             volumes[i] += time_step * volumes[i] * divergence
             kinematic_volumes[i] = volumes[i]
             if not implicit:
-                head[i] += time_step * head_rate[slot]
+                head[i] = _cut(head[i] + time_step * head_rate[slot], NEGLIGIBLE_HEAD)
                 total_head[i] = head[i] + elevation[i]
                 saturation[i] = saturation_of(head[i], retention, hydraulic)
                 conductivity[i] = conductivity_of(head[i], retention, conductivity_model, hydraulic,
@@ -488,7 +504,7 @@ def _one_step(step, time_step, momentum, interior, positions, velocity, accelera
         i = interior[slot]
         for a in range(dim):
             acceleration[i, a] = gradients[slot, 0, a]
-            velocity[i, a] += time_step * acceleration[i, a]
+            velocity[i, a] = _cut(velocity[i, a] + time_step * acceleration[i, a], NEGLIGIBLE_SPEED)
             if not implicit:
                 positions[i, a] += time_step * velocity[i, a]
 
@@ -593,7 +609,7 @@ def advance_implicit(first_step, step_count, time_step, momentum, interior, posi
             change[row] = total
         for slot in range(soil_count):
             i = interior[slot]
-            head[i] += change[slot]
+            head[i] = _cut(head[i] + change[slot], NEGLIGIBLE_HEAD)
             total_head[i] = head[i] + elevation[i]
             saturation[i] = saturation_of(head[i], retention, hydraulic)
             conductivity[i] = conductivity_of(head[i], retention, conductivity_model, hydraulic,
@@ -605,5 +621,5 @@ def advance_implicit(first_step, step_count, time_step, momentum, interior, posi
                 for k in range(coupling_pointers[row], coupling_pointers[row + 1]):
                     correction += coupling_entries[k] * change[coupling_columns[k]]
                 acceleration[i, a] -= correction
-                velocity[i, a] -= time_step * correction
+                velocity[i, a] = _cut(velocity[i, a] - time_step * correction, NEGLIGIBLE_SPEED)
                 positions[i, a] += time_step * velocity[i, a]

@@ -259,3 +259,20 @@ def test_time_step_above_the_bound_is_refused():
     column = _column(0.05, 2.5e8)
     with pytest.raises(sph.integrate.StabilityError, match="Eqs. 83-85"):
         list(column.iterate(2.0 * column.stable_time_step(), [10]))
+
+
+def test_no_subnormal_numbers_ahead_of_the_wave_front():
+    # Ahead of the loading wave the explicit step carries a numerical precursor that falls by a constant
+    # factor per neighbour spacing; sph.coupled_step cuts velocities and heads below 1e-150 to zero so that
+    # its values never become subnormal (whose arithmetic is up to a hundred times slower). A 1D column of
+    # 2000 particles, 400 steps: the front has crossed about a tenth of it, the precursor all of it.
+    column = _column(0.0005, 2.5e8)
+    step = 0.9 * column.stable_time_step()
+    list(column.iterate(step, [400]))
+    interior = column.interior
+    smallest_normal = np.finfo(np.float64).tiny
+    for name in ("velocity", "acceleration", "head", "stress", "carried"):
+        values = np.abs(getattr(column, name)[interior]).ravel()
+        assert not np.any((values > 0.0) & (values < smallest_normal)), name
+    still = np.abs(column.velocity[interior, 0]) == 0.0
+    assert still.any() and not still.all()  # the cut acts ahead of the front only
