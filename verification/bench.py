@@ -113,8 +113,8 @@ def run_coupled_benchmark(sizes, threads, repeats=5, steps=10):
 
     A square box of about ``size`` soil particles (plus ghosts), free-slip sides, fixed base, a loaded top,
     K_f = 2e8 Pa, k = 1e-4 m/s, damping and artificial viscosity on; ``steps`` steps per timing (the
-    neighbour list is built once, the soil moves far less than the skin). The step runs in three fused
-    neighbour passes (sph.coupled_step), in parallel above sph.coupled_step.PARALLEL_MINIMUM soil particles.
+    neighbour list is built once, the soil moves far less than the skin). The step runs in two neighbour
+    passes (sph.coupled_step), in parallel above sph.coupled_step.PARALLEL_MINIMUM soil particles.
     """
     from sph._jit import set_threads
     from sph.boundaries import FaceCondition
