@@ -395,9 +395,9 @@ def _one_step(step, time_step, momentum, interior, positions, velocity, accelera
               conductivity_model, hydraulic, saturated_conductivity, chunks):
     """Step ``step`` of :func:`advance` (the same arguments, one step).
 
-    In 1D and 2D the pair kernels are called with ``dim`` a constant, so that the unused components and the
-    dimension tests drop out of the pair loops (measured: the rates pass at 40k particles in 2D, 4.6-4.9
-    against 7.2-7.6 ms on one thread; a 1D consolidation column 9 % faster); 3D takes the general code.
+    The pair kernels are called with ``dim`` (1, 2 or 3) and the inertial switch as constants, so that the
+    unused components and the tests drop out of the pair loops and numba vectorises the first pass
+    (decisions 38 and 39).
     """
     dim = positions.shape[1]
     soil_count = interior.shape[0]
