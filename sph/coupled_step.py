@@ -145,7 +145,6 @@ def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivit
     n00 = n01 = n02 = n11 = n12 = n22 = 0.0  # M over the kinematic support
     g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
     pair_sum = 0.0
-    normaliser = 0.0
     dx = dy = dz = 0.0
     mx = my = mz = 0.0
     q00 = q01 = q02 = q10 = q11 = q12 = q20 = q21 = q22 = 0.0
@@ -200,7 +199,6 @@ def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivit
         # Laplacian of Eq. 73: x_ji . grad_i W / |x_ji|^2 = -F
         weighted = full_weight * k_ij * (total_head[j] - head_i)
         pair_sum -= weighted
-        normaliser -= full_weight * r2
         dx += weighted * sx
         dy += weighted * sy
         dz += weighted * sz
@@ -223,6 +221,8 @@ def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivit
                 q20 += az * sx
                 q21 += az * sy
                 q22 += az * sz
+    # -sum_j V_j F_ij |x_ij|^2 of Eq. 73 is the trace of M: not summed a second time
+    normaliser = m00 + m11 + m22
     store_inverse(full, i, dim, m00, m01, m02, m11, m12, m22)
     store_inverse(kinematic, i, dim, n00, n01, n02, n11, n12, n22)
     for a in range(3):
@@ -273,28 +273,32 @@ def _carried_at(p, momentum, stress, head, saturation, porosity, volumes, parame
 
 
 @inlined
-def _momentum_at(dim, i, momentum, positions, velocity, acceleration, head, total_head, saturation, conductivity,
-                 porosity, volumes, is_kinematic, indices, counts, factors, carried, smoothing_length, full,
-                 parameters, gradients, slot):
+def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, total_head, saturation,
+                 conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried, smoothing_length,
+                 full, parameters, gradients, slot):
     """Pass 2 for soil particle i: acceleration (m/s^2) into gradients[slot, 0, :dim] by Eq. 34 or 77, C_ij, damping.
 
-    (``gradients``, ``slot``) rather than a view, as in :func:`_rates_at`. This loop is not vectorised:
-    loading every neighbour field unconditionally, so that numba does vectorise it, made it slower
-    (measured: 5.3 against 3.1 ms at 40k particles, one thread).
+    ``solid``: Eq. 77 (drag and buoyancy) instead of Eq. 34. ``plain``: no artificial stress and the damping on
+    the absolute velocity, which leaves the pair loop without a branch, so numba vectorises it. With
+    ``plain`` and ``solid`` constants (as in :func:`_one_step`) the pass takes the same time whatever the
+    velocities (measured at 40k particles, one thread, mixture: 3.2 ms against 3.1 ms for the branched loop
+    at rest and 8.5 ms with random velocities). Otherwise (:func:`_general_momentum`) the artificial
+    stress, the relative damping and the viscosity are computed only where they are switched on.
+    (``gradients``, ``slot``) rather than a view, as in :func:`_rates_at`.
     """
     inverse_h = 1.0 / smoothing_length
     fluid_density = parameters[P_FLUID_DENSITY]
     gravity = parameters[P_GRAVITY]
     alpha = parameters[P_VISCOSITY_ALPHA]
     beta = parameters[P_VISCOSITY_BETA]
-    with_viscosity = alpha > 0.0 or beta > 0.0
+    # in the plain loop the viscosity is always evaluated: with alpha = beta = 0 it is zero
+    with_viscosity = plain or alpha > 0.0 or beta > 0.0
     sound = parameters[P_SOUND]
     epsilon = parameters[P_STRESS_EPSILON]
-    with_artificial_stress = epsilon > 0.0
+    with_artificial_stress = not plain and epsilon > 0.0
     exponent = parameters[P_STRESS_EXPONENT]
     spacing = parameters[P_SPACING]
-    solid = momentum == SOLID
-    relative = parameters[P_DAMPING] > 0.0 and parameters[P_DAMPING_FORM] == RELATIVE_DAMPING
+    relative = not plain and parameters[P_DAMPING] > 0.0 and parameters[P_DAMPING_FORM] == RELATIVE_DAMPING
     density_i = carried[i, C_DENSITY]
     txx_i = carried[i, C_XX]
     tyy_i = carried[i, C_YY]
@@ -384,6 +388,33 @@ def _momentum_at(dim, i, momentum, positions, velocity, acceleration, head, tota
         else:
             for a in range(dim):
                 gradients[slot, 0, a] -= damping * velocity[i, a]
+
+
+@parallel
+def _general_momentum(solid, interior, positions, velocity, acceleration, head, total_head, saturation, conductivity,
+                      porosity, volumes, is_kinematic, indices, counts, factors, carried, smoothing_length, full,
+                      parameters, gradients):
+    """Pass 2 of :func:`_one_step` with the artificial stress or the relative damping on, or in 3D.
+
+    The switches are variables here: the pair loop branches on them and is not vectorised. It is a function
+    of its own so that these copies cannot change how the plain ones of :func:`_one_step` are compiled (a
+    copy with a variable dimension next to literal ones kept numba from vectorising any of them, decisions
+    39).
+    """
+    dim = positions.shape[1]
+    for slot in prange(interior.shape[0]):
+        if dim == 2:
+            _momentum_at(2, solid, False, interior[slot], positions, velocity, acceleration, head, total_head,
+                         saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
+                         carried, smoothing_length, full, parameters, gradients, slot)
+        elif dim == 1:
+            _momentum_at(1, solid, False, interior[slot], positions, velocity, acceleration, head, total_head,
+                         saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
+                         carried, smoothing_length, full, parameters, gradients, slot)
+        else:
+            _momentum_at(3, solid, False, interior[slot], positions, velocity, acceleration, head, total_head,
+                         saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
+                         carried, smoothing_length, full, parameters, gradients, slot)
 
 
 @parallel
@@ -486,20 +517,33 @@ def _one_step(step, time_step, momentum, interior, positions, velocity, accelera
                    saturated_conductivity)
     for g in prange(ghosts.shape[0]):
         _carried_at(ghosts[g], momentum, stress, head, saturation, porosity, volumes, parameters, dim, carried)
-    for slot in prange(soil_count):
-        # gradients[slot, 0] is free again: scratch for the new acceleration
-        if dim == 2:
-            _momentum_at(2, interior[slot], momentum, positions, velocity, acceleration, head, total_head,
-                         saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
-                         smoothing_length, full_renormalisation, parameters, gradients, slot)
-        elif dim == 1:
-            _momentum_at(1, interior[slot], momentum, positions, velocity, acceleration, head, total_head,
-                         saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
-                         smoothing_length, full_renormalisation, parameters, gradients, slot)
-        else:
-            _momentum_at(3, interior[slot], momentum, positions, velocity, acceleration, head, total_head,
-                         saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
-                         smoothing_length, full_renormalisation, parameters, gradients, slot)
+    # the acceleration into gradients[slot, 0], free again. Vectorised literal copies for the plain momentum
+    # equations in 1D and 2D; the rest in a function of its own (see _general_momentum)
+    solid = momentum == SOLID
+    plain = (dim < 3 and parameters[P_STRESS_EPSILON] <= 0.0
+             and not (parameters[P_DAMPING] > 0.0 and parameters[P_DAMPING_FORM] == RELATIVE_DAMPING))
+    if plain:
+        for slot in prange(soil_count):
+            if dim == 2 and solid:
+                _momentum_at(2, True, True, interior[slot], positions, velocity, acceleration, head, total_head,
+                             saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
+                             carried, smoothing_length, full_renormalisation, parameters, gradients, slot)
+            elif dim == 2:
+                _momentum_at(2, False, True, interior[slot], positions, velocity, acceleration, head, total_head,
+                             saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
+                             carried, smoothing_length, full_renormalisation, parameters, gradients, slot)
+            elif solid:
+                _momentum_at(1, True, True, interior[slot], positions, velocity, acceleration, head, total_head,
+                             saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
+                             carried, smoothing_length, full_renormalisation, parameters, gradients, slot)
+            else:
+                _momentum_at(1, False, True, interior[slot], positions, velocity, acceleration, head, total_head,
+                             saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
+                             carried, smoothing_length, full_renormalisation, parameters, gradients, slot)
+    else:
+        _general_momentum(solid, interior, positions, velocity, acceleration, head, total_head, saturation,
+                          conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
+                          smoothing_length, full_renormalisation, parameters, gradients)
     for slot in prange(soil_count):
         i = interior[slot]
         for a in range(dim):

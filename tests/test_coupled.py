@@ -29,9 +29,11 @@ def _undrained(bulk_modulus):
     return LOAD * fluid / (modulus + fluid)
 
 
-def _column(spacing, bulk_modulus, momentum="mixture", stage_time=10.0, inertial=True, dimension=1):
+def _column(spacing, bulk_modulus, momentum="mixture", stage_time=10.0, inertial=True, dimension=1,
+            stress_epsilon=0.0):
     skeleton = Skeleton(E, NU, RHO_S, momentum=momentum, load=LOAD, ramp_duration=0.01, damping=0.02,
-                        viscosity_alpha=0.1, self_weight=False, inertial_seepage=inertial)
+                        viscosity_alpha=0.1, self_weight=False, inertial_seepage=inertial,
+                        stress_epsilon=stress_epsilon)
     model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, 1.0e-4)
     if dimension == 1:
         lower, upper, mechanical = [0.0], [1.0], {"bottom": "fixed", "top": "traction"}
@@ -276,3 +278,30 @@ def test_no_subnormal_numbers_ahead_of_the_wave_front():
         assert not np.any((values > 0.0) & (values < smallest_normal)), name
     still = np.abs(column.velocity[interior, 0]) == 0.0
     assert still.any() and not still.all()  # the cut acts ahead of the front only
+
+
+@pytest.mark.parametrize("dimension", [1, 2])
+@pytest.mark.parametrize("momentum", ["mixture", "solid"])
+def test_plain_and_general_momentum_passes_agree(momentum, dimension):
+    # sph.coupled_step runs the momentum pass in one of two forms: a loop without branches, compiled with the
+    # dimension and the momentum equation as constants, when there is no artificial stress and the damping
+    # acts on the absolute velocity; a general loop otherwise. An artificial stress coefficient of 1e-200 sends
+    # the second column through the general loop while its term stays some 1e-200 of the stress term. From
+    # random velocities (so that the viscosity acts on about half of the pairs), ten steps must give the same
+    # velocities and heads up to rounding (the plain loop sums in a different order).
+    columns = [_column(0.02, 2.5e8, momentum, dimension=dimension, stress_epsilon=coefficient)
+               for coefficient in (0.0, 1.0e-200)]
+    noise = 1.0e-3 * np.random.default_rng(3).standard_normal((columns[0].interior.size, dimension))
+    step = 0.5 * columns[0].stable_time_step()
+    for column in columns:
+        column.velocity[column.interior] += noise
+        list(column.iterate(step, [10]))
+    plain, general = columns
+    interior = plain.interior
+    for name in ("velocity", "head"):
+        values = getattr(plain, name)[interior]
+        scale = np.abs(values).max()
+        assert scale > 0.0
+        np.testing.assert_allclose(getattr(general, name)[interior], values, rtol=0.0, atol=1e-12 * scale,
+                                   err_msg=name)
+
