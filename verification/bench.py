@@ -115,13 +115,19 @@ def run_coupled_benchmark(sizes, threads, repeats=5, steps=10):
     K_f = 2e8 Pa, k = 1e-4 m/s, damping and artificial viscosity on; ``steps`` steps per timing (the
     neighbour list is built once, the soil moves far less than the skin). The step runs in two neighbour
     passes (sph.coupled_step), in parallel above sph.coupled_step.PARALLEL_MINIMUM soil particles.
+
+    Each size is timed in two states: ``at rest``, a few steps after the load is applied, when the soil
+    below the loading front has not moved yet; and ``moving``, the same box with a random velocity of
+    1e-6 m/s (fixed seed) added at every soil particle, as behind the front, where pairs approach and
+    separate in no particular order. The second is the one to quote: a pair loop that branches on the
+    data runs faster at rest than it ever does in a simulation.
     """
     from sph._jit import set_threads
     from sph.boundaries import FaceCondition
     from sph.coupled import CoupledColumn, Skeleton
     from sph.hydraulics import HydraulicModel
 
-    header = (f"{'particles':>10} {'with ghosts':>11} {'threads':>7} {'coupled step ms':>15} "
+    header = (f"{'particles':>10} {'with ghosts':>11} {'state':>7} {'threads':>7} {'coupled step ms':>15} "
               f"{'particle-steps/s':>16} {'bytes/particle':>14}")
     print()
     print(header)
@@ -147,10 +153,17 @@ def run_coupled_benchmark(sizes, threads, repeats=5, steps=10):
             arrays = [value for value in vars(column).values() if isinstance(value, np.ndarray)]
             memory = sum(a.nbytes for a in arrays) + column.neighbours.nbytes
             count_all = column.positions.shape[0]
-            for count in threads:
-                set_threads(count)
-                seconds = _best_time(advance, repeats) / steps
-                print(f"{column.interior.size:>10} {count_all:>11} {count:>7} {1e3 * seconds:>15.3f} "
-                      f"{column.interior.size / seconds:>16.3e} {memory / count_all:>14.0f}")
+            at_rest = column.velocity.copy()
+            noise = 1.0e-6 * np.random.default_rng(7).standard_normal((column.interior.size, 2))
+            for state in ("at rest", "moving"):
+                for count in threads:
+                    column.velocity[:] = at_rest
+                    if state == "moving":
+                        column.velocity[column.interior] += noise
+                    set_threads(count)
+                    seconds = _best_time(advance, repeats) / steps
+                    print(f"{column.interior.size:>10} {count_all:>11} {state:>7} {count:>7} "
+                          f"{1e3 * seconds:>15.3f} {column.interior.size / seconds:>16.3e} "
+                          f"{memory / count_all:>14.0f}")
     finally:
         set_threads(previous)
