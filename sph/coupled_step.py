@@ -11,7 +11,8 @@ One leap-frog step (Eqs. 81-82) of the equations listed in :mod:`sph.coupled`:
    (Eq. 75), volume and head (Eq. 80), the hydraulic state and the carried stresses
    :math:`\mathbf{T}/\rho^2` of the momentum pass; the ghosts are refreshed;
 2. *momentum*, per soil particle: Eq. 34 or Eq. 77 with :math:`\mathbf{C}_{ij}`, drag, buoyancy and the
-   damping of Eq. 86; then the kick and drift.
+   damping of Eq. 86; then the kick and drift. Without artificial stress and with the damping on the absolute
+   velocity the pair loop has no branch and is vectorised; otherwise :func:`_general_momentum` runs it.
 
 Sums over a particle's neighbours are accumulated raw and the renormalisation applied once at the end
 (:math:`\sum_j c_j \hat\nabla_i W_{ij} = M_i^{-1}\sum_j c_j\nabla_i W_{ij}`). Each particle writes only its
@@ -426,9 +427,9 @@ def _one_step(step, time_step, momentum, interior, positions, velocity, accelera
               conductivity_model, hydraulic, saturated_conductivity, chunks):
     """Step ``step`` of :func:`advance` (the same arguments, one step).
 
-    The pair kernels are called with ``dim`` (1, 2 or 3) and the inertial switch as constants, so that the
-    unused components and the tests drop out of the pair loops and numba vectorises the first pass
-    (decisions 38 and 39).
+    The pair kernels are called with ``dim`` (1, 2 or 3), the inertial switch and, for the plain momentum
+    pass, the momentum equation as constants, so that the unused components and the tests drop out of the
+    pair loops and numba vectorises them (decisions 38 to 40).
     """
     dim = positions.shape[1]
     soil_count = interior.shape[0]
