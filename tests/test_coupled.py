@@ -304,4 +304,3 @@ def test_plain_and_general_momentum_passes_agree(momentum, dimension):
         assert scale > 0.0
         np.testing.assert_allclose(getattr(general, name)[interior], values, rtol=0.0, atol=1e-12 * scale,
                                    err_msg=name)
-
