@@ -7,16 +7,25 @@ kernel for one particle or pair, or a loop that must stay in order),
 
 ``cache=True`` keeps compiled machine code on disk next to the sources, so the
 roughly two seconds of compilation per kernel set is paid once per machine.
-``fastmath`` is on: the loops are sums of products whose order is not fixed
-anyway, and it gave about 1.4 times on the gradient loop on this hardware
-(see ``architecture.md``). No loop relies on IEEE NaN propagation inside a
-reduction; NaN checks are done on whole arrays outside fast-math code.
+Fast-math is on, with every flag but two: the loops are sums of products whose
+order is not fixed anyway (``reassoc``, ``contract``), and it gave about 1.4
+times on the gradient loop on this hardware (see ``architecture.md``). Left out
+are ``nnan`` and ``ninf``, under which the compiler may assume that no value is
+NaN or infinite. With them, ``np.isfinite`` in a compiled loop was folded to
+true (a check that never fails), and a NaN could pass a comparison as a number.
+Without them a NaN or an inf reaches the checks of the time loops. The cost is
+within the noise of this machine: the coupled step at 40k particles, one thread,
+timed in turns with either set, took 14.1 against 13.8 ms and 16.8 against
+17.3 ms (decisions 41).
 """
 
 import numba
 
+#: Fast-math flags: all of LLVM's but ``nnan`` and ``ninf`` (see above).
+FAST_MATH_FLAGS = frozenset({"reassoc", "contract", "arcp", "nsz", "afn"})
+
 #: Options shared by every compiled function.
-JIT_OPTIONS = {"cache": True, "fastmath": True, "nogil": True, "error_model": "numpy"}
+JIT_OPTIONS = {"cache": True, "fastmath": set(FAST_MATH_FLAGS), "nogil": True, "error_model": "numpy"}
 
 #: ``prange``, re-exported so modules take it from one place.
 prange = numba.prange

@@ -449,16 +449,13 @@ class CoupledColumn:
             self.step = first + todo
             if interval > 0 and self.step % interval == 0:
                 self.regularise_stress()
-            interior = self.interior
-            if not (np.all(np.isfinite(self.head[interior])) and np.all(np.isfinite(self.stress[interior]))
-                    and np.all(np.isfinite(self.velocity[interior]))):
-                raise FloatingPointError(f"head, stress or velocity is not finite at step {self.step} "
-                                         f"(t = {self.step * time_step:.6g} s)")
-            porosity = self.porosity[interior]
-            if np.any(porosity <= 0.0) or np.any(porosity >= 1.0):
-                bad = int(np.flatnonzero((porosity <= 0.0) | (porosity >= 1.0))[0])
-                raise ValueError(f"porosity = {porosity[bad]!r} outside (0, 1) at soil particle {bad}, step "
-                                 f"{self.step}")
+            problem, bad = _first_unsound(self.interior, self.head, self.stress, self.velocity, self.porosity)
+            if problem == NOT_FINITE:
+                raise FloatingPointError(f"head, stress or velocity is not finite at soil particle {bad}, step "
+                                         f"{self.step} (t = {self.step * time_step:.6g} s)")
+            if problem == POROSITY_OUTSIDE:
+                raise ValueError(f"porosity = {float(self.porosity[self.interior[bad]])!r} outside (0, 1) at soil "
+                                 f"particle {bad}, step {self.step}")
             if max_displacement(self.positions, reference) > 0.5 * self.neighbours.skin:
                 self.neighbours = rebuild_neighbour_list(self.neighbours, self.positions, self.smoothing_length)
                 if self._implicit is not None:
@@ -519,6 +516,34 @@ class CoupledColumn:
         finally:
             if previous is not None:
                 set_threads(previous)
+
+
+#: Results of :func:`_first_unsound`.
+SOUND, NOT_FINITE, POROSITY_OUTSIDE = 0, 1, 2
+
+
+@serial
+def _first_unsound(interior, head, stress, velocity, porosity):
+    """(problem, slot) of the first soil particle whose head, stress or velocity is not finite
+    (NOT_FINITE) or whose porosity lies outside (0, 1) (POROSITY_OUTSIDE); (SOUND, -1) if none.
+
+    One pass without copies: the NumPy form (fancy indexing, then isfinite) took 1.3 ms at 40k particles in
+    2D, and it runs after every chunk of steps.
+    """
+    for slot in range(interior.shape[0]):
+        i = interior[slot]
+        finite = np.isfinite(head[i])
+        for a in range(velocity.shape[1]):
+            finite = finite and np.isfinite(velocity[i, a])
+        for a in range(3):
+            for b in range(3):
+                finite = finite and np.isfinite(stress[i, a, b])
+        if not finite:
+            return NOT_FINITE, slot
+    for slot in range(interior.shape[0]):
+        if not 0.0 < porosity[interior[slot]] < 1.0:
+            return POROSITY_OUTSIDE, slot
+    return SOUND, -1
 
 
 @serial

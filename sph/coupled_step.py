@@ -50,8 +50,13 @@ NEGLIGIBLE_HEAD = 1.0e-150
 
 @inlined
 def _cut(value, negligible):
-    """value, or zero where its magnitude is below ``negligible``."""
-    return value if abs(value) >= negligible else 0.0
+    """value, or zero where its magnitude is below ``negligible``; a NaN stays NaN.
+
+    The test is ``abs(value) < negligible``, false for a NaN. Its converse, ``abs(value) >= negligible``, is
+    false for a NaN too, and took a NaN head or velocity to zero: a run that had blown up went on with
+    zeros and never reached the finiteness check of :meth:`sph.coupled.CoupledColumn.iterate`.
+    """
+    return 0.0 if abs(value) < negligible else value
 
 
 #: How a ghost's coordinate follows its mirror's: copied, reflected across a face, or shifted.

@@ -263,6 +263,27 @@ def test_time_step_above_the_bound_is_refused():
         list(column.iterate(2.0 * column.stable_time_step(), [10]))
 
 
+@pytest.mark.parametrize("field, value, error, message", [
+    ("head", np.nan, FloatingPointError, r"not finite at soil particle \d+, step 10 "),
+    ("velocity", np.inf, FloatingPointError, r"not finite at soil particle \d+, step 10 "),
+    # just above 1: the step bound depends on the porosity (it falls by a fifth)
+    ("porosity", 1.0 + 1.0e-9, ValueError, r"porosity = 1\.0+\d* outside \(0, 1\) at soil particle 7, step 10"),
+])
+def test_a_state_that_blows_up_stops_the_run(field, value, error, message):
+    # A head, stress or velocity that is not finite, or a porosity outside (0, 1), ends the run at the check
+    # after the chunk of steps in which it appears (here steps 5 to 10), naming a soil particle and the step.
+    # Soil particle 7 is spoilt after step 5. A NaN or inf spreads to its neighbours in the chunk; before
+    # sph.coupled_step._cut kept NaN, the cut of small heads and velocities turned it into zeros and the run
+    # went on.
+    column = _column(0.05, 2.5e8)
+    step = 0.5 * column.stable_time_step()  # below the bound with the spoilt porosity too
+    states = column.iterate(step, [5, 10], check_every=5)
+    assert next(states)[0] == 5
+    getattr(column, field)[column.interior[7]] = value
+    with pytest.raises(error, match=message):
+        next(states)
+
+
 def test_no_subnormal_numbers_ahead_of_the_wave_front():
     # Ahead of the loading wave the explicit step carries a numerical precursor that falls by a constant
     # factor per neighbour spacing; sph.coupled_step cuts velocities and heads below 1e-150 to zero so that
