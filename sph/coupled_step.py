@@ -30,8 +30,8 @@ from sph._jit import inlined, parallel, prange, serial
 from sph.boundaries import HEAD
 from sph.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.kernels import gradient_shape, normalisation, value_shape
-from sph.mechanics import (SOLID, artificial_stress_of, elastic_update, pair_viscosity, stress_ratio_power,
-                           velocity_gradient_at)
+from sph.mechanics import (SOLID, artificial_stress_of, elastic_update, pair_viscosity, plane_elastic_update,
+                           stress_ratio_power, velocity_gradient_at)
 from sph.operators import _apply, _separation, store_inverse
 
 #: Below this many soil particles a step runs on one thread (measured: parallel launches cost more than
@@ -252,6 +252,26 @@ def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivit
             inertial += (full[i, 0, 2] * q02 + full[i, 1, 2] * q12 + full[i, 2, 0] * q20 + full[i, 2, 1] * q21
                          + full[i, 2, 2] * q22)
     return seepage, inertial / gravity
+
+
+@inlined
+def _state_update_at(slot, i, time_step, implicit, momentum, stress, head, total_head, saturation, conductivity,
+                     storage, porosity, volumes, kinematic_volumes, elevation, gradients, head_rate, parameters,
+                     retention, conductivity_model, hydraulic, saturated_conductivity, unit_weight, bulk, dim,
+                     carried):
+    """After the stress update of soil particle i: porosity (Eq. 75), volume, head (Eq. 80) and hydraulic state
+    (unless ``implicit``), and the carried stresses of the momentum pass."""
+    divergence = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
+    porosity[i] += time_step * (1.0 - porosity[i]) * divergence
+    volumes[i] += time_step * volumes[i] * divergence
+    kinematic_volumes[i] = volumes[i]
+    if not implicit:
+        head[i] = _cut(head[i] + time_step * head_rate[slot], NEGLIGIBLE_HEAD)
+        total_head[i] = head[i] + elevation[i]
+        saturation[i] = saturation_of(head[i], retention, hydraulic)
+        conductivity[i] = conductivity_of(head[i], retention, conductivity_model, hydraulic, saturated_conductivity)
+        storage[i] = storage_of(head[i], retention, hydraulic, porosity[i], unit_weight, bulk)
+    _carried_at(i, momentum, stress, head, saturation, porosity, volumes, parameters, dim, carried)
 
 
 @inlined
@@ -499,23 +519,23 @@ def _one_step(step, time_step, momentum, interior, positions, velocity, accelera
             head_rate[slot] = seepage + inertial_factor * inertial
         else:
             head_rate[slot] = (seepage + inertial_factor * inertial - saturation[i] * divergence) / storage[i]
-    for chunk in prange(chunks):
-        scratch = np.empty((3, 3, 3))
-        for slot in range(chunk * soil_count // chunks, (chunk + 1) * soil_count // chunks):
-            i = interior[slot]
-            elastic_update(stress[i], gradients[slot], time_step, lame, shear, scratch)
-            divergence = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
-            porosity[i] += time_step * (1.0 - porosity[i]) * divergence
-            volumes[i] += time_step * volumes[i] * divergence
-            kinematic_volumes[i] = volumes[i]
-            if not implicit:
-                head[i] = _cut(head[i] + time_step * head_rate[slot], NEGLIGIBLE_HEAD)
-                total_head[i] = head[i] + elevation[i]
-                saturation[i] = saturation_of(head[i], retention, hydraulic)
-                conductivity[i] = conductivity_of(head[i], retention, conductivity_model, hydraulic,
-                                                  saturated_conductivity)
-                storage[i] = storage_of(head[i], retention, hydraulic, porosity[i], unit_weight, bulk)
-            _carried_at(i, momentum, stress, head, saturation, porosity, volumes, parameters, dim, carried)
+    # the stress update: in the plane (1D, 2D) per particle without scratch; in 3D in blocks with one each
+    if dim < 3:
+        for slot in prange(soil_count):
+            plane_elastic_update(stress, interior[slot], gradients, slot, time_step, lame, shear)
+            _state_update_at(slot, interior[slot], time_step, implicit, momentum, stress, head, total_head,
+                             saturation, conductivity, storage, porosity, volumes, kinematic_volumes, elevation,
+                             gradients, head_rate, parameters, retention, conductivity_model, hydraulic,
+                             saturated_conductivity, unit_weight, bulk, dim, carried)
+    else:
+        for chunk in prange(chunks):
+            scratch = np.empty((3, 3, 3))
+            for slot in range(chunk * soil_count // chunks, (chunk + 1) * soil_count // chunks):
+                elastic_update(stress[interior[slot]], gradients[slot], time_step, lame, shear, scratch)
+                _state_update_at(slot, interior[slot], time_step, implicit, momentum, stress, head, total_head,
+                                 saturation, conductivity, storage, porosity, volumes, kinematic_volumes, elevation,
+                                 gradients, head_rate, parameters, retention, conductivity_model, hydraulic,
+                                 saturated_conductivity, unit_weight, bulk, dim, carried)
     refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
                    porosity, volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
                    position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
@@ -569,8 +589,8 @@ def advance(first_step, step_count, time_step, momentum, interior, positions, ve
     """step_count steps of Eqs. 81-82 from step ``first_step``; all arrays updated in place.
 
     ``factors`` has the shape of ``indices``; ``carried`` is (n, CARRIED_COUNT); ``gradients`` (n_soil, 3, 3)
-    and ``head_rate`` (n_soil,) are scratch; ``chunks``: the number of blocks of the stress update (each with
-    its own scratch), a few per thread.
+    and ``head_rate`` (n_soil,) are scratch; ``chunks``: the number of blocks of the 3D stress update (each
+    with its own scratch), a few per thread.
 
     With ``parameters[P_IMPLICIT_HEAD]`` set (the predictor of :mod:`sph.coupled_implicit`), the head and the
     hydraulic state stay as they are, ``head_rate`` receives the explicit part of Eq. 80's right-hand side,

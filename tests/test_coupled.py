@@ -17,7 +17,7 @@ from sph.boundaries import FaceCondition
 from sph.coupled import CoupledColumn, Skeleton
 from sph.hydraulics import HydraulicModel
 from sph.mechanics import (artificial_stress_of, damping_coefficient, elastic_update, lame_constants,
-                           pair_viscosity)
+                           pair_viscosity, plane_elastic_update)
 from sph.operators import renormalisation_matrices
 
 E, NU, RHO_S, PHI, LOAD = 2.0e7, 0.33, 2000.0, 0.36, 1.0e4
@@ -69,6 +69,28 @@ def test_elastic_update_rigid_rotation_keeps_invariants():
     for _ in range(100):
         elastic_update(stress, gradient, np.pi / 400, *lame_constants(E, NU), scratch)
     assert np.allclose(np.sort(np.linalg.eigvalsh(stress)), before, rtol=1e-12, atol=1e-8)
+
+
+@pytest.mark.parametrize("time_step", [1.0e-3, 0.3])
+def test_plane_elastic_update_equals_the_general_one(time_step):
+    # sph.coupled_step updates 1D and 2D stresses with the in-plane form: the same numbers to rounding for
+    # random in-plane gradients (1e-2 1/s) and stresses (1e4 Pa), with rotation angles below 0.01 rad (the
+    # Taylor series) at the first step and up to about 1 rad (sine and cosine) at the second.
+    rng = np.random.default_rng(5)
+    count = 200
+    stresses = np.zeros((count, 3, 3))
+    stresses[:, [0, 1, 2], [0, 1, 2]] = 1.0e4 * rng.standard_normal((count, 3))
+    stresses[:, 0, 1] = stresses[:, 1, 0] = 1.0e4 * rng.standard_normal(count)
+    gradients = np.zeros((count, 3, 3))
+    gradients[:, :2, :2] = (1.0e-2 if time_step < 0.01 else 3.0) * rng.standard_normal((count, 2, 2))
+    lame, shear = lame_constants(E, NU)
+    general = stresses.copy()
+    plane = stresses.copy()
+    for i in range(count):
+        elastic_update(general[i], gradients[i], time_step, lame, shear, np.zeros((3, 3, 3)))
+        plane_elastic_update(plane, i, gradients, i, time_step, lame, shear)
+    assert np.abs(plane - general).max() <= 1e-12 * np.abs(general).max()
+    assert np.abs(plane - stresses).max() > 1e-3 * np.abs(stresses).max()  # the update did something
 
 
 def test_artificial_stress_only_in_tension():
