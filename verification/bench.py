@@ -108,13 +108,17 @@ def run_stress_benchmark(sizes, threads, repeats=20):
         set_threads(previous)
 
 
-def run_coupled_benchmark(sizes, threads, repeats=5, steps=10):
+def run_coupled_benchmark(sizes, threads, repeats=5, steps=50, check_every=10):
     """Print the cost of one coupled step of sph.coupled (head, stress, momentum) on 2D saturated boxes.
 
     A square box of about ``size`` soil particles (plus ghosts), free-slip sides, fixed base, a loaded top,
-    K_f = 2e8 Pa, k = 1e-4 m/s, damping and artificial viscosity on; ``steps`` steps per timing (the
-    neighbour list is built once, the soil moves far less than the skin). The step runs in two neighbour
-    passes (sph.coupled_step), in parallel above sph.coupled_step.PARALLEL_MINIMUM soil particles.
+    K_f = 2e8 Pa, k = 1e-4 m/s, damping and artificial viscosity on. Each timing runs ``steps`` steps through
+    ``CoupledColumn.iterate``, as a simulation does: compiled chunks of ``check_every`` steps, each followed by
+    the checks of the state and of the neighbour list, and one snapshot at the end (the neighbour list is
+    built once, the soil moves far less than the skin). The step runs in two neighbour passes
+    (sph.coupled_step), in parallel above sph.coupled_step.PARALLEL_MINIMUM soil particles. (Until
+    2026-12-16 a timing was 10 steps with one snapshot, which at 40k particles added about 0.2 ms per step:
+    the snapshot copies the fields, about 2 ms.)
 
     Each size is timed in two states: ``at rest``, a few steps after the load is applied, when the soil
     below the loading front has not moved yet; and ``moving``, the same box with a random velocity of
@@ -147,7 +151,7 @@ def run_coupled_benchmark(sizes, threads, repeats=5, steps=10):
 
             def advance():
                 # ``steps`` steps of the compiled loop from the current state (the load ramp restarts: no matter)
-                for _ in column.iterate(time_step, [steps], check_every=steps):
+                for _ in column.iterate(time_step, [steps], check_every=check_every):
                     pass
 
             arrays = [value for value in vars(column).values() if isinstance(value, np.ndarray)]
