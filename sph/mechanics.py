@@ -56,6 +56,21 @@ def lame_constants(young_modulus, poisson_ratio):
 
 
 @inlined
+def _rotation_coefficients(rate_squared, time_step):
+    """(sin(a) / w, (1 - cos a) / w^2) for the spin rate w (1/s), rate_squared = w^2, and a = w dt: Q = exp(W dt)
+    = I + first W + second W^2 (Rodrigues). Below a = 0.01 rad from their Taylor series to a^6."""
+    angle_squared = rate_squared * time_step * time_step
+    if angle_squared < 1.0e-4:
+        first = time_step * (1.0 - angle_squared / 6.0 * (1.0 - angle_squared / 20.0 * (1.0 - angle_squared / 42.0)))
+        second = time_step * time_step * (0.5 - angle_squared / 24.0
+                                          * (1.0 - angle_squared / 30.0 * (1.0 - angle_squared / 56.0)))
+        return first, second
+    rate = np.sqrt(rate_squared)
+    angle = rate * time_step
+    return np.sin(angle) / rate, (1.0 - np.cos(angle)) / rate_squared
+
+
+@inlined
 def jaumann_rotation_into(spin, time_step, rotation):
     """rotation (3, 3) <- Q = exp(W dt) for the skew spin W (1/s), by Rodrigues' formula.
 
@@ -66,17 +81,7 @@ def jaumann_rotation_into(spin, time_step, rotation):
     a^8/9! is below 1e-21: the same numbers to rounding, without the sine and cosine.
     """
     wx, wy, wz = spin[2, 1], spin[0, 2], spin[1, 0]
-    rate_squared = wx * wx + wy * wy + wz * wz
-    angle_squared = rate_squared * time_step * time_step
-    if angle_squared < 1.0e-4:
-        first = time_step * (1.0 - angle_squared / 6.0 * (1.0 - angle_squared / 20.0 * (1.0 - angle_squared / 42.0)))
-        second = time_step * time_step * (0.5 - angle_squared / 24.0
-                                          * (1.0 - angle_squared / 30.0 * (1.0 - angle_squared / 56.0)))
-    else:
-        rate = np.sqrt(rate_squared)
-        angle = rate * time_step
-        first = np.sin(angle) / rate
-        second = (1.0 - np.cos(angle)) / rate_squared
+    first, second = _rotation_coefficients(wx * wx + wy * wy + wz * wz, time_step)
     for a in range(3):
         for b in range(3):
             square = spin[a, 0] * spin[0, b] + spin[a, 1] * spin[1, b] + spin[a, 2] * spin[2, b]
@@ -131,15 +136,7 @@ def plane_elastic_update(stress, i, gradients, slot, time_step, lame_lambda, she
     l10 = gradients[slot, 1, 0]
     l11 = gradients[slot, 1, 1]
     spin = 0.5 * (l10 - l01)  # W_10
-    angle_squared = spin * spin * time_step * time_step
-    if angle_squared < 1.0e-4:
-        first = time_step * (1.0 - angle_squared / 6.0 * (1.0 - angle_squared / 20.0 * (1.0 - angle_squared / 42.0)))
-        second = time_step * time_step * (0.5 - angle_squared / 24.0
-                                          * (1.0 - angle_squared / 30.0 * (1.0 - angle_squared / 56.0)))
-    else:
-        rate = abs(spin)
-        first = np.sin(rate * time_step) / rate
-        second = (1.0 - np.cos(rate * time_step)) / (rate * rate)
+    first, second = _rotation_coefficients(spin * spin, time_step)
     # Q = I + first W + second W^2 with W^2 = -W_10^2 in the plane
     cosine = 1.0 - second * spin * spin
     sine = first * spin

@@ -74,8 +74,8 @@ def test_elastic_update_rigid_rotation_keeps_invariants():
 @pytest.mark.parametrize("time_step", [1.0e-3, 0.3])
 def test_plane_elastic_update_equals_the_general_one(time_step):
     # sph.coupled_step updates 1D and 2D stresses with the in-plane form: the same numbers to rounding for
-    # random in-plane gradients (1e-2 1/s) and stresses (1e4 Pa), with rotation angles below 0.01 rad (the
-    # Taylor series) at the first step and up to about 1 rad (sine and cosine) at the second.
+    # random in-plane gradients and stresses (1e4 Pa): with dt = 1e-3 s and gradients of 1e-2 1/s the rotation
+    # angles lie below 0.01 rad (the Taylor series), with dt = 0.3 s and 3 1/s up to about 1 rad (sine, cosine).
     rng = np.random.default_rng(5)
     count = 200
     stresses = np.zeros((count, 3, 3))
