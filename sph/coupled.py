@@ -65,8 +65,8 @@ from sph.coupled_step import (ABSOLUTE_DAMPING, CARRIED_COUNT, OFFSET, P_BODY, P
                               P_DAMPING_FORM, P_ELEVATION, P_FLUID_DENSITY, P_GRAVITY, P_IMPLICIT_HEAD, P_INERTIAL,
                               P_LAMBDA, P_LOAD, P_RAMP, P_SHEAR, P_SOLID_DENSITY, P_SOUND, P_SPACING, P_STRESS_EPSILON,
                               P_STRESS_EXPONENT, P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, PARALLEL_MINIMUM,
-                              PARAMETER_COUNT, REFLECT, RELATIVE_DAMPING, _divergence_into, advance,
-                              advance_implicit)
+                              PARAMETER_COUNT, REFLECT, RELATIVE_DAMPING, _divergence_into, advance_in,
+                              advance_implicit_in)
 from sph.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.integrate import FLUID_COURANT, SOLID_COURANT, check_stable_step, fluid_time_step, run_plan
 from sph.mechanics import MOMENTUM_EQUATIONS, damping_coefficient, lame_constants
@@ -492,7 +492,7 @@ class CoupledColumn:
         """``count`` compiled steps from step ``start`` under one set of hydraulic conditions.
 
         dense: (inverse, G pointers, G columns, G entries) of :mod:`sph.coupled_implicit`: the implicit head
-        steps with that matrix (``P_IMPLICIT_HEAD`` set); None: :func:`sph.coupled_step.advance`.
+        steps with that matrix (``P_IMPLICIT_HEAD`` set); None: :func:`sph.coupled_step.advance_in`.
         """
         retention, conductivity_model = self.model.codes
         if self.factors.shape != self.neighbours.indices.shape:
@@ -507,12 +507,14 @@ class CoupledColumn:
                      acceleration_sign, self.stress_sign, self.traction_axis, codes, values, self.parameters,
                      retention, conductivity_model, self.model.parameters, self.saturated_conductivity,
                      max(1, min(self.interior.size, 4 * thread_count())))
+        dim = self.positions.shape[1]
         previous = set_threads(1) if self.interior.size < PARALLEL_MINIMUM else None
         try:
             if dense is None:
-                advance(*arguments)
+                advance_in(dim)(*arguments)
             else:
-                advance_implicit(*arguments, *dense, np.empty(self.interior.size), np.empty(self.interior.size))
+                advance_implicit_in(dim)(*arguments, *dense, np.empty(self.interior.size),
+                                         np.empty(self.interior.size))
         finally:
             if previous is not None:
                 set_threads(previous)

@@ -6,7 +6,7 @@ the stiffness of the pore water (190 times the skeleton's in Sec. 4.2). Here bot
 only the skeleton's own stiffness, explicit, bounds the step (Eq. 83 at the drained wave speed
 :math:`\sqrt{E_{oed}/\rho}`). One step, from :math:`\mathbf{x}^k, \mathbf{v}^{k-1/2}, h^{k-1}`:
 
-1. predictor (:func:`sph.coupled_step.advance` with ``P_IMPLICIT_HEAD``): the stress, porosity and volume
+1. predictor (:func:`sph.coupled_step.advance_in` with ``P_IMPLICIT_HEAD``): the stress, porosity and volume
    from :math:`\mathbf{v}^{k-1/2}` as in the explicit step; the explicit part of Eq. 80,
    :math:`F_i = \nabla\cdot(k\nabla H^{k-1})_i + \text{inertial}_i`; the momentum (Eq. 34 or 77) with
    :math:`h^{k-1}` and the kick to :math:`\mathbf{v}^*`;
@@ -252,7 +252,7 @@ class CoupledImplicitHead:
         """Steps start .. start + count - 1 (predictor, solve, corrector), factorising when due.
 
         Up to DENSE_LIMIT soil particles the steps between factorisations run in compiled code with the
-        dense inverse (:func:`sph.coupled_step.advance_implicit`); above, each step solves with SuperLU.
+        dense inverse (:func:`sph.coupled_step.advance_implicit_in`); above, each step solves with SuperLU.
         """
         column = self.column
         step, end = start, start + count

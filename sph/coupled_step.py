@@ -12,7 +12,7 @@ One leap-frog step (Eqs. 81-82) of the equations listed in :mod:`sph.coupled`:
    :math:`\mathbf{T}/\rho^2` of the momentum pass; the ghosts are refreshed;
 2. *momentum*, per soil particle: Eq. 34 or Eq. 77 with :math:`\mathbf{C}_{ij}`, drag, buoyancy and the
    damping of Eq. 86; then the kick and drift. Without artificial stress and with the damping on the absolute
-   velocity the pair loop has no branch and is vectorised; otherwise :func:`_general_momentum` runs it.
+   velocity the pair loop has no branch and is vectorised; otherwise :func:`_general_momentum_in` runs it.
 
 Sums over a particle's neighbours are accumulated raw and the renormalisation applied once at the end
 (:math:`\sum_j c_j \hat\nabla_i W_{ij} = M_i^{-1}\sum_j c_j\nabla_i W_{ij}`). Each particle writes only its
@@ -306,7 +306,7 @@ def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, 
 
     ``solid``: Eq. 77 (drag and buoyancy) instead of Eq. 34. ``plain``: no artificial stress and the damping on
     the absolute velocity, which leaves the pair loop without a branch, so numba vectorises it. With
-    ``plain`` and ``solid`` constants (as in :func:`_one_step`) the pass takes the same time whatever the
+    ``plain`` and ``solid`` constants (as in :func:`_step_in`) the pass takes the same time whatever the
     velocities (measured at 40k particles, one thread, mixture: 3.2 ms against 3.1 ms for the branched loop
     at rest and 8.5 ms with random velocities). Otherwise (:func:`_general_momentum`) the artificial
     stress, the relative damping and the viscosity are computed only where they are switched on.
@@ -416,178 +416,156 @@ def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, 
                 gradients[slot, 0, a] -= damping * velocity[i, a]
 
 
-@parallel
-def _general_momentum(solid, interior, positions, velocity, acceleration, head, total_head, saturation, conductivity,
-                      porosity, volumes, is_kinematic, indices, counts, factors, carried, smoothing_length, full,
-                      parameters, gradients):
-    """Pass 2 of :func:`_one_step` with the artificial stress or the relative damping on, or in 3D.
+def _general_momentum_in(dim):
+    """Pass 2 of the step with the artificial stress or the relative damping on, or in 3D, for ``dim``
+    dimensions (a constant of the compiled code; see :func:`_step_in`).
 
     The switches are variables here: the pair loop branches on them and is not vectorised. It is a function
-    of its own so that these copies cannot change how the plain ones of :func:`_one_step` are compiled (a
-    copy with a variable dimension next to literal ones kept numba from vectorising any of them, decisions
-    39).
+    of its own so that these copies cannot change how the plain ones of the step are compiled (decisions 39).
     """
-    dim = positions.shape[1]
-    for slot in prange(interior.shape[0]):
-        if dim == 2:
-            _momentum_at(2, solid, False, interior[slot], positions, velocity, acceleration, head, total_head,
-                         saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
-                         carried, smoothing_length, full, parameters, gradients, slot)
-        elif dim == 1:
-            _momentum_at(1, solid, False, interior[slot], positions, velocity, acceleration, head, total_head,
-                         saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
-                         carried, smoothing_length, full, parameters, gradients, slot)
-        else:
-            _momentum_at(3, solid, False, interior[slot], positions, velocity, acceleration, head, total_head,
+
+    @parallel
+    def general_momentum(solid, interior, positions, velocity, acceleration, head, total_head, saturation,
+                         conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
+                         smoothing_length, full, parameters, gradients):
+        for slot in prange(interior.shape[0]):
+            _momentum_at(dim, solid, False, interior[slot], positions, velocity, acceleration, head, total_head,
                          saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
                          carried, smoothing_length, full, parameters, gradients, slot)
 
+    return general_momentum
 
-@parallel
-def _one_step(step, time_step, momentum, interior, positions, velocity, acceleration, stress, head, total_head,
-              saturation, conductivity, storage, porosity, volumes, kinematic_volumes, is_kinematic,
-              elevation, indices, counts, factors, carried, smoothing_length, full_renormalisation,
-              kinematic_renormalisation, gradients, head_rate, ghosts, mirror, position_mode, position_value,
-              velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values, parameters, retention,
-              conductivity_model, hydraulic, saturated_conductivity, chunks):
-    """Step ``step`` of :func:`advance` (the same arguments, one step).
 
-    The pair kernels are called with ``dim`` (1, 2 or 3), the inertial switch and, for the plain momentum
-    pass, the momentum equation as constants, so that the unused components and the tests drop out of the
-    pair loops and numba vectorises them (decisions 38 to 40).
+#: :func:`_general_momentum_in` for 1, 2 and 3 dimensions, indexed by the dimension (entry 0 unused).
+_GENERAL_MOMENTUM = (None, _general_momentum_in(1), _general_momentum_in(2), _general_momentum_in(3))
+
+
+def _step_in(dim):
+    """One step of :func:`advance_in` compiled for ``dim`` dimensions (1, 2 or 3).
+
+    ``dim`` is a constant of the closure, so numba compiles only the code of that dimension and passes the
+    dimension to the pair kernels as a constant: their unused components drop out and the pair loops are
+    vectorised (decisions 38 to 40, 42). The inertial switch and, for the plain momentum pass, the momentum
+    equation are passed as constants too. One function for every dimension, with the dimension read from
+    the arrays, compiled all three copies of each pass in every run (about three minutes on a cold cache).
     """
-    dim = positions.shape[1]
-    soil_count = interior.shape[0]
-    scale = normalisation(smoothing_length, dim) / smoothing_length**2
-    inverse_h = 1.0 / smoothing_length
-    fluid_density = parameters[P_FLUID_DENSITY]
-    gravity = parameters[P_GRAVITY]
-    unit_weight = fluid_density * gravity
-    bulk = parameters[P_BULK]
-    lame = parameters[P_LAMBDA]
-    shear = parameters[P_SHEAR]
-    load_full = parameters[P_LOAD]
-    ramp = parameters[P_RAMP]
-    elevation_factor = parameters[P_ELEVATION]
-    inertial_factor = parameters[P_INERTIAL]
-    with_inertia = inertial_factor != 0.0
-    implicit = parameters[P_IMPLICIT_HEAD] != 0.0
-    now = (step + 1) * time_step
-    load = load_full if ramp <= 0.0 or now >= ramp else load_full * now / ramp
-    refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
-                   porosity, volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
-                   position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
-                   load, unit_weight, elevation_factor, retention, conductivity_model, hydraulic,
-                   saturated_conductivity)
-    # moments and rates from the positions and half-step velocities (Eq. 81) in one pass. Every copy takes
-    # the dimension and the inertial switch as constants: one copy with a variable dimension kept numba from
-    # vectorising the loops of all of them (measured at 40k particles in 2D, one thread: 8.0 against 4.7 ms)
-    for slot in prange(soil_count):
-        i = interior[slot]
-        if dim == 2 and with_inertia:
-            seepage, inertial = _rates_at(2, i, positions, velocity, acceleration, total_head, conductivity, volumes,
-                                          kinematic_volumes, indices, counts, inverse_h, scale, factors,
-                                          full_renormalisation, kinematic_renormalisation, gravity, True,
-                                          gradients, slot)
-        elif dim == 2:
-            seepage, inertial = _rates_at(2, i, positions, velocity, acceleration, total_head, conductivity, volumes,
-                                          kinematic_volumes, indices, counts, inverse_h, scale, factors,
-                                          full_renormalisation, kinematic_renormalisation, gravity, False,
-                                          gradients, slot)
-        elif dim == 1 and with_inertia:
-            seepage, inertial = _rates_at(1, i, positions, velocity, acceleration, total_head, conductivity, volumes,
-                                          kinematic_volumes, indices, counts, inverse_h, scale, factors,
-                                          full_renormalisation, kinematic_renormalisation, gravity, True,
-                                          gradients, slot)
-        elif dim == 1:
-            seepage, inertial = _rates_at(1, i, positions, velocity, acceleration, total_head, conductivity, volumes,
-                                          kinematic_volumes, indices, counts, inverse_h, scale, factors,
-                                          full_renormalisation, kinematic_renormalisation, gravity, False,
-                                          gradients, slot)
-        elif with_inertia:
-            seepage, inertial = _rates_at(3, i, positions, velocity, acceleration, total_head, conductivity, volumes,
-                                          kinematic_volumes, indices, counts, inverse_h, scale, factors,
-                                          full_renormalisation, kinematic_renormalisation, gravity, True,
-                                          gradients, slot)
-        else:
-            seepage, inertial = _rates_at(3, i, positions, velocity, acceleration, total_head, conductivity, volumes,
-                                          kinematic_volumes, indices, counts, inverse_h, scale, factors,
-                                          full_renormalisation, kinematic_renormalisation, gravity, False,
-                                          gradients, slot)
-        divergence = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
-        if implicit:
-            head_rate[slot] = seepage + inertial_factor * inertial
-        else:
-            head_rate[slot] = (seepage + inertial_factor * inertial - saturation[i] * divergence) / storage[i]
-    # the stress update: in the plane (1D, 2D) per particle without scratch; in 3D in blocks with one each
-    if dim < 3:
+
+    @parallel
+    def one_step(step, time_step, momentum, interior, positions, velocity, acceleration, stress, head,
+                 total_head, saturation, conductivity, storage, porosity, volumes, kinematic_volumes, is_kinematic,
+                 elevation, indices, counts, factors, carried, smoothing_length, full_renormalisation,
+                 kinematic_renormalisation, gradients, head_rate, ghosts, mirror, position_mode, position_value,
+                 velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values, parameters,
+                 retention, conductivity_model, hydraulic, saturated_conductivity, chunks):
+        soil_count = interior.shape[0]
+        scale = normalisation(smoothing_length, dim) / smoothing_length**2
+        inverse_h = 1.0 / smoothing_length
+        fluid_density = parameters[P_FLUID_DENSITY]
+        gravity = parameters[P_GRAVITY]
+        unit_weight = fluid_density * gravity
+        bulk = parameters[P_BULK]
+        lame = parameters[P_LAMBDA]
+        shear = parameters[P_SHEAR]
+        load_full = parameters[P_LOAD]
+        ramp = parameters[P_RAMP]
+        elevation_factor = parameters[P_ELEVATION]
+        inertial_factor = parameters[P_INERTIAL]
+        with_inertia = inertial_factor != 0.0
+        implicit = parameters[P_IMPLICIT_HEAD] != 0.0
+        now = (step + 1) * time_step
+        load = load_full if ramp <= 0.0 or now >= ramp else load_full * now / ramp
+        refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
+                       porosity, volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
+                       position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
+                       load, unit_weight, elevation_factor, retention, conductivity_model, hydraulic,
+                       saturated_conductivity)
+        # moments and rates from the positions and half-step velocities (Eq. 81) in one pass; the inertial
+        # switch as a constant in each copy
         for slot in prange(soil_count):
-            plane_elastic_update(stress, interior[slot], gradients, slot, time_step, lame, shear)
-            _state_update_at(slot, interior[slot], time_step, implicit, momentum, stress, head, total_head,
-                             saturation, conductivity, storage, porosity, volumes, kinematic_volumes, elevation,
-                             gradients, head_rate, parameters, retention, conductivity_model, hydraulic,
-                             saturated_conductivity, unit_weight, bulk, dim, carried)
-    else:
-        for chunk in prange(chunks):
-            scratch = np.empty((3, 3, 3))
-            for slot in range(chunk * soil_count // chunks, (chunk + 1) * soil_count // chunks):
-                elastic_update(stress[interior[slot]], gradients[slot], time_step, lame, shear, scratch)
+            i = interior[slot]
+            if with_inertia:
+                seepage, inertial = _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity,
+                                              volumes, kinematic_volumes, indices, counts, inverse_h, scale,
+                                              factors, full_renormalisation, kinematic_renormalisation, gravity,
+                                              True, gradients, slot)
+            else:
+                seepage, inertial = _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity,
+                                              volumes, kinematic_volumes, indices, counts, inverse_h, scale,
+                                              factors, full_renormalisation, kinematic_renormalisation, gravity,
+                                              False, gradients, slot)
+            divergence = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
+            if implicit:
+                head_rate[slot] = seepage + inertial_factor * inertial
+            else:
+                head_rate[slot] = (seepage + inertial_factor * inertial - saturation[i] * divergence) / storage[i]
+        # the stress update: in the plane (1D, 2D) per particle without scratch; in 3D in blocks with one each
+        if dim < 3:
+            for slot in prange(soil_count):
+                plane_elastic_update(stress, interior[slot], gradients, slot, time_step, lame, shear)
                 _state_update_at(slot, interior[slot], time_step, implicit, momentum, stress, head, total_head,
                                  saturation, conductivity, storage, porosity, volumes, kinematic_volumes, elevation,
                                  gradients, head_rate, parameters, retention, conductivity_model, hydraulic,
                                  saturated_conductivity, unit_weight, bulk, dim, carried)
-    refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
-                   porosity, volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
-                   position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
-                   load, unit_weight, elevation_factor, retention, conductivity_model, hydraulic,
-                   saturated_conductivity)
-    for g in prange(ghosts.shape[0]):
-        _carried_at(ghosts[g], momentum, stress, head, saturation, porosity, volumes, parameters, dim, carried)
-    # the acceleration into gradients[slot, 0], free again. Vectorised literal copies for the plain momentum
-    # equations in 1D and 2D; the rest in a function of its own (see _general_momentum)
-    solid = momentum == SOLID
-    plain = (dim < 3 and parameters[P_STRESS_EPSILON] <= 0.0
-             and not (parameters[P_DAMPING] > 0.0 and parameters[P_DAMPING_FORM] == RELATIVE_DAMPING))
-    if plain:
+        else:
+            for chunk in prange(chunks):
+                scratch = np.empty((3, 3, 3))
+                for slot in range(chunk * soil_count // chunks, (chunk + 1) * soil_count // chunks):
+                    elastic_update(stress[interior[slot]], gradients[slot], time_step, lame, shear, scratch)
+                    _state_update_at(slot, interior[slot], time_step, implicit, momentum, stress, head,
+                                     total_head, saturation, conductivity, storage, porosity, volumes,
+                                     kinematic_volumes, elevation, gradients, head_rate, parameters, retention,
+                                     conductivity_model, hydraulic, saturated_conductivity, unit_weight, bulk, dim,
+                                     carried)
+        refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
+                       porosity, volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
+                       position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
+                       load, unit_weight, elevation_factor, retention, conductivity_model, hydraulic,
+                       saturated_conductivity)
+        for g in prange(ghosts.shape[0]):
+            _carried_at(ghosts[g], momentum, stress, head, saturation, porosity, volumes, parameters, dim, carried)
+        # the acceleration into gradients[slot, 0], free again. Vectorised copies for the plain momentum
+        # equations in 1D and 2D, the momentum equation a constant in each; the rest in a function of its own
+        solid = momentum == SOLID
+        plain = (dim < 3 and parameters[P_STRESS_EPSILON] <= 0.0
+                 and not (parameters[P_DAMPING] > 0.0 and parameters[P_DAMPING_FORM] == RELATIVE_DAMPING))
+        if plain:
+            for slot in prange(soil_count):
+                if solid:
+                    _momentum_at(dim, True, True, interior[slot], positions, velocity, acceleration, head,
+                                 total_head, saturation, conductivity, porosity, volumes, is_kinematic, indices,
+                                 counts, factors, carried, smoothing_length, full_renormalisation, parameters,
+                                 gradients, slot)
+                else:
+                    _momentum_at(dim, False, True, interior[slot], positions, velocity, acceleration, head,
+                                 total_head, saturation, conductivity, porosity, volumes, is_kinematic, indices,
+                                 counts, factors, carried, smoothing_length, full_renormalisation, parameters,
+                                 gradients, slot)
+        else:
+            _GENERAL_MOMENTUM[dim](solid, interior, positions, velocity, acceleration, head, total_head,
+                                   saturation, conductivity, porosity, volumes, is_kinematic, indices, counts,
+                                   factors, carried, smoothing_length, full_renormalisation, parameters, gradients)
         for slot in prange(soil_count):
-            if dim == 2 and solid:
-                _momentum_at(2, True, True, interior[slot], positions, velocity, acceleration, head, total_head,
-                             saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
-                             carried, smoothing_length, full_renormalisation, parameters, gradients, slot)
-            elif dim == 2:
-                _momentum_at(2, False, True, interior[slot], positions, velocity, acceleration, head, total_head,
-                             saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
-                             carried, smoothing_length, full_renormalisation, parameters, gradients, slot)
-            elif solid:
-                _momentum_at(1, True, True, interior[slot], positions, velocity, acceleration, head, total_head,
-                             saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
-                             carried, smoothing_length, full_renormalisation, parameters, gradients, slot)
-            else:
-                _momentum_at(1, False, True, interior[slot], positions, velocity, acceleration, head, total_head,
-                             saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
-                             carried, smoothing_length, full_renormalisation, parameters, gradients, slot)
-    else:
-        _general_momentum(solid, interior, positions, velocity, acceleration, head, total_head, saturation,
-                          conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
-                          smoothing_length, full_renormalisation, parameters, gradients)
-    for slot in prange(soil_count):
-        i = interior[slot]
-        for a in range(dim):
-            acceleration[i, a] = gradients[slot, 0, a]
-            velocity[i, a] = _cut(velocity[i, a] + time_step * acceleration[i, a], NEGLIGIBLE_SPEED)
-            if not implicit:
-                positions[i, a] += time_step * velocity[i, a]
+            i = interior[slot]
+            for a in range(dim):
+                acceleration[i, a] = gradients[slot, 0, a]
+                velocity[i, a] = _cut(velocity[i, a] + time_step * acceleration[i, a], NEGLIGIBLE_SPEED)
+                if not implicit:
+                    positions[i, a] += time_step * velocity[i, a]
+
+    return one_step
 
 
-@serial
-def advance(first_step, step_count, time_step, momentum, interior, positions, velocity, acceleration, stress,
-            head, total_head, saturation, conductivity, storage, porosity, volumes, kinematic_volumes,
-            is_kinematic, elevation, indices, counts, factors, carried, smoothing_length,
-            full_renormalisation, kinematic_renormalisation, gradients, head_rate, ghosts, mirror,
-            position_mode, position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes,
-            values, parameters, retention, conductivity_model, hydraulic, saturated_conductivity, chunks):
-    """step_count steps of Eqs. 81-82 from step ``first_step``; all arrays updated in place.
+#: :func:`_step_in` for 1, 2 and 3 dimensions, indexed by the dimension (entry 0 unused). A tuple indexed by
+#: a closure constant keeps the callers cacheable: a compiled function in a closure cell is not (its key in
+#: numba's cache changes with every process).
+_STEP = (None, _step_in(1), _step_in(2), _step_in(3))
 
+
+def advance_in(dim):
+    """The compiled time loop for ``dim`` dimensions: ``advance_in(dim)(first_step, step_count, ...)``.
+
+    Arguments of the returned function: first_step, step_count, time_step, then the state listed in
+    :meth:`sph.coupled.CoupledColumn._advance`; step_count steps of Eqs. 81-82, all arrays updated in place.
     ``factors`` has the shape of ``indices``; ``carried`` is (n, CARRIED_COUNT); ``gradients`` (n_soil, 3, 3)
     and ``head_rate`` (n_soil,) are scratch; ``chunks``: the number of blocks of the 3D stress update (each
     with its own scratch), a few per thread.
@@ -597,14 +575,25 @@ def advance(first_step, step_count, time_step, momentum, interior, positions, ve
     div(k grad H) + inertial term (1/s), and the step ends after the kick with the head of the step before
     (v* of the predictor): no drift.
     """
-    for step in range(first_step, first_step + step_count):
-        _one_step(step, time_step, momentum, interior, positions, velocity, acceleration, stress, head, total_head,
-                  saturation, conductivity, storage, porosity, volumes, kinematic_volumes, is_kinematic,
-                  elevation, indices, counts, factors, carried, smoothing_length,
-                  full_renormalisation, kinematic_renormalisation, gradients, head_rate, ghosts, mirror,
-                  position_mode, position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis,
-                  codes, values, parameters, retention, conductivity_model, hydraulic, saturated_conductivity,
-                  chunks)
+    return _ADVANCE[_checked_dimension(dim)]
+
+
+def _checked_dimension(dim):
+    if dim not in (1, 2, 3):
+        raise ValueError(f"dim = {dim!r}: the coupled step is compiled for 1, 2 or 3 dimensions")
+    return dim
+
+
+def _advance_in(dim):
+    @serial
+    def advance(first_step, step_count, *state):
+        for step in range(first_step, first_step + step_count):
+            _STEP[dim](step, *state)
+
+    return advance
+
+
+_ADVANCE = (None, _advance_in(1), _advance_in(2), _advance_in(3))
 
 
 @parallel
@@ -615,7 +604,7 @@ def _divergence_into(interior, positions, velocity, acceleration, stress, head, 
                      load, parameters, retention, conductivity_model, hydraulic, saturated_conductivity, out):
     """out[slot] <- div v_s (1/s) of the current velocities by Eq. 71 over the kinematic support.
 
-    The ghosts are refreshed first; the kinematic renormalisation is that of the last step of :func:`advance`
+    The ghosts are refreshed first; the kinematic renormalisation is that of the last step of :func:`advance_in`
     (the positions have not moved since: the predictor does not drift).
     """
     dim = positions.shape[1]
@@ -633,63 +622,73 @@ def _divergence_into(interior, positions, velocity, acceleration, stress, head, 
         out[slot] = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
 
 
-@serial
-def advance_implicit(first_step, step_count, time_step, momentum, interior, positions, velocity, acceleration,
-                     stress, head, total_head, saturation, conductivity, storage, porosity, volumes,
-                     kinematic_volumes, is_kinematic, elevation, indices, counts, factors, carried,
-                     smoothing_length, full_renormalisation, kinematic_renormalisation, gradients, head_rate, ghosts,
-                     mirror, position_mode, position_value, velocity_sign, acceleration_sign, stress_sign,
-                     traction_axis, codes, values, parameters, retention, conductivity_model, hydraulic,
-                     saturated_conductivity, chunks, inverse, coupling_pointers, coupling_columns, coupling_entries,
-                     divergence, change):
-    """step_count steps of the implicit head of :mod:`sph.coupled_implicit` with a dense inverse matrix.
+def _advance_implicit_in(dim):
+    @serial
+    def advance_implicit(first_step, step_count, time_step, momentum, interior, positions, velocity, acceleration,
+                         stress, head, total_head, saturation, conductivity, storage, porosity, volumes,
+                         kinematic_volumes, is_kinematic, elevation, indices, counts, factors, carried,
+                         smoothing_length, full_renormalisation, kinematic_renormalisation, gradients, head_rate,
+                         ghosts, mirror, position_mode, position_value, velocity_sign, acceleration_sign,
+                         stress_sign, traction_axis, codes, values, parameters, retention, conductivity_model,
+                         hydraulic, saturated_conductivity, chunks, inverse, coupling_pointers, coupling_columns,
+                         coupling_entries, divergence, change):
+        soil_count = interior.shape[0]
+        gravity = parameters[P_GRAVITY]
+        unit_weight = parameters[P_FLUID_DENSITY] * gravity
+        bulk = parameters[P_BULK]
+        load_full = parameters[P_LOAD]
+        ramp = parameters[P_RAMP]
+        for step in range(first_step, first_step + step_count):
+            _STEP[dim](step, time_step, momentum, interior, positions, velocity, acceleration, stress, head,
+                       total_head, saturation, conductivity, storage, porosity, volumes, kinematic_volumes,
+                       is_kinematic, elevation, indices, counts, factors, carried, smoothing_length,
+                       full_renormalisation, kinematic_renormalisation, gradients, head_rate, ghosts, mirror,
+                       position_mode, position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis,
+                       codes, values, parameters, retention, conductivity_model, hydraulic, saturated_conductivity,
+                       chunks)
+            now = (step + 1) * time_step
+            load = load_full if ramp <= 0.0 or now >= ramp else load_full * now / ramp
+            _divergence_into(interior, positions, velocity, acceleration, stress, head, total_head, saturation,
+                             conductivity, porosity, volumes, kinematic_volumes, is_kinematic, elevation, indices,
+                             counts, smoothing_length, kinematic_renormalisation, gradients, ghosts, mirror,
+                             position_mode, position_value, velocity_sign, acceleration_sign, stress_sign,
+                             traction_axis, codes, values, load, parameters, retention, conductivity_model, hydraulic,
+                             saturated_conductivity, divergence)
+            for slot in range(soil_count):
+                divergence[slot] = head_rate[slot] - saturation[interior[slot]] * divergence[slot]
+            for row in range(soil_count):
+                total = 0.0
+                for col in range(soil_count):
+                    total += inverse[row, col] * divergence[col]
+                change[row] = total
+            for slot in range(soil_count):
+                i = interior[slot]
+                head[i] = _cut(head[i] + change[slot], NEGLIGIBLE_HEAD)
+                total_head[i] = head[i] + elevation[i]
+                saturation[i] = saturation_of(head[i], retention, hydraulic)
+                conductivity[i] = conductivity_of(head[i], retention, conductivity_model, hydraulic,
+                                                  saturated_conductivity)
+                storage[i] = storage_of(head[i], retention, hydraulic, porosity[i], unit_weight, bulk)
+                for a in range(dim):
+                    row = slot * dim + a
+                    correction = 0.0
+                    for k in range(coupling_pointers[row], coupling_pointers[row + 1]):
+                        correction += coupling_entries[k] * change[coupling_columns[k]]
+                    acceleration[i, a] -= correction
+                    velocity[i, a] = _cut(velocity[i, a] - time_step * correction, NEGLIGIBLE_SPEED)
+                    positions[i, a] += time_step * velocity[i, a]
 
-    The arguments of :func:`advance` (``parameters[P_IMPLICIT_HEAD]`` set), then the inverse of the implicit
-    matrix (n_soil, n_soil), G in CSR form (n_soil dim rows) and two (n_soil,) scratch arrays.
+    return advance_implicit
+
+
+_ADVANCE_IMPLICIT = (None, _advance_implicit_in(1), _advance_implicit_in(2), _advance_implicit_in(3))
+
+
+def advance_implicit_in(dim):
+    """The compiled time loop of the implicit head with a dense inverse matrix, for ``dim`` dimensions.
+
+    Arguments of the returned function: those of :func:`advance_in` (``parameters[P_IMPLICIT_HEAD]`` set),
+    then the inverse of the implicit matrix (n_soil, n_soil), G in CSR form (n_soil dim rows) and two
+    (n_soil,) scratch arrays; step_count steps of the implicit head of :mod:`sph.coupled_implicit`.
     """
-    dim = positions.shape[1]
-    soil_count = interior.shape[0]
-    gravity = parameters[P_GRAVITY]
-    unit_weight = parameters[P_FLUID_DENSITY] * gravity
-    bulk = parameters[P_BULK]
-    load_full = parameters[P_LOAD]
-    ramp = parameters[P_RAMP]
-    for step in range(first_step, first_step + step_count):
-        _one_step(step, time_step, momentum, interior, positions, velocity, acceleration, stress, head, total_head,
-                  saturation, conductivity, storage, porosity, volumes, kinematic_volumes, is_kinematic,
-                  elevation, indices, counts, factors, carried, smoothing_length,
-                  full_renormalisation, kinematic_renormalisation, gradients, head_rate, ghosts, mirror,
-                  position_mode, position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis,
-                  codes, values, parameters, retention, conductivity_model, hydraulic, saturated_conductivity,
-                  chunks)
-        now = (step + 1) * time_step
-        load = load_full if ramp <= 0.0 or now >= ramp else load_full * now / ramp
-        _divergence_into(interior, positions, velocity, acceleration, stress, head, total_head, saturation,
-                         conductivity, porosity, volumes, kinematic_volumes, is_kinematic, elevation, indices,
-                         counts, smoothing_length, kinematic_renormalisation, gradients, ghosts, mirror,
-                         position_mode, position_value, velocity_sign, acceleration_sign, stress_sign,
-                         traction_axis, codes, values, load, parameters, retention, conductivity_model, hydraulic,
-                         saturated_conductivity, divergence)
-        for slot in range(soil_count):
-            divergence[slot] = head_rate[slot] - saturation[interior[slot]] * divergence[slot]
-        for row in range(soil_count):
-            total = 0.0
-            for col in range(soil_count):
-                total += inverse[row, col] * divergence[col]
-            change[row] = total
-        for slot in range(soil_count):
-            i = interior[slot]
-            head[i] = _cut(head[i] + change[slot], NEGLIGIBLE_HEAD)
-            total_head[i] = head[i] + elevation[i]
-            saturation[i] = saturation_of(head[i], retention, hydraulic)
-            conductivity[i] = conductivity_of(head[i], retention, conductivity_model, hydraulic,
-                                              saturated_conductivity)
-            storage[i] = storage_of(head[i], retention, hydraulic, porosity[i], unit_weight, bulk)
-            for a in range(dim):
-                row = slot * dim + a
-                correction = 0.0
-                for k in range(coupling_pointers[row], coupling_pointers[row + 1]):
-                    correction += coupling_entries[k] * change[coupling_columns[k]]
-                acceleration[i, a] -= correction
-                velocity[i, a] = _cut(velocity[i, a] - time_step * correction, NEGLIGIBLE_SPEED)
-                positions[i, a] += time_step * velocity[i, a]
+    return _ADVANCE_IMPLICIT[_checked_dimension(dim)]
