@@ -284,10 +284,8 @@ class ImplicitHead:
                 self.iterations.append(iterations)
                 # face exchange at the end of the step (the boundary terms of the implicit operator)
                 self._state(head)
-                _boundary_exchange(column.total_head, column.conductivity, no_fines, column.lattice.is_ghost,
-                                   column.face_of_particle, column.positions, column.volumes,
-                                   column.neighbours.indices, column.neighbours.counts, column.smoothing_length,
-                                   column.next_to_ghosts, face_flux, face_fines)
+                _boundary_exchange(column.total_head, column.conductivity, no_fines, column.face_of_particle,
+                                   column.boundary_pairs, column.boundary_weights, face_flux, face_fines)
                 column.face_volume += length * face_flux
                 step = next_step(step, length, iterations, self.max_step)
                 if progress is not None:

@@ -45,10 +45,16 @@ def _flux_jump(head_mirror, rise, flux, distance, k_sat, retention, conductivity
     """Total-head jump J (m) from mirror to ghost with J * k(h_mid) = flux * distance.
 
     h_mid = h_m + (J - rise) / 2 is the pressure head halfway, ``rise`` the
-    ghost's elevation above its mirror (m). J k(h_mid(J)) increases with J
-    (k does not decrease with h), so bisection on a growing bracket finds the
-    unique root; a fixed-point iteration on k oscillates where the soil is dry
-    and k changes by orders of magnitude over one spacing.
+    ghost's elevation above its mirror (m). |J| k(h_mid(J)) increases with |J|
+    (k does not decrease with h), so the root is unique and stays bracketed: a
+    bracket that grows from J = q d / k(h_m), then false position with the
+    Illinois modification (the end that stays put twice has its residual
+    halved), which converges superlinearly. A fixed-point iteration on k
+    oscillates where the soil is dry and k changes by orders of magnitude over
+    one spacing; plain bisection needed about 45 evaluations of k per ghost
+    and step to reach the same tolerance, most of the time of a 2D strip with
+    a flux face (decisions 42). Stops when the residual is below 1e-14 of
+    |q d| or the bracket below 1e-13 of J.
     """
     target = flux * distance
     if target == 0.0:
@@ -56,23 +62,42 @@ def _flux_jump(head_mirror, rise, flux, distance, k_sat, retention, conductivity
     sign = 1.0 if target > 0.0 else -1.0
     target = abs(target)
     low = 0.0
+    residual_low = -target
     high = target / max(conductivity_of(head_mirror, retention, conductivity_model, parameters, k_sat), 1e-300)
     for _ in range(200):
-        k_high = conductivity_of(head_mirror + 0.5 * (sign * high - rise), retention, conductivity_model, parameters, k_sat)
-        if high * k_high >= target:
+        residual_high = high * conductivity_of(head_mirror + 0.5 * (sign * high - rise), retention,
+                                               conductivity_model, parameters, k_sat) - target
+        if residual_high >= 0.0:
             break
         low = high
+        residual_low = residual_high
         high *= 2.0
+    if residual_high == 0.0:
+        return sign * high
+    kept = 0  # which end stayed put at the last step: -1 low, +1 high
+    middle = high
     for _ in range(100):
-        middle = 0.5 * (low + high)
-        k_middle = conductivity_of(head_mirror + 0.5 * (sign * middle - rise), retention, conductivity_model, parameters, k_sat)
-        if middle * k_middle < target:
-            low = middle
-        else:
-            high = middle
-        if high - low <= 1e-13 * high:
+        middle = (low * residual_high - high * residual_low) / (residual_high - residual_low)
+        if not low < middle < high:  # round-off at a tight bracket
+            middle = 0.5 * (low + high)
+        residual = middle * conductivity_of(head_mirror + 0.5 * (sign * middle - rise), retention,
+                                            conductivity_model, parameters, k_sat) - target
+        if abs(residual) <= 1e-14 * target:
             break
-    return sign * 0.5 * (low + high)
+        if residual < 0.0:
+            low, residual_low = middle, residual
+            if kept == 1:
+                residual_high *= 0.5
+            kept = 1
+        else:
+            high, residual_high = middle, residual
+            if kept == -1:
+                residual_low *= 0.5
+            kept = -1
+        if high - low <= 1e-13 * high:
+            middle = 0.5 * (low + high)
+            break
+    return sign * middle
 
 
 @serial
@@ -138,24 +163,28 @@ def _head_rates(total_head, conductivity, storage, interior, positions, volumes,
 
 
 @serial
-def _boundary_exchange(total_head, conductivity, concentration, is_ghost, face_of_particle, positions, volumes,
-                       indices, counts, smoothing_length, next_to_ghosts, face_flux, face_fines):
-    """Volume rates (m^dim/s per unit of the missing dimensions) exchanged with each face's ghosts.
+def boundary_pairs(is_ghost, positions, volumes, indices, counts, smoothing_length, next_to_ghosts):
+    """The soil-ghost pairs of the face exchange and their weights, for a box whose particles do not move.
 
-    The pair term of the Laplacian between soil particle i and ghost g,
-    d / K_i * V_i V_g k_ig (H_g - H_i) F_ig, summed per face over the soil
-    particles that have ghost neighbours; the gradient correction of Eq. 73 is
-    left out, so this is an estimate of the flux through each face.
-    ``face_fines`` gets the same pair fluxes times the upwind concentration
-    (the ghost's where water enters, the particle's where it leaves): the
-    fluidised-fines volume carried in (pass zeros where there are no fines).
+    Returns ``pairs`` (n_pairs, 2) int64, (soil particle i, ghost g), and ``weights`` (n_pairs,):
+    -d / K_i * V_i V_g F_ig (m^(dim-1): times k_ig (H_g - H_i) the pair's inflow), with F_ig the pair factor of the
+    gradient and K_i = -1/2 sum_j V_j r_ij^2 F_ij the normaliser of Eq. 73 (as in
+    :func:`sph.operators._diffusion_at`). :func:`_boundary_exchange` multiplies them by k_ig (H_g - H_i).
+    Computed once: recomputing the normaliser over every neighbour of each particle next to a ghost took
+    76 us of a 140 us step of the 2D strip at dx = 0.025 m (480 particles, all next to ghosts).
     """
     dim = positions.shape[1]
     scale = normalisation(smoothing_length, dim) / smoothing_length**2
     inverse_h = 1.0 / smoothing_length
-    for f in range(face_flux.shape[0]):
-        face_flux[f] = 0.0
-        face_fines[f] = 0.0
+    total = 0
+    for slot in range(next_to_ghosts.shape[0]):
+        i = next_to_ghosts[slot]
+        for s in range(counts[i]):
+            if is_ghost[indices[i, s]]:
+                total += 1
+    pairs = np.zeros((total, 2), dtype=np.int64)
+    weights = np.zeros(total)
+    count = 0
     for slot in range(next_to_ghosts.shape[0]):
         i = next_to_ghosts[slot]
         normaliser = 0.0
@@ -163,19 +192,42 @@ def _boundary_exchange(total_head, conductivity, concentration, is_ghost, face_o
             j = indices[i, s]
             sx, sy, sz, r2 = _separation(positions, i, j, dim)
             normaliser -= volumes[j] * r2 * scale * gradient_shape(np.sqrt(r2) * inverse_h)
-        if normaliser <= 0.0:
-            continue
-        weight = volumes[i] * dim / (0.5 * normaliser)
+        weight = volumes[i] * dim / (0.5 * normaliser) if normaliser > 0.0 else 0.0
         for s in range(counts[i]):
             j = indices[i, s]
             if is_ghost[j]:
                 sx, sy, sz, r2 = _separation(positions, i, j, dim)
-                factor = scale * gradient_shape(np.sqrt(r2) * inverse_h)
-                k_sum = conductivity[i] + conductivity[j]
-                k_ij = 2.0 * conductivity[i] * conductivity[j] / k_sum if k_sum > 0.0 else 0.0
-                inflow = -weight * volumes[j] * k_ij * (total_head[j] - total_head[i]) * factor
-                face_flux[face_of_particle[j]] += inflow
-                face_fines[face_of_particle[j]] += inflow * (concentration[j] if inflow > 0.0 else concentration[i])
+                pairs[count, 0] = i
+                pairs[count, 1] = j
+                weights[count] = -weight * volumes[j] * scale * gradient_shape(np.sqrt(r2) * inverse_h)
+                count += 1
+    return pairs, weights
+
+
+@serial
+def _boundary_exchange(total_head, conductivity, concentration, face_of_particle, pairs, weights, face_flux,
+                       face_fines):
+    """Volume rates (m^dim/s per unit of the missing dimensions) exchanged with each face's ghosts.
+
+    The pair term of the Laplacian between soil particle i and ghost g,
+    d / K_i * V_i V_g k_ig (H_g - H_i) F_ig, summed per face over the soil-ghost
+    pairs of :func:`boundary_pairs`; the gradient correction of Eq. 73 is left
+    out, so this is an estimate of the flux through each face.
+    ``face_fines`` gets the same pair fluxes times the upwind concentration
+    (the ghost's where water enters, the particle's where it leaves): the
+    fluidised-fines volume carried in (pass zeros where there are no fines).
+    """
+    for f in range(face_flux.shape[0]):
+        face_flux[f] = 0.0
+        face_fines[f] = 0.0
+    for p in range(pairs.shape[0]):
+        i = pairs[p, 0]
+        j = pairs[p, 1]
+        k_sum = conductivity[i] + conductivity[j]
+        k_ij = 2.0 * conductivity[i] * conductivity[j] / k_sum if k_sum > 0.0 else 0.0
+        inflow = weights[p] * k_ij * (total_head[j] - total_head[i])
+        face_flux[face_of_particle[j]] += inflow
+        face_fines[face_of_particle[j]] += inflow * (concentration[j] if inflow > 0.0 else concentration[i])
 
 
 @serial
@@ -191,7 +243,7 @@ def _stored_water(head, interior, volumes, porosity, retention, parameters, unit
 
 @serial
 def _advance(half_step, whole_step, rate, total_head, conductivity, storage, elevation, interior, is_ghost,
-             next_to_ghosts, face_of_particle, ghosts, mirror, codes, values, distances, positions, volumes, indices, counts,
+             pairs, weights, face_of_particle, ghosts, mirror, codes, values, distances, positions, volumes, indices, counts,
              smoothing_length, renormalisation, retention, conductivity_model, parameters, saturated_conductivity,
              porosity, unit_weight, bulk_modulus, time_step, step_count, face_volume):
     """step_count leap-frog steps; face_volume accumulates the exchange with each face (m^3 per unit width)."""
@@ -208,8 +260,8 @@ def _advance(half_step, whole_step, rate, total_head, conductivity, storage, ele
                        distances, retention, conductivity_model, parameters)
         _head_rates(total_head, conductivity, storage, interior, positions, volumes, indices, counts,
                     smoothing_length, renormalisation, rate)
-        _boundary_exchange(total_head, conductivity, no_fines, is_ghost, face_of_particle, positions, volumes,
-                           indices, counts, smoothing_length, next_to_ghosts, face_flux, face_fines)
+        _boundary_exchange(total_head, conductivity, no_fines, face_of_particle, pairs, weights, face_flux,
+                           face_fines)
         for f in range(face_volume.shape[0]):
             face_volume[f] += time_step * face_flux[f]
         for slot in range(interior.shape[0]):
@@ -279,6 +331,8 @@ class SeepageColumn:
         listed = np.arange(indices.shape[1])[None, :] < counts[:, None]
         has_ghost = (lattice.is_ghost[np.where(listed, indices, 0)] & listed).any(axis=1)
         self.next_to_ghosts = self.interior[has_ghost[self.interior]]
+        self.boundary_pairs, self.boundary_weights = boundary_pairs(
+            lattice.is_ghost, positions, self.volumes, indices, counts, smoothing_length, self.next_to_ghosts)
         self.face_of_particle = np.zeros(count, dtype=np.int64)
         self.face_of_particle[lattice.ghosts] = lattice.face_of_ghost
         self.head = np.zeros(count)
@@ -388,8 +442,8 @@ class SeepageColumn:
                 continue
             check_stable_step(time_step, self.stable_time_step(whole_step), step)
             _advance(half_step, whole_step, self.rate, self.total_head, self.conductivity, self.storage,
-                     self.elevation, self.interior, lattice.is_ghost, self.next_to_ghosts,
-                     self.face_of_particle, lattice.ghosts,
+                     self.elevation, self.interior, lattice.is_ghost, self.boundary_pairs,
+                     self.boundary_weights, self.face_of_particle, lattice.ghosts,
                      lattice.mirror, lattice.codes, lattice.values, lattice.distances, self.positions,
                      self.volumes, self.neighbours.indices, self.neighbours.counts, self.smoothing_length,
                      self.renormalisation, retention, conductivity_model, self.model.parameters,

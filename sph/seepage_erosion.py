@@ -310,7 +310,7 @@ def _fraction_problem(fields, skeleton, saturation, interior):
 @serial
 def _advance(half_step, whole_step, rates, first_step, step_count, time_step, regularisation_interval, scratch,
              face_volume, face_fines, skeleton, saturated_conductivity, total_head, conductivity, storage, saturation,
-             flux, gradient_norm, velocity, exchange, interior, is_ghost, next_to_ghosts, face_of_particle, ghosts,
+             flux, gradient_norm, velocity, exchange, interior, is_ghost, pairs, weights, face_of_particle, ghosts,
              mirror, codes, values, distances, ghost_concentration, ghost_prescribed, elevation, positions, volumes,
              indices, counts, smoothing_length, renormalisation, retention, conductivity_model, hydraulic_parameters,
              unit_weight, bulk_modulus, law_codes, erosion_parameters, ultimate_parameters, permeability_parameters):
@@ -337,9 +337,8 @@ def _advance(half_step, whole_step, rates, first_step, step_count, time_step, re
         code, slot = _fraction_problem(whole_step, skeleton, saturation, interior)
         if code >= 0:
             return code, slot, step
-        _boundary_exchange(total_head, conductivity, whole_step[CONCENTRATION], is_ghost, face_of_particle,
-                           positions, volumes, indices, counts, smoothing_length, next_to_ghosts, step_flux,
-                           step_fines)
+        _boundary_exchange(total_head, conductivity, whole_step[CONCENTRATION], face_of_particle, pairs, weights,
+                           step_flux, step_fines)
         for f in range(face_volume.shape[0]):
             face_volume[f] += time_step * step_flux[f]
             face_fines[f] += time_step * step_fines[f]
@@ -599,10 +598,9 @@ class SeepageErosion:
                         f"{name} = {value!r} at soil particle {slot} (z = {column.elevation[interior[slot]]:.6g} m) "
                         f"left [0, 1] at t = {now + length:.6g} s (implicit step {steps + 1})",
                         name, int(slot), float(value), int(steps + 1))
-                _boundary_exchange(column.total_head, column.conductivity, new[CONCENTRATION], lattice.is_ghost,
-                                   column.face_of_particle, column.positions, column.volumes,
-                                   column.neighbours.indices, column.neighbours.counts, column.smoothing_length,
-                                   column.next_to_ghosts, face_flux, face_fines)
+                _boundary_exchange(column.total_head, column.conductivity, new[CONCENTRATION],
+                                   column.face_of_particle, column.boundary_pairs, column.boundary_weights,
+                                   face_flux, face_fines)
                 column.face_volume += length * face_flux
                 self.face_fines += length * face_fines
                 self.fields = new
@@ -653,7 +651,8 @@ class SeepageErosion:
             code, slot, reached = _advance(
                 half_step, whole_step, self.rates, step, todo, time_step,
                 int(self.settings.regularisation_interval), self._scratch, column.face_volume, self.face_fines,
-                *self._arguments(), self.column.next_to_ghosts, column.face_of_particle, lattice.ghosts,
+                *self._arguments(), column.boundary_pairs, column.boundary_weights, column.face_of_particle,
+                lattice.ghosts,
                 lattice.mirror, lattice.codes, lattice.values, lattice.distances, self.ghost_concentration,
                 self.ghost_prescribed, column.elevation, column.positions, column.volumes,
                 column.neighbours.indices, column.neighbours.counts, column.smoothing_length,

@@ -130,3 +130,65 @@ def test_initial_profile_equals_the_water_table_it_describes():
     profile["seepage"]["initial_profile"] = {"elevation": [3.0, 0.0], "head": [0.0, -3.0]}
     with pytest.raises(sph.CaseError, match="elevation must increase"):
         sph.load_case(profile)
+
+
+@pytest.mark.parametrize("head_mirror, rise, flux", [(-3.0, 0.02, 2e-6), (-0.5, 0.0, -2e-6), (-1.0, -0.02, 3e-7),
+                                                     (0.5, 0.02, 1e-6), (-0.01, 0.02, 5e-5)])
+def test_flux_jump_solves_its_equation_in_closed_form(head_mirror, rise, flux):
+    """J k(h_m + (J - rise)/2) = q d with Gardner's k = k_s exp(a min(h, 0)).
+
+    Where the halfway head stays negative, J exp(a J / 2) = c with
+    c = |q| d / (k_s exp(a (h_m - rise/2))), so J = 2 W(a c / 2) / a (inflow) and
+    J = 2 W(-a c / 2) / a (outflow), W the Lambert function (scipy); where it is
+    saturated, J = q d / k_s. The iteration stops at 1e-14 of q d in the residual
+    or 1e-13 of J in the bracket, so 1e-12 relative is its tolerance with margin.
+    """
+    from scipy.special import lambertw
+
+    from sph.seepage import _flux_jump
+
+    shape_a, k_sat, distance = 2.0, 1.0e-5, 0.04
+    model = HydraulicModel("gardner", "gardner", 0.0, 1.0, shape_a, k_sat)
+    jump = _flux_jump(head_mirror, rise, flux, distance, k_sat, *model.codes, model.parameters)
+    scaled = abs(flux) * distance / (k_sat * np.exp(shape_a * (head_mirror - 0.5 * rise)))
+    exact = 2.0 * lambertw(np.sign(flux) * shape_a * scaled / 2.0).real / shape_a
+    if head_mirror + 0.5 * (exact - rise) >= 0.0:
+        exact = flux * distance / k_sat
+    assert jump == pytest.approx(exact, rel=1e-12)
+
+
+def test_boundary_pairs_give_the_pair_terms_of_the_laplacian():
+    """The stored soil-ghost weights times k_ig (H_g - H_i) equal the pair terms recomputed from the
+    neighbour list in NumPy (Eq. 73 without the gradient correction), summed per face."""
+    from sph.kernels import gradient_shape, normalisation
+    from sph.seepage import _boundary_exchange
+
+    column = SeepageColumn([0.0, 0.0], [0.1, 0.2], 0.02, 0.026, GARDNER, 0.4, 2e9,
+                           {"bottom": FaceCondition("head", 0.0), "top": FaceCondition("flux", -1e-6)},
+                           lambda p: -p[:, 1])
+    rng = np.random.default_rng(3)
+    total_head = rng.uniform(0.0, 1.0, column.positions.shape[0])
+    conductivity = rng.uniform(1e-6, 1e-5, column.positions.shape[0])
+    concentration = rng.uniform(0.0, 0.1, column.positions.shape[0])
+    faces = column.face_volume.shape[0]
+    face_flux, face_fines = np.zeros(faces), np.zeros(faces)
+    _boundary_exchange(total_head, conductivity, concentration, column.face_of_particle, column.boundary_pairs,
+                       column.boundary_weights, face_flux, face_fines)
+    h = column.smoothing_length
+    scale = normalisation(h, 2) / h**2
+    expected_flux, expected_fines = np.zeros(faces), np.zeros(faces)
+    indices, counts, ghost = column.neighbours.indices, column.neighbours.counts, column.lattice.is_ghost
+    for i in column.next_to_ghosts:
+        js = indices[i, :counts[i]]
+        r = np.linalg.norm(column.positions[js] - column.positions[i], axis=1)
+        factor = scale * np.array([gradient_shape(q) for q in r / h])
+        normaliser = -np.sum(column.volumes[js] * r**2 * factor)
+        for j, f in zip(js[ghost[js]], factor[ghost[js]]):
+            k_ij = 2 * conductivity[i] * conductivity[j] / (conductivity[i] + conductivity[j])
+            inflow = -column.volumes[i] * 2 / (0.5 * normaliser) * column.volumes[j] * k_ij * (
+                total_head[j] - total_head[i]) * f
+            expected_flux[column.face_of_particle[j]] += inflow
+            expected_fines[column.face_of_particle[j]] += inflow * (concentration[j] if inflow > 0 else concentration[i])
+    assert np.allclose(face_flux, expected_flux, rtol=1e-12, atol=1e-12 * np.abs(expected_flux).max())
+    assert np.allclose(face_fines, expected_fines, rtol=1e-12, atol=1e-12 * np.abs(expected_fines).max())
+    assert np.count_nonzero(expected_flux) >= 2  # the test sees exchange through more than one face
