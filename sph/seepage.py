@@ -28,7 +28,7 @@ accumulated every step.
 
 import numpy as np
 
-from sph._jit import parallel, prange, serial
+from sph._jit import inlined, parallel, prange, serial
 from sph.boundaries import FLUX, HEAD, box_with_ghosts
 from sph.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.integrate import FLUID_COURANT, StabilityError, check_stable_step, fluid_time_step, run_plan  # noqa: F401
@@ -40,38 +40,94 @@ GRAVITY = 9.81
 WATER_DENSITY = 1000.0
 
 
+@inlined
+def _jump_residual(size, sign, head_mirror, rise, target, k_sat, retention, conductivity_model, parameters):
+    """|J| k(h_mid) - |q d| for a jump J = sign * size (m)."""
+    return size * conductivity_of(head_mirror + 0.5 * (sign * size - rise), retention, conductivity_model,
+                                  parameters, k_sat) - target
+
+
 @serial
 def _flux_jump(head_mirror, rise, flux, distance, k_sat, retention, conductivity_model, parameters):
     """Total-head jump J (m) from mirror to ghost with J * k(h_mid) = flux * distance.
 
     h_mid = h_m + (J - rise) / 2 is the pressure head halfway, ``rise`` the
-    ghost's elevation above its mirror (m). |J| k(h_mid(J)) increases with |J|
-    (k does not decrease with h), so the root is unique and stays bracketed: a
-    bracket that grows from J = q d / k(h_m), then false position with the
-    Illinois modification (the end that stays put twice has its residual
-    halved), which converges superlinearly. A fixed-point iteration on k
-    oscillates where the soil is dry and k changes by orders of magnitude over
-    one spacing; plain bisection needed about 45 evaluations of k per ghost
-    and step to reach the same tolerance, most of the time of a 2D strip with
-    a flux face (decisions 42). Stops when the residual is below 1e-14 of
-    |q d| or the bracket below 1e-13 of J.
+    ghost's elevation above its mirror (m). For an inflow (q d > 0)
+    |J| k(h_mid) grows with |J| (k does not decrease with h), so the root is
+    unique. For an outflow it grows only until the halfway head is dry enough
+    for k to fall faster than 1/|J|, then falls: the root sought is the one on
+    the rising branch, and an outflow above the largest value has none, for
+    which the function returns NaN (a run then stops with a diagnostic).
+
+    The bracket grows by doubling from J = q d / k(h_m). When the residual
+    falls between two doublings, the bracket has passed the largest outflow;
+    a golden-section search finds it (then NaN, or the rising branch up to
+    it). Then false position with the Illinois modification (the end that
+    stays put twice has its residual halved), which converges
+    superlinearly; it stops when the residual is below 1e-14 of |q d| or the
+    bracket below 1e-13 of J. A fixed-point iteration on k oscillates where
+    the soil is dry and k changes by orders of magnitude over one spacing.
+    Plain bisection needed about 45 evaluations of k per ghost and step, most
+    of the time of a 2D strip with a flux face (decisions 42). Until
+    2026-12-16 the doubling could also step over the rising branch of an
+    outflow near the largest one, and the bisection that followed returned a
+    jump of about 1e60 m.
     """
     target = flux * distance
     if target == 0.0:
         return 0.0
     sign = 1.0 if target > 0.0 else -1.0
     target = abs(target)
+    before = 0.0  # the point before low on the way up
     low = 0.0
     residual_low = -target
     high = target / max(conductivity_of(head_mirror, retention, conductivity_model, parameters, k_sat), 1e-300)
+    residual_high = -target
     for _ in range(200):
-        residual_high = high * conductivity_of(head_mirror + 0.5 * (sign * high - rise), retention,
-                                               conductivity_model, parameters, k_sat) - target
+        residual_high = _jump_residual(high, sign, head_mirror, rise, target, k_sat, retention,
+                                       conductivity_model, parameters)
         if residual_high >= 0.0:
             break
+        if residual_high < residual_low:
+            # falling: the largest |J| k(h_mid) lies in (before, high)
+            left, right = before, high
+            golden = 0.3819660112501051
+            first = left + golden * (right - left)
+            second = right - golden * (right - left)
+            value_first = _jump_residual(first, sign, head_mirror, rise, target, k_sat, retention,
+                                         conductivity_model, parameters)
+            value_second = _jump_residual(second, sign, head_mirror, rise, target, k_sat, retention,
+                                          conductivity_model, parameters)
+            for _ in range(80):
+                if value_first >= 0.0 or value_second >= 0.0 or right - left <= 1e-13 * right:
+                    break
+                if value_first > value_second:
+                    right, second, value_second = second, first, value_first
+                    first = left + golden * (right - left)
+                    value_first = _jump_residual(first, sign, head_mirror, rise, target, k_sat, retention,
+                                                 conductivity_model, parameters)
+                else:
+                    left, first, value_first = first, second, value_second
+                    second = right - golden * (right - left)
+                    value_second = _jump_residual(second, sign, head_mirror, rise, target, k_sat, retention,
+                                                  conductivity_model, parameters)
+            if value_first >= 0.0:
+                high, residual_high = first, value_first
+            elif value_second >= 0.0:
+                high, residual_high = second, value_second
+            else:
+                return np.nan  # the outflow exceeds the largest the soil at the face can carry
+            if high < low:
+                low = before
+                residual_low = _jump_residual(low, sign, head_mirror, rise, target, k_sat, retention,
+                                              conductivity_model, parameters)
+            break
+        before = low
         low = high
         residual_low = residual_high
         high *= 2.0
+    if residual_high < 0.0:
+        return np.nan
     if residual_high == 0.0:
         return sign * high
     kept = 0  # which end stayed put at the last step: -1 low, +1 high
@@ -80,8 +136,8 @@ def _flux_jump(head_mirror, rise, flux, distance, k_sat, retention, conductivity
         middle = (low * residual_high - high * residual_low) / (residual_high - residual_low)
         if not low < middle < high:  # round-off at a tight bracket
             middle = 0.5 * (low + high)
-        residual = middle * conductivity_of(head_mirror + 0.5 * (sign * middle - rise), retention,
-                                            conductivity_model, parameters, k_sat) - target
+        residual = _jump_residual(middle, sign, head_mirror, rise, target, k_sat, retention, conductivity_model,
+                                  parameters)
         if abs(residual) <= 1e-14 * target:
             break
         if residual < 0.0:
@@ -416,6 +472,20 @@ class SeepageColumn:
                     total += lattice.values[ghosts_of_face, axis][0] * lattice.face_area[lattice.face_names.index(name)] * duration
         return total
 
+    def _not_finite_message(self, step, slot):
+        """The diagnostic of a head that is no longer finite, naming a flux face whose ghosts caused it."""
+        message = f"head is not finite at step {step} (soil particle {slot})"
+        lattice = self.lattice
+        for axis in range(lattice.codes.shape[1]):
+            for side in range(2):
+                face = 2 * axis + side
+                ghosts = (lattice.face_of_ghost == face) & (lattice.codes[:, axis] == FLUX)
+                if np.any(ghosts & ~np.isfinite(self.total_head[lattice.ghosts])):
+                    flux = float(lattice.values[ghosts, axis][0])
+                    message += (f"; the flux {flux!r} m/s of face '{lattice.face_names[face]}' has no ghost head: "
+                                f"an outflow larger than the soil next to the face can conduct")
+        return message
+
     def iterate(self, time_step, output_steps, progress=None, check_every=None):
         """Yield ``(step, head)`` at each of ``output_steps`` (soil particles only; the array is reused).
 
@@ -451,6 +521,6 @@ class SeepageColumn:
                      float(time_step), todo, self.face_volume)
             bad = np.flatnonzero(~np.isfinite(whole_step[self.interior]))
             if bad.size:
-                raise FloatingPointError(f"head is not finite at step {step + todo} (soil particle {bad[0]})")
+                raise FloatingPointError(self._not_finite_message(step + todo, bad[0]))
             if progress is not None:
                 progress(step + todo, last)

@@ -192,3 +192,28 @@ def test_boundary_pairs_give_the_pair_terms_of_the_laplacian():
     assert np.allclose(face_flux, expected_flux, rtol=1e-12, atol=1e-12 * np.abs(expected_flux).max())
     assert np.allclose(face_fines, expected_fines, rtol=1e-12, atol=1e-12 * np.abs(expected_fines).max())
     assert np.count_nonzero(expected_flux) >= 2  # the test sees exchange through more than one face
+
+
+def test_outflow_beyond_what_the_soil_conducts_stops_the_run():
+    """|J| k_s exp(a (h_m - |J|/2)) is at most 2 k_s exp(a h_m - 1) / a (Gardner, no rise), at |J| = 2/a.
+    Below it the jump is the root on the rising branch, J = 2 W(-a c / 2) / a (principal branch; see the
+    test above); 1e-10 relative because near the largest outflow the root is ill-conditioned (the residual
+    is flat there). A larger prescribed outflow has no ghost head: the jump is NaN, and the run stops
+    naming the face."""
+    from sph.seepage import _flux_jump
+
+    shape_a, k_sat, distance, head_mirror = 2.0, 1.0e-5, 0.04, -2.0
+    model = HydraulicModel("gardner", "gardner", 0.0, 1.0, shape_a, k_sat)
+    largest = 2.0 * k_sat * np.exp(shape_a * head_mirror - 1.0) / shape_a / distance  # m/s
+    from scipy.special import lambertw
+
+    for fraction in (0.5, 0.99, 0.9999):  # the doubling steps over the rising branch near the largest
+        jump = _flux_jump(head_mirror, 0.0, -fraction * largest, distance, k_sat, *model.codes, model.parameters)
+        scaled = fraction * largest * distance / (k_sat * np.exp(shape_a * head_mirror))
+        assert jump == pytest.approx(2.0 * lambertw(-shape_a * scaled / 2.0).real / shape_a, rel=1e-10)
+    assert np.isnan(_flux_jump(head_mirror, 0.0, -1.01 * largest, distance, k_sat, *model.codes, model.parameters))
+    column = SeepageColumn([0.0], [1.0], 0.02, 0.026, model, 0.4, 2e9,
+                           {"bottom": FaceCondition("head", 0.0), "top": FaceCondition("flux", -1.0e-3)},
+                           lambda p: -2.0 - p[:, 0])
+    with pytest.raises(FloatingPointError, match="face 'top' has no ghost head"):
+        list(column.iterate(0.1, [100]))
