@@ -308,7 +308,7 @@ def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, 
     the absolute velocity, which leaves the pair loop without a branch, so numba vectorises it. With
     ``plain`` and ``solid`` constants (as in :func:`_step_in`) the pass takes the same time whatever the
     velocities (measured at 40k particles, one thread, mixture: 3.2 ms against 3.1 ms for the branched loop
-    at rest and 8.5 ms with random velocities). Otherwise (:func:`_general_momentum`) the artificial
+    at rest and 8.5 ms with random velocities). Otherwise (:func:`_general_momentum_in`) the artificial
     stress, the relative damping and the viscosity are computed only where they are switched on.
     (``gradients``, ``slot``) rather than a view, as in :func:`_rates_at`.
     """
