@@ -274,7 +274,7 @@ class ImplicitHead:
                     step = 0.5 * length
                     if step < 1e-12 * max(last, 1.0):
                         raise FloatingPointError(f"Picard iteration does not converge at t = {now:.6g} s even "
-                                                 f"with a step of {length:.3g} s")
+                                                 f"with a step of {length:.3g} s{column.flux_face_diagnostic()}")
                     continue
                 head = solved
                 previous_water, previous_step = water, length

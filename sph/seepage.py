@@ -68,10 +68,7 @@ def _flux_jump(head_mirror, rise, flux, distance, k_sat, retention, conductivity
     bracket below 1e-13 of J. A fixed-point iteration on k oscillates where
     the soil is dry and k changes by orders of magnitude over one spacing.
     Plain bisection needed about 45 evaluations of k per ghost and step, most
-    of the time of a 2D strip with a flux face (decisions 42). Until
-    2026-12-16 the doubling could also step over the rising branch of an
-    outflow near the largest one, and the bisection that followed returned a
-    jump of about 1e60 m.
+    of the time of a 2D strip with a flux face (decisions 42).
     """
     target = flux * distance
     if target == 0.0:
@@ -223,8 +220,8 @@ def boundary_pairs(is_ghost, positions, volumes, indices, counts, smoothing_leng
     """The soil-ghost pairs of the face exchange and their weights, for a box whose particles do not move.
 
     Returns ``pairs`` (n_pairs, 2) int64, (soil particle i, ghost g), and ``weights`` (n_pairs,):
-    -d / K_i * V_i V_g F_ig (m^(dim-1): times k_ig (H_g - H_i) the pair's inflow), with F_ig the pair factor of the
-    gradient and K_i = -1/2 sum_j V_j r_ij^2 F_ij the normaliser of Eq. 73 (as in
+    -d / K_i * V_i V_g F_ig (m^(dim-1); times k_ig (H_g - H_i) it is the pair's inflow), with F_ig the pair
+    factor of the gradient and K_i = -1/2 sum_j V_j r_ij^2 F_ij the normaliser of Eq. 73 (as in
     :func:`sph.operators._diffusion_at`). :func:`_boundary_exchange` multiplies them by k_ig (H_g - H_i).
     Computed once: recomputing the normaliser over every neighbour of each particle next to a ghost took
     76 us of a 140 us step of the 2D strip at dx = 0.025 m (480 particles, all next to ghosts).
@@ -472,9 +469,10 @@ class SeepageColumn:
                     total += lattice.values[ghosts_of_face, axis][0] * lattice.face_area[lattice.face_names.index(name)] * duration
         return total
 
-    def _not_finite_message(self, step, slot):
-        """The diagnostic of a head that is no longer finite, naming a flux face whose ghosts caused it."""
-        message = f"head is not finite at step {step} (soil particle {slot})"
+    def flux_face_diagnostic(self):
+        """For each flux face whose ghost heads are not finite (an outflow larger than the soil next to the
+        face can conduct, see :func:`_flux_jump`), a clause naming it, to append to an error; else ''."""
+        clauses = ""
         lattice = self.lattice
         for axis in range(lattice.codes.shape[1]):
             for side in range(2):
@@ -482,9 +480,9 @@ class SeepageColumn:
                 ghosts = (lattice.face_of_ghost == face) & (lattice.codes[:, axis] == FLUX)
                 if np.any(ghosts & ~np.isfinite(self.total_head[lattice.ghosts])):
                     flux = float(lattice.values[ghosts, axis][0])
-                    message += (f"; the flux {flux!r} m/s of face '{lattice.face_names[face]}' has no ghost head: "
+                    clauses += (f"; the flux {flux!r} m/s of face '{lattice.face_names[face]}' has no ghost head: "
                                 f"an outflow larger than the soil next to the face can conduct")
-        return message
+        return clauses
 
     def iterate(self, time_step, output_steps, progress=None, check_every=None):
         """Yield ``(step, head)`` at each of ``output_steps`` (soil particles only; the array is reused).
@@ -521,6 +519,7 @@ class SeepageColumn:
                      float(time_step), todo, self.face_volume)
             bad = np.flatnonzero(~np.isfinite(whole_step[self.interior]))
             if bad.size:
-                raise FloatingPointError(self._not_finite_message(step + todo, bad[0]))
+                raise FloatingPointError(f"head is not finite at step {step + todo} (soil particle {bad[0]})"
+                                         f"{self.flux_face_diagnostic()}")
             if progress is not None:
                 progress(step + todo, last)

@@ -586,7 +586,8 @@ class SeepageErosion:
                         step = 0.5 * length
                         column.porosity = old[POROSITY]
                         if step < 1e-12 * max(last, 1.0):
-                            raise FloatingPointError(f"Picard iteration does not converge at t = {now:.6g} s")
+                            raise FloatingPointError(f"Picard iteration does not converge at t = {now:.6g} s"
+                                                 f"{column.flux_face_diagnostic()}")
                         continue
                     new[HEAD] = solved
                 self._evaluate(new, now + length)
@@ -668,6 +669,7 @@ class SeepageErosion:
                     name, int(slot), float(value), int(reached))
             bad = np.flatnonzero(~np.isfinite(whole_step[HEAD, column.interior]))
             if bad.size:
-                raise FloatingPointError(f"head is not finite at step {reached} (soil particle {bad[0]})")
+                raise FloatingPointError(f"head is not finite at step {reached} (soil particle {bad[0]})"
+                                         f"{column.flux_face_diagnostic()}")
             if progress is not None:
                 progress(reached, last)

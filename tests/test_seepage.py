@@ -198,8 +198,8 @@ def test_outflow_beyond_what_the_soil_conducts_stops_the_run():
     """|J| k_s exp(a (h_m - |J|/2)) is at most 2 k_s exp(a h_m - 1) / a (Gardner, no rise), at |J| = 2/a.
     Below it the jump is the root on the rising branch, J = 2 W(-a c / 2) / a (principal branch; see the
     test above); 1e-10 relative because near the largest outflow the root is ill-conditioned (the residual
-    is flat there). A larger prescribed outflow has no ghost head: the jump is NaN, and the run stops
-    naming the face."""
+    is flat there). A larger prescribed outflow has no ghost head: the jump is NaN, and a run stops (explicit
+    or implicit head) naming the face."""
     from sph.seepage import _flux_jump
 
     shape_a, k_sat, distance, head_mirror = 2.0, 1.0e-5, 0.04, -2.0
@@ -217,3 +217,10 @@ def test_outflow_beyond_what_the_soil_conducts_stops_the_run():
                            lambda p: -2.0 - p[:, 0])
     with pytest.raises(FloatingPointError, match="face 'top' has no ghost head"):
         list(column.iterate(0.1, [100]))
+    from sph.implicit_head import ImplicitHead
+
+    column = SeepageColumn([0.0], [1.0], 0.02, 0.026, model, 0.4, 2e9,
+                           {"bottom": FaceCondition("head", 0.0), "top": FaceCondition("flux", -1.0e-3)},
+                           lambda p: -2.0 - p[:, 0])
+    with pytest.raises(FloatingPointError, match="face 'top' has no ghost head"):
+        list(ImplicitHead(column, 100.0).iterate(np.array([1000.0]), 10.0))
