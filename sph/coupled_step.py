@@ -32,6 +32,7 @@ from sph.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.kernels import gradient_shape, normalisation, value_shape
 from sph.mechanics import (SOLID, artificial_stress_of, elastic_update, pair_viscosity, plane_elastic_update,
                            stress_ratio_power, velocity_gradient_at)
+from sph.neighbours import neighbour_at
 from sph.operators import _apply, _separation, store_inverse
 
 #: Below this many soil particles a step runs on one thread (measured: parallel launches cost more than
@@ -162,7 +163,7 @@ def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivit
     vxi, vyi, vzi = _row(velocity, i, dim)
     axi, ayi, azi = _row(acceleration, i, dim)
     for pair in range(counts[i]):
-        j = indices[i, pair]
+        j = neighbour_at(indices, i, pair)
         sx = xi - positions[j, 0]
         sy = yi - positions[j, 1] if dim > 1 else 0.0
         sz = zi - positions[j, 2] if dim > 2 else 0.0
@@ -342,7 +343,7 @@ def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, 
     mean_x = weight_sum * velocity[i, 0]
     mean_y = weight_sum * velocity[i, 1] if dim > 1 else 0.0
     for pair in range(counts[i]):
-        j = indices[i, pair]
+        j = neighbour_at(indices, i, pair)
         sx, sy, sz, r2 = _separation(positions, i, j, dim)
         factor = factors[i, pair]
         mass_factor = carried[j, C_MASS] * factor

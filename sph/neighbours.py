@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sph._jit import parallel, prange, serial
+from sph._jit import inlined, parallel, prange, serial
 
 _INITIAL_WIDTH = 32
 #: Cells per search radius: cells of edge cutoff/2 and a stencil of two cells
@@ -57,6 +57,21 @@ class NeighbourList:
     def nbytes(self):
         """Memory held by the list (bytes)."""
         return self.indices.nbytes + self.counts.nbytes + self.reference_positions.nbytes
+
+
+@inlined
+def neighbour_at(indices, i, slot):
+    """Neighbour ``slot`` of particle ``i``, ``indices[i, slot]``, as an unsigned integer: for indexing only.
+
+    numba indexes an array with a signed integer through a test for a negative (wrap-around) index, one
+    test and a few integer operations per load of a neighbour's field; in a pair loop that loads eight
+    fields these took more instructions than the arithmetic (158 against 243 instructions per four pairs in
+    the first pass of the coupled step, 2D). An unsigned index has no such test. The coupled step at 40k
+    particles, timed in turns with the signed index: 13.3 against 14.6 ms on one thread, 7.1 against
+    8.9 ms on two (decisions 43). Mixed with a signed integer in arithmetic, numba gives a float: use the
+    result to index arrays, not to compute.
+    """
+    return np.uint64(indices[i, slot])
 
 
 @parallel

@@ -48,7 +48,7 @@ import numpy as np
 
 from sph._jit import inlined, parallel, prange, serial
 from sph.kernels import gradient_shape, normalisation, value_shape
-from sph.neighbours import NeighbourList
+from sph.neighbours import NeighbourList, neighbour_at
 
 #: Relative size of det(M) below which the renormalisation is not applied.
 SINGULAR_DETERMINANT = 1.0e-8
@@ -94,7 +94,7 @@ def _renormalisation_at(i, positions, volumes, indices, counts, smoothing_length
     inverse_h = 1.0 / smoothing_length
     m00 = m01 = m02 = m11 = m12 = m22 = 0.0
     for slot in range(counts[i]):
-        j = indices[i, slot]
+        j = neighbour_at(indices, i, slot)
         sx, sy, sz, r2 = _separation(positions, i, j, dim)
         # grad_i W = f (x_i - x_j) and x_ji = -(x_i - x_j): M^ab = -V f s^a s^b
         w = -volumes[j] * scale * gradient_shape(np.sqrt(r2) * inverse_h)
@@ -149,7 +149,7 @@ def _raw_gradient_at(i, field, positions, volumes, indices, counts, smoothing_le
     gx = gy = gz = 0.0
     field_i = field[i]
     for slot in range(counts[i]):
-        j = indices[i, slot]
+        j = neighbour_at(indices, i, slot)
         sx, sy, sz, r2 = _separation(positions, i, j, dim)
         w = volumes[j] * (field[j] - field_i) * scale * gradient_shape(np.sqrt(r2) * inverse_h)
         gx += w * sx
@@ -170,7 +170,7 @@ def _diffusion_at(i, field, conductivity, positions, volumes, indices, counts, s
     k_i = conductivity[i]
     field_i = field[i]
     for slot in range(counts[i]):
-        j = indices[i, slot]
+        j = neighbour_at(indices, i, slot)
         sx, sy, sz, r2 = _separation(positions, i, j, dim)
         factor = scale * gradient_shape(np.sqrt(r2) * inverse_h)
         # x_ji . grad_i W / |x_ji|^2 = -factor
@@ -239,7 +239,7 @@ def _divergence_all(tensor, masses, densities, positions, indices, counts, smoot
         for a in range(dim):
             total = 0.0
             for slot in range(counts[i]):
-                j = indices[i, slot]
+                j = neighbour_at(indices, i, slot)
                 sx, sy, sz, r2 = _separation(positions, i, j, dim)
                 factor = masses[j] * scale * gradient_shape(np.sqrt(r2) * inverse_h)
                 inv_rho_j2 = 1.0 / (densities[j] * densities[j])
@@ -265,7 +265,7 @@ def _shepard_all(values, positions, volumes, indices, counts, smoothing_length, 
         for c in range(components):
             out[i, c] = self_weight * values[i, c]
         for slot in range(counts[i]):
-            j = indices[i, slot]
+            j = neighbour_at(indices, i, slot)
             sx, sy, sz, r2 = _separation(positions, i, j, dim)
             weight = volumes[j] * alpha * value_shape(np.sqrt(r2) * inverse_h)
             denominator += weight

@@ -33,7 +33,7 @@ from sph.boundaries import FLUX, HEAD, box_with_ghosts
 from sph.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.integrate import FLUID_COURANT, StabilityError, check_stable_step, fluid_time_step, run_plan  # noqa: F401
 from sph.kernels import gradient_shape, normalisation
-from sph.neighbours import build_neighbour_list
+from sph.neighbours import build_neighbour_list, neighbour_at
 from sph.operators import _apply, _diffusion_at, _separation, renormalisation_matrices
 
 GRAVITY = 9.81
@@ -332,7 +332,7 @@ def _darcy_velocity(total_head, conductivity, interior, positions, volumes, indi
         i = interior[slot]
         gx = gy = gz = 0.0
         for s in range(counts[i]):
-            j = indices[i, s]
+            j = neighbour_at(indices, i, s)
             sx, sy, sz, r2 = _separation(positions, i, j, dim)
             k_sum = conductivity[i] + conductivity[j]
             k_ij = 2.0 * conductivity[i] * conductivity[j] / k_sum if k_sum > 0.0 else 0.0

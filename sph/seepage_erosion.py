@@ -79,6 +79,7 @@ from sph.hydraulics import PERMEABILITY_MODELS, saturated_conductivity_of, satur
 from sph.integrate import ADVECTION_COURANT, FLUID_COURANT, check_stable_step, fluid_time_step, run_plan
 from sph.implicit_head import ImplicitHead, next_step
 from sph.kernels import gradient_shape, normalisation
+from sph.neighbours import neighbour_at
 from sph.operators import _apply, _separation, _shepard_all
 from sph.seepage import _boundary_exchange, _head_rates, _hydraulic_state, _update_ghosts
 from sph.transport import SCHEMES, _rates as _transport_rates
@@ -192,7 +193,7 @@ def _flow(total_head, conductivity, interior, positions, volumes, indices, count
         qx = qy = qz = 0.0
         gx = gy = gz = 0.0
         for s in range(counts[i]):
-            j = indices[i, s]
+            j = neighbour_at(indices, i, s)
             sx, sy, sz, r2 = _separation(positions, i, j, dim)
             k_sum = conductivity[i] + conductivity[j]
             k_ij = 2.0 * conductivity[i] * conductivity[j] / k_sum if k_sum > 0.0 else 0.0

@@ -30,7 +30,7 @@ from sph._jit import parallel, prange, serial
 from sph.constitutive import update_stresses
 from sph.integrate import SOLID_COURANT
 from sph.kernels import gradient_shape, normalisation
-from sph.neighbours import build_neighbour_list, max_displacement, rebuild_neighbour_list
+from sph.neighbours import build_neighbour_list, max_displacement, neighbour_at, rebuild_neighbour_list
 from sph.mechanics import velocity_gradient_at
 from sph.operators import _divergence_all, _renormalisation_all, _separation
 
@@ -60,7 +60,7 @@ def _artificial_viscosity(velocity, positions, masses, densities, indices, count
         if driven[i]:
             continue
         for slot in range(counts[i]):
-            j = indices[i, slot]
+            j = neighbour_at(indices, i, slot)
             sx, sy, sz, r2 = _separation(positions, i, j, dim)
             approach = (velocity[i, 0] - velocity[j, 0]) * sx
             if dim > 1:

@@ -23,7 +23,7 @@ import numpy as np
 from sph._jit import inlined, parallel, prange, serial
 from sph.integrate import advance_half_step, predict_whole_step
 from sph.kernels import normalisation
-from sph.neighbours import build_neighbour_list
+from sph.neighbours import build_neighbour_list, neighbour_at
 from sph.kernels import gradient_shape
 from sph.operators import (
     _apply,
@@ -88,7 +88,7 @@ def _upwind_rates(
         m00 = m01 = m02 = m11 = m12 = m22 = 0.0
         gx = gy = gz = 0.0
         for slot in range(counts[i]):
-            j = indices[i, slot]
+            j = neighbour_at(indices, i, slot)
             sx, sy, sz, r2 = _separation(positions, i, j, dim)
             # s = x_i - x_j: upstream when s . v > 0
             if sx * vx + sy * vy + sz * vz <= 0.0:
@@ -156,7 +156,7 @@ def _limited_rates(
         gx = gy = gz = 0.0
         c_i = concentration[i]
         for slot in range(counts[i]):
-            j = indices[i, slot]
+            j = neighbour_at(indices, i, slot)
             sx, sy, sz, r2 = _separation(positions, i, j, dim)  # s = x_i - x_j
             c_j = concentration[j]
             if sx * vx + sy * vy + sz * vz > 0.0:
