@@ -27,8 +27,13 @@ Time: variable-step BDF2 (the first step backward Euler), with :math:`\omega = \
 Nonlinearity: modified Picard iteration (Celia, Bouloutas & Zarba 1990): with :math:`k_{ij}` and
 :math:`C = dW/dh` at iterate m, :math:`(\alpha C^m/\Delta t - A^m)\,\delta = -R(h^m)`, R the residual of
 the equation above with the exact W; converged when :math:`\max|\delta| \le` ``tolerance`` (m) and the
-residual is at most ``tolerance`` / dt of water per unit volume. The matrix is solved directly
-(scipy's SuperLU), which is what the 1D columns and small 2D sets need.
+residual is at most ``tolerance`` / dt of water per unit volume. The linear system of each iteration is
+solved directly (scipy's SuperLU, ``linear_solver="direct"``, the default), or by GMRES preconditioned
+with an incomplete LU factorisation (``"gmres"``), which falls back to the direct solve when it does not
+converge. Measured on a 2D box of 40k unknowns (decisions 44): the direct solve takes 3 s whatever the
+step; GMRES with ILU(drop 1e-2, fill 3) 1.4 s at a step of 10 s (13 iterations) but 1.9 and 3.5 s at
+1e3 and 1e5 s (85 and 235 iterations), as the storage term that makes the matrix diagonally dominant
+fades. The direct solve is therefore the default; GMRES pays in 2D runs of small steps.
 
 Step control: on the iteration count. A step that converges in at most 5 iterations lets the next grow
 by 1.25 (up to ``max_step``); one that needs more than 10 is followed by a step 0.7 times as long; one
@@ -138,6 +143,33 @@ def _water(head, interior, porosity, retention, parameters, unit_weight, bulk_mo
 GROWTH, SHRINKAGE, FEW_ITERATIONS, MANY_ITERATIONS = 1.25, 0.7, 5, 10
 
 
+#: Linear solvers of the Picard iteration (module docstring).
+LINEAR_SOLVERS = ("direct", "gmres")
+#: Settings of the GMRES solve: the incomplete LU's drop tolerance and fill factor (measured, decisions 44),
+#: the relative residual reached (far below the Picard tolerance: the iteration converges as with the
+#: direct solve), the restart length and the iteration budget.
+ILU_DROP_TOLERANCE, ILU_FILL_FACTOR = 1.0e-2, 3.0
+GMRES_RELATIVE_RESIDUAL, GMRES_RESTART, GMRES_MAX_ITERATIONS = 1.0e-10, 50, 20
+
+
+def gmres_solve(matrix, right_hand_side):
+    """x with ``matrix`` x = ``right_hand_side`` by ILU-preconditioned GMRES; None when it does not converge.
+
+    ``matrix``: scipy CSC matrix; the ILU is built for this matrix only (the Picard matrix changes every
+    iteration). GMRES_MAX_ITERATIONS restarts of GMRES_RESTART inner iterations at most.
+    """
+    try:
+        factor = sparse_linalg.spilu(matrix, drop_tol=ILU_DROP_TOLERANCE, fill_factor=ILU_FILL_FACTOR)
+    except RuntimeError:  # a zero pivot: no preconditioner from this matrix
+        return None
+    preconditioner = sparse_linalg.LinearOperator(matrix.shape, factor.solve)
+    solution, info = sparse_linalg.gmres(matrix, right_hand_side, M=preconditioner, rtol=GMRES_RELATIVE_RESIDUAL,
+                                         atol=0.0, restart=GMRES_RESTART, maxiter=GMRES_MAX_ITERATIONS)
+    if info != 0 or not np.all(np.isfinite(solution)):
+        return None
+    return solution
+
+
 def next_step(step, length, iterations, max_step):
     """The step (s) after one of ``length`` s that took ``iterations`` Picard iterations; ``step`` the last request."""
     if iterations <= FEW_ITERATIONS:
@@ -153,7 +185,9 @@ class ImplicitHead:
     ``tolerance``: Picard convergence on the head (m); ``max_iterations`` per step; ``max_step`` (s).
     """
 
-    def __init__(self, column, max_step, tolerance=1.0e-8, max_iterations=25):
+    def __init__(self, column, max_step, tolerance=1.0e-8, max_iterations=25, linear_solver="direct"):
+        if linear_solver not in LINEAR_SOLVERS:
+            raise ValueError(f"linear_solver = {linear_solver!r}: must be one of {', '.join(LINEAR_SOLVERS)}")
         if not max_step > 0.0:
             raise ValueError(f"max_step = {max_step!r}: must be positive (s)")
         if not tolerance > 0.0:
@@ -161,6 +195,9 @@ class ImplicitHead:
         if int(max_iterations) < 2:
             raise ValueError(f"max_iterations = {max_iterations!r}: must be at least 2")
         self.column = column
+        self.linear_solver = linear_solver
+        #: Picard iterations whose GMRES solve did not converge and was redone directly
+        self.direct_fallbacks = 0
         self.max_step = float(max_step)
         self.tolerance = float(tolerance)
         self.max_iterations = int(max_iterations)
@@ -216,6 +253,15 @@ class ImplicitHead:
                column.bulk_modulus, self.water, self.capacity)
         return self.water.copy(), self.capacity.copy()
 
+    def _linear_solve(self, matrix, right_hand_side):
+        """The Picard correction: ``matrix`` (CSC) times it equals ``right_hand_side`` (module docstring)."""
+        if self.linear_solver == "gmres":
+            change = gmres_solve(matrix, right_hand_side)
+            if change is not None:
+                return change
+            self.direct_fallbacks += 1
+        return sparse_linalg.spsolve(matrix, right_hand_side)
+
     def _solve_step(self, head, history, alpha, step, source=None):
         """Picard iterations for one step from ``head`` (full array); returns (head, iterations) or (None, n).
 
@@ -234,7 +280,7 @@ class ImplicitHead:
             if source is not None:
                 residual -= source
             jacobian = sparse.diags(alpha * capacity / step) - matrix
-            change = sparse_linalg.spsolve(jacobian.tocsc(), -residual)
+            change = self._linear_solve(jacobian.tocsc(), -residual)
             if not np.all(np.isfinite(change)):
                 return None, iteration
             trial[interior] += change

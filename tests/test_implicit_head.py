@@ -97,3 +97,41 @@ def test_case_files_choose_the_mode():
     data["time"]["max_time_step"] = 0.5  # below the first step, 0.864 s
     with pytest.raises(sph.CaseError, match="time.max_time_step"):
         sph.load_case(data)
+
+
+def test_gmres_gives_the_direct_solvers_run():
+    # the same 2D run with either linear solver: the Picard iteration converges to the same heads, to well
+    # inside its tolerance (1e-10 m here), since GMRES reaches a relative residual of 1e-10 per solve
+    conditions = {"bottom": FaceCondition("head", 0.0), "top": FaceCondition("flux", 2.0e-6)}
+    heads = {}
+    for solver in ("direct", "gmres"):
+        column = _column(2, conditions)
+        integrator = ImplicitHead(column, max_step=400.0, tolerance=1e-10, linear_solver=solver)
+        (_, heads[solver], _), = list(integrator.iterate([4000.0], 100.0))
+        if solver == "gmres":
+            assert integrator.direct_fallbacks == 0
+    start = _column(2, conditions)
+    change = np.max(np.abs(heads["direct"] - start.head[start.interior]))
+    assert change > 1e-3  # the run does something, so the comparison below can fail
+    assert np.max(np.abs(heads["gmres"] - heads["direct"])) <= 1e-9
+
+
+def test_gmres_that_does_not_converge_falls_back_to_the_direct_solve(monkeypatch):
+    import sph.implicit_head as implicit_head
+
+    # a residual that GMRES cannot reach in one restart
+    monkeypatch.setattr(implicit_head, "GMRES_RELATIVE_RESIDUAL", 1e-30)
+    monkeypatch.setattr(implicit_head, "GMRES_MAX_ITERATIONS", 1)
+    conditions = {"bottom": FaceCondition("head", 0.0), "top": FaceCondition("flux", 2.0e-6)}
+    reference = ImplicitHead(_column(2, conditions), max_step=400.0, tolerance=1e-10)
+    (_, expected, _), = list(reference.iterate([800.0], 100.0))
+    integrator = ImplicitHead(_column(2, conditions), max_step=400.0, tolerance=1e-10, linear_solver="gmres")
+    (_, head, _), = list(integrator.iterate([800.0], 100.0))
+    assert integrator.direct_fallbacks > 0
+    assert np.array_equal(head, expected)
+
+
+def test_an_unknown_linear_solver_is_named():
+    column = _column(1, {"bottom": FaceCondition("head", 0.0)})
+    with pytest.raises(ValueError, match="linear_solver = 'cg'"):
+        ImplicitHead(column, max_step=10.0, linear_solver="cg")
