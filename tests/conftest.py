@@ -1,5 +1,7 @@
 """Shared fixtures: small particle sets."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -19,3 +21,34 @@ def make_set(dim, spacing, jitter=0.0, seed=0, ratio=1.3, upper=1.0):
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+def pytest_configure(config):
+    # Under pytest-xdist (README: ``-n 2`` on the two-core machine) each worker process keeps numba's
+    # parallel loops on one thread: two workers with two threads each put four busy threads on two cores,
+    # and the idle threads' spin-waits took the CPU time the other worker needed (measured: the suite ran
+    # longer with two workers than with one).
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        import numba
+
+        numba.set_num_threads(1)
+
+
+def pytest_collection_modifyitems(config, items):
+    """The verification cases first, each with its two tests in one xdist group, then the slow tests.
+
+    One group per case keeps a case's pass and wrong-input tests in one worker, where the cached reference
+    solution (the FiPy erosion column, about 45 s; the Biot FEM) is computed once. Starting the long tests
+    first keeps them off the end of the run, where one worker would finish them alone.
+    """
+    for item in items:
+        callspec = getattr(item, "callspec", None)
+        if item.get_closest_marker("verification") is not None and callspec is not None and "name" in callspec.params:
+            item.add_marker(pytest.mark.xdist_group(f"case-{callspec.params['name']}"))
+
+    def rank(item):
+        if item.get_closest_marker("verification") is not None:
+            return 0
+        return 1 if item.get_closest_marker("slow") is not None else 2
+
+    items[:] = sorted(items, key=rank)
