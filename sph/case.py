@@ -75,6 +75,8 @@ CONDUCTIVITY_MODELS = ("gardner", "mualem")
 CONDITION_KINDS = ("impervious", "flux", "head")
 MECHANICAL_KINDS = ("fixed", "slip", "traction")
 INTEGRATION_MODES = ("explicit", "implicit")
+#: Linear solvers of the implicit mode's Picard iterations (the names of sph.implicit_head.LINEAR_SOLVERS).
+LINEAR_SOLVERS = ("auto", "direct", "gmres", "amg")
 MOMENTUM_EQUATIONS = ("mixture", "solid")
 
 #: Initial concentration profiles of the advection case (see :mod:`reference.analytical`).
@@ -236,6 +238,10 @@ class TimeSettings(_Section):
     """Largest step of the implicit mode (s); default 100 time_step. Seepage and erosion."""
     picard_tolerance: Annotated[float, _quantity("length", minimum=0.0, include_minimum=False)] = 1.0e-8
     """Convergence of the implicit mode's Picard iteration on the head (m)."""
+    linear_solver: Annotated[str, _choice(LINEAR_SOLVERS, "linear_solver")] = "auto"
+    """Linear solver of each Picard iteration of the implicit mode, seepage and erosion (sph.implicit_head):
+    "auto" (SuperLU in 1D and below 2000 soil particles, algebraic multigrid above), "direct" (SuperLU),
+    "gmres" (incomplete-LU GMRES) or "amg" (multigrid-preconditioned GMRES)."""
 
     @model_validator(mode="before")
     @classmethod

@@ -28,12 +28,25 @@ Nonlinearity: modified Picard iteration (Celia, Bouloutas & Zarba 1990): with :m
 :math:`C = dW/dh` at iterate m, :math:`(\alpha C^m/\Delta t - A^m)\,\delta = -R(h^m)`, R the residual of
 the equation above with the exact W; converged when :math:`\max|\delta| \le` ``tolerance`` (m) and the
 residual is at most ``tolerance`` / dt of water per unit volume. The linear system of each iteration is
-solved directly (scipy's SuperLU, ``linear_solver="direct"``, the default), or by GMRES preconditioned
-with an incomplete LU factorisation (``"gmres"``), which falls back to the direct solve when it does not
-converge. Measured on a 2D box of 40k unknowns (decisions 44): the direct solve takes 3 s whatever the
-step; GMRES with ILU(drop 1e-2, fill 3) 1.4 s at a step of 10 s (13 iterations) but 1.9 and 3.5 s at
-1e3 and 1e5 s (85 and 235 iterations), as the storage term that makes the matrix diagonally dominant
-fades. The direct solve is therefore the default; GMRES pays in 2D runs of small steps.
+solved by one of :data:`LINEAR_SOLVERS`: ``"direct"``, scipy's SuperLU; ``"gmres"``, GMRES preconditioned
+with an incomplete LU factorisation; ``"amg"``, GMRES preconditioned with one V-cycle of Ruge-Stueben
+algebraic multigrid (pyamg; classical AMG for the corrected SPH Laplacian, which is not symmetric, so
+multigrid preconditions a Krylov method rather than solving alone). Either Krylov solve falls back to the
+direct one when it does not converge. ``"auto"``, the default, takes the direct solve in 1D and below
+:data:`AMG_MINIMUM_UNKNOWNS` soil particles, multigrid above. Measured on 2D boxes (decisions 44, 46), one
+Picard matrix with a random right-hand side, at steps of 10, 1e3 and 1e5 s:
+
+========  =============  ===================  ==================================
+unknowns  SuperLU        ILU + GMRES          AMG setup + GMRES (iterations)
+========  =============  ===================  ==================================
+2 500     0.04 s         0.03-0.04 s          0.02 s (5-8)
+10 000    0.31-0.40 s    0.17-0.29 s          0.05 s (6-8)
+40 000    1.9-2.0 s      0.9-2.0 s            0.15-0.17 s (6-8)
+160 000   --             --                   0.8 s (7-8)
+========  =============  ===================  ==================================
+
+The incomplete LU loses its hold as the storage term that makes the matrix diagonally dominant fades
+with the step (13 to 235 iterations at 40k unknowns); the multigrid count does not depend on the step.
 
 Step control: on the iteration count. A step that converges in at most 5 iterations lets the next grow
 by 1.25 (up to ``max_step``); one that needs more than 10 is followed by a step 0.7 times as long; one
@@ -143,8 +156,11 @@ def _water(head, interior, porosity, retention, parameters, unit_weight, bulk_mo
 GROWTH, SHRINKAGE, FEW_ITERATIONS, MANY_ITERATIONS = 1.25, 0.7, 5, 10
 
 
-#: Linear solvers of the Picard iteration (module docstring).
-LINEAR_SOLVERS = ("direct", "gmres")
+#: Linear solvers of the Picard iteration (module docstring); "auto" chooses between "direct" and "amg".
+LINEAR_SOLVERS = ("auto", "direct", "gmres", "amg")
+#: "auto" takes the multigrid solve from this many soil particles in 2D and 3D: below it SuperLU is as fast
+#: (measured: 0.01 s either way at 900 unknowns, 0.04 against 0.02 s at 2500).
+AMG_MINIMUM_UNKNOWNS = 2000
 #: Settings of the GMRES solve: the incomplete LU's drop tolerance and fill factor (measured, decisions 44),
 #: the relative residual reached (far below the Picard tolerance: the iteration converges as with the
 #: direct solve), the restart length and the iteration budget.
@@ -170,6 +186,41 @@ def gmres_solve(matrix, right_hand_side):
     return solution
 
 
+def amg_solve(matrix, right_hand_side):
+    """x with ``matrix`` x = ``right_hand_side`` by GMRES preconditioned with Ruge-Stueben AMG; None when it
+    does not converge (same budget and residual as :func:`gmres_solve`).
+
+    ``matrix``: scipy sparse matrix. The multigrid hierarchy is built for this matrix only (its setup costs
+    about one GMRES solve: 0.08 s at 40k unknowns). pyamg is imported here, not with the module: it takes
+    about half a second, which a run with the direct solve should not pay.
+    """
+    import pyamg
+
+    matrix = sparse.csr_matrix(matrix)
+    try:
+        hierarchy = pyamg.ruge_stuben_solver(matrix)
+    except (ValueError, RuntimeError, ZeroDivisionError, np.linalg.LinAlgError):
+        return None
+    solution, info = sparse_linalg.gmres(matrix, right_hand_side, M=hierarchy.aspreconditioner(cycle="V"),
+                                         rtol=GMRES_RELATIVE_RESIDUAL, atol=0.0, restart=GMRES_RESTART,
+                                         maxiter=GMRES_MAX_ITERATIONS)
+    if info != 0 or not np.all(np.isfinite(solution)):
+        return None
+    return solution
+
+
+#: The Krylov solves of :data:`LINEAR_SOLVERS` by name.
+_KRYLOV_SOLVES = {"gmres": gmres_solve, "amg": amg_solve}
+
+
+def chosen_solver(linear_solver, dimension, unknowns):
+    """The solver that ``linear_solver`` names for a set of ``unknowns`` soil particles in ``dimension`` D:
+    "auto" resolved (module docstring), any other name returned as it is."""
+    if linear_solver != "auto":
+        return linear_solver
+    return "direct" if dimension == 1 or unknowns < AMG_MINIMUM_UNKNOWNS else "amg"
+
+
 def next_step(step, length, iterations, max_step):
     """The step (s) after one of ``length`` s that took ``iterations`` Picard iterations; ``step`` the last request."""
     if iterations <= FEW_ITERATIONS:
@@ -182,10 +233,11 @@ def next_step(step, length, iterations, max_step):
 class ImplicitHead:
     """Implicit, mass-conservative integrator of a :class:`sph.seepage.SeepageColumn` (module docstring).
 
-    ``tolerance``: Picard convergence on the head (m); ``max_iterations`` per step; ``max_step`` (s).
+    ``tolerance``: Picard convergence on the head (m); ``max_iterations`` per step; ``max_step`` (s);
+    ``linear_solver``: one of :data:`LINEAR_SOLVERS`.
     """
 
-    def __init__(self, column, max_step, tolerance=1.0e-8, max_iterations=25, linear_solver="direct"):
+    def __init__(self, column, max_step, tolerance=1.0e-8, max_iterations=25, linear_solver="auto"):
         if linear_solver not in LINEAR_SOLVERS:
             raise ValueError(f"linear_solver = {linear_solver!r}: must be one of {', '.join(LINEAR_SOLVERS)}")
         if not max_step > 0.0:
@@ -195,8 +247,9 @@ class ImplicitHead:
         if int(max_iterations) < 2:
             raise ValueError(f"max_iterations = {max_iterations!r}: must be at least 2")
         self.column = column
-        self.linear_solver = linear_solver
-        #: Picard iterations whose GMRES solve did not converge and was redone directly
+        #: the solver of every Picard iteration: ``linear_solver`` with "auto" resolved
+        self.linear_solver = chosen_solver(linear_solver, column.positions.shape[1], column.interior.size)
+        #: Picard iterations whose Krylov solve did not converge and was redone directly
         self.direct_fallbacks = 0
         self.max_step = float(max_step)
         self.tolerance = float(tolerance)
@@ -255,8 +308,8 @@ class ImplicitHead:
 
     def _linear_solve(self, matrix, right_hand_side):
         """The Picard correction: ``matrix`` (CSC) times it equals ``right_hand_side`` (module docstring)."""
-        if self.linear_solver == "gmres":
-            change = gmres_solve(matrix, right_hand_side)
+        if self.linear_solver in _KRYLOV_SOLVES:
+            change = _KRYLOV_SOLVES[self.linear_solver](matrix, right_hand_side)
             if change is not None:
                 return change
             self.direct_fallbacks += 1

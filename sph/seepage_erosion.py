@@ -533,7 +533,8 @@ class SeepageErosion:
         advection = np.inf if speed == 0.0 else ADVECTION_COURANT * column.smoothing_length / speed
         return min(seepage, advection)
 
-    def iterate_implicit(self, output_times, initial_step, max_step, tolerance=1.0e-8, progress=None):
+    def iterate_implicit(self, output_times, initial_step, max_step, tolerance=1.0e-8, progress=None,
+                         linear_solver="auto"):
         """Yield ``(time, snapshot, steps)`` at each of ``output_times`` (s), the head integrated implicitly.
 
         Each step of length dt: the porosity, concentration and deposited mass advance by the rates of the
@@ -543,6 +544,7 @@ class SeepageErosion:
         water balance of the explicit scheme (d(phi S_r)/dt = -div q + beta n_ex, Eqs. 41/80). The step
         grows on the Picard count as in :mod:`sph.implicit_head`, up to ``max_step`` and the advection bound
         of the fines. Volume fractions are checked after every step as in :meth:`iterate`.
+        ``linear_solver``: of the Picard iterations, one of :data:`sph.implicit_head.LINEAR_SOLVERS`.
         """
         column = self.column
         interior = column.interior
@@ -550,7 +552,7 @@ class SeepageErosion:
         output_times = np.asarray(output_times, dtype=np.float64)
         if output_times.size and (output_times[0] < 0.0 or np.any(np.diff(output_times) <= 0.0)):
             raise ValueError(f"output_times = {output_times.tolist()}: need non-negative, increasing times (s)")
-        integrator = ImplicitHead(column, max_step, tolerance)
+        integrator = ImplicitHead(column, max_step, tolerance, linear_solver=linear_solver)
         steady = self.settings.flow == "steady"
         last = float(output_times[-1]) if output_times.size else 0.0
         now, step, steps = self.time, min(float(initial_step), float(max_step)), 0

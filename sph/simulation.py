@@ -127,7 +127,8 @@ def _run_seepage(case, progress, summary):
     axes = AXIS_NAMES[case.domain.dimension]
     if case.time.integration == "implicit":
         max_step = case.time.max_time_step or 100.0 * case.time.time_step
-        integrator = ImplicitHead(column, max_step, tolerance=case.time.picard_tolerance)
+        integrator = ImplicitHead(column, max_step, tolerance=case.time.picard_tolerance,
+                                  linear_solver=case.time.linear_solver)
         snapshots = ((elapsed, head, steps) for elapsed, head, steps in
                      integrator.iterate(case.time.output_times, case.time.time_step, progress))
         summary["integration"] = "implicit"
@@ -208,7 +209,7 @@ def _run_erosion(case, progress, summary):
     if case.time.integration == "implicit":
         max_step = case.time.max_time_step or 100.0 * case.time.time_step
         snapshots = soil.iterate_implicit(case.time.output_times, case.time.time_step, max_step,
-                                          case.time.picard_tolerance, progress)
+                                          case.time.picard_tolerance, progress, case.time.linear_solver)
         summary["integration"] = "implicit"
     else:
         steps = _output_steps(case.time.output_times, case.time.time_step)

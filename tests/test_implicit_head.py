@@ -8,7 +8,12 @@ run with a sixteen times smaller step of the same scheme (the spatial operator i
 
 import numpy as np
 import pytest
+import scipy.sparse as sparse
+import scipy.sparse.linalg as sparse_linalg
 
+import sph
+import sph.case
+import sph.implicit_head as implicit_head
 from sph.boundaries import FaceCondition
 from sph.hydraulics import HydraulicModel
 from sph.implicit_head import ImplicitHead
@@ -90,6 +95,14 @@ def test_case_files_choose_the_mode():
     result = sph.run(sph.load_case(data))
     assert result.attrs["integration"] == "implicit"
     assert 0 < result.attrs["steps"] < 1000
+    # the case file's linear solver reaches the integrator: multigrid instead of the 1D default (SuperLU)
+    # gives the same heads to well inside the Picard tolerance (1e-8 m); the head changes by metres
+    multigrid = sph.run(sph.load_case({**data, "time": {**data["time"], "linear_solver": "amg"}}))
+    heads = result.field("head", 1), multigrid.field("head", 1)
+    assert np.max(np.abs(heads[0] - result.field("head", 0))) > 0.1
+    assert np.max(np.abs(heads[1] - heads[0])) <= 1e-7
+    with pytest.raises(sph.CaseError, match="time.linear_solver"):
+        sph.load_case({**data, "time": {**data["time"], "linear_solver": "cg"}})
     shear = copy.deepcopy(sph.load_case(sph.case_path("simple_shear_s00_e00")).to_dict())
     shear["time"]["integration"] = "implicit"
     with pytest.raises(sph.CaseError, match="time.integration"):
@@ -99,33 +112,65 @@ def test_case_files_choose_the_mode():
         sph.load_case(data)
 
 
-def test_gmres_gives_the_direct_solvers_run():
+@pytest.mark.parametrize("solver", ["gmres", "amg"])
+def test_krylov_solver_gives_the_direct_solvers_run(solver):
     # the same 2D run with either linear solver: the Picard iteration converges to the same heads, to well
     # inside its tolerance (1e-10 m here), since GMRES reaches a relative residual of 1e-10 per solve
     conditions = {"bottom": FaceCondition("head", 0.0), "top": FaceCondition("flux", 2.0e-6)}
     heads = {}
-    for solver in ("direct", "gmres"):
+    for name in ("direct", solver):
         column = _column(2, conditions)
-        integrator = ImplicitHead(column, max_step=400.0, tolerance=1e-10, linear_solver=solver)
-        (_, heads[solver], _), = list(integrator.iterate([4000.0], 100.0))
-        if solver == "gmres":
+        integrator = ImplicitHead(column, max_step=400.0, tolerance=1e-10, linear_solver=name)
+        assert integrator.linear_solver == name
+        (_, heads[name], _), = list(integrator.iterate([4000.0], 100.0))
+        if name == solver:
             assert integrator.direct_fallbacks == 0
     start = _column(2, conditions)
     change = np.max(np.abs(heads["direct"] - start.head[start.interior]))
     assert change > 1e-3  # the run does something, so the comparison below can fail
-    assert np.max(np.abs(heads["gmres"] - heads["direct"])) <= 1e-9
+    assert np.max(np.abs(heads[solver] - heads["direct"])) <= 1e-9
 
 
-def test_gmres_that_does_not_converge_falls_back_to_the_direct_solve(monkeypatch):
-    import sph.implicit_head as implicit_head
+def test_amg_solve_of_a_large_picard_matrix():
+    # 2D, 4900 unknowns, one Picard matrix of a long step (1e5 s, where the storage term no longer makes the
+    # matrix diagonally dominant and the incomplete LU needs hundreds of iterations): the multigrid solve
+    # meets its relative residual of 1e-10 (measured 7-8 iterations up to 160k unknowns, decisions 46)
+    conditions = {"bottom": FaceCondition("head", 0.0), "top": FaceCondition("flux", 2.0e-6)}
+    column = SeepageColumn([0.0, 0.0], [1.0, 1.0], 1.0 / 70, 1.3 / 70, GARDNER, 0.4, 2.0e9, conditions,
+                           lambda p: -0.8 * p[:, -1] + 0.1 * np.sin(7 * p[:, 0]))
+    integrator = ImplicitHead(column, max_step=1.0e5)
+    assert integrator.linear_solver == "amg"  # "auto" above AMG_MINIMUM_UNKNOWNS in 2D
+    matrix, _ = integrator.operator(column.head)
+    _, capacity = integrator._stored(column.head)
+    jacobian = sparse.diags(capacity / 1.0e5) - matrix
+    right_hand_side = np.random.default_rng(3).standard_normal(matrix.shape[0])
+    solution = implicit_head.amg_solve(jacobian, right_hand_side)
+    residual = np.linalg.norm(jacobian @ solution - right_hand_side) / np.linalg.norm(right_hand_side)
+    assert residual <= implicit_head.GMRES_RELATIVE_RESIDUAL
+    assert np.allclose(solution, sparse_linalg.spsolve(jacobian.tocsc(), right_hand_side), rtol=0.0,
+                       atol=1e-8 * np.max(np.abs(solution)))
 
+
+@pytest.mark.parametrize("dimension, unknowns, expected", [(1, 10**6, "direct"), (2, 1999, "direct"),
+                                                           (2, 2000, "amg"), (3, 5000, "amg")])
+def test_auto_solver_choice(dimension, unknowns, expected):
+    assert implicit_head.chosen_solver("auto", dimension, unknowns) == expected
+    assert implicit_head.chosen_solver("gmres", dimension, unknowns) == "gmres"
+
+
+def test_case_file_names_the_solvers_of_the_module():
+    assert sph.case.LINEAR_SOLVERS == implicit_head.LINEAR_SOLVERS
+
+
+@pytest.mark.parametrize("solver", ["gmres", "amg"])
+def test_krylov_solve_that_does_not_converge_falls_back_to_the_direct_solve(monkeypatch, solver):
     # a residual that GMRES cannot reach in one restart
     monkeypatch.setattr(implicit_head, "GMRES_RELATIVE_RESIDUAL", 1e-30)
     monkeypatch.setattr(implicit_head, "GMRES_MAX_ITERATIONS", 1)
     conditions = {"bottom": FaceCondition("head", 0.0), "top": FaceCondition("flux", 2.0e-6)}
-    reference = ImplicitHead(_column(2, conditions), max_step=400.0, tolerance=1e-10)
+    reference = ImplicitHead(_column(2, conditions), max_step=400.0, tolerance=1e-10, linear_solver="direct")
     (_, expected, _), = list(reference.iterate([800.0], 100.0))
-    integrator = ImplicitHead(_column(2, conditions), max_step=400.0, tolerance=1e-10, linear_solver="gmres")
+    integrator = ImplicitHead(_column(2, conditions), max_step=400.0, tolerance=1e-10, linear_solver=solver)
     (_, head, _), = list(integrator.iterate([800.0], 100.0))
     assert integrator.direct_fallbacks > 0
     assert np.array_equal(head, expected)

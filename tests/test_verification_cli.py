@@ -45,3 +45,13 @@ def test_jobs_run_cases_in_processes(tmp_path):
     summary = harness.run_cases(["operators_1d_regular", "operators_2d_regular"], "ci", tmp_path, jobs=2, progress=False)
     assert summary["passed"]
     assert {o["name"] for o in summary["outcomes"]} == {"operators_1d_regular", "operators_2d_regular"}
+
+
+def test_implicit_solver_benchmark_prints_every_solver(capsys):
+    from verification.bench import run_implicit_solver_benchmark
+
+    run_implicit_solver_benchmark([400], repeats=1, steps=(10.0,))
+    rows = [line.split() for line in capsys.readouterr().out.splitlines() if line.strip().startswith("400")]
+    assert len(rows) == 1
+    residuals = [float(value) for value in rows[0][3::2]]  # direct, gmres and amg
+    assert len(residuals) == 3 and max(residuals) <= 1e-10

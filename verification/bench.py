@@ -7,7 +7,8 @@ the time per pass, the pair evaluations per second and the memory per
 particle (positions, volumes, the renormalisation matrices, one field, its
 gradient and the neighbour list). It also times the soil model's stress update
 (Table 2 with the Jaumann rotation, every particle yielding under simple
-shear) per particle per step.
+shear) per particle per step, the coupled 2D step (run_coupled_benchmark) and one
+linear solve of the implicit head by each of its solvers (run_implicit_solver_benchmark).
 """
 
 import time
@@ -171,3 +172,57 @@ def run_coupled_benchmark(sizes, threads, repeats=5, steps=50, check_every=10):
                           f"{memory / count_all:>14.0f}")
     finally:
         set_threads(previous)
+
+
+def run_implicit_solver_benchmark(sizes, repeats=3, steps=(10.0, 1.0e3, 1.0e5), factorised_limit=50_000):
+    """Print the cost of one linear solve of the implicit head's Picard iteration (sph.implicit_head) by each
+    linear solver, on 2D unsaturated boxes of about ``size`` soil particles and for each step in ``steps``.
+
+    The box: 1 m square, Gardner soil (k_sat = 1/86400 m/s), K_f = 2e9 Pa, head -0.8 z + 0.1 sin(7 x), base
+    held at h = 0, a small inflow at the top. The matrix is the Picard matrix alpha C / dt - A at that state
+    (alpha = 1), the right-hand side random (fixed seed). Each solve is timed from the matrix to the
+    solution, the incomplete LU or the multigrid hierarchy built anew as in the iteration. Printed: the best
+    time (s) and, for the Krylov solves, the relative residual reached (the target is 1e-10). The direct
+    and incomplete-LU solves are left out above ``factorised_limit`` unknowns (about 2 s each at 40k; the
+    multigrid solve 0.8 s at 160k).
+    """
+    import scipy.sparse as sparse
+    import scipy.sparse.linalg as sparse_linalg
+
+    from sph.boundaries import FaceCondition
+    from sph.hydraulics import HydraulicModel
+    from sph.implicit_head import ImplicitHead, amg_solve, gmres_solve
+    from sph.seepage import SeepageColumn
+
+    solves = {"direct": lambda matrix, rhs: sparse_linalg.spsolve(matrix.tocsc(), rhs),
+              "gmres": lambda matrix, rhs: gmres_solve(matrix.tocsc(), rhs), "amg": amg_solve}
+    header = f"{'unknowns':>10} {'step s':>8} " + " ".join(f"{name + ' s':>10} {'residual':>9}" for name in solves)
+    print()
+    print("implicit head, one Picard solve")
+    print(header)
+    print("-" * len(header))
+    model = HydraulicModel("gardner", "gardner", 0.23, 1.0, 2.0, 1.0 / 86400.0)
+    conditions = {"bottom": FaceCondition("head", 0.0), "top": FaceCondition("flux", 2.0e-6)}
+    for size in sizes:
+        across = int(round(np.sqrt(size)))
+        column = SeepageColumn([0.0, 0.0], [1.0, 1.0], 1.0 / across, 1.3 / across, model, 0.4, 2.0e9, conditions,
+                               lambda p: -0.8 * p[:, -1] + 0.1 * np.sin(7 * p[:, 0]))
+        integrator = ImplicitHead(column, max_step=max(steps))
+        operator, _ = integrator.operator(column.head)
+        _, capacity = integrator._stored(column.head)
+        rhs = np.random.default_rng(1).standard_normal(operator.shape[0])
+        for step in steps:
+            matrix = (sparse.diags(capacity / step) - operator).tocsr()
+            cells = []
+            for name, solve in solves.items():
+                if name != "amg" and operator.shape[0] > factorised_limit:
+                    cells.append(f"{'-':>10} {'-':>9}")
+                    continue
+                solution = solve(matrix, rhs)
+                seconds = _best_time(lambda: solve(matrix, rhs), repeats)
+                if solution is None:
+                    cells.append(f"{seconds:>10.3f} {'failed':>9}")
+                else:
+                    residual = np.linalg.norm(matrix @ solution - rhs) / np.linalg.norm(rhs)
+                    cells.append(f"{seconds:>10.3f} {residual:>9.1e}")
+            print(f"{operator.shape[0]:>10} {step:>8.0e} " + " ".join(cells))
