@@ -37,16 +37,17 @@ direct one when it does not converge. ``"auto"``, the default, takes the direct 
 Picard matrix with a random right-hand side, at steps of 10, 1e3 and 1e5 s:
 
 ========  =============  ===================  ==================================
-unknowns  SuperLU        ILU + GMRES          AMG setup + GMRES (iterations)
+unknowns  SuperLU        ILU + GMRES          AMG setup + GMRES
 ========  =============  ===================  ==================================
-2 500     0.04 s         0.03-0.04 s          0.02 s (5-8)
-10 000    0.31-0.40 s    0.17-0.29 s          0.05 s (6-8)
-40 000    1.9-2.0 s      0.9-2.0 s            0.15-0.17 s (6-8)
-160 000   --             --                   0.8 s (7-8)
+2 500     0.034 s        0.025-0.038 s        0.015-0.017 s
+10 000    0.30-0.35 s    0.22-0.36 s          0.05-0.07 s
+40 000    1.9-2.0 s      0.9-2.6 s            0.16-0.19 s
+160 000   (not run)      (not run)            0.59-0.66 s
 ========  =============  ===================  ==================================
 
 The incomplete LU loses its hold as the storage term that makes the matrix diagonally dominant fades
-with the step (13 to 235 iterations at 40k unknowns); the multigrid count does not depend on the step.
+with the step (13 to 235 iterations at 40k unknowns); the multigrid count (6 to 8) does not depend on
+the step or the size (``python -m verification bench`` prints the table).
 
 Step control: on the iteration count. A step that converges in at most 5 iterations lets the next grow
 by 1.25 (up to ``max_step``); one that needs more than 10 is followed by a step 0.7 times as long; one
