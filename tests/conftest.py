@@ -24,10 +24,10 @@ def rng():
 
 
 def pytest_configure(config):
-    # Under pytest-xdist (README: ``-n 2`` on the two-core machine) each worker process keeps numba's
-    # parallel loops on one thread: two workers with two threads each put four busy threads on two cores,
-    # and the idle threads' spin-waits took the CPU time the other worker needed (measured: the suite ran
-    # longer with two workers than with one).
+    # Under pytest-xdist (``-n auto`` in pyproject.toml: two workers on the two-core machine) each worker
+    # keeps numba's parallel loops on one thread: two workers with two threads each put four busy threads
+    # on two cores, and the idle threads' spin-waits took the CPU time the other worker needed (measured:
+    # the suite ran longer with two workers than with one; decisions 45).
     if os.environ.get("PYTEST_XDIST_WORKER"):
         import numba
 
