@@ -382,6 +382,8 @@ class SeepageErosion:
     def __init__(self, column, settings, initial_fines, initial_concentration=0.0):
         self.column = column
         self.settings = settings
+        #: the head's integrator of the last implicit run (:meth:`iterate_implicit`), None before one
+        self.implicit_head = None
         lattice = column.lattice
         count = column.positions.shape[0]
         interior = column.interior
@@ -553,6 +555,7 @@ class SeepageErosion:
         if output_times.size and (output_times[0] < 0.0 or np.any(np.diff(output_times) <= 0.0)):
             raise ValueError(f"output_times = {output_times.tolist()}: need non-negative, increasing times (s)")
         integrator = ImplicitHead(column, max_step, tolerance, linear_solver=linear_solver)
+        self.implicit_head = integrator
         steady = self.settings.flow == "steady"
         last = float(output_times[-1]) if output_times.size else 0.0
         now, step, steps = self.time, min(float(initial_step), float(max_step)), 0

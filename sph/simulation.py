@@ -132,6 +132,7 @@ def _run_seepage(case, progress, summary):
         snapshots = ((elapsed, head, steps) for elapsed, head, steps in
                      integrator.iterate(case.time.output_times, case.time.time_step, progress))
         summary["integration"] = "implicit"
+        summary["linear_solver"] = integrator.linear_solver  # "auto" resolved
     else:
         steps = _output_steps(case.time.output_times, case.time.time_step)
         snapshots = ((step * case.time.time_step, head, step) for step, head in
@@ -151,6 +152,8 @@ def _run_seepage(case, progress, summary):
             stored = column.stored_water(column.head) - column.initial_water
             exchanged = dict(zip(column.lattice.face_names, column.face_volume.tolist()))
             prescribed = column.prescribed_inflow(elapsed)
+            if case.time.integration == "implicit":
+                summary["direct_fallbacks"] = integrator.direct_fallbacks
             summary.update(
                 {
                     "steps": int(step),
@@ -223,6 +226,9 @@ def _run_erosion(case, progress, summary):
             fields["volume"] = volumes
             fields.update({f"darcy_velocity_{axis}": flux[:, k] for k, axis in enumerate(axes)})
             yield elapsed, positions, {name: fields[name] for name in field_names(case)}
+            if case.time.integration == "implicit":
+                summary["linear_solver"] = soil.implicit_head.linear_solver  # "auto" resolved
+                summary["direct_fallbacks"] = soil.implicit_head.direct_fallbacks
             fines = dict(zip(column.lattice.face_names, (settings.solid_density * soil.face_fines).tolist()))
             summary.update(
                 {

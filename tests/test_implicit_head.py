@@ -98,6 +98,8 @@ def test_case_files_choose_the_mode():
     # the case file's linear solver reaches the integrator: multigrid instead of the 1D default (SuperLU)
     # gives the same heads to well inside the Picard tolerance (1e-8 m); the head changes by metres
     multigrid = sph.run(sph.load_case({**data, "time": {**data["time"], "linear_solver": "amg"}}))
+    assert (result.attrs["linear_solver"], multigrid.attrs["linear_solver"]) == ("direct", "amg")
+    assert multigrid.attrs["direct_fallbacks"] == 0
     heads = result.field("head", 1), multigrid.field("head", 1)
     assert np.max(np.abs(heads[0] - result.field("head", 0))) > 0.1
     assert np.max(np.abs(heads[1] - heads[0])) <= 1e-7

@@ -176,6 +176,8 @@ def test_implicit_head_follows_the_explicit_run_and_conserves_water():
     assert implicit.attrs["steps"] < explicit.attrs["steps"] / 100
     # the mixed form keeps the water balance to the Picard tolerance; the explicit one to about 1e-3
     assert abs(implicit.attrs["water_balance_error"]) < 1e-8
+    # the solver that "auto" chose for this 1D column, recorded with the run
+    assert (implicit.attrs["linear_solver"], implicit.attrs["direct_fallbacks"]) == ("direct", 0)
 
 
 def test_implicit_head_takes_the_paper_fluid_bulk_modulus():
