@@ -86,8 +86,6 @@ def test_output_times_must_increase():
 def test_case_files_choose_the_mode():
     import copy
 
-    import sph
-
     data = copy.deepcopy(sph.load_case(sph.case_path("seepage_infiltration_1d")).to_dict())
     data["domain"]["spacing"] = 0.1
     data["time"].update(integration="implicit", max_time_step=86400.0 * 2e-3, end_time=86400.0 * 0.1,

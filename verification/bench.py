@@ -218,8 +218,11 @@ def run_implicit_solver_benchmark(sizes, repeats=3, steps=(10.0, 1.0e3, 1.0e5), 
                 if name != "amg" and operator.shape[0] > factorised_limit:
                     cells.append(f"{'-':>10} {'-':>9}")
                     continue
-                solution = solve(matrix, rhs)
-                seconds = _best_time(lambda: solve(matrix, rhs), repeats)
+                seconds = np.inf
+                for _ in range(repeats):  # the solve is timed whole (setup included); no warm-up to compile
+                    started = time.perf_counter()
+                    solution = solve(matrix, rhs)
+                    seconds = min(seconds, time.perf_counter() - started)
                 if solution is None:
                     cells.append(f"{seconds:>10.3f} {'failed':>9}")
                 else:
