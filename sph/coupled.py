@@ -491,8 +491,9 @@ class CoupledColumn:
     def _advance(self, start, count, time_step, codes, values, acceleration_sign, dense=None):
         """``count`` compiled steps from step ``start`` under one set of hydraulic conditions.
 
-        dense: (inverse, G pointers, G columns, G entries) of :mod:`sph.coupled_implicit`: the implicit head
-        steps with that matrix (``P_IMPLICIT_HEAD`` set); None: :func:`sph.coupled_step.advance_in`.
+        dense: (inverse, G pointers, G columns, G entries, storage at the factorisation) of
+        :mod:`sph.coupled_implicit`: the implicit head steps with that matrix (``P_IMPLICIT_HEAD`` set); None:
+        :func:`sph.coupled_step.advance_in`.
         """
         retention, conductivity_model = self.model.codes
         if self.factors.shape != self.neighbours.indices.shape:

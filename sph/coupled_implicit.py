@@ -25,15 +25,22 @@ only the skeleton's own stiffness, explicit, bounds the step (Eq. 83 at the drai
    \Delta t\,\mathbf{v}^{k+1/2}`.
 
 The explicit parts (F, the momentum, :math:`D\mathbf{v}^*`) are the explicit scheme's operators at the
-current state. The implicit matrix is assembled and factorised every ``refresh_interval`` steps (1000 by
-default), at each stage switch and at each neighbour rebuild, and reused in between: it carries only the
-increments, and the soil moves little in that time (a lagged Jacobian; its error is of the order of the
-strain since the factorisation times the head change). Sec. 4.2 at dx = 0.01 m gives the same errors to
-three digits with 20, 1000 and 5000 steps between factorisations. The coefficients C_r, k and S_r are
-those of the step's start (linearly implicit): exact for the saturated columns, first order in time where
-the soil is unsaturated. The coupling is then unconditionally stable in the
-model problem of a single mode (the pore water's stiffness is treated like backward Euler) and the scheme
-is first order in time, as the explicit one.
+current state. The implicit matrix :math:`M_f` is assembled and factorised every ``refresh_interval`` steps
+(1000 by default), at each stage switch and at each neighbour rebuild, and reused in between, with its rows
+rescaled to the current storage: each step solves :math:`\mathrm{diag}(C_r/C_{r,f})\,M_f\,\delta = F -
+S_r D\mathbf{v}^*` (:math:`C_{r,f}` the storage at the factorisation), i.e. :math:`\delta =
+M_f^{-1}\,[(C_{r,f}/C_r)\,(F - S_r D\mathbf{v}^*)]`, whose storage term :math:`C_r\delta/\Delta t` is the
+current one. The other terms of the matrix carry only the increments and stay lagged (a lagged Jacobian:
+the soil moves little between factorisations; its error is of the order of the strain since the
+factorisation times the head change); Sec. 4.2 at dx = 0.01 m gives the same errors to three digits with 20,
+1000 and 5000 steps between factorisations. Without the rescaling the storage itself was lagged, which the
+saturated columns do not feel (C_r changes only with the porosity there) but a wetting front does: C_r
+changes by a factor of 2.6 as it passes, and the verification case ``coupled_infiltration`` had 5 times the
+explicit head's error (docs/decisions.md item 47). The coefficients C_r, k and S_r of F and of the rescaling
+are those of the step's start (linearly implicit): exact for the saturated columns, first order in time
+where the soil is unsaturated. The coupling is then unconditionally stable in the model problem of a single
+mode (the pore water's stiffness is treated like backward Euler) and the scheme is first order in time, as
+the explicit one.
 
 The single-pass fixed-stress split (head first with the strain of the step before, then the mechanics)
 was tried first and is unstable with an inertial skeleton at any step size: its stabilisation term turns
@@ -184,6 +191,7 @@ class CoupledImplicitHead:
         self._solve = None
         self._inverse = None
         self._coupling = None
+        self._factorised_storage = None
         self._age = 0
         self._key = None
         dim = column.positions.shape[1]
@@ -245,6 +253,7 @@ class CoupledImplicitHead:
             self._solve = sparse_linalg.splu(sparse.csc_matrix(matrix)).solve
         self._coupling = sparse.csr_matrix(coupling)
         self._coupling.sort_indices()
+        self._factorised_storage = column.storage[interior].copy()
         self._age = 0
         self.factorisations += 1
 
@@ -273,7 +282,8 @@ class CoupledImplicitHead:
             if self._inverse is not None:
                 coupling = self._coupling
                 column._advance(step, todo, time_step, codes, values, acceleration_sign,
-                                dense=(self._inverse, coupling.indptr, coupling.indices, coupling.data))
+                                dense=(self._inverse, coupling.indptr, coupling.indices, coupling.data,
+                                       self._factorised_storage))
                 step += todo
                 self._age += todo
             else:
@@ -290,7 +300,9 @@ class CoupledImplicitHead:
         interior = column.interior
         dim = column.positions.shape[1]
         divergence = column.velocity_divergence(codes, values, acceleration_sign, load)
-        change = self._solve(column.head_rate - column.saturation[interior] * divergence)
+        # rows rescaled to the storage of the step's start (module docstring)
+        rescale = self._factorised_storage / column.storage[interior]
+        change = self._solve(rescale * (column.head_rate - column.saturation[interior] * divergence))
         if not np.all(np.isfinite(change)):
             raise FloatingPointError(f"the implicit head change is not finite at step {step}")
         correction = (self._coupling @ change).reshape(-1, dim)

@@ -632,7 +632,7 @@ def _advance_implicit_in(dim):
                          ghosts, mirror, position_mode, position_value, velocity_sign, acceleration_sign,
                          stress_sign, traction_axis, codes, values, parameters, retention, conductivity_model,
                          hydraulic, saturated_conductivity, chunks, inverse, coupling_pointers, coupling_columns,
-                         coupling_entries, divergence, change):
+                         coupling_entries, factorised_storage, divergence, change):
         soil_count = interior.shape[0]
         gravity = parameters[P_GRAVITY]
         unit_weight = parameters[P_FLUID_DENSITY] * gravity
@@ -656,7 +656,10 @@ def _advance_implicit_in(dim):
                              traction_axis, codes, values, load, parameters, retention, conductivity_model, hydraulic,
                              saturated_conductivity, divergence)
             for slot in range(soil_count):
-                divergence[slot] = head_rate[slot] - saturation[interior[slot]] * divergence[slot]
+                i = interior[slot]
+                # the rows of the factorised matrix rescaled to the storage of the step's start
+                divergence[slot] = ((head_rate[slot] - saturation[i] * divergence[slot])
+                                    * factorised_storage[slot] / storage[i])
             for row in range(soil_count):
                 total = 0.0
                 for col in range(soil_count):
@@ -689,7 +692,7 @@ def advance_implicit_in(dim):
     """The compiled time loop of the implicit head with a dense inverse matrix, for ``dim`` dimensions.
 
     Arguments of the returned function: those of :func:`advance_in` (``parameters[P_IMPLICIT_HEAD]`` set),
-    then the inverse of the implicit matrix (n_soil, n_soil), G in CSR form (n_soil dim rows) and two
-    (n_soil,) scratch arrays; step_count steps of the implicit head of :mod:`sph.coupled_implicit`.
+    then the inverse of the implicit matrix (n_soil, n_soil), G in CSR form (n_soil dim rows), the storage
+    C_r (1/m) of the soil particles when the matrix was factorised and two (n_soil,) scratch arrays; step_count steps of the implicit head of :mod:`sph.coupled_implicit`.
     """
     return _ADVANCE_IMPLICIT[_checked_dimension(dim)]

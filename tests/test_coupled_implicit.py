@@ -152,3 +152,30 @@ def test_step_bounds_of_both_modes():
         list(column.iterate(drained, [1]))
     with pytest.raises(StabilityError):
         list(column.iterate(1.01 * drained, [1], implicit_head=True))
+
+
+def _unsaturated_column():
+    """The column of the verification case ``coupled_infiltration`` at dx = 0.04 m: a wetting front in suction."""
+    skeleton = Skeleton(2.0e9, NU, RHO_S, load=0.0, damping=0.02, viscosity_alpha=0.1, self_weight=True)
+    model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, 0.1)
+    return CoupledColumn([0.0], [1.0], 0.04, 1.3 * 0.04, skeleton, model, PHI, 2.0e9,
+                         {"bottom": "fixed", "top": "traction"}, {}, {"top": FaceCondition("head", -0.05)}, 0.0,
+                         initial_head=lambda x: np.full(x.shape[0], -1.0), skin=0.13 * 0.04)
+
+
+def test_unsaturated_implicit_head_follows_the_explicit_one(monkeypatch):
+    """Where C_r changes (here by up to 2.6 times as the front passes), the reused factorisation is rescaled to
+    the current storage: the implicit head then differs from the explicit one by their time-discretisation
+    error, in the dense (compiled) and the sparse (SuperLU) path alike."""
+    step = 0.9 * _unsaturated_column().stable_time_step(implicit_head=True)
+    outputs = [int(0.02 / step)]
+    heads = {}
+    for name, implicit, dense_limit in (("explicit", False, 400), ("dense", True, 400), ("sparse", True, 0)):
+        monkeypatch.setattr(coupled_implicit, "DENSE_LIMIT", dense_limit)
+        column = _unsaturated_column()
+        *_, (_, fields) = column.iterate(step, outputs, implicit_head=implicit)
+        heads[name] = fields["head"]
+    assert np.max(np.abs(heads["sparse"] - heads["dense"])) <= 1e-9
+    # measured 1.59e-4 m at 0.02 s (the explicit head's own error against the FEM at this spacing: 8.4e-3 m at 0.05 s); with the
+    # storage of the factorisation instead (the code before 2026-12-18) 3.5e-2 m, in both paths
+    assert np.max(np.abs(heads["dense"] - heads["explicit"])) <= 1.25 * 1.59e-4
