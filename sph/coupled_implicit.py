@@ -54,7 +54,7 @@ import scipy.sparse.linalg as sparse_linalg
 from sph._jit import serial
 from sph.boundaries import HEAD
 from sph.coupled_step import C_DENSITY, C_MASS, P_FLUID_DENSITY, P_GRAVITY
-from sph.implicit_head import _assemble
+from sph.implicit_head import DIRECT_ORDERING, _assemble
 from sph.mechanics import SOLID
 from sph.operators import _apply, _separation
 
@@ -250,7 +250,7 @@ class CoupledImplicitHead:
             self._solve = self._inverse.__matmul__
         else:
             self._inverse = None
-            self._solve = sparse_linalg.splu(sparse.csc_matrix(matrix)).solve
+            self._solve = sparse_linalg.splu(sparse.csc_matrix(matrix), permc_spec=DIRECT_ORDERING).solve
         self._coupling = sparse.csr_matrix(coupling)
         self._coupling.sort_indices()
         self._factorised_storage = column.storage[interior].copy()

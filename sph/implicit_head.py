@@ -160,8 +160,16 @@ GROWTH, SHRINKAGE, FEW_ITERATIONS, MANY_ITERATIONS = 1.25, 0.7, 5, 10
 #: Linear solvers of the Picard iteration (module docstring); "auto" chooses between "direct" and "amg".
 LINEAR_SOLVERS = ("auto", "direct", "gmres", "amg")
 #: "auto" takes the multigrid solve from this many soil particles in 2D and 3D: below it SuperLU is as fast
-#: (measured: 0.01 s either way at 900 unknowns, 0.04 against 0.02 s at 2500).
+#: (measured with SuperLU's default ordering: 0.01 s either way at 900 unknowns, 0.04 against 0.02 s at 2500;
+#: with DIRECT_ORDERING 0.004 and 0.015 s, the multigrid's 0.015-0.017 s at 2500).
 AMG_MINIMUM_UNKNOWNS = 2000
+#: Column ordering of SuperLU for the direct solves here and in :mod:`sph.coupled_implicit`: minimum degree on
+#: the structure of A^T + A. The SPH matrices are structurally symmetric (neighbour pairs are), which SuperLU's
+#: default (COLAMD, for A^T A) does not use. Measured on 2D boxes (decisions 49), one solve with its
+#: factorisation: Picard matrices of 2,500 / 10,000 / 40,000 unknowns 0.015 / 0.076 / 0.54 s against 0.034 /
+#: 0.28 / 1.8 s; the coupled matrix of 40,000 soil particles factorised in 3.4 s against 16.9 s, fill 30 M
+#: against 45 M, each solve 36 against 84 ms. Results equal to round-off (residuals 1e-15 both ways).
+DIRECT_ORDERING = "MMD_AT_PLUS_A"
 #: Settings of the GMRES solve: the incomplete LU's drop tolerance and fill factor (measured, decisions 44),
 #: the relative residual reached (far below the Picard tolerance: the iteration converges as with the
 #: direct solve), the restart length and the iteration budget.
@@ -314,7 +322,7 @@ class ImplicitHead:
             if change is not None:
                 return change
             self.direct_fallbacks += 1
-        return sparse_linalg.spsolve(matrix, right_hand_side)
+        return sparse_linalg.spsolve(matrix, right_hand_side, permc_spec=DIRECT_ORDERING)
 
     def _solve_step(self, head, history, alpha, step, source=None):
         """Picard iterations for one step from ``head`` (full array); returns (head, iterations) or (None, n).

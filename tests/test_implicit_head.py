@@ -151,6 +151,27 @@ def test_amg_solve_of_a_large_picard_matrix():
                        atol=1e-8 * np.max(np.abs(solution)))
 
 
+def test_direct_ordering_gives_the_default_solution_with_less_fill():
+    # the ordering for A^T + A (DIRECT_ORDERING) against SuperLU's default COLAMD, 2D Picard matrix of 1600
+    # unknowns: the same solution to round-off, and less fill (here 176k against 191k entries; the speed is in
+    # decisions 49 and `python -m verification bench`)
+    conditions = {"bottom": FaceCondition("head", 0.0), "top": FaceCondition("flux", 2.0e-6)}
+    column = SeepageColumn([0.0, 0.0], [1.0, 1.0], 1.0 / 40, 1.3 / 40, GARDNER, 0.4, 2.0e9, conditions,
+                           lambda p: -0.8 * p[:, -1] + 0.1 * np.sin(7 * p[:, 0]))
+    integrator = ImplicitHead(column, max_step=1.0e3)
+    matrix, _ = integrator.operator(column.head)
+    _, capacity = integrator._stored(column.head)
+    jacobian = (sparse.diags(capacity / 1.0e3) - matrix).tocsc()
+    right_hand_side = np.random.default_rng(5).standard_normal(matrix.shape[0])
+    ordered = sparse_linalg.splu(jacobian, permc_spec=implicit_head.DIRECT_ORDERING)
+    default = sparse_linalg.splu(jacobian)
+    assert ordered.L.nnz + ordered.U.nnz < default.L.nnz + default.U.nnz
+    solution = ordered.solve(right_hand_side)
+    # round-off (condition number 343): measured 2.1e-15 of the largest value
+    assert np.max(np.abs(solution - default.solve(right_hand_side))) <= 1e-13 * np.max(np.abs(solution))
+    assert np.array_equal(integrator._linear_solve(jacobian, right_hand_side), ordered.solve(right_hand_side))
+
+
 @pytest.mark.parametrize("dimension, unknowns, expected", [(1, 10**6, "direct"), (2, 1999, "direct"),
                                                            (2, 2000, "amg"), (3, 5000, "amg")])
 def test_auto_solver_choice(dimension, unknowns, expected):

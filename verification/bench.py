@@ -191,10 +191,11 @@ def run_implicit_solver_benchmark(sizes, repeats=3, steps=(10.0, 1.0e3, 1.0e5), 
 
     from sph.boundaries import FaceCondition
     from sph.hydraulics import HydraulicModel
-    from sph.implicit_head import ImplicitHead, amg_solve, gmres_solve
+    from sph.implicit_head import DIRECT_ORDERING, ImplicitHead, amg_solve, gmres_solve
     from sph.seepage import SeepageColumn
 
-    solves = {"direct": lambda matrix, rhs: sparse_linalg.spsolve(matrix.tocsc(), rhs),
+    solves = {"direct": lambda matrix, rhs: sparse_linalg.spsolve(matrix.tocsc(), rhs,
+                                                                  permc_spec=DIRECT_ORDERING),
               "gmres": lambda matrix, rhs: gmres_solve(matrix.tocsc(), rhs), "amg": amg_solve}
     header = f"{'unknowns':>10} {'step s':>8} " + " ".join(f"{name + ' s':>10} {'residual':>9}" for name in solves)
     print()
