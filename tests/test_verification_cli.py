@@ -55,3 +55,13 @@ def test_implicit_solver_benchmark_prints_every_solver(capsys):
     assert len(rows) == 1
     residuals = [float(value) for value in rows[0][3::2]]  # direct, gmres and amg
     assert len(residuals) == 3 and max(residuals) <= 1e-10
+
+
+def test_coupled_implicit_benchmark_prints_both_modes(capsys):
+    from verification.bench import run_coupled_implicit_benchmark
+
+    run_coupled_implicit_benchmark([400, 10**6], repeats=1, steps=5)
+    rows = [line.split() for line in capsys.readouterr().out.splitlines() if line.strip().startswith("400")]
+    assert [row[1] for row in rows] == ["explicit", "implicit"]  # and the size above ``largest`` is skipped
+    # the implicit step is the longer one (Eq. 83 at the drained wave speed against Eqs. 83-85)
+    assert float(rows[1][2]) > float(rows[0][2])

@@ -174,6 +174,55 @@ def run_coupled_benchmark(sizes, threads, repeats=5, steps=50, check_every=10):
         set_threads(previous)
 
 
+def run_coupled_implicit_benchmark(sizes, repeats=3, steps=50, largest=40_000):
+    """Print the cost of one step of the coupled solver with the explicit and with the implicit head
+    (sph.coupled_implicit), and the simulated time each advances per second of wall time, on 2D boxes.
+
+    The box of :func:`run_coupled_benchmark` at the paper's K_f = 2e9 Pa, on the default thread count; each
+    mode at 0.9 of its own bound (Eqs. 83-85 explicit, Eq. 83 at the drained wave speed implicit). The
+    implicit matrix is factorised once before the timing (its cost is printed separately: at the default
+    ``refresh_interval`` it recurs every 1000 steps). Sizes above ``largest`` are skipped (the factors of
+    160k soil particles would take about 1.5 GB).
+    """
+    from sph.boundaries import FaceCondition
+    from sph.coupled import CoupledColumn, Skeleton
+    from sph.hydraulics import HydraulicModel
+
+    header = (f"{'particles':>10} {'mode':>9} {'step s':>9} {'ms/step':>9} {'sim s per wall s':>16} "
+              f"{'factorisation s':>15}")
+    print()
+    print("coupled step, explicit and implicit head, K_f = 2e9 Pa")
+    print(header)
+    print("-" * len(header))
+    for size in sizes:
+        if size > largest:
+            continue
+        across = int(round(np.sqrt(size)))
+        spacing = 1.0 / across
+        for implicit in (False, True):
+            skeleton = Skeleton(2.0e7, 0.33, 2000.0, load=1.0e4, ramp_duration=0.01, damping=0.02,
+                                viscosity_alpha=0.1, self_weight=False)
+            model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, 1.0e-4)
+            column = CoupledColumn([0.0, 0.0], [1.0, 1.0], spacing, 1.3 * spacing, skeleton, model, 0.36, 2.0e9,
+                                   {"left": "slip", "right": "slip", "bottom": "fixed", "top": "traction"}, {},
+                                   {"top": FaceCondition("head", 0.0)}, 0.0, skin=0.13 * spacing)
+            time_step = 0.9 * column.stable_time_step(implicit)
+            started = time.perf_counter()
+            for _ in column.iterate(time_step, [1], implicit_head=implicit):
+                pass
+            first = time.perf_counter() - started  # one step, and the factorisation in implicit mode
+
+            def advance():
+                # ``steps`` steps from the current state, as in run_coupled_benchmark (the step count restarts)
+                for _ in column.iterate(time_step, [steps], check_every=10, implicit_head=implicit):
+                    pass
+
+            seconds = _best_time(advance, repeats) / steps
+            factorisation = f"{first:>15.2f}" if implicit else f"{'-':>15}"
+            print(f"{column.interior.size:>10} {'implicit' if implicit else 'explicit':>9} {time_step:>9.2e} "
+                  f"{1e3 * seconds:>9.3f} {time_step / seconds:>16.2e} {factorisation}")
+
+
 def run_implicit_solver_benchmark(sizes, repeats=3, steps=(10.0, 1.0e3, 1.0e5), factorised_limit=50_000):
     """Print the cost of one linear solve of the implicit head's Picard iteration (sph.implicit_head) by each
     linear solver, on 2D unsaturated boxes of about ``size`` soil particles and for each step in ``steps``.
