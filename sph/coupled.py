@@ -407,6 +407,9 @@ class CoupledColumn:
 
         Raises StabilityError when ``time_step`` exceeds the bound, FloatingPointError when a field stops being
         finite, ValueError when the porosity leaves (0, 1); the state of the last yield is the last good one.
+
+        Each call counts its steps from 0, and so do the load ramp and the stage switch: a second call goes on
+        from the current state but restarts the clock. Run a simulation in one call.
         """
         time_step = float(time_step)
         implicit = bool(implicit_head)

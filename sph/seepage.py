@@ -490,6 +490,10 @@ class SeepageColumn:
         Stops with :class:`StabilityError` when ``time_step`` exceeds the bound
         of Eq. 84 at a check (every 1 % of the run), and with FloatingPointError
         when the head stops being finite.
+
+        Each call counts its steps from 0 and starts the leap-frog from the
+        current head: a second call goes on from that state but restarts the
+        clock. Run a simulation in one call.
         """
         retention, conductivity_model = self._codes()
         lattice = self.lattice

@@ -636,6 +636,10 @@ class SeepageErosion:
         fraction leaves [0, 1], with :class:`sph.integrate.StabilityError` when
         the step exceeds Eq. 84 or the advection bound at a check (every 1 %
         of the run), and with FloatingPointError when the head stops being finite.
+
+        Each call counts its steps (and ``time``) from 0 and starts the leap-frog
+        from the current fields: a second call goes on from that state but
+        restarts the clock. Run a simulation in one call.
         """
         column = self.column
         lattice = column.lattice
