@@ -109,6 +109,23 @@ def run_stress_benchmark(sizes, threads, repeats=20):
         set_threads(previous)
 
 
+def _coupled_box(size, fluid_bulk_modulus, stage_time):
+    """The coupled benchmarks' box of about ``size`` soil particles (2D, 1 m square, h = 1.3 dx): free-slip
+    sides, fixed base, 10 kPa on the top ramped over 0.01 s, k = 1e-4 m/s, damping and artificial viscosity on;
+    the top drained (h = 0) from ``stage_time`` (s) on."""
+    from sph.boundaries import FaceCondition
+    from sph.coupled import CoupledColumn, Skeleton
+    from sph.hydraulics import HydraulicModel
+
+    spacing = 1.0 / int(round(np.sqrt(size)))
+    skeleton = Skeleton(2.0e7, 0.33, 2000.0, load=1.0e4, ramp_duration=0.01, damping=0.02, viscosity_alpha=0.1,
+                        self_weight=False)
+    model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, 1.0e-4)
+    return CoupledColumn([0.0, 0.0], [1.0, 1.0], spacing, 1.3 * spacing, skeleton, model, 0.36, fluid_bulk_modulus,
+                         {"left": "slip", "right": "slip", "bottom": "fixed", "top": "traction"}, {},
+                         {"top": FaceCondition("head", 0.0)}, stage_time, skin=0.13 * spacing)
+
+
 def run_coupled_benchmark(sizes, threads, repeats=5, steps=50, check_every=10):
     """Print the cost of one coupled step of sph.coupled (head, stress, momentum) on 2D saturated boxes.
 
@@ -128,9 +145,6 @@ def run_coupled_benchmark(sizes, threads, repeats=5, steps=50, check_every=10):
     data runs faster at rest than it ever does in a simulation.
     """
     from sph._jit import set_threads
-    from sph.boundaries import FaceCondition
-    from sph.coupled import CoupledColumn, Skeleton
-    from sph.hydraulics import HydraulicModel
 
     header = (f"{'particles':>10} {'with ghosts':>11} {'state':>7} {'threads':>7} {'coupled step ms':>15} "
               f"{'particle-steps/s':>16} {'bytes/particle':>14}")
@@ -140,14 +154,7 @@ def run_coupled_benchmark(sizes, threads, repeats=5, steps=50, check_every=10):
     previous = set_threads(None)
     try:
         for size in sizes:
-            across = int(round(np.sqrt(size)))
-            spacing = 1.0 / across
-            skeleton = Skeleton(2.0e7, 0.33, 2000.0, load=1.0e4, ramp_duration=0.01, damping=0.02,
-                                viscosity_alpha=0.1, self_weight=False)
-            model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, 1.0e-4)
-            column = CoupledColumn([0.0, 0.0], [1.0, 1.0], spacing, 1.3 * spacing, skeleton, model, 0.36, 2.0e8,
-                                   {"left": "slip", "right": "slip", "bottom": "fixed", "top": "traction"}, {},
-                                   {"top": FaceCondition("head", 0.0)}, 1.0, skin=0.13 * spacing)
+            column = _coupled_box(size, 2.0e8, 1.0)
             time_step = 0.9 * column.stable_time_step()
 
             def advance():
@@ -184,10 +191,6 @@ def run_coupled_implicit_benchmark(sizes, repeats=3, steps=50, largest=40_000):
     ``refresh_interval`` it recurs every 1000 steps). Sizes above ``largest`` are skipped (the factors of
     160k soil particles would take about 1.5 GB).
     """
-    from sph.boundaries import FaceCondition
-    from sph.coupled import CoupledColumn, Skeleton
-    from sph.hydraulics import HydraulicModel
-
     header = (f"{'particles':>10} {'mode':>9} {'step s':>9} {'ms/step':>9} {'sim s per wall s':>16} "
               f"{'factorisation s':>15}")
     print()
@@ -197,15 +200,8 @@ def run_coupled_implicit_benchmark(sizes, repeats=3, steps=50, largest=40_000):
     for size in sizes:
         if size > largest:
             continue
-        across = int(round(np.sqrt(size)))
-        spacing = 1.0 / across
         for implicit in (False, True):
-            skeleton = Skeleton(2.0e7, 0.33, 2000.0, load=1.0e4, ramp_duration=0.01, damping=0.02,
-                                viscosity_alpha=0.1, self_weight=False)
-            model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, 1.0e-4)
-            column = CoupledColumn([0.0, 0.0], [1.0, 1.0], spacing, 1.3 * spacing, skeleton, model, 0.36, 2.0e9,
-                                   {"left": "slip", "right": "slip", "bottom": "fixed", "top": "traction"}, {},
-                                   {"top": FaceCondition("head", 0.0)}, 0.0, skin=0.13 * spacing)
+            column = _coupled_box(size, 2.0e9, 0.0)
             time_step = 0.9 * column.stable_time_step(implicit)
             started = time.perf_counter()
             for _ in column.iterate(time_step, [1], implicit_head=implicit):
