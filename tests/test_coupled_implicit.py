@@ -176,6 +176,6 @@ def test_unsaturated_implicit_head_follows_the_explicit_one(monkeypatch):
         *_, (_, fields) = column.iterate(step, outputs, implicit_head=implicit)
         heads[name] = fields["head"]
     assert np.max(np.abs(heads["sparse"] - heads["dense"])) <= 1e-9
-    # measured 1.59e-4 m at 0.02 s (the explicit head's own error against the FEM at this spacing: 8.4e-3 m at 0.05 s); with the
-    # storage of the factorisation instead (the code before 2026-12-18) 3.5e-2 m, in both paths
+    # measured 1.59e-4 m at 0.02 s (the explicit head's own error against the FEM at this spacing: 8.4e-3 m at
+    # 0.05 s); with the storage of the factorisation instead (the code before 2026-12-18) 3.5e-2 m, in both paths
     assert np.max(np.abs(heads["dense"] - heads["explicit"])) <= 1.25 * 1.59e-4

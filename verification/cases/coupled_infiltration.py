@@ -80,16 +80,17 @@ def _run(data, spacing, sph_scaling, implicit):
     case["domain"]["spacing"] = spacing
     case["seepage"]["saturated_conductivity"] *= sph_scaling.get("saturated_conductivity", 1.0)
     case["consolidation"]["young_modulus"] *= sph_scaling.get("young_modulus", 1.0)
-    time_step = _time_step(data, spacing)
+    time_step = _time_step(case, spacing)
     case["time"].update(time_step=time_step, output_times=[0.0, *COMPARED_TIMES], end_time=COMPARED_TIMES[-1],
                         integration="implicit" if implicit else "explicit")
     return sph.run(sph.load_case(case))
 
 
 @functools.lru_cache(maxsize=4)
-def _reference(height, porosity, shape_a, conductivity, initial_head, top_head, bulk_modulus, density, gravity):
+def _reference(height, porosity, residual, saturated, shape_a, conductivity, initial_head, top_head, bulk_modulus,
+               density, gravity):
     """(nodes, heads at COMPARED_TIMES) of the FEM, Richardson-extrapolated in time."""
-    problem = ColumnProblem(height, porosity, Gardner(0.0, 1.0, shape_a, conductivity),
+    problem = ColumnProblem(height, porosity, Gardner(residual, saturated, shape_a, conductivity),
                             lambda z: np.full_like(z, initial_head), bottom=("impervious",),
                             top=("head", top_head), fluid_bulk_modulus=bulk_modulus, water_density=density,
                             gravity=gravity)
@@ -103,16 +104,20 @@ def reference_heads(data):
     profile = seepage["initial_profile"]
     if len(set(profile["head"])) != 1:
         raise ValueError(f"seepage.initial_profile = {profile!r}: this case expects a uniform initial head")
+    for name in ("retention", "conductivity"):
+        if seepage[name] != "gardner":
+            raise ValueError(f"seepage.{name} = {seepage[name]!r}: the reference of this case is Gardner's")
     height = data["domain"]["upper"][-1] - data["domain"]["lower"][-1]
     top = data["consolidation"]["drained_boundaries"]["top"]
-    return _reference(height, seepage["porosity"], seepage["shape_a"], seepage["saturated_conductivity"],
-                      profile["head"][0], top["head"], seepage["fluid_bulk_modulus"], seepage["fluid_density"],
-                      seepage["gravity"])
+    return _reference(height, seepage["porosity"], seepage["residual_saturation"], seepage["saturated_saturation"],
+                      seepage["shape_a"], seepage["saturated_conductivity"], profile["head"][0], top["head"],
+                      seepage["fluid_bulk_modulus"], seepage["fluid_density"], seepage["gravity"])
 
 
 def head_range(data):
     """The scale of the errors: initial head minus the top's held head, in absolute value (m)."""
-    return abs(data["consolidation"]["drained_boundaries"]["top"]["head"] - data["seepage"]["initial_profile"]["head"][0])
+    top = data["consolidation"]["drained_boundaries"]["top"]["head"]
+    return abs(top - data["seepage"]["initial_profile"]["head"][0])
 
 
 def run_rung(spacing, data, sph_scaling):
