@@ -693,6 +693,7 @@ def advance_implicit_in(dim):
 
     Arguments of the returned function: those of :func:`advance_in` (``parameters[P_IMPLICIT_HEAD]`` set),
     then the inverse of the implicit matrix (n_soil, n_soil), G in CSR form (n_soil dim rows), the storage
-    C_r (1/m) of the soil particles when the matrix was factorised and two (n_soil,) scratch arrays; step_count steps of the implicit head of :mod:`sph.coupled_implicit`.
+    C_r (1/m) of the soil particles when the matrix was factorised and two (n_soil,) scratch arrays;
+    step_count steps of the implicit head of :mod:`sph.coupled_implicit`.
     """
     return _ADVANCE_IMPLICIT[_checked_dimension(dim)]
