@@ -31,8 +31,12 @@ Pressure head, Eq. 80
 Skeleton
     Velocity gradient :math:`L_i = \sum_j V_j (\mathbf{v}_j - \mathbf{v}_i)\otimes\hat\nabla_i W_{ij}`
     (Eq. 71), the elastic update with the Jaumann rate of :mod:`sph.mechanics`, porosity by Eq. 75,
-    :math:`\dot\phi = (1-\phi)\nabla\cdot\mathbf{v}_s`, and :math:`\dot V = V\nabla\cdot\mathbf{v}_s`
-    (so the solid mass :math:`(1-\phi)\rho_s V` of each particle stays constant).
+    :math:`\dot\phi = (1-\phi)\nabla\cdot\mathbf{v}_s`, and :math:`\dot V = V\nabla\cdot\mathbf{v}_s`,
+    the porosity updated as :math:`1 - (1-\phi)V^n/V^{n+1}` so that deformation keeps the solid mass
+    :math:`(1-\phi)\rho_s V` of each particle to round-off (docs/decisions.md item 50; only erosion changes it).
+
+Erosion (optional, ``erosion=``): porosity, fines content, fluidised fines and deposited mass of
+:mod:`sph.coupled_erosion`, in one more neighbour pass per step; k_sat per particle.
 
 Boundaries: ghost particles, images of soil particles across the box faces (:mod:`sph.boundaries`)
     * ``fixed`` (no-slip): velocity odd (zero on the face), stress even;
@@ -60,6 +64,8 @@ import numpy as np
 
 from sph._jit import serial, set_threads, thread_count
 from sph.boundaries import FACES, HEAD, IMPERVIOUS, FaceCondition, box_with_ghosts
+from sph.coupled_erosion import (F_CONCENTRATION, F_COARSE, F_DEPOSIT, F_DEPOSITION, F_EROSION, F_GRADIENT, V_FLUX,
+                                 V_RELATIVE, erosion_state, first_fraction_problem, no_erosion)
 from sph.coupled_implicit import CoupledImplicitHead
 from sph.coupled_step import (ABSOLUTE_DAMPING, CARRIED_COUNT, OFFSET, P_BODY, P_BULK, P_DAMPING, P_DAMPING_END,
                               P_DAMPING_FORM, P_ELEVATION, P_FLUID_DENSITY, P_GRAVITY, P_IMPLICIT_HEAD, P_INERTIAL,
@@ -68,10 +74,11 @@ from sph.coupled_step import (ABSOLUTE_DAMPING, CARRIED_COUNT, OFFSET, P_BODY, P
                               PARAMETER_COUNT, REFLECT, RELATIVE_DAMPING, _divergence_into, advance_in,
                               advance_implicit_in)
 from sph.hydraulics import conductivity_of, saturation_of, storage_of
-from sph.integrate import FLUID_COURANT, SOLID_COURANT, check_stable_step, fluid_time_step, run_plan
+from sph.integrate import ADVECTION_COURANT, FLUID_COURANT, SOLID_COURANT, check_stable_step, fluid_time_step, run_plan
 from sph.mechanics import MOMENTUM_EQUATIONS, damping_coefficient, lame_constants
 from sph.neighbours import build_neighbour_list, max_displacement, rebuild_neighbour_list
 from sph.operators import _shepard_all
+from sph.seepage_erosion import VolumeFractionError
 
 #: Mechanical face conditions.
 FIXED, SLIP, TRACTION = 0, 1, 2
@@ -195,12 +202,18 @@ class CoupledColumn:
     mechanical: face -> "fixed", "slip" or "traction" (faces not named are fixed);
     undrained / drained: face -> :class:`sph.boundaries.FaceCondition` before and after ``stage_time``
     (s; faces not named are impervious); initial_head: function of positions (n, dim) -> h (m);
-    initial_stress: isotropic effective stress (Pa, tension positive).
+    initial_stress: isotropic effective stress (Pa, tension positive), or a function of the soil particles'
+    positions (n, dim) -> effective stress (n, 3, 3) (Pa), for instance a state in equilibrium with a steady
+    seepage; skin (m) of the neighbour list; stress_regularisation_interval (steps, 0 = never) of Eq. 87;
+    erosion: an :class:`sph.seepage_erosion.ErosionSettings` to erode, deposit and transport fines
+    (:mod:`sph.coupled_erosion`), with initial_fines f_c0 and initial_concentration C_0 (-, scalars or per
+    soil particle); None: no erosion fields.
     """
 
     def __init__(self, lower, upper, spacing, smoothing_length, skeleton, model, porosity, fluid_bulk_modulus,
                  mechanical, undrained, drained, stage_time, initial_head=None, initial_stress=0.0, skin=0.0,
-                 fluid_density=1000.0, gravity=9.81, stress_regularisation_interval=0):
+                 fluid_density=1000.0, gravity=9.81, stress_regularisation_interval=0, erosion=None,
+                 initial_fines=0.0, initial_concentration=0.0):
         if not 0.0 < porosity < 1.0:
             raise ValueError(f"porosity = {porosity!r}: must lie in (0, 1)")
         if not fluid_bulk_modulus > 0.0:
@@ -248,14 +261,22 @@ class CoupledColumn:
         self.velocity = np.zeros((count, dim))
         self.acceleration = np.zeros((count, dim))
         self.stress = np.zeros((count, 3, 3))
-        for a in range(3):
-            self.stress[:, a, a] = initial_stress
+        if callable(initial_stress):
+            values = np.asarray(initial_stress(positions[self.interior]), dtype=np.float64)
+            if values.shape != (self.interior.size, 3, 3) or not np.all(np.isfinite(values)):
+                raise ValueError(f"initial_stress: the function must return finite values of shape "
+                                 f"({self.interior.size}, 3, 3) (Pa), got shape {values.shape}")
+            self.stress[self.interior] = values
+        else:
+            for a in range(3):
+                self.stress[:, a, a] = initial_stress
         self.head = np.zeros(count)
         if initial_head is not None:
             self.head[self.interior] = np.asarray(initial_head(positions[self.interior]), dtype=np.float64)
         self.elevation = self.elevation_factor * positions[:, dim - 1]
         self.total_head = self.head + self.elevation
-        self.saturated_conductivity = float(model.saturated_conductivity)
+        #: k_sat per particle (m/s): the model's, or Eq. 49/94 of the porosity, fines and deposit with erosion
+        self.saturated_conductivity = np.full(count, float(model.saturated_conductivity))
         self.saturation = np.zeros(count)
         self.conductivity = np.zeros(count)
         self.storage = np.ones(count)
@@ -289,6 +310,14 @@ class CoupledColumn:
         if int(stress_regularisation_interval) < 0:
             raise ValueError(f"stress_regularisation_interval = {stress_regularisation_interval!r}: must be >= 0")
         self.stress_regularisation_interval = int(stress_regularisation_interval)
+        if erosion is None:
+            self.erosion = no_erosion(dim)
+        else:
+            self.erosion = erosion_state(erosion, lattice, self.interior, self.volumes, self.porosity,
+                                         self.saturated_conductivity, initial_fines, initial_concentration,
+                                         skeleton.solid_density)
+        #: the erosion settings (:class:`sph.seepage_erosion.ErosionSettings`), None without erosion
+        self.erosion_settings = erosion
         self.step = 0
 
     def regularise_stress(self):
@@ -335,16 +364,23 @@ class CoupledColumn:
         """Eq. 85: min of Eq. 83 (undrained P-wave speed) and Eq. 84 at the current state (s).
 
         With ``implicit_head`` (the fixed-stress split of :mod:`sph.coupled_implicit`) only Eq. 83 at the
-        drained wave speed binds: the head is held fixed during the mechanical steps.
+        drained wave speed binds: the head is held fixed during the mechanical steps. With erosion, the fines'
+        advection bound ADVECTION_COURANT h / max |q / (S_r phi)| too, from the relative velocity of the last
+        step (none before the first step).
         """
+        advection = np.inf
+        if self.erosion.active:
+            # the fines' advection bound, from the relative velocity of the last step (zero before the first)
+            speed = float(np.max(np.linalg.norm(self.erosion.vectors[V_RELATIVE, self.interior], axis=1)))
+            advection = np.inf if speed == 0.0 else ADVECTION_COURANT * self.smoothing_length / speed
         if implicit_head:
-            return SOLID_COURANT * self.smoothing_length / self.drained_wave_speed()
+            return min(SOLID_COURANT * self.smoothing_length / self.drained_wave_speed(), advection)
         solid = SOLID_COURANT * self.smoothing_length / self.wave_speed()
         interior = self.interior
         slope = self.model.saturation_slope(self.head[interior])
         fluid = fluid_time_step(self.smoothing_length, self.porosity[interior], self.conductivity[interior], slope,
                                 self.bulk_modulus, self.unit_weight, FLUID_COURANT)
-        return min(solid, fluid)
+        return min(solid, fluid, advection)
 
     def pore_pressure(self):
         """p = gamma_f h of the soil particles (Pa)."""
@@ -389,7 +425,43 @@ class CoupledColumn:
             fields[f"total_stress_{name}{name}"] = self.stress[interior, a, a] - saturation * pressure
         if dim > 1:
             fields["effective_stress_xz"] = self.stress[interior, 0, dim - 1].copy()
+        if self.erosion.active:
+            fields.update(self.erosion_snapshot())
         return fields
+
+    def fines_content(self):
+        """f_c (-) of the soil particles, from their constant coarse-grain volume (:mod:`sph.coupled_erosion`)."""
+        interior = self.interior
+        coarse = self.erosion.fields[F_COARSE, interior]
+        return 1.0 - coarse / (self.volumes[interior] * (1.0 - self.porosity[interior]))
+
+    def erosion_snapshot(self):
+        """The erosion fields of the soil particles (SI): fines content, concentration, deposited mass (kg/m^3),
+        k_sat (m/s), rates n_e and n_d (1/s), |grad H| (-) and the Darcy flux (m/s) of the last step."""
+        interior = self.interior
+        fields = self.erosion.fields
+        dim = self.positions.shape[1]
+        axes = ("z",) if dim == 1 else (("x", "z") if dim == 2 else ("x", "y", "z"))
+        out = {"fines_content": self.fines_content(),
+               "concentration": fields[F_CONCENTRATION, interior].copy(),
+               "deposited_mass": fields[F_DEPOSIT, interior].copy(),
+               "saturated_conductivity": self.saturated_conductivity[interior].copy(),
+               "erosion_rate": fields[F_EROSION, interior].copy(),
+               "deposition_rate": fields[F_DEPOSITION, interior].copy(),
+               "hydraulic_gradient": fields[F_GRADIENT, interior].copy()}
+        for a, name in enumerate(axes):
+            out[f"darcy_flux_{name}"] = self.erosion.vectors[V_FLUX, interior, a].copy()
+        return out
+
+    def solid_volume(self):
+        """Solids in the box: grains and erodible fines plus the fluidised fines in the pores,
+        sum V [(1 - phi) + S_r phi C] (m^dim per unit of the missing dimensions); 0 without erosion."""
+        if not self.erosion.active:
+            return 0.0
+        i = self.interior
+        phi = self.porosity[i]
+        fluidised = self.saturation[i] * phi * self.erosion.fields[F_CONCENTRATION, i]
+        return float(np.sum(self.volumes[i] * ((1.0 - phi) + fluidised)))
 
     def _stage(self, step, time_step):
         """Hydraulic codes and values in force during ``step`` (the drained set from stage_time on)."""
@@ -459,6 +531,8 @@ class CoupledColumn:
             if problem == POROSITY_OUTSIDE:
                 raise ValueError(f"porosity = {float(self.porosity[self.interior[bad]])!r} outside (0, 1) at soil "
                                  f"particle {bad}, step {self.step}")
+            if self.erosion.active:
+                self._check_fractions()
             if max_displacement(self.positions, reference) > 0.5 * self.neighbours.skin:
                 self.neighbours = rebuild_neighbour_list(self.neighbours, self.positions, self.smoothing_length)
                 if self._implicit is not None:
@@ -466,6 +540,18 @@ class CoupledColumn:
                 reference = self.positions.copy()
             if progress is not None:
                 progress(self.step, last)
+
+    def _check_fractions(self):
+        """VolumeFractionError naming the field, particle, value and step when a fines content or a
+        concentration has left [0, 1]."""
+        code, slot = first_fraction_problem(self.interior, self.volumes, self.porosity, self.erosion.fields)
+        if code < 0:
+            return
+        name = ("fines_content", "concentration")[code]
+        value = (float(self.fines_content()[slot]) if code == 0
+                 else float(self.erosion.fields[F_CONCENTRATION, self.interior[slot]]))
+        raise VolumeFractionError(f"{name} = {value!r} outside [0, 1] at soil particle {slot}, step {self.step}",
+                                  name, slot, value, self.step)
 
     def _load(self, time):
         """The ramped load q(t) (Pa)."""
@@ -510,7 +596,8 @@ class CoupledColumn:
                      self.lattice.mirror, self.position_mode, self.position_value, self.velocity_sign,
                      acceleration_sign, self.stress_sign, self.traction_axis, codes, values, self.parameters,
                      retention, conductivity_model, self.model.parameters, self.saturated_conductivity,
-                     max(1, min(self.interior.size, 4 * thread_count())))
+                     max(1, min(self.interior.size, 4 * thread_count())), *self.erosion.arguments(),
+                     self.lattice.is_ghost)
         dim = self.positions.shape[1]
         previous = set_threads(1) if self.interior.size < PARALLEL_MINIMUM else None
         try:
@@ -558,5 +645,6 @@ def _hydraulic_fields(head, interior, retention, conductivity_model, parameters,
     for slot in range(interior.shape[0]):
         i = interior[slot]
         saturation[i] = saturation_of(head[i], retention, parameters)
-        conductivity[i] = conductivity_of(head[i], retention, conductivity_model, parameters, saturated_conductivity)
+        conductivity[i] = conductivity_of(head[i], retention, conductivity_model, parameters,
+                                          saturated_conductivity[i])
         storage[i] = storage_of(head[i], retention, parameters, porosity[i], unit_weight, bulk_modulus)

@@ -9,7 +9,8 @@ One leap-frog step (Eqs. 81-82) of the equations listed in :mod:`sph.coupled`:
    (traction ghosts left out); the velocity gradient (Eq. 71), the Laplacian :math:`\nabla\cdot(k\nabla H)`
    (Eq. 73) and the acceleration term of Eq. 80. Then, per particle, the Jaumann stress update, porosity
    (Eq. 75), volume and head (Eq. 80), the hydraulic state and the carried stresses
-   :math:`\mathbf{T}/\rho^2` of the momentum pass; the ghosts are refreshed;
+   :math:`\mathbf{T}/\rho^2` of the momentum pass; the ghosts are refreshed. With erosion on, a pass of its
+   own between the two (:mod:`sph.coupled_erosion`): Darcy flux, exchange rates, fines transport;
 2. *momentum*, per soil particle: Eq. 34 or Eq. 77 with :math:`\mathbf{C}_{ij}`, drag, buoyancy and the
    damping of Eq. 86; then the kick and drift. Without artificial stress and with the damping on the absolute
    velocity the pair loop has no branch and is vectorised; otherwise :func:`_general_momentum_in` runs it.
@@ -28,6 +29,7 @@ import numpy as np
 
 from sph._jit import inlined, parallel, prange, serial
 from sph.boundaries import HEAD
+from sph.coupled_erosion import _EROSION_STEP, E_ACTIVE, E_REGULARISATION, regularise_concentration
 from sph.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.kernels import gradient_shape, normalisation, value_shape
 from sph.mechanics import (SOLID, artificial_stress_of, elastic_update, pair_viscosity, plane_elastic_update,
@@ -104,8 +106,9 @@ def refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, 
         total_head[p] = value
         head[p] = value - elevation[p]
         saturation[p] = saturation_of(head[p], retention, hydraulic)
+        saturated_conductivity[p] = saturated_conductivity[m]
         conductivity[p] = conductivity_of(head[p], retention, conductivity_model, hydraulic,
-                                          saturated_conductivity)
+                                          saturated_conductivity[p])
         porosity[p] = porosity[m]
         volumes[p] = volumes[m]
         kinematic_volumes[p] = volumes[p] if is_kinematic[p] else 0.0
@@ -263,14 +266,18 @@ def _state_update_at(slot, i, time_step, implicit, momentum, stress, head, total
     """After the stress update of soil particle i: porosity (Eq. 75), volume, head (Eq. 80) and hydraulic state
     (unless ``implicit``), and the carried stresses of the momentum pass."""
     divergence = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
-    porosity[i] += time_step * (1.0 - porosity[i]) * divergence
-    volumes[i] += time_step * volumes[i] * divergence
+    # dV/dt = V div v and Eq. 75 in the form that keeps the solid volume (1 - phi) V of the step exactly:
+    # phi += dt (1 - phi) div v / (1 + dt div v), Eq. 75 to first order (the plain update lost O(dt^2) a step)
+    volume = volumes[i]
+    volumes[i] = volume + time_step * volume * divergence
+    porosity[i] = 1.0 - (1.0 - porosity[i]) * volume / volumes[i]
     kinematic_volumes[i] = volumes[i]
     if not implicit:
         head[i] = _cut(head[i] + time_step * head_rate[slot], NEGLIGIBLE_HEAD)
         total_head[i] = head[i] + elevation[i]
         saturation[i] = saturation_of(head[i], retention, hydraulic)
-        conductivity[i] = conductivity_of(head[i], retention, conductivity_model, hydraulic, saturated_conductivity)
+        conductivity[i] = conductivity_of(head[i], retention, conductivity_model, hydraulic,
+                                          saturated_conductivity[i])
         storage[i] = storage_of(head[i], retention, hydraulic, porosity[i], unit_weight, bulk)
     _carried_at(i, momentum, stress, head, saturation, porosity, volumes, parameters, dim, carried)
 
@@ -457,7 +464,9 @@ def _step_in(dim):
                  elevation, indices, counts, factors, carried, smoothing_length, full_renormalisation,
                  kinematic_renormalisation, gradients, head_rate, ghosts, mirror, position_mode, position_value,
                  velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values, parameters,
-                 retention, conductivity_model, hydraulic, saturated_conductivity, chunks):
+                 retention, conductivity_model, hydraulic, saturated_conductivity, chunks, erosion_codes,
+                 erosion_rates, ultimate_parameters, permeability_parameters, erosion_fields, erosion_vectors,
+                 ghost_concentration, ghost_prescribed, is_ghost):
         soil_count = interior.shape[0]
         scale = normalisation(smoothing_length, dim) / smoothing_length**2
         inverse_h = 1.0 / smoothing_length
@@ -499,6 +508,14 @@ def _step_in(dim):
                 head_rate[slot] = seepage + inertial_factor * inertial
             else:
                 head_rate[slot] = (seepage + inertial_factor * inertial - saturation[i] * divergence) / storage[i]
+        if erosion_codes[E_ACTIVE] != 0:
+            # a pass of its own (sph.coupled_erosion), so that the vectorised passes stay as they are
+            _EROSION_STEP[dim](step * time_step, time_step, implicit, inertial_factor, gravity, interior,
+                               positions, volumes, porosity, total_head, conductivity, saturation, storage,
+                               acceleration, saturated_conductivity, indices, counts, factors, smoothing_length,
+                               full_renormalisation, head_rate, is_ghost, ghosts, mirror, erosion_codes,
+                               erosion_rates, ultimate_parameters, permeability_parameters, erosion_fields,
+                               erosion_vectors, ghost_concentration, ghost_prescribed)
         # the stress update: in the plane (1D, 2D) per particle without scratch; in 3D in blocks with one each
         if dim < 3:
             for slot in prange(soil_count):
@@ -552,6 +569,10 @@ def _step_in(dim):
                 velocity[i, a] = _cut(velocity[i, a] + time_step * acceleration[i, a], NEGLIGIBLE_SPEED)
                 if not implicit:
                     positions[i, a] += time_step * velocity[i, a]
+        interval = erosion_codes[E_REGULARISATION]
+        if erosion_codes[E_ACTIVE] != 0 and interval > 0 and (step + 1) % interval == 0:
+            regularise_concentration(positions, volumes, indices, counts, smoothing_length, interior, ghosts, mirror,
+                                     erosion_fields, ghost_concentration, ghost_prescribed)
 
     return one_step
 
@@ -568,8 +589,10 @@ def advance_in(dim):
     Arguments of the returned function: first_step, step_count, time_step, then the state listed in
     :meth:`sph.coupled.CoupledColumn._advance`; step_count steps of Eqs. 81-82, all arrays updated in place.
     ``factors`` has the shape of ``indices``; ``carried`` is (n, CARRIED_COUNT); ``gradients`` (n_soil, 3, 3)
-    and ``head_rate`` (n_soil,) are scratch; ``chunks``: the number of blocks of the 3D stress update (each
-    with its own scratch), a few per thread.
+    and ``head_rate`` (n_soil,) are scratch; ``saturated_conductivity`` k_sat (m/s) per particle; ``chunks``: the
+    number of blocks of the 3D stress update (each with its own scratch), a few per thread; then the arrays of
+    :meth:`sph.coupled_erosion.ErosionState.arguments` and ``is_ghost``: with erosion on, each step runs
+    :func:`sph.coupled_erosion.erosion_step` after the first pass (it reuses that pass's pair factors).
 
     With ``parameters[P_IMPLICIT_HEAD]`` set (the predictor of :mod:`sph.coupled_implicit`), the head and the
     hydraulic state stay as they are, ``head_rate`` receives the explicit part of Eq. 80's right-hand side,
@@ -631,8 +654,10 @@ def _advance_implicit_in(dim):
                          smoothing_length, full_renormalisation, kinematic_renormalisation, gradients, head_rate,
                          ghosts, mirror, position_mode, position_value, velocity_sign, acceleration_sign,
                          stress_sign, traction_axis, codes, values, parameters, retention, conductivity_model,
-                         hydraulic, saturated_conductivity, chunks, inverse, coupling_pointers, coupling_columns,
-                         coupling_entries, factorised_storage, divergence, change):
+                         hydraulic, saturated_conductivity, chunks, erosion_codes, erosion_rates,
+                         ultimate_parameters, permeability_parameters, erosion_fields, erosion_vectors,
+                         ghost_concentration, ghost_prescribed, is_ghost, inverse, coupling_pointers,
+                         coupling_columns, coupling_entries, factorised_storage, divergence, change):
         soil_count = interior.shape[0]
         gravity = parameters[P_GRAVITY]
         unit_weight = parameters[P_FLUID_DENSITY] * gravity
@@ -646,7 +671,8 @@ def _advance_implicit_in(dim):
                        full_renormalisation, kinematic_renormalisation, gradients, head_rate, ghosts, mirror,
                        position_mode, position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis,
                        codes, values, parameters, retention, conductivity_model, hydraulic, saturated_conductivity,
-                       chunks)
+                       chunks, erosion_codes, erosion_rates, ultimate_parameters, permeability_parameters,
+                       erosion_fields, erosion_vectors, ghost_concentration, ghost_prescribed, is_ghost)
             now = (step + 1) * time_step
             load = load_full if ramp <= 0.0 or now >= ramp else load_full * now / ramp
             _divergence_into(interior, positions, velocity, acceleration, stress, head, total_head, saturation,
@@ -671,7 +697,7 @@ def _advance_implicit_in(dim):
                 total_head[i] = head[i] + elevation[i]
                 saturation[i] = saturation_of(head[i], retention, hydraulic)
                 conductivity[i] = conductivity_of(head[i], retention, conductivity_model, hydraulic,
-                                                  saturated_conductivity)
+                                                  saturated_conductivity[i])
                 storage[i] = storage_of(head[i], retention, hydraulic, porosity[i], unit_weight, bulk)
                 for a in range(dim):
                     row = slot * dim + a
