@@ -61,6 +61,12 @@ PHYSICS_SECTIONS = {"advection": ("advection",), "seepage": ("seepage",), "erosi
 #: Sections that belong to a physics without being named after one.
 EXTRA_SECTIONS = ("soil", "shear", "consolidation")
 
+#: Sections a physics may take besides those it needs: the coupled solver erodes with an [erosion] section.
+OPTIONAL_SECTIONS = {"consolidation": ("erosion",)}
+
+#: Initial stress states of the [consolidation] section.
+INITIAL_STATES = ("uniform", "equilibrium")
+
 #: Law names of the erosion section (see :mod:`sph.erosion`, :mod:`sph.hydraulics`, :mod:`sph.seepage_erosion`).
 EROSION_LAWS = ("law1", "law2", "law3")
 DEPOSITION_LAWS = ("none", "law1", "law2", "law3")
@@ -359,11 +365,13 @@ Fraction = Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0)
 
 
 class Erosion(_Section):
-    """The ``[erosion]`` section: internal erosion, deposition and fines transport on rigid soil.
+    """The ``[erosion]`` section: internal erosion, deposition and fines transport.
 
     Paper Secs. 2.7, 3.4.3, 4.4, 4.5; laws of Table 1 (:mod:`sph.erosion`),
     Eqs. 19, 20, 75, 76, 80, 94 (:mod:`sph.seepage_erosion`). Used with
-    ``case.physics = "erosion"`` next to a ``[seepage]`` section.
+    ``case.physics = "erosion"`` next to a ``[seepage]`` section (rigid soil), or with
+    ``case.physics = "consolidation"`` (the deforming soil of :mod:`sph.coupled_erosion`; ``flow`` must then
+    be "transient" and ``solid_density`` that of the skeleton).
     """
 
     initial_fines: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0, include_maximum=False)]
@@ -568,7 +576,12 @@ class Consolidation(_Section):
     inertial_seepage: Annotated[bool, BeforeValidator(_boolean)] = True
     """Keep the solid-acceleration terms of Eqs. 79-80."""
     initial_stress: Stress = 0.0
-    """Isotropic initial effective stress (Pa, tension positive)."""
+    """Isotropic initial effective stress (Pa, tension positive), with ``initial_state = "uniform"``."""
+    initial_state: Annotated[str, _choice(INITIAL_STATES, "initial state")] = "uniform"
+    """"uniform": the effective stress ``initial_stress`` everywhere. "equilibrium": a laterally uniform column
+    in equilibrium with the initial head, the load and (with ``self_weight``) its own weight: the vertical
+    total stress -load - g int_z^top rho_t dz, the vertical effective stress that plus S_r gamma_f h (Eq. 11),
+    the horizontal ones K0 = nu / (1 - nu) times it (see :func:`sph.simulation.equilibrium_stress`)."""
     boundaries: dict[str, Annotated[str, _choice(MECHANICAL_KINDS, "mechanical boundary")]] = {}
     """Face name -> "fixed" (no-slip), "slip" (free-slip) or "traction" (carries ``load``); unnamed faces are fixed."""
     drained_boundaries: dict[str, FaceBoundary] = {}
@@ -817,7 +830,7 @@ def _cross_field_problems(data, sections):
             if name not in data:
                 problems.append(f"{name}: missing required section for physics {info.physics!r}")
         for other in PHYSICS[:3] + EXTRA_SECTIONS:
-            if other not in wanted and other in data:
+            if other not in wanted and other not in OPTIONAL_SECTIONS.get(info.physics, ()) and other in data:
                 problems.append(f"{other}: section not allowed when case.physics = {info.physics!r}")
 
     domain = sections.get("domain")
@@ -946,6 +959,12 @@ def _cross_field_problems(data, sections):
             problem(("consolidation", "undrained_duration"), f"must not exceed time.end_time = {time.end_time:.10g} s")
 
     erosion = sections.get("erosion")
+    if erosion is not None and consolidation is not None:
+        if erosion.flow != "transient":
+            problem(("erosion", "flow"), "must be 'transient' with consolidation (the coupled head is integrated)")
+        if erosion.solid_density != consolidation.solid_density:
+            problem(("erosion", "solid_density"),
+                    f"must equal consolidation.solid_density = {consolidation.solid_density:.10g} kg/m^3 (one grain)")
     if erosion is not None and domain is not None:
         faces = {1: ("bottom", "top"), 2: ("left", "right", "bottom", "top"),
                  3: ("left", "right", "front", "back", "bottom", "top")}[domain.dimension]

@@ -290,6 +290,55 @@ def _run_simple_shear(case, progress, summary):
         raise NonFiniteError(str(error), -1, -1) from error
 
 
+#: Points per metre of the vertical integration of the weight in :func:`equilibrium_stress` (at least 1001).
+EQUILIBRIUM_POINTS_PER_METRE = 20000
+
+
+def equilibrium_stress(case, model):
+    """The initial effective stress of ``initial_state = "equilibrium"``: a function of the soil particles'
+    positions (n, dim) -> (n, 3, 3) (Pa, tension positive).
+
+    For a laterally uniform column with its traction face on top: the vertical total stress
+    sigma_zz(z) = -q - g int_z^top rho_t(z') dz' (rho_t = (1 - phi) rho_s + phi S_r(h0) rho_f, the weight only
+    with ``self_weight``), the effective stress sigma'_zz = sigma_zz + S_r(h0) gamma_f h0 (Eq. 11) and
+    sigma'_xx = sigma'_yy = nu / (1 - nu) sigma'_zz (K0, no lateral strain). The weight is integrated by the
+    trapezoidal rule on EQUILIBRIUM_POINTS_PER_METRE points per metre from the initial head h0(z).
+    """
+    settings, coupled = case.seepage, case.consolidation
+    dimension = case.domain.dimension
+    vertical = dimension - 1
+    top = case.domain.upper[vertical]
+    bottom = case.domain.lower[vertical]
+    head = _initial_head(settings, vertical)
+    unit_weight = settings.fluid_density * settings.gravity
+    lateral = coupled.poisson_ratio / (1.0 - coupled.poisson_ratio)
+
+    def stress(points):
+        count = max(1001, int(EQUILIBRIUM_POINTS_PER_METRE * (top - bottom)) + 1)
+        levels = np.linspace(bottom, top, count)
+        probe = np.zeros((count, dimension))
+        probe[:, vertical] = levels
+        saturation = model.saturation(head(probe))
+        density = ((1.0 - settings.porosity) * coupled.solid_density
+                   + settings.porosity * saturation * settings.fluid_density)
+        weight = np.zeros(count)
+        if coupled.self_weight:
+            # int_z^top rho_t dz', accumulated downwards from the top
+            pieces = 0.5 * (density[1:] + density[:-1]) * np.diff(levels)
+            weight[:-1] = np.cumsum(pieces[::-1])[::-1]
+        z = points[:, vertical]
+        total = -coupled.load - settings.gravity * np.interp(z, levels, weight)
+        pressure = unit_weight * head(points)
+        vertical_stress = total + model.saturation(head(points)) * pressure
+        values = np.zeros((points.shape[0], 3, 3))
+        for axis in range(3):
+            values[:, axis, axis] = lateral * vertical_stress
+        values[:, vertical, vertical] = vertical_stress
+        return values
+
+    return stress
+
+
 def _run_consolidation(case, progress, summary):
     """Elastic skeleton coupled to the head (sph.coupled): stage 1 with seepage.boundaries, then drained_boundaries.
 
@@ -308,11 +357,18 @@ def _run_consolidation(case, progress, summary):
     undrained = {face: FaceCondition(b.type, b.value) for face, b in settings.boundaries.items()}
     drained = {face: FaceCondition(b.type, b.value) for face, b in coupled.drained_boundaries.items()}
     vertical = case.domain.dimension - 1
+    initial_stress = (equilibrium_stress(case, model) if coupled.initial_state == "equilibrium"
+                      else coupled.initial_stress)
+    erosion = {}
+    if case.erosion is not None:
+        erosion = {"erosion": erosion_settings(case), "initial_fines": case.erosion.initial_fines,
+                   "initial_concentration": case.erosion.initial_concentration}
     column = CoupledColumn(case.domain.lower, case.domain.upper, case.domain.spacing, case.smoothing_length,
                            skeleton, model, settings.porosity, settings.fluid_bulk_modulus, dict(coupled.boundaries),
                            undrained, drained, coupled.undrained_duration, _initial_head(settings, vertical),
-                           coupled.initial_stress, skin=case.neighbour_skin, fluid_density=settings.fluid_density,
-                           gravity=settings.gravity, stress_regularisation_interval=coupled.stress_regularisation_interval)
+                           initial_stress, skin=case.neighbour_skin, fluid_density=settings.fluid_density,
+                           gravity=settings.gravity,
+                           stress_regularisation_interval=coupled.stress_regularisation_interval, **erosion)
     traction = [face for face, kind in coupled.boundaries.items() if kind == "traction"]
     steps = _output_steps(case.time.output_times, case.time.time_step)
     surface = []
@@ -346,6 +402,10 @@ def _consolidation_fields(dimension):
     return tuple(names)
 
 
+#: Fields of the coupled solver's erosion (sph.coupled.CoupledColumn.erosion_snapshot) besides the Darcy flux.
+COUPLED_EROSION_FIELDS = ("fines_content", "concentration", "deposited_mass", "saturated_conductivity",
+                          "erosion_rate", "deposition_rate", "hydraulic_gradient")
+
 #: Axis names by dimension; the last axis is vertical.
 AXIS_NAMES = {1: ("z",), 2: ("x", "z"), 3: ("x", "y", "z")}
 
@@ -361,7 +421,10 @@ def field_names(case):
     if case.case.physics == "simple_shear":
         return SHEAR_FIELDS
     if case.case.physics == "consolidation":
-        return _consolidation_fields(case.domain.dimension)
+        names = _consolidation_fields(case.domain.dimension)
+        if case.erosion is not None:
+            names += COUPLED_EROSION_FIELDS + tuple(f"darcy_flux_{a}" for a in AXIS_NAMES[case.domain.dimension])
+        return names
     axes = AXIS_NAMES[case.domain.dimension]
     velocity = tuple(f"darcy_velocity_{a}" for a in axes)
     if case.case.physics == "erosion":

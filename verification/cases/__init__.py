@@ -3,6 +3,7 @@
 from verification.cases import (  # noqa: F401
     advection,
     consolidation,
+    coupled_erosion,
     coupled_infiltration,
     erosion_column,
     erosion_sterpi,
