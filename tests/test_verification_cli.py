@@ -65,3 +65,15 @@ def test_coupled_implicit_benchmark_prints_both_modes(capsys):
     assert [row[1] for row in rows] == ["explicit", "implicit"]  # and the size above ``largest`` is skipped
     # the implicit step is the longer one (Eq. 83 at the drained wave speed against Eqs. 83-85)
     assert float(rows[1][2]) > float(rows[0][2])
+
+
+def test_coupled_benchmark_times_the_step_with_erosion(capsys):
+    from verification.bench import run_coupled_benchmark
+
+    run_coupled_benchmark([400], [1], repeats=1, steps=5, check_every=5)
+    rows = [line.split() for line in capsys.readouterr().out.splitlines() if line.strip().startswith("400")]
+    states = [" ".join(row[2:-4]) for row in rows]
+    assert states == ["at rest", "moving", "erosion"]
+    plain, eroding = int(rows[1][-1]), int(rows[2][-1])
+    # the erosion fields: 7 scalars and 2 vectors per particle; the 1 kB per particle holds
+    assert plain < eroding <= 1024

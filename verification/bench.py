@@ -7,7 +7,8 @@ the time per pass, the pair evaluations per second and the memory per
 particle (positions, volumes, the renormalisation matrices, one field, its
 gradient and the neighbour list). It also times the soil model's stress update
 (Table 2 with the Jaumann rotation, every particle yielding under simple
-shear) per particle per step, the coupled 2D step (run_coupled_benchmark) and one
+shear) per particle per step, the coupled 2D step with and without its erosion fields
+(run_coupled_benchmark), the implicit coupled step (run_coupled_implicit_benchmark) and one
 linear solve of the implicit head by each of its solvers (run_implicit_solver_benchmark).
 """
 
@@ -109,21 +110,33 @@ def run_stress_benchmark(sizes, threads, repeats=20):
         set_threads(previous)
 
 
-def _coupled_box(size, fluid_bulk_modulus, stage_time):
+#: Erosion settings of the benchmark's "erosion" state: every law evaluated at every particle (the gate open,
+#: i_c = 0), deposition, Eq. 94 for k_sat and the central transport scheme of the paper.
+BENCH_EROSION = {"erosion_law": "law1", "erosion_coefficient": 1.0, "ultimate_model": "constant",
+                 "ultimate_parameters": (0.05,), "deposition_law": "law1", "deposition_coefficient": 0.1,
+                 "permeability": "modified_kozeny_carman", "clogging_coefficient": 1e-3, "residual_ratio": 0.5,
+                 "solid_density": 2000.0, "inflow_concentration": {"top": 0.0}}
+
+
+def _coupled_box(size, fluid_bulk_modulus, stage_time, erosion=False):
     """The coupled benchmarks' box of about ``size`` soil particles (2D, 1 m square, h = 1.3 dx): free-slip
     sides, fixed base, 10 kPa on the top ramped over 0.01 s, k = 1e-4 m/s, damping and artificial viscosity on;
-    the top drained (h = 0) from ``stage_time`` (s) on."""
+    the top drained (h = 0) from ``stage_time`` (s) on. With ``erosion``, the erosion fields of
+    :data:`BENCH_EROSION` (fines content 0.2)."""
     from sph.boundaries import FaceCondition
     from sph.coupled import CoupledColumn, Skeleton
     from sph.hydraulics import HydraulicModel
+    from sph.seepage_erosion import ErosionSettings
 
+    settings = ErosionSettings(**BENCH_EROSION) if erosion else None
     spacing = 1.0 / int(round(np.sqrt(size)))
     skeleton = Skeleton(2.0e7, 0.33, 2000.0, load=1.0e4, ramp_duration=0.01, damping=0.02, viscosity_alpha=0.1,
                         self_weight=False)
     model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, 1.0e-4)
     return CoupledColumn([0.0, 0.0], [1.0, 1.0], spacing, 1.3 * spacing, skeleton, model, 0.36, fluid_bulk_modulus,
                          {"left": "slip", "right": "slip", "bottom": "fixed", "top": "traction"}, {},
-                         {"top": FaceCondition("head", 0.0)}, stage_time, skin=0.13 * spacing)
+                         {"top": FaceCondition("head", 0.0)}, stage_time, skin=0.13 * spacing, erosion=settings,
+                         initial_fines=0.2)
 
 
 def run_coupled_benchmark(sizes, threads, repeats=5, steps=50, check_every=10):
@@ -142,7 +155,9 @@ def run_coupled_benchmark(sizes, threads, repeats=5, steps=50, check_every=10):
     below the loading front has not moved yet; and ``moving``, the same box with a random velocity of
     1e-6 m/s (fixed seed) added at every soil particle, as behind the front, where pairs approach and
     separate in no particular order. The second is the one to quote: a pair loop that branches on the
-    data runs faster at rest than it ever does in a simulation.
+    data runs faster at rest than it ever does in a simulation. A third state, ``erosion``, is the moving
+    box with the erosion fields of :mod:`sph.coupled_erosion` (:data:`BENCH_EROSION`): the full coupled step
+    of head, stress, momentum and erosion, with the erosion's memory in the bytes per particle.
     """
     from sph._jit import set_threads
 
@@ -154,29 +169,31 @@ def run_coupled_benchmark(sizes, threads, repeats=5, steps=50, check_every=10):
     previous = set_threads(None)
     try:
         for size in sizes:
-            column = _coupled_box(size, 2.0e8, 1.0)
-            time_step = 0.9 * column.stable_time_step()
+            for states, erosion in ((("at rest", "moving"), False), (("erosion",), True)):
+                column = _coupled_box(size, 2.0e8, 1.0, erosion)
+                time_step = 0.9 * column.stable_time_step()
 
-            def advance():
-                # ``steps`` steps of the compiled loop from the current state (the load ramp restarts: no matter)
-                for _ in column.iterate(time_step, [steps], check_every=check_every):
-                    pass
+                def advance():
+                    # ``steps`` steps of the compiled loop from the current state (the load ramp restarts)
+                    for _ in column.iterate(time_step, [steps], check_every=check_every):
+                        pass
 
-            arrays = [value for value in vars(column).values() if isinstance(value, np.ndarray)]
-            memory = sum(a.nbytes for a in arrays) + column.neighbours.nbytes
-            count_all = column.positions.shape[0]
-            at_rest = column.velocity.copy()
-            noise = 1.0e-6 * np.random.default_rng(7).standard_normal((column.interior.size, 2))
-            for state in ("at rest", "moving"):
-                for count in threads:
-                    column.velocity[:] = at_rest
-                    if state == "moving":
-                        column.velocity[column.interior] += noise
-                    set_threads(count)
-                    seconds = _best_time(advance, repeats) / steps
-                    print(f"{column.interior.size:>10} {count_all:>11} {state:>7} {count:>7} "
-                          f"{1e3 * seconds:>15.3f} {column.interior.size / seconds:>16.3e} "
-                          f"{memory / count_all:>14.0f}")
+                arrays = [value for value in vars(column).values() if isinstance(value, np.ndarray)]
+                arrays += [value for value in vars(column.erosion).values() if isinstance(value, np.ndarray)]
+                memory = sum(a.nbytes for a in arrays) + column.neighbours.nbytes
+                count_all = column.positions.shape[0]
+                at_rest = column.velocity.copy()
+                noise = 1.0e-6 * np.random.default_rng(7).standard_normal((column.interior.size, 2))
+                for state in states:
+                    for count in threads:
+                        column.velocity[:] = at_rest
+                        if state != "at rest":
+                            column.velocity[column.interior] += noise
+                        set_threads(count)
+                        seconds = _best_time(advance, repeats) / steps
+                        print(f"{column.interior.size:>10} {count_all:>11} {state:>7} {count:>7} "
+                              f"{1e3 * seconds:>15.3f} {column.interior.size / seconds:>16.3e} "
+                              f"{memory / count_all:>14.0f}")
     finally:
         set_threads(previous)
 
