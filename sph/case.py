@@ -574,7 +574,9 @@ class Consolidation(_Section):
     self_weight: Annotated[bool, BeforeValidator(_boolean)] = True
     """Gravity on the mixture and H = h + z; false solves for the excess over the geostatic state."""
     inertial_seepage: Annotated[bool, BeforeValidator(_boolean)] = True
-    """Keep the solid-acceleration terms of Eqs. 79-80."""
+    """Keep the solid-acceleration terms of Eqs. 79-80. They were measured to destabilise a column with steady
+    seepage at large k / dx and a soft pore fluid (k >= 1e-3 m/s at dx = 5 mm and K_f = 2e7 Pa; see
+    docs/decisions.md item 51): switch them off there."""
     initial_stress: Stress = 0.0
     """Isotropic initial effective stress (Pa, tension positive), with ``initial_state = "uniform"``."""
     initial_state: Annotated[str, _choice(INITIAL_STATES, "initial state")] = "uniform"

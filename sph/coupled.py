@@ -94,7 +94,8 @@ class Skeleton:
     momentum "mixture" (Eq. 34) or "solid" (Eq. 36/77); load q (Pa, compression positive) on the
     traction face, ramped over ramp_duration (s); damping theta of Eq. 86 (-); artificial viscosity
     (alpha, beta) and artificial stress (epsilon, exponent n) of C_ij; self_weight: gravity acts on the
-    mixture and in H = h + z; inertial_seepage: the solid-acceleration terms of Eqs. 79-80; damping_form
+    mixture and in H = h + z; inertial_seepage: the solid-acceleration terms of Eqs. 79-80 (measured to
+    destabilise steady seepage at large k / dx and a soft pore fluid, docs/decisions.md item 51); damping_form
     "absolute" (on v) or "relative" (on v minus its Shepard average); damping_duration (s): the damping
     acts until then (None: throughout), as the paper does for elastoplastic soil (Sec. 3.4.1).
     """

@@ -191,3 +191,15 @@ def test_no_erosion_fields_without_erosion():
                            {"top": "traction", "bottom": "fixed"}, {}, {}, 0.0)
     assert not column.erosion.active and column.erosion.fields.shape[1] == 0
     assert "fines_content" not in column.snapshot()
+
+
+def test_fast_seepage_settles_without_the_inertial_terms():
+    """The advice of docs/decisions.md item 51: at k = 1e-2 m/s, K_f = 2e7 Pa, dx = 5 mm the column with
+    steady seepage is not finite after 0.02 s with the terms of Eqs. 79-80 on; with them off it stays at its
+    equilibrium (measured: velocities 1e-17 m/s after 0.1 s)."""
+    data = dict(DATA, saturated_conductivity=1.0e-2, fluid_bulk_modulus=2.0e7, erosion_coefficient=0.0)
+    column = _column(data, 0.005, {})
+    _steps(column, 6000, implicit=True)  # 0.028 s
+    assert np.abs(column.velocity).max() < 1e-9
+    exact = data["gradient"] * column.positions[column.interior, 0]
+    assert np.abs(column.head[column.interior] - exact).max() < 1e-4 * data["gradient"] * data["height"]
