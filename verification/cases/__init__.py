@@ -4,6 +4,7 @@ from verification.cases import (  # noqa: F401
     advection,
     consolidation,
     coupled_erosion,
+    coupled_erosion_column,
     coupled_infiltration,
     erosion_column,
     erosion_sterpi,
