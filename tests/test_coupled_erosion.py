@@ -18,7 +18,7 @@ import sph.coupled_implicit as coupled_implicit
 from sph.boundaries import FaceCondition
 from sph.coupled import CoupledColumn, Skeleton
 from sph.hydraulics import HydraulicModel
-from sph.coupled_erosion import E_MIXTURE
+from sph.coupled_erosion import E_MIXTURE, E_REGULARISATION
 from sph.seepage_erosion import MIXTURE_BALANCES, ErosionSettings, VolumeFractionError
 from verification.cases.coupled_erosion import _column, fines_volume, parameters
 
@@ -203,3 +203,22 @@ def test_fast_seepage_settles_without_the_inertial_terms():
     assert np.abs(column.velocity).max() < 1e-9
     exact = data["gradient"] * column.positions[column.interior, 0]
     assert np.abs(column.head[column.interior] - exact).max() < 1e-4 * data["gradient"] * data["height"]
+
+
+def test_shepard_regularisation_of_the_concentration():
+    """Eq. 91 every 50 steps: the run goes on and C stays in [0, 1]. Away from the inflow face the regularised
+    C stays within 10 % of the plain one (measured: 6 % at 2.5 ms, dx = 10 mm); at the inflow face, whose ghosts
+    carry the clear water's C = 0 (as in sph.seepage_erosion), each average pulls C towards 0."""
+    plain = _column(DATA, 0.01, {})
+    smoothed = _column(DATA, 0.01, {})
+    smoothed.erosion.codes[E_REGULARISATION] = 50
+    step = _steps(plain, 1000)
+    for _ in smoothed.iterate(step, [1000]):
+        pass
+    one, two = plain.erosion.fields[0, plain.interior], smoothed.erosion.fields[0, smoothed.interior]
+    assert 0.0 <= two.min() and two.max() <= 1.0
+    order = np.argsort(plain.initial_positions[:, 0])
+    one, two = one[order], two[order]
+    lower = slice(0, one.size // 2)
+    assert 0.0 < np.abs(two[lower] - one[lower]).max() < 0.1 * one.max()
+    assert two[-1] < 0.5 * one[-1]
