@@ -222,3 +222,20 @@ def test_shepard_regularisation_of_the_concentration():
     lower = slice(0, one.size // 2)
     assert 0.0 < np.abs(two[lower] - one[lower]).max() < 0.1 * one.max()
     assert two[-1] < 0.5 * one[-1]
+
+
+def test_equilibrium_start_of_a_column_with_its_weight_and_a_water_table():
+    """initial_state = "equilibrium" (sph.simulation.equilibrium_stress) in 2D with the weight, the load and a
+    water table at 0.6 m (suction above): after 4 ms the largest velocity is 56 times smaller than from zero
+    stress (measured 1.1e-3 against 6.4e-2 m/s); what is left is the SPH stress divergence's own error."""
+    base = sph.load_case(sph.case_path("consolidation_k4_mixture")).to_dict()
+    speeds = {}
+    for state in ("uniform", "equilibrium"):
+        data = copy.deepcopy(base)
+        data["domain"].update(spacing=0.025, upper=[0.1, 1.0])
+        data["seepage"]["initial_profile"] = {"elevation": [0.0, 1.0], "head": [0.6, -0.4]}
+        data["consolidation"].update(self_weight=True, ramp_duration=0.0, initial_state=state, undrained_duration=0.0)
+        data["time"].update(time_step=1.6e-6, end_time=0.004, output_times=[0.0, 0.004], progress=False)
+        result = sph.run(sph.load_case(data))
+        speeds[state] = np.abs(result.field("velocity_z", 1)).max()
+    assert speeds["equilibrium"] < speeds["uniform"] / 20.0
