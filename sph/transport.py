@@ -160,13 +160,18 @@ def _limited_rates(
             sx, sy, sz, r2 = _separation(positions, i, j, dim)  # s = x_i - x_j
             c_j = concentration[j]
             if sx * vx + sy * vy + sz * vz > 0.0:
-                # j upstream: extrapolate from j towards i along s
-                slope = gradient[j, 0] * sx
-                if dim > 1:
-                    slope += gradient[j, 1] * sy
-                if dim > 2:
-                    slope += gradient[j, 2] * sz
-                state = c_j + 0.5 * _minmod(slope, c_i - c_j)
+                if fixed[j]:
+                    # j a boundary particle upstream: its value is the state entering (a ghost's prescribed
+                    # inflow concentration, or its mirror's), not a reconstruction from its truncated support
+                    state = c_j
+                else:
+                    # j upstream: extrapolate from j towards i along s
+                    slope = gradient[j, 0] * sx
+                    if dim > 1:
+                        slope += gradient[j, 1] * sy
+                    if dim > 2:
+                        slope += gradient[j, 2] * sz
+                    state = c_j + 0.5 * _minmod(slope, c_i - c_j)
             else:
                 # i upstream: extrapolate from i towards j along -s
                 slope = -gradient[i, 0] * sx

@@ -239,3 +239,32 @@ def test_equilibrium_start_of_a_column_with_its_weight_and_a_water_table():
         result = sph.run(sph.load_case(data))
         speeds[state] = np.abs(result.field("velocity_z", 1)).max()
     assert speeds["equilibrium"] < speeds["uniform"] / 20.0
+
+
+def test_rigid_and_coupled_solvers_agree_on_a_nearly_rigid_column():
+    """The column of the verification case ``coupled_erosion_column`` (the skeleton moves at most 6e-7 m) run
+    by the rigid-soil solver (sph.seepage_erosion, implicit head) and by the coupled one: the same equations,
+    two time loops. At 2 s and dx = 5 mm they differ by 4e-5 in C (measured), against the 4.6e-3 by which
+    each differs from FiPy; the bound is a tenth of that FiPy difference. Until 2026-12-18 they differed by
+    2.7e-3: the rigid solver's limited scheme extrapolated the inflow state from a ghost's own gradient
+    (docs/decisions.md item 52), which the coupled solver, with no renormalisation at its ghosts, did not."""
+    from sph.seepage import SeepageColumn
+    from sph.seepage_erosion import SeepageErosion
+    from verification.cases import coupled_erosion_column as case
+
+    data = case.parameters("ci")
+    spacing, end = 0.005, 2.0
+    coupled = case._column(data, spacing, {})
+    model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, data["saturated_conductivity"])
+    faces = {"top": FaceCondition("head", data["head"]), "bottom": FaceCondition("head", data["head"])}
+    rigid_column = SeepageColumn([0.0], [data["height"]], spacing, data["smoothing_ratio"] * spacing, model,
+                                 data["porosity"], data["fluid_bulk_modulus"], faces,
+                                 lambda points: np.full(points.shape[0], data["head"]))
+    rigid = SeepageErosion(rigid_column, coupled.erosion_settings, data["initial_fines"])
+    (_, rigid_state, _), = rigid.iterate_implicit([end], 1.0e-4, 0.005)
+    step = end / np.ceil(end / (0.9 * coupled.stable_time_step(implicit_head=True)))
+    *_, (_, coupled_state) = coupled.iterate(step, [0, int(round(end / step))], implicit_head=True)
+    rigid_order = np.argsort(rigid_column.positions[rigid_column.interior, 0])
+    coupled_order = np.argsort(coupled.initial_positions[:, 0])
+    difference = np.abs(rigid_state["concentration"][rigid_order] - coupled_state["concentration"][coupled_order])
+    assert difference.max() < 4.6e-4
