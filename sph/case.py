@@ -574,9 +574,9 @@ class Consolidation(_Section):
     self_weight: Annotated[bool, BeforeValidator(_boolean)] = True
     """Gravity on the mixture and H = h + z; false solves for the excess over the geostatic state."""
     inertial_seepage: Annotated[bool, BeforeValidator(_boolean)] = True
-    """Keep the solid-acceleration terms of Eqs. 79-80. They were measured to destabilise a column with steady
-    seepage at large k / dx and a soft pore fluid (k >= 1e-3 m/s at dx = 5 mm and K_f = 2e7 Pa; see
-    docs/decisions.md item 51): switch them off there."""
+    """Keep the solid-acceleration terms of Eqs. 79-80. With them the equations let waves grow where
+    M phi rho_w > K_f (rho_t - rho_w), M the constrained modulus (a stiff skeleton in a soft pore fluid;
+    sph.inertial_seepage, docs/decisions.md items 51 and 53; the run warns there): switch them off there."""
     initial_stress: Stress = 0.0
     """Isotropic initial effective stress (Pa, tension positive), with ``initial_state = "uniform"``."""
     initial_state: Annotated[str, _choice(INITIAL_STATES, "initial state")] = "uniform"

@@ -58,6 +58,7 @@ save). Stable step (Eq. 85): Eq. 83 with the undrained P-wave speed
 ignores the pore fluid's stiffness, 190 times larger here) and Eq. 84.
 """
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,6 +75,7 @@ from sph.coupled_step import (ABSOLUTE_DAMPING, CARRIED_COUNT, OFFSET, P_BODY, P
                               PARAMETER_COUNT, REFLECT, RELATIVE_DAMPING, _divergence_into, advance_in,
                               advance_implicit_in)
 from sph.hydraulics import conductivity_of, saturation_of, storage_of
+from sph.inertial_seepage import InertialSeepageWarning, resolved_growth_rate, short_wave_growth_rate
 from sph.integrate import ADVECTION_COURANT, FLUID_COURANT, SOLID_COURANT, check_stable_step, fluid_time_step, run_plan
 from sph.mechanics import MOMENTUM_EQUATIONS, damping_coefficient, lame_constants
 from sph.neighbours import build_neighbour_list, max_displacement, rebuild_neighbour_list
@@ -94,8 +96,9 @@ class Skeleton:
     momentum "mixture" (Eq. 34) or "solid" (Eq. 36/77); load q (Pa, compression positive) on the
     traction face, ramped over ramp_duration (s); damping theta of Eq. 86 (-); artificial viscosity
     (alpha, beta) and artificial stress (epsilon, exponent n) of C_ij; self_weight: gravity acts on the
-    mixture and in H = h + z; inertial_seepage: the solid-acceleration terms of Eqs. 79-80 (measured to
-    destabilise steady seepage at large k / dx and a soft pore fluid, docs/decisions.md item 51); damping_form
+    mixture and in H = h + z; inertial_seepage: the solid-acceleration terms of Eqs. 79-80 (they make the
+    equations themselves grow where M phi rho_w > K_f (rho_t - rho_w), a stiff skeleton in a soft pore fluid:
+    :mod:`sph.inertial_seepage`, docs/decisions.md items 51 and 53; construction warns there); damping_form
     "absolute" (on v) or "relative" (on v minus its Shepard average); damping_duration (s): the damping
     acts until then (None: throughout), as the paper does for elastoplastic soil (Sec. 3.4.1).
     """
@@ -320,6 +323,27 @@ class CoupledColumn:
         #: the erosion settings (:class:`sph.seepage_erosion.ErosionSettings`), None without erosion
         self.erosion_settings = erosion
         self.step = 0
+        if skeleton.inertial_seepage and skeleton.momentum == "mixture":
+            self._warn_if_inertially_unstable(spacing, np.max(np.asarray(upper) - np.asarray(lower)))
+
+    def _warn_if_inertially_unstable(self, spacing, length):
+        """InertialSeepageWarning where the saturated equations with the terms of Eqs. 79-80 let short waves
+        grow (:mod:`sph.inertial_seepage`: M phi rho_w > K_f (rho_t - rho_w))."""
+        porosity = float(np.mean(self.porosity[self.interior]))
+        modulus = self.skeleton.constrained_modulus
+        conductivity = float(self.model.saturated_conductivity)
+        if short_wave_growth_rate(modulus, porosity, self.skeleton.solid_density, self.fluid_density,
+                                  self.bulk_modulus, conductivity, self.gravity) <= 0.0:
+            return
+        rate, wavelength = resolved_growth_rate(spacing, length, modulus, porosity, self.skeleton.solid_density,
+                                                self.fluid_density, self.bulk_modulus, conductivity, self.gravity)
+        warnings.warn(
+            f"inertial_seepage: with the solid-acceleration terms of Eqs. 79-80 the saturated equations let waves "
+            f"grow here (M phi rho_w = {modulus * porosity * self.fluid_density:.3g} > K_f (rho_t - rho_w) = "
+            f"{self.bulk_modulus * (1.0 - porosity) * (self.skeleton.solid_density - self.fluid_density):.3g}): "
+            f"{rate:.3g} 1/s at a wavelength of {wavelength:.3g} m, against a damping of "
+            f"{self._damping:.3g} 1/s. Set inertial_seepage = false, or a stiffer pore fluid "
+            f"(docs/decisions.md item 53).", InertialSeepageWarning, stacklevel=3)
 
     def regularise_stress(self):
         """Eq. 87 on the soil particles' effective stress: the Shepard average over each support."""

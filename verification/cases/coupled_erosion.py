@@ -62,13 +62,14 @@ def parameters(level):
     }
 
 
-def _column(data, spacing, scaling):
+def _column(data, spacing, scaling, inertial_seepage=False):
+    """The column at ``spacing`` (m); ``inertial_seepage`` for the tests of docs/decisions.md items 51 and 53."""
     height = data["height"]
     top_head = data["gradient"] * height
     unit_weight = data["fluid_density"] * data["gravity"]
     skeleton = Skeleton(data["young_modulus"], data["poisson_ratio"], data["solid_density"],
                         load=unit_weight * top_head, damping=data["damping"],
-                        viscosity_alpha=data["artificial_viscosity"], self_weight=False, inertial_seepage=False)
+                        viscosity_alpha=data["artificial_viscosity"], self_weight=False, inertial_seepage=inertial_seepage)
     model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, data["saturated_conductivity"])
     settings = ErosionSettings(
         erosion_law="law1", erosion_coefficient=data["erosion_coefficient"] * scaling.get("erosion_coefficient", 1.0),
