@@ -68,9 +68,9 @@ from sph.boundaries import FACES, HEAD, IMPERVIOUS, FaceCondition, box_with_ghos
 from sph.coupled_erosion import (F_CONCENTRATION, F_COARSE, F_DEPOSIT, F_DEPOSITION, F_EROSION, F_GRADIENT, V_FLUX,
                                  V_RELATIVE, erosion_state, first_fraction_problem, no_erosion)
 from sph.coupled_implicit import CoupledImplicitHead
-from sph.coupled_step import (ABSOLUTE_DAMPING, CARRIED_COUNT, OFFSET, P_BODY, P_BULK, P_DAMPING, P_DAMPING_END,
-                              P_DAMPING_FORM, P_ELEVATION, P_FLUID_DENSITY, P_GRAVITY, P_IMPLICIT_HEAD, P_INERTIAL,
-                              P_LAMBDA, P_LOAD, P_RAMP, P_SHEAR, P_SOLID_DENSITY, P_SOUND, P_SPACING, P_STRESS_EPSILON,
+from sph.coupled_step import (ABSOLUTE_DAMPING, CARRIED_COUNT, OFFSET, P_BODY, P_BULK, P_CLOCK, P_DAMPING,
+                              P_DAMPING_END, P_DAMPING_FORM, P_ELEVATION, P_FLUID_DENSITY, P_GRAVITY,
+                              P_IMPLICIT_HEAD, P_INERTIAL, P_LAMBDA, P_LOAD, P_RAMP, P_SHEAR, P_SOLID_DENSITY, P_SOUND, P_SPACING, P_STRESS_EPSILON,
                               P_STRESS_EXPONENT, P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, PARALLEL_MINIMUM,
                               PARAMETER_COUNT, REFLECT, RELATIVE_DAMPING, _divergence_into, advance_in,
                               advance_implicit_in)
@@ -322,7 +322,9 @@ class CoupledColumn:
                                          skeleton.solid_density)
         #: the erosion settings (:class:`sph.seepage_erosion.ErosionSettings`), None without erosion
         self.erosion_settings = erosion
+        #: steps of the last call of :meth:`iterate`; the time since the column was built (s)
         self.step = 0
+        self.time = 0.0
         if skeleton.inertial_seepage and skeleton.momentum == "mixture":
             self._warn_if_inertially_unstable(spacing, np.max(np.asarray(upper) - np.asarray(lower)))
 
@@ -490,7 +492,7 @@ class CoupledColumn:
 
     def _stage(self, step, time_step):
         """Hydraulic codes and values in force during ``step`` (the drained set from stage_time on)."""
-        drained = (step + 1) * time_step > self.stage_time + 0.5 * time_step
+        drained = self.parameters[P_CLOCK] + (step + 1) * time_step > self.stage_time + 0.5 * time_step
         return self.stage_codes[1] if drained else self.stage_codes[0]
 
     def iterate(self, time_step, output_steps, progress=None, check_every=None, implicit_head=False,
@@ -505,8 +507,11 @@ class CoupledColumn:
         Raises StabilityError when ``time_step`` exceeds the bound, FloatingPointError when a field stops being
         finite, ValueError when the porosity leaves (0, 1); the state of the last yield is the last good one.
 
-        Each call counts its steps from 0, and so do the load ramp and the stage switch: a second call goes on
-        from the current state but restarts the clock. Run a simulation in one call.
+        ``output_steps`` count from this call's start, and so do the yielded steps and ``self.step``. The clock,
+        ``self.time`` (s), goes on from the call before: the load ramp, the stage switch, the end of the
+        damping and the erosion laws see the time since the column was built, so a simulation may run in
+        several calls, with a different ``time_step`` in each. (Until 2026-12-18 each call restarted the
+        clock, so a second call ramped the load up from zero again.)
         """
         time_step = float(time_step)
         implicit = bool(implicit_head)
@@ -514,7 +519,9 @@ class CoupledColumn:
             self._implicit = CoupledImplicitHead(self, refresh_interval)
         output_steps = np.asarray(output_steps, dtype=np.int64)
         last = int(output_steps[-1]) if output_steps.size else 0
-        stage_step = int(round(self.stage_time / time_step))
+        start_time = self.time
+        self.parameters[P_CLOCK] = start_time
+        stage_step = int(round((self.stage_time - start_time) / time_step))
         reference = self.positions.copy()
         interval = self.stress_regularisation_interval
         if interval > 0:
@@ -531,12 +538,13 @@ class CoupledColumn:
                 pieces = [(first, stage_step - first), (stage_step, first + todo - stage_step)]
             damping_end = self.parameters[P_DAMPING_END]
             if np.isfinite(damping_end):
-                end_step = int(round(damping_end / time_step))
+                end_step = int(round((damping_end - start_time) / time_step))
                 pieces = [piece for start, count in pieces for piece in (
                     [(start, end_step - start), (end_step, start + count - end_step)]
                     if start < end_step < start + count else [(start, count)])]
             for start, count in pieces:
-                self.parameters[P_DAMPING] = self._damping if (start + 1) * time_step <= damping_end + 0.5 * time_step else 0.0
+                during = start_time + (start + 1) * time_step <= damping_end + 0.5 * time_step
+                self.parameters[P_DAMPING] = self._damping if during else 0.0
                 codes, values, acceleration_sign = self._stage(start, time_step)
                 if not implicit:
                     self._advance(start, count, time_step, codes, values, acceleration_sign)
@@ -547,12 +555,13 @@ class CoupledColumn:
                 finally:
                     self.parameters[P_IMPLICIT_HEAD] = 0.0
             self.step = first + todo
+            self.time = start_time + self.step * time_step
             if interval > 0 and self.step % interval == 0:
                 self.regularise_stress()
             problem, bad = _first_unsound(self.interior, self.head, self.stress, self.velocity, self.porosity)
             if problem == NOT_FINITE:
                 raise FloatingPointError(f"head, stress or velocity is not finite at soil particle {bad}, step "
-                                         f"{self.step} (t = {self.step * time_step:.6g} s)")
+                                         f"{self.step} (t = {self.time:.6g} s)")
             if problem == POROSITY_OUTSIDE:
                 raise ValueError(f"porosity = {float(self.porosity[self.interior[bad]])!r} outside (0, 1) at soil "
                                  f"particle {bad}, step {self.step}")

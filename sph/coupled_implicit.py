@@ -53,7 +53,7 @@ import scipy.sparse.linalg as sparse_linalg
 
 from sph._jit import serial
 from sph.boundaries import HEAD
-from sph.coupled_step import C_DENSITY, C_MASS, P_FLUID_DENSITY, P_GRAVITY
+from sph.coupled_step import C_DENSITY, C_MASS, P_CLOCK, P_FLUID_DENSITY, P_GRAVITY
 from sph.implicit_head import DIRECT_ORDERING, _assemble
 from sph.mechanics import SOLID
 from sph.operators import _apply, _separation
@@ -273,7 +273,8 @@ class CoupledImplicitHead:
             if self._solve is None or self._age >= self.refresh_interval or key != self._key:
                 self._factorise(time_step, codes)
                 self._key = key
-            self._finish(step, time_step, codes, values, acceleration_sign, column._load((step + 1) * time_step))
+            self._finish(step, time_step, codes, values, acceleration_sign,
+                         column._load(column.parameters[P_CLOCK] + (step + 1) * time_step))
             step += 1
             self._age += 1
             todo = min(self.refresh_interval - self._age, end - step)
@@ -290,7 +291,7 @@ class CoupledImplicitHead:
                 for _ in range(todo):
                     column._advance(step, 1, time_step, codes, values, acceleration_sign)
                     self._finish(step, time_step, codes, values, acceleration_sign,
-                                 column._load((step + 1) * time_step))
+                                 column._load(column.parameters[P_CLOCK] + (step + 1) * time_step))
                     step += 1
                     self._age += 1
 

@@ -68,10 +68,12 @@ COPY, REFLECT, OFFSET = 0, 1, 2
 ABSOLUTE_DAMPING, RELATIVE_DAMPING = 0, 1
 
 # rows of the packed scalar parameters of the compiled loop
+# (P_CLOCK: the time (s) at step 0 of the compiled loop's call, so that the load ramp and the erosion laws see
+# the time since the column was built when a simulation runs in several calls)
 (P_LAMBDA, P_SHEAR, P_SOLID_DENSITY, P_FLUID_DENSITY, P_GRAVITY, P_BULK, P_DAMPING, P_LOAD, P_RAMP,
  P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, P_SOUND, P_STRESS_EPSILON, P_STRESS_EXPONENT, P_SPACING, P_BODY,
- P_ELEVATION, P_INERTIAL, P_DAMPING_FORM, P_DAMPING_END, P_IMPLICIT_HEAD) = range(21)
-PARAMETER_COUNT = 21
+ P_ELEVATION, P_INERTIAL, P_DAMPING_FORM, P_DAMPING_END, P_IMPLICIT_HEAD, P_CLOCK) = range(22)
+PARAMETER_COUNT = 22
 
 # columns of the per-particle carried state of the momentum pass
 (C_XX, C_YY, C_XY, C_DENSITY, C_RXX, C_RYY, C_RXY, C_MASS) = range(8)
@@ -482,7 +484,7 @@ def _step_in(dim):
         inertial_factor = parameters[P_INERTIAL]
         with_inertia = inertial_factor != 0.0
         implicit = parameters[P_IMPLICIT_HEAD] != 0.0
-        now = (step + 1) * time_step
+        now = parameters[P_CLOCK] + (step + 1) * time_step
         load = load_full if ramp <= 0.0 or now >= ramp else load_full * now / ramp
         refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
                        porosity, volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
@@ -510,7 +512,8 @@ def _step_in(dim):
                 head_rate[slot] = (seepage + inertial_factor * inertial - saturation[i] * divergence) / storage[i]
         if erosion_codes[E_ACTIVE] != 0:
             # a pass of its own (sph.coupled_erosion), so that the vectorised passes stay as they are
-            _EROSION_STEP[dim](step * time_step, time_step, implicit, inertial_factor, gravity, interior,
+            _EROSION_STEP[dim](parameters[P_CLOCK] + step * time_step, time_step, implicit, inertial_factor, gravity,
+                               interior,
                                positions, volumes, porosity, total_head, conductivity, saturation, storage,
                                acceleration, saturated_conductivity, indices, counts, factors, smoothing_length,
                                full_renormalisation, head_rate, is_ghost, ghosts, mirror, erosion_codes,
@@ -673,7 +676,7 @@ def _advance_implicit_in(dim):
                        codes, values, parameters, retention, conductivity_model, hydraulic, saturated_conductivity,
                        chunks, erosion_codes, erosion_rates, ultimate_parameters, permeability_parameters,
                        erosion_fields, erosion_vectors, ghost_concentration, ghost_prescribed, is_ghost)
-            now = (step + 1) * time_step
+            now = parameters[P_CLOCK] + (step + 1) * time_step
             load = load_full if ramp <= 0.0 or now >= ramp else load_full * now / ramp
             _divergence_into(interior, positions, velocity, acceleration, stress, head, total_head, saturation,
                              conductivity, porosity, volumes, kinematic_volumes, is_kinematic, elevation, indices,

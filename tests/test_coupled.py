@@ -15,6 +15,7 @@ import pytest
 import sph
 from sph.boundaries import FaceCondition
 from sph.coupled import CoupledColumn, Skeleton
+from sph.coupled_step import P_DAMPING_END
 from sph.hydraulics import HydraulicModel
 from sph.mechanics import (artificial_stress_of, damping_coefficient, elastic_update, lame_constants,
                            pair_viscosity, plane_elastic_update)
@@ -347,3 +348,29 @@ def test_plain_and_general_momentum_passes_agree(momentum, dimension):
         assert scale > 0.0
         np.testing.assert_allclose(getattr(general, name)[interior], values, rtol=0.0, atol=1e-12 * scale,
                                    err_msg=name)
+
+
+@pytest.mark.parametrize("implicit", [False, True])
+def test_a_run_in_several_calls_equals_one_call(implicit):
+    """The clock goes on between calls of iterate: the load ramp (0.01 s), the stage switch (0.012 s) and the
+    end of the damping (0.015 s) fall in the second and third calls, the third with half the step. Until
+    2026-12-18 each call restarted the clock, and the second call ramped the load up from zero again."""
+    def column():
+        built = _column(0.05, 2.5e8, stage_time=0.012)
+        built.parameters[P_DAMPING_END] = 0.015
+        return built
+
+    one, several = column(), column()
+    step = 0.5 * one.stable_time_step(implicit_head=implicit)
+    count = int(round(0.008 / step))
+    *_, (_, expected) = one.iterate(step, [count, 2 * count], implicit_head=implicit)
+    *_, (_, expected) = one.iterate(0.5 * step, [2 * count], implicit_head=implicit)
+    for _ in several.iterate(step, [count], implicit_head=implicit):
+        pass
+    for _ in several.iterate(step, [count], implicit_head=implicit):
+        pass
+    *_, (_, computed) = several.iterate(0.5 * step, [count, 2 * count], implicit_head=implicit)
+    assert several.time == pytest.approx(one.time) and one.time == pytest.approx(3 * count * step)
+    for name in ("pore_pressure", "effective_stress_zz", "displacement_z"):
+        scale = np.abs(expected[name]).max()
+        assert np.abs(computed[name] - expected[name]).max() <= 1e-9 * scale, name

@@ -174,7 +174,7 @@ def run_coupled_benchmark(sizes, threads, repeats=5, steps=50, check_every=10):
                 time_step = 0.9 * column.stable_time_step()
 
                 def advance():
-                    # ``steps`` steps of the compiled loop from the current state (the load ramp restarts)
+                    # ``steps`` steps of the compiled loop from the current state (the clock goes on: full load)
                     for _ in column.iterate(time_step, [steps], check_every=check_every):
                         pass
 
