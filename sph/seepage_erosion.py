@@ -309,13 +309,14 @@ def _fraction_problem(fields, skeleton, saturation, interior):
 
 
 @serial
-def _advance(half_step, whole_step, rates, first_step, step_count, time_step, regularisation_interval, scratch,
-             face_volume, face_fines, skeleton, saturated_conductivity, total_head, conductivity, storage, saturation,
-             flux, gradient_norm, velocity, exchange, interior, is_ghost, pairs, weights, face_of_particle, ghosts,
-             mirror, codes, values, distances, ghost_concentration, ghost_prescribed, elevation, positions, volumes,
+def _advance(start_time, half_step, whole_step, rates, first_step, step_count, time_step, regularisation_interval,
+             scratch, face_volume, face_fines, skeleton, saturated_conductivity, total_head, conductivity, storage,
+             saturation, flux, gradient_norm, velocity, exchange, interior, is_ghost, pairs, weights, face_of_particle,
+             ghosts, mirror, codes, values, distances, ghost_concentration, ghost_prescribed, elevation, positions, volumes,
              indices, counts, smoothing_length, renormalisation, retention, conductivity_model, hydraulic_parameters,
              unit_weight, bulk_modulus, law_codes, erosion_parameters, ultimate_parameters, permeability_parameters):
-    """Leap-frog steps first_step+1 .. first_step+step_count of all four fields (sph.integrate's predictor).
+    """Leap-frog steps first_step+1 .. first_step+step_count of all four fields (sph.integrate's predictor);
+    step s is at the time start_time + s time_step (s).
 
     Returns (-1, -1, step) on success, or (code, slot, step) at the first
     step whose whole-step state has a volume fraction outside [0, 1]; the
@@ -329,7 +330,7 @@ def _advance(half_step, whole_step, rates, first_step, step_count, time_step, re
             i = interior[slot]
             for row in range(rows):
                 whole_step[row, i] = half_step[row, i] + 0.5 * time_step * rates[row, i]
-        _all_rates(step * time_step, whole_step, rates, skeleton, saturated_conductivity, total_head, conductivity,
+        _all_rates(start_time + step * time_step, whole_step, rates, skeleton, saturated_conductivity, total_head, conductivity,
                    storage, saturation, flux, gradient_norm, velocity, exchange, interior, is_ghost, ghosts, mirror,
                    codes, values, distances, ghost_concentration, ghost_prescribed, elevation, positions, volumes,
                    indices, counts, smoothing_length, renormalisation, retention, conductivity_model,
@@ -637,15 +638,16 @@ class SeepageErosion:
         the step exceeds Eq. 84 or the advection bound at a check (every 1 %
         of the run), and with FloatingPointError when the head stops being finite.
 
-        Each call counts its steps (and ``time``) from 0 and starts the leap-frog
-        from the current fields: a second call goes on from that state but
-        restarts the clock. Run a simulation in one call.
+        ``output_steps`` and the yielded steps count from this call's start; the clock, ``time`` (s), goes on
+        from the call before (the time-dependent law of Sterpi sees the time since the start), and each call
+        starts the leap-frog from the current fields. (Until 2026-12-18 each call restarted the clock.)
         """
         column = self.column
         lattice = column.lattice
         retention, conductivity_model = column.model.codes
         time_step = float(time_step)
-        self._evaluate(self.fields, 0.0)
+        start_time = self.time
+        self._evaluate(self.fields, start_time)
         half_step = self.fields.copy()
         half_step[:, column.interior] += 0.5 * time_step * self.rates[:, column.interior]
         whole_step = self.fields.copy()
@@ -655,12 +657,12 @@ class SeepageErosion:
             if todo == 0:
                 if step > 0:
                     self.fields = whole_step  # shared: later steps keep advancing it
-                self.time = step * time_step
+                self.time = start_time + step * time_step
                 yield step, self.snapshot()
                 continue
             check_stable_step(time_step, self.stable_time_step(whole_step), step, "Eq. 84 / advection")
             code, slot, reached = _advance(
-                half_step, whole_step, self.rates, step, todo, time_step,
+                start_time, half_step, whole_step, self.rates, step, todo, time_step,
                 int(self.settings.regularisation_interval), self._scratch, column.face_volume, self.face_fines,
                 *self._arguments(), column.boundary_pairs, column.boundary_weights, column.face_of_particle,
                 lattice.ghosts,
@@ -675,7 +677,7 @@ class SeepageErosion:
                 value = self.snapshot(whole_step)[name][slot]
                 raise VolumeFractionError(
                     f"{name} = {value!r} at soil particle {slot} (z = {column.elevation[column.interior[slot]]:.6g} m) "
-                    f"left [0, 1] at step {reached} (t = {reached * time_step:.6g} s)",
+                    f"left [0, 1] at step {reached} (t = {start_time + reached * time_step:.6g} s)",
                     name, int(slot), float(value), int(reached))
             bad = np.flatnonzero(~np.isfinite(whole_step[HEAD, column.interior]))
             if bad.size:

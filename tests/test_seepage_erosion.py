@@ -13,7 +13,7 @@ import pytest
 import sph
 from reference.erosion_ode import SterpiTest, solve_sterpi
 from sph.case import CaseError, load_case
-from sph.seepage_erosion import ErosionSettings, VolumeFractionError
+from sph.seepage_erosion import ErosionSettings, SeepageErosion, VolumeFractionError
 from sph.simulation import SimulationError
 
 HOUR = 3600.0
@@ -185,3 +185,30 @@ def test_implicit_head_takes_the_paper_fluid_bulk_modulus():
     result = sph.run(_column_case("implicit", bulk_modulus=2.0e9))
     assert result.attrs["steps"] < 1000
     assert abs(result.attrs["water_balance_error"]) < 1e-8
+
+
+def test_a_run_in_several_calls_equals_one_call():
+    """Sterpi's law of the shipped i = 0.55 case depends on the time since the start, and the clock goes on
+    between calls of iterate. Two calls differ from one by the leap-frog's restart (each call starts it with a
+    half step from the current rates): 1.9e-8 in f_c, measured, against a change of 3.9e-4 over the run.
+    With the clock reset before the second call, as until 2026-12-18, they differed by 1.1e-4 (measured).
+    The bound lies between the two."""
+    from sph.simulation import _seepage_column, erosion_settings
+
+    data = load_case(sph.case_path("erosion_sterpi_i055")).to_dict()
+    data["domain"]["spacing"] = 0.01
+    case = load_case(data)
+
+    def soil():
+        column, _ = _seepage_column(case)
+        return SeepageErosion(column, erosion_settings(case), case.erosion.initial_fines,
+                              case.erosion.initial_concentration)
+
+    step, count = 0.01 * HOUR, 50
+    one, several = soil(), soil()
+    *_, (_, expected) = one.iterate(step, [2 * count])
+    for _ in several.iterate(step, [count]):
+        pass
+    *_, (_, computed) = several.iterate(step, [count])
+    assert several.time == pytest.approx(one.time) and one.time == pytest.approx(2 * count * step)
+    assert np.abs(computed["fines_content"] - expected["fines_content"]).max() < 1e-6
