@@ -492,8 +492,10 @@ class SeepageColumn:
         when the head stops being finite.
 
         Each call counts its steps from 0 and starts the leap-frog from the
-        current head: a second call goes on from that state but restarts the
-        clock. Run a simulation in one call.
+        current head. Nothing here depends on the time itself (the boundary
+        conditions are constant), so a second call goes on from that state;
+        only the leap-frog's start (a half step from the current rates) is
+        repeated.
         """
         retention, conductivity_model = self._codes()
         lattice = self.lattice
