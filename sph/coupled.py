@@ -70,8 +70,8 @@ from sph.coupled_erosion import (F_CONCENTRATION, F_COARSE, F_DEPOSIT, F_DEPOSIT
 from sph.coupled_implicit import CoupledImplicitHead
 from sph.coupled_step import (ABSOLUTE_DAMPING, CARRIED_COUNT, OFFSET, P_BODY, P_BULK, P_CLOCK, P_DAMPING,
                               P_DAMPING_END, P_DAMPING_FORM, P_ELEVATION, P_FLUID_DENSITY, P_GRAVITY,
-                              P_IMPLICIT_HEAD, P_INERTIAL, P_LAMBDA, P_LOAD, P_RAMP, P_SHEAR, P_SOLID_DENSITY, P_SOUND, P_SPACING, P_STRESS_EPSILON,
-                              P_STRESS_EXPONENT, P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, PARALLEL_MINIMUM,
+                              P_IMPLICIT_HEAD, P_INERTIAL, P_LAMBDA, P_LOAD, P_RAMP, P_SHEAR, P_SOLID_DENSITY,
+                              P_SOUND, P_SPACING, P_STRESS_EPSILON, P_STRESS_EXPONENT, P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, PARALLEL_MINIMUM,
                               PARAMETER_COUNT, REFLECT, RELATIVE_DAMPING, _divergence_into, advance_in,
                               advance_implicit_in)
 from sph.hydraulics import conductivity_of, saturation_of, storage_of
