@@ -196,15 +196,19 @@ def _erosion_rates_at(dim, i, time, positions, volumes, porosity, total_head, co
         k_sum = k_i + k_j
         k_ij = 2.0 * k_i * k_j / k_sum if k_sum > 0.0 else 0.0
         dc = w * (fields[F_CONCENTRATION, j] - c_i)
+        # the components beyond the constant ``dim`` left out: their products with a zero are not folded away
+        # (fast-math without nnan) and their sums took vector registers
         gx += dh * sx
-        gy += dh * sy
-        gz += dh * sz
         qx += k_ij * dh * sx
-        qy += k_ij * dh * sy
-        qz += k_ij * dh * sz
         cx += dc * sx
-        cy += dc * sy
-        cz += dc * sz
+        if dim > 1:
+            gy += dh * sy
+            qy += k_ij * dh * sy
+            cy += dc * sy
+        if dim > 2:
+            gz += dh * sz
+            qz += k_ij * dh * sz
+            cz += dc * sz
     gx, gy, gz = _apply(renormalisation, i, dim, gx, gy, gz)
     qx, qy, qz = _apply(renormalisation, i, dim, qx, qy, qz)
     cx, cy, cz = _apply(renormalisation, i, dim, cx, cy, cz)

@@ -137,17 +137,28 @@ def _row(values, i, dim):
 
 @inlined
 def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity, volumes, kinematic_volumes,
-              indices, counts, inverse_h, scale, factors, full, kinematic, gravity, with_inertia, gradients, slot):
+              indices, counts, inverse_h, scale, factors, full, kinematic, gravity, with_inertia, separate,
+              gradients, slot):
     """Pass 1 for particle i (``slot`` in ``interior``): returns (div(k grad H)_i, inertial term) in 1/s.
 
-    In one loop over the neighbours: the pair factors factors[i, pair] <- F_ij, the renormalisations
-    full[i] <- M_i^-1 over the full support and kinematic[i] <- M_i^-1 over the kinematic support (traction
-    ghosts have zero kinematic volume), and the raw sums of
+    Two loops over the neighbours. The first, on the kinematics: the pair factors factors[i, pair] <- F_ij,
+    the renormalisations full[i] <- M_i^-1 over the full support and kinematic[i] <- M_i^-1 over the
+    kinematic support (traction ghosts have zero kinematic volume), and the raw sums of
     gradients[slot] (3, 3) <- L_i = M_k^-1-corrected sum_j V^k_j (v_j - v_i) (x) grad W (Eq. 71, kinematic
-    support); div(k grad H) by Eq. 73 as :func:`sph.operators._diffusion_at`; the inertial term
-    sum_j V_j k_ij / g (a_j - a_i) . grad-hat W_ij of Eq. 80 (zero unless ``with_inertia``). Each sum is linear
-    in M^-1, so M^-1 is applied once after the loop:
+    support). The second, on the seepage, reads F_ij back: div(k grad H) by Eq. 73 as
+    :func:`sph.operators._diffusion_at`, and the inertial term sum_j V_j k_ij / g (a_j - a_i) . grad-hat W_ij of
+    Eq. 80 (zero unless ``with_inertia``). Each sum is linear in M^-1, so M^-1 is applied once after the loops:
     sum_j c_j (a_j - a_i) . M^-1 s_ij = sum_ab M^-1_ab sum_j c_j (a_j - a_i)_a s_ij_b.
+
+    ``separate``: the kinematic support differs from the full one (a traction ghost among the neighbours).
+    Without it the kinematic sums are the full ones and are not summed a second time.
+
+    Why two loops and the ``separate`` copies (decisions 56): one loop kept 19 sums in 2D, more than the
+    16 vector registers, and spilled them to the stack in every iteration; two loops keep 9 and 7, and
+    load the neighbours' positions and volumes twice from the first level of cache. At 40k particles, one
+    thread, the pass took 6.3 against 7.4 ms. A branch on ``separate`` inside the loop over particles kept
+    numba from vectorising either copy of the loop (10.2 ms), so the caller runs one loop over particles
+    per copy.
 
     The gradient is written through (``gradients``, ``slot``), not a view ``gradients[slot]``: a view
     argument kept numba from vectorising the neighbour loop (measured: 8.2 against 5.1 ms at 40k particles,
@@ -156,17 +167,11 @@ def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivit
     m00 = m01 = m02 = m11 = m12 = m22 = 0.0  # M over the full support
     n00 = n01 = n02 = n11 = n12 = n22 = 0.0  # M over the kinematic support
     g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
-    pair_sum = 0.0
-    dx = dy = dz = 0.0
     mx = my = mz = 0.0
-    q00 = q01 = q02 = q10 = q11 = q12 = q20 = q21 = q22 = 0.0
-    k_i = conductivity[i]
-    head_i = total_head[i]
     # particle i's values are read once, before the loop: read inside it, next to the store of the factors,
     # they kept the loop from being vectorised (measured: 9.3 against 5.2 ms at 40k particles, one thread)
     xi, yi, zi = _row(positions, i, dim)
     vxi, vyi, vzi = _row(velocity, i, dim)
-    axi, ayi, azi = _row(acceleration, i, dim)
     for pair in range(counts[i]):
         j = neighbour_at(indices, i, pair)
         sx = xi - positions[j, 0]
@@ -175,61 +180,84 @@ def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivit
         r2 = sx * sx + sy * sy + sz * sz
         factor = scale * gradient_shape(np.sqrt(r2) * inverse_h)
         factors[i, pair] = factor
-        # grad_i W = F s and x_ji = -s: M^ab = -V F s^a s^b
+        # grad_i W = F s and x_ji = -s: M^ab = -V F s^a s^b. The components beyond ``dim`` are left out by
+        # tests on the constant ``dim``: their products with sz = 0 are not folded away (fast-math without
+        # nnan), and their sums took vector registers of their own
         full_weight = volumes[j] * factor
         m00 -= full_weight * sx * sx
-        m01 -= full_weight * sx * sy
-        m02 -= full_weight * sx * sz
-        m11 -= full_weight * sy * sy
-        m12 -= full_weight * sy * sz
-        m22 -= full_weight * sz * sz
-        w = kinematic_volumes[j] * factor
-        n00 -= w * sx * sx
-        n01 -= w * sx * sy
-        n02 -= w * sx * sz
-        n11 -= w * sy * sy
-        n12 -= w * sy * sz
-        n22 -= w * sz * sz
+        mx += full_weight * sx
+        if dim > 1:
+            m01 -= full_weight * sx * sy
+            m11 -= full_weight * sy * sy
+            my += full_weight * sy
+        if dim > 2:
+            m02 -= full_weight * sx * sz
+            m12 -= full_weight * sy * sz
+            m22 -= full_weight * sz * sz
+            mz += full_weight * sz
+        w = full_weight
+        if separate:
+            w = kinematic_volumes[j] * factor
+            n00 -= w * sx * sx
+            if dim > 1:
+                n01 -= w * sx * sy
+                n11 -= w * sy * sy
+            if dim > 2:
+                n02 -= w * sx * sz
+                n12 -= w * sy * sz
+                n22 -= w * sz * sz
         # velocity gradient, raw
         dvx = velocity[j, 0] - vxi
         g00 += w * dvx * sx
-        g01 += w * dvx * sy
-        g02 += w * dvx * sz
         if dim > 1:
             dvy = velocity[j, 1] - vyi
+            g01 += w * dvx * sy
             g10 += w * dvy * sx
             g11 += w * dvy * sy
-            g12 += w * dvy * sz
         if dim > 2:
             dvz = velocity[j, 2] - vzi
+            g02 += w * dvx * sz
+            g12 += w * dvy * sz
             g20 += w * dvz * sx
             g21 += w * dvz * sy
             g22 += w * dvz * sz
+    if not separate:
+        n00, n01, n02, n11, n12, n22 = m00, m01, m02, m11, m12, m22
+    pair_sum = 0.0
+    dx = dy = dz = 0.0
+    q00 = q01 = q02 = q10 = q11 = q12 = q20 = q21 = q22 = 0.0
+    k_i = conductivity[i]
+    head_i = total_head[i]
+    axi, ayi, azi = _row(acceleration, i, dim)
+    for pair in range(counts[i]):
+        j = neighbour_at(indices, i, pair)
+        sx = xi - positions[j, 0]
+        sy = yi - positions[j, 1] if dim > 1 else 0.0
+        sz = zi - positions[j, 2] if dim > 2 else 0.0
         k_j = conductivity[j]
         k_sum = k_i + k_j
         k_ij = 2.0 * k_i * k_j / k_sum if k_sum > 0.0 else 0.0
         # Laplacian of Eq. 73: x_ji . grad_i W / |x_ji|^2 = -F
-        weighted = full_weight * k_ij * (total_head[j] - head_i)
+        c = volumes[j] * factors[i, pair] * k_ij
+        weighted = c * (total_head[j] - head_i)
         pair_sum -= weighted
         dx += weighted * sx
-        dy += weighted * sy
-        dz += weighted * sz
-        mx += full_weight * sx
-        my += full_weight * sy
-        mz += full_weight * sz
+        if dim > 1:
+            dy += weighted * sy
+        if dim > 2:
+            dz += weighted * sz
         if with_inertia:
-            c = full_weight * k_ij
             ax = c * (acceleration[j, 0] - axi)
             q00 += ax * sx
-            q01 += ax * sy
-            q02 += ax * sz
             if dim > 1:
                 ay = c * (acceleration[j, 1] - ayi)
+                q01 += ax * sy
                 q10 += ay * sx
                 q11 += ay * sy
-                q12 += ay * sz
             if dim > 2:
                 az = c * (acceleration[j, 2] - azi)
+                q02 += ax * sz
+                q12 += ay * sz
                 q20 += az * sx
                 q21 += az * sy
                 q22 += az * sz
@@ -258,6 +286,52 @@ def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivit
             inertial += (full[i, 0, 2] * q02 + full[i, 1, 2] * q12 + full[i, 2, 0] * q20 + full[i, 2, 1] * q21
                          + full[i, 2, 2] * q22)
     return seepage, inertial / gravity
+
+
+@inlined
+def _head_rate_into(dim, slot, interior, positions, velocity, acceleration, total_head, conductivity, saturation,
+                    storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
+                    gravity, inertial_factor, implicit, with_inertia, separate, gradients, head_rate):
+    """Pass 1 for soil particle ``slot`` (:func:`_rates_at`), then head_rate[slot] <- dh/dt (m/s) of Eq. 80, or
+    with ``implicit`` its explicit part div(k grad H) + inertial term (1/s)."""
+    i = interior[slot]
+    seepage, inertial = _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity, volumes,
+                                  kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
+                                  gravity, with_inertia, separate, gradients, slot)
+    if implicit:
+        head_rate[slot] = seepage + inertial_factor * inertial
+    else:
+        divergence = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
+        head_rate[slot] = (seepage + inertial_factor * inertial - saturation[i] * divergence) / storage[i]
+
+
+@serial
+def kinematic_support_split(interior, is_kinematic, indices, counts):
+    """(plain, near): the slots of ``interior`` whose neighbours are all kinematic (their kinematic support is
+    their full support), and the slots with a traction ghost (``is_kinematic`` false) among their neighbours;
+    each in increasing order, int64."""
+    near = np.zeros(interior.shape[0], dtype=np.bool_)
+    for slot in range(interior.shape[0]):
+        i = interior[slot]
+        for pair in range(counts[i]):
+            if not is_kinematic[neighbour_at(indices, i, pair)]:
+                near[slot] = True
+                break
+    near_count = 0
+    for slot in range(near.shape[0]):
+        if near[slot]:
+            near_count += 1
+    plain_slots = np.empty(near.shape[0] - near_count, dtype=np.int64)
+    near_slots = np.empty(near_count, dtype=np.int64)
+    p = q = 0
+    for slot in range(near.shape[0]):
+        if near[slot]:
+            near_slots[q] = slot
+            q += 1
+        else:
+            plain_slots[p] = slot
+            p += 1
+    return plain_slots, near_slots
 
 
 @inlined
@@ -384,13 +458,15 @@ def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, 
             k_sum = k_i + conductivity[j]
             ratio = 2.0 * conductivity[j] / k_sum if k_sum > 0.0 else 0.0  # k_ij / k_i
             head_term = ratio * (total_head[j] - head_i) * w
-            gx += head_term * sx
-            gy += head_term * sy
-            gz += head_term * sz
             fluid_term = (porosity[j] * saturation[j] - fluid_i) * w
+            gx += head_term * sx
             nx += fluid_term * sx
-            ny += fluid_term * sy
-            nz += fluid_term * sz
+            if dim > 1:
+                gy += head_term * sy
+                ny += fluid_term * sy
+            if dim > 2:
+                gz += head_term * sz
+                nz += fluid_term * sz
         if relative and is_kinematic[j]:
             w = volumes[j] * value_shape(np.sqrt(r2) * inverse_h)
             weight_sum += w
@@ -463,10 +539,10 @@ def _step_in(dim):
     @parallel
     def one_step(step, time_step, momentum, interior, positions, velocity, acceleration, stress, head,
                  total_head, saturation, conductivity, storage, porosity, volumes, kinematic_volumes, is_kinematic,
-                 elevation, indices, counts, factors, carried, smoothing_length, full_renormalisation,
-                 kinematic_renormalisation, gradients, head_rate, ghosts, mirror, position_mode, position_value,
-                 velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values, parameters,
-                 retention, conductivity_model, hydraulic, saturated_conductivity, chunks, erosion_codes,
+                 elevation, indices, counts, plain_slots, near_slots, factors, carried, smoothing_length,
+                 full_renormalisation, kinematic_renormalisation, gradients, head_rate, ghosts, mirror, position_mode,
+                 position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
+                 parameters, retention, conductivity_model, hydraulic, saturated_conductivity, chunks, erosion_codes,
                  erosion_rates, ultimate_parameters, permeability_parameters, erosion_fields, erosion_vectors,
                  ghost_concentration, ghost_prescribed, is_ghost):
         soil_count = interior.shape[0]
@@ -491,25 +567,35 @@ def _step_in(dim):
                        position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
                        load, unit_weight, elevation_factor, retention, conductivity_model, hydraulic,
                        saturated_conductivity)
-        # moments and rates from the positions and half-step velocities (Eq. 81) in one pass; the inertial
-        # switch as a constant in each copy
-        for slot in prange(soil_count):
-            i = interior[slot]
+        # moments and rates from the positions and half-step velocities (Eq. 81); one loop over the particles
+        # whose kinematic support is their full support, one over those next to a traction ghost, and the
+        # inertial switch as a constant in each copy (see _rates_at)
+        for k in prange(plain_slots.shape[0]):
+            slot = plain_slots[k]
             if with_inertia:
-                seepage, inertial = _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity,
-                                              volumes, kinematic_volumes, indices, counts, inverse_h, scale,
-                                              factors, full_renormalisation, kinematic_renormalisation, gravity,
-                                              True, gradients, slot)
+                _head_rate_into(dim, slot, interior, positions, velocity, acceleration, total_head, conductivity,
+                                saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale,
+                                factors, full_renormalisation, kinematic_renormalisation, gravity, inertial_factor,
+                                implicit, True, False, gradients, head_rate)
             else:
-                seepage, inertial = _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity,
-                                              volumes, kinematic_volumes, indices, counts, inverse_h, scale,
-                                              factors, full_renormalisation, kinematic_renormalisation, gravity,
-                                              False, gradients, slot)
-            divergence = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
-            if implicit:
-                head_rate[slot] = seepage + inertial_factor * inertial
+                _head_rate_into(dim, slot, interior, positions, velocity, acceleration, total_head, conductivity,
+                                saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale,
+                                factors, full_renormalisation, kinematic_renormalisation, gravity, inertial_factor,
+                                implicit, False, False, gradients, head_rate)
+        # the particles next to a traction ghost, a layer along the loaded face (1 % of them in the 200 x 200
+        # benchmark box, one in a 1D column), on one thread: a parallel loop costs more to start
+        for k in range(near_slots.shape[0]):
+            slot = near_slots[k]
+            if with_inertia:
+                _head_rate_into(dim, slot, interior, positions, velocity, acceleration, total_head, conductivity,
+                                saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale,
+                                factors, full_renormalisation, kinematic_renormalisation, gravity, inertial_factor,
+                                implicit, True, True, gradients, head_rate)
             else:
-                head_rate[slot] = (seepage + inertial_factor * inertial - saturation[i] * divergence) / storage[i]
+                _head_rate_into(dim, slot, interior, positions, velocity, acceleration, total_head, conductivity,
+                                saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale,
+                                factors, full_renormalisation, kinematic_renormalisation, gravity, inertial_factor,
+                                implicit, False, True, gradients, head_rate)
         if erosion_codes[E_ACTIVE] != 0:
             # a pass of its own (sph.coupled_erosion), so that the vectorised passes stay as they are
             _EROSION_STEP[dim](parameters[P_CLOCK] + step * time_step, time_step, implicit, inertial_factor, gravity,
@@ -613,9 +699,15 @@ def _checked_dimension(dim):
 
 def _advance_in(dim):
     @serial
-    def advance(first_step, step_count, *state):
+    def advance(first_step, step_count, time_step, momentum, interior, positions, velocity, acceleration, stress,
+                head, total_head, saturation, conductivity, storage, porosity, volumes, kinematic_volumes,
+                is_kinematic, elevation, indices, counts, *state):
+        # the neighbour list is fixed within a call
+        plain_slots, near_slots = kinematic_support_split(interior, is_kinematic, indices, counts)
         for step in range(first_step, first_step + step_count):
-            _STEP[dim](step, *state)
+            _STEP[dim](step, time_step, momentum, interior, positions, velocity, acceleration, stress, head,
+                       total_head, saturation, conductivity, storage, porosity, volumes, kinematic_volumes,
+                       is_kinematic, elevation, indices, counts, plain_slots, near_slots, *state)
 
     return advance
 
@@ -667,15 +759,17 @@ def _advance_implicit_in(dim):
         bulk = parameters[P_BULK]
         load_full = parameters[P_LOAD]
         ramp = parameters[P_RAMP]
+        plain_slots, near_slots = kinematic_support_split(interior, is_kinematic, indices, counts)
         for step in range(first_step, first_step + step_count):
             _STEP[dim](step, time_step, momentum, interior, positions, velocity, acceleration, stress, head,
                        total_head, saturation, conductivity, storage, porosity, volumes, kinematic_volumes,
-                       is_kinematic, elevation, indices, counts, factors, carried, smoothing_length,
-                       full_renormalisation, kinematic_renormalisation, gradients, head_rate, ghosts, mirror,
-                       position_mode, position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis,
-                       codes, values, parameters, retention, conductivity_model, hydraulic, saturated_conductivity,
-                       chunks, erosion_codes, erosion_rates, ultimate_parameters, permeability_parameters,
-                       erosion_fields, erosion_vectors, ghost_concentration, ghost_prescribed, is_ghost)
+                       is_kinematic, elevation, indices, counts, plain_slots, near_slots, factors, carried,
+                       smoothing_length, full_renormalisation, kinematic_renormalisation, gradients, head_rate,
+                       ghosts, mirror, position_mode, position_value, velocity_sign, acceleration_sign,
+                       stress_sign, traction_axis, codes, values, parameters, retention, conductivity_model,
+                       hydraulic, saturated_conductivity, chunks, erosion_codes, erosion_rates, ultimate_parameters,
+                       permeability_parameters, erosion_fields, erosion_vectors, ghost_concentration,
+                       ghost_prescribed, is_ghost)
             now = parameters[P_CLOCK] + (step + 1) * time_step
             load = load_full if ramp <= 0.0 or now >= ramp else load_full * now / ramp
             _divergence_into(interior, positions, velocity, acceleration, stress, head, total_head, saturation,

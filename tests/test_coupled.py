@@ -15,7 +15,7 @@ import pytest
 import sph
 from sph.boundaries import FaceCondition
 from sph.coupled import CoupledColumn, Skeleton
-from sph.coupled_step import P_DAMPING_END
+from sph.coupled_step import P_DAMPING_END, kinematic_support_split
 from sph.hydraulics import HydraulicModel
 from sph.mechanics import (artificial_stress_of, damping_coefficient, elastic_update, lame_constants,
                            pair_viscosity, plane_elastic_update)
@@ -183,6 +183,19 @@ def test_step_renormalisations_equal_the_operator_module(dimension):
     assert np.allclose(column.kinematic_renormalisation[interior[~near]],
                        column.full_renormalisation[interior[~near]], rtol=1e-13, atol=0.0)
     assert np.all(np.abs(kinematic[interior[near]] - full[interior[near]]).max(axis=(1, 2)) > 1e-3)
+
+
+def test_kinematic_support_split_names_the_particles_next_to_a_traction_ghost():
+    # The first pass runs one loop over the soil particles whose neighbours are all kinematic and one over the
+    # others (sph.coupled_step._rates_at): the split must be exact, or a particle next to the traction face
+    # would take its velocity gradient over the full support.
+    column = _column(0.025, 2.5e8, dimension=2)
+    interior, indices, counts = column.interior, column.neighbours.indices, column.neighbours.counts
+    plain, near = kinematic_support_split(interior, column.is_kinematic, indices, counts)
+    expected = np.array([not column.is_kinematic[indices[i, :counts[i]]].all() for i in interior])
+    assert np.array_equal(near, np.flatnonzero(expected))
+    assert np.array_equal(plain, np.flatnonzero(~expected))
+    assert near.size > 0 and plain.size > 0
 
 
 def _cubic_spline_shape(q):
