@@ -292,6 +292,7 @@ class CoupledColumn:
         self.factors = np.zeros(self.neighbours.indices.shape)
         self.carried = np.zeros((count, CARRIED_COUNT))
         self.head_rate = np.zeros(self.interior.size)
+        self.seepage_flux = np.zeros((self.interior.size, dim))  # -k grad H of the first pass (m/s)
         self._implicit = None
         lame, shear = lame_constants(skeleton.young_modulus, skeleton.poisson_ratio)
         self.parameters = np.zeros(PARAMETER_COUNT)
@@ -626,8 +627,9 @@ class CoupledColumn:
                      self.storage, self.porosity, self.volumes, self.kinematic_volumes, self.is_kinematic,
                      self.elevation, self.neighbours.indices, self.neighbours.counts,
                      self.factors, self.carried, self.smoothing_length, self.full_renormalisation,
-                     self.kinematic_renormalisation, self.gradients, self.head_rate, self.lattice.ghosts,
-                     self.lattice.mirror, self.position_mode, self.position_value, self.velocity_sign,
+                     self.kinematic_renormalisation, self.gradients, self.head_rate, self.seepage_flux,
+                     self.lattice.ghosts, self.lattice.mirror, self.position_mode, self.position_value,
+                     self.velocity_sign,
                      acceleration_sign, self.stress_sign, self.traction_axis, codes, values, self.parameters,
                      retention, conductivity_model, self.model.parameters, self.saturated_conductivity,
                      max(1, min(self.interior.size, 4 * thread_count())), *self.erosion.arguments(),

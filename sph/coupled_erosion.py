@@ -168,13 +168,17 @@ def erosion_state(settings, lattice, interior, volumes, porosity, saturated_cond
 
 
 @inlined
-def _erosion_rates_at(dim, i, time, positions, volumes, porosity, total_head, conductivity, saturation,
-                      indices, counts, factors, renormalisation, codes, rates, ultimate_parameters, fields, vectors,
-                      inertial_factor, acceleration, gravity):
-    """For soil particle i, in one loop over its neighbours with the pair factors F_ij of this step's first
-    pass: the Darcy flux of Eq. 79 into vectors[V_FLUX, i], |grad H| into fields[F_GRADIENT, i], n_e and n_d
-    (1/s), the relative velocity q / (S_r phi) and the central transport rate -v_r . grad C (Eq. 90) into
-    fields[F_CONCENTRATION_RATE, i]. Each raw sum is renormalised once after the loop (Eq. 71, full support).
+def _erosion_rates_at(dim, slot, i, time, positions, volumes, porosity, total_head, conductivity, saturation,
+                      indices, counts, factors, renormalisation, seepage_flux, codes, rates, ultimate_parameters,
+                      fields, vectors, inertial_factor, acceleration, gravity):
+    """For soil particle i (``slot`` in ``interior``), in one loop over its neighbours with the pair factors F_ij
+    of this step's first pass: the Darcy flux of Eq. 79 into vectors[V_FLUX, i], |grad H| into
+    fields[F_GRADIENT, i], n_e and n_d (1/s), the relative velocity q / (S_r phi) and the central transport
+    rate -v_r . grad C (Eq. 90) into fields[F_CONCENTRATION_RATE, i]. Each raw sum is renormalised once after
+    the loop (Eq. 71, full support).
+
+    The flux's -k grad H part is the first pass's (``seepage_flux[slot]``, the same sum with the same k_ij):
+    summed here a second time it took one more load, a division and three sums per pair.
     """
     head_i = total_head[i]
     k_i = conductivity[i]
@@ -183,7 +187,6 @@ def _erosion_rates_at(dim, i, time, positions, volumes, porosity, total_head, co
     yi = positions[i, 1] if dim > 1 else 0.0
     zi = positions[i, 2] if dim > 2 else 0.0
     gx = gy = gz = 0.0  # sum V_j (H_j - H_i) grad W
-    qx = qy = qz = 0.0  # sum V_j k_ij (H_j - H_i) grad W
     cx = cy = cz = 0.0  # sum V_j (C_j - C_i) grad W
     for pair in range(counts[i]):
         j = neighbour_at(indices, i, pair)
@@ -192,31 +195,24 @@ def _erosion_rates_at(dim, i, time, positions, volumes, porosity, total_head, co
         sz = zi - positions[j, 2] if dim > 2 else 0.0
         w = volumes[j] * factors[i, pair]
         dh = w * (total_head[j] - head_i)
-        k_j = conductivity[j]
-        k_sum = k_i + k_j
-        k_ij = 2.0 * k_i * k_j / k_sum if k_sum > 0.0 else 0.0
         dc = w * (fields[F_CONCENTRATION, j] - c_i)
         # the components beyond the constant ``dim`` left out: their products with a zero are not folded away
         # (fast-math without nnan) and their sums took vector registers
         gx += dh * sx
-        qx += k_ij * dh * sx
         cx += dc * sx
         if dim > 1:
             gy += dh * sy
-            qy += k_ij * dh * sy
             cy += dc * sy
         if dim > 2:
             gz += dh * sz
-            qz += k_ij * dh * sz
             cz += dc * sz
     gx, gy, gz = _apply(renormalisation, i, dim, gx, gy, gz)
-    qx, qy, qz = _apply(renormalisation, i, dim, qx, qy, qz)
     cx, cy, cz = _apply(renormalisation, i, dim, cx, cy, cz)
     # q = -k (grad H + a_s / g), the acceleration the previous step's (as in the momentum pass)
     inertial = inertial_factor * k_i / gravity
-    qx = -qx - inertial * acceleration[i, 0]
-    qy = -qy - inertial * acceleration[i, 1] if dim > 1 else 0.0
-    qz = -qz - inertial * acceleration[i, 2] if dim > 2 else 0.0
+    qx = seepage_flux[slot, 0] - inertial * acceleration[i, 0]
+    qy = seepage_flux[slot, 1] - inertial * acceleration[i, 1] if dim > 1 else 0.0
+    qz = seepage_flux[slot, 2] - inertial * acceleration[i, 2] if dim > 2 else 0.0
     vectors[V_FLUX, i, 0] = qx
     if dim > 1:
         vectors[V_FLUX, i, 1] = qy
@@ -251,17 +247,18 @@ def _erosion_step_in(dim):
     @parallel
     def erosion_step(time, time_step, implicit, inertial_factor, gravity, interior, positions, volumes, porosity,
                      total_head, conductivity, saturation, storage, acceleration, saturated_conductivity, indices,
-                     counts, factors, smoothing_length, renormalisation, head_rate, is_ghost, ghosts, mirror, codes,
-                     rates, ultimate_parameters, permeability_parameters, fields, vectors, ghost_concentration,
-                     ghost_prescribed):
+                     counts, factors, smoothing_length, renormalisation, head_rate, seepage_flux, is_ghost, ghosts,
+                     mirror, codes, rates, ultimate_parameters, permeability_parameters, fields, vectors,
+                     ghost_concentration, ghost_prescribed):
         soil_count = interior.shape[0]
         concentration = fields[F_CONCENTRATION]
         for g in range(ghosts.shape[0]):
             concentration[ghosts[g]] = ghost_concentration[g] if ghost_prescribed[g] else concentration[mirror[g]]
         for slot in prange(soil_count):
-            _erosion_rates_at(dim, interior[slot], time, positions, volumes, porosity, total_head,
-                              conductivity, saturation, indices, counts, factors, renormalisation, codes, rates,
-                              ultimate_parameters, fields, vectors, inertial_factor, acceleration, gravity)
+            _erosion_rates_at(dim, slot, interior[slot], time, positions, volumes, porosity, total_head,
+                              conductivity, saturation, indices, counts, factors, renormalisation, seepage_flux,
+                              codes, rates, ultimate_parameters, fields, vectors, inertial_factor, acceleration,
+                              gravity)
         if codes[E_SCHEME] != CENTRAL_SCHEME:
             _transport_rates(codes[E_SCHEME], concentration, vectors[V_RELATIVE], is_ghost, positions, volumes,
                              indices, counts, smoothing_length, renormalisation, fields[F_CONCENTRATION_RATE])
@@ -299,7 +296,8 @@ def erosion_step(dim):
 
     Called by :mod:`sph.coupled_step` after its first pass, at ``time`` (s), the step's start, before the state
     update. From the state of the step's start (ghosts refreshed; ``factors`` the pair factors F_ij and
-    ``renormalisation`` the full-support M^-1 of this step's first pass): the Darcy flux of Eq. 79, |grad H|,
+    ``renormalisation`` the full-support M^-1 of this step's first pass, ``seepage_flux`` its -k grad H per
+    soil particle, (n_soil, dim) m/s): the Darcy flux of Eq. 79, |grad H|,
     the exchange rates n_e and n_d (1/s), the relative velocity and the transport rate of C (the central
     Eq. 90 in the same neighbour loop; the other schemes by :mod:`sph.transport`); then per soil particle the
     erosion source of Eq. 80 into ``head_rate[slot]`` (divided by C_r unless ``implicit``, as the caller's

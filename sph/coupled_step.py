@@ -138,8 +138,10 @@ def _row(values, i, dim):
 @inlined
 def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity, volumes, kinematic_volumes,
               indices, counts, inverse_h, scale, factors, full, kinematic, gravity, with_inertia, separate,
-              gradients, slot):
-    """Pass 1 for particle i (``slot`` in ``interior``): returns (div(k grad H)_i, inertial term) in 1/s.
+              gradients, flux, slot):
+    """Pass 1 for particle i (``slot`` in ``interior``): returns (div(k grad H)_i, inertial term) in 1/s, and
+    writes flux[slot, :dim] <- -k grad H (m/s), the Darcy flux of Eq. 79 without its inertial part (the
+    gradient of Eq. 71 with the pair conductivities k_ij of the Laplacian), for the erosion pass.
 
     Two loops over the neighbours. The first, on the kinematics: the pair factors factors[i, pair] <- F_ij,
     the renormalisations full[i] <- M_i^-1 over the full support and kinematic[i] <- M_i^-1 over the
@@ -273,9 +275,15 @@ def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivit
         _store_row(gradients, slot, 1, _apply(kinematic, i, dim, g10, g11, g12), dim)
     if dim > 2:
         _store_row(gradients, slot, 2, _apply(kinematic, i, dim, g20, g21, g22), dim)
+    # M^-1 sum_j V_j k_ij (H_j - H_i) grad W_ij, k grad H of Eq. 71 with the pair conductivities
+    cx, cy, cz = _apply(full, i, dim, dx, dy, dz)
+    flux[slot, 0] = -cx
+    if dim > 1:
+        flux[slot, 1] = -cy
+    if dim > 2:
+        flux[slot, 2] = -cz
     seepage = 0.0
     if normaliser > 0.0:
-        cx, cy, cz = _apply(full, i, dim, dx, dy, dz)
         seepage = dim * (pair_sum - (cx * mx + cy * my + cz * mz)) / (0.5 * normaliser)
     inertial = 0.0
     if with_inertia:
@@ -291,13 +299,13 @@ def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivit
 @inlined
 def _head_rate_into(dim, slot, interior, positions, velocity, acceleration, total_head, conductivity, saturation,
                     storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
-                    gravity, inertial_factor, implicit, with_inertia, separate, gradients, head_rate):
+                    gravity, inertial_factor, implicit, with_inertia, separate, gradients, head_rate, flux):
     """Pass 1 for soil particle ``slot`` (:func:`_rates_at`), then head_rate[slot] <- dh/dt (m/s) of Eq. 80, or
     with ``implicit`` its explicit part div(k grad H) + inertial term (1/s)."""
     i = interior[slot]
     seepage, inertial = _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity, volumes,
                                   kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
-                                  gravity, with_inertia, separate, gradients, slot)
+                                  gravity, with_inertia, separate, gradients, flux, slot)
     if implicit:
         head_rate[slot] = seepage + inertial_factor * inertial
     else:
@@ -540,11 +548,11 @@ def _step_in(dim):
     def one_step(step, time_step, momentum, interior, positions, velocity, acceleration, stress, head,
                  total_head, saturation, conductivity, storage, porosity, volumes, kinematic_volumes, is_kinematic,
                  elevation, indices, counts, plain_slots, near_slots, factors, carried, smoothing_length,
-                 full_renormalisation, kinematic_renormalisation, gradients, head_rate, ghosts, mirror, position_mode,
-                 position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
-                 parameters, retention, conductivity_model, hydraulic, saturated_conductivity, chunks, erosion_codes,
-                 erosion_rates, ultimate_parameters, permeability_parameters, erosion_fields, erosion_vectors,
-                 ghost_concentration, ghost_prescribed, is_ghost):
+                 full_renormalisation, kinematic_renormalisation, gradients, head_rate, seepage_flux, ghosts, mirror,
+                 position_mode, position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes,
+                 values, parameters, retention, conductivity_model, hydraulic, saturated_conductivity, chunks,
+                 erosion_codes, erosion_rates, ultimate_parameters, permeability_parameters, erosion_fields,
+                 erosion_vectors, ghost_concentration, ghost_prescribed, is_ghost):
         soil_count = interior.shape[0]
         scale = normalisation(smoothing_length, dim) / smoothing_length**2
         inverse_h = 1.0 / smoothing_length
@@ -576,12 +584,12 @@ def _step_in(dim):
                 _head_rate_into(dim, slot, interior, positions, velocity, acceleration, total_head, conductivity,
                                 saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale,
                                 factors, full_renormalisation, kinematic_renormalisation, gravity, inertial_factor,
-                                implicit, True, False, gradients, head_rate)
+                                implicit, True, False, gradients, head_rate, seepage_flux)
             else:
                 _head_rate_into(dim, slot, interior, positions, velocity, acceleration, total_head, conductivity,
                                 saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale,
                                 factors, full_renormalisation, kinematic_renormalisation, gravity, inertial_factor,
-                                implicit, False, False, gradients, head_rate)
+                                implicit, False, False, gradients, head_rate, seepage_flux)
         # the particles next to a traction ghost, a layer along the loaded face (1 % of them in the 200 x 200
         # benchmark box, one in a 1D column), on one thread: a parallel loop costs more to start
         for k in range(near_slots.shape[0]):
@@ -590,19 +598,20 @@ def _step_in(dim):
                 _head_rate_into(dim, slot, interior, positions, velocity, acceleration, total_head, conductivity,
                                 saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale,
                                 factors, full_renormalisation, kinematic_renormalisation, gravity, inertial_factor,
-                                implicit, True, True, gradients, head_rate)
+                                implicit, True, True, gradients, head_rate, seepage_flux)
             else:
                 _head_rate_into(dim, slot, interior, positions, velocity, acceleration, total_head, conductivity,
                                 saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale,
                                 factors, full_renormalisation, kinematic_renormalisation, gravity, inertial_factor,
-                                implicit, False, True, gradients, head_rate)
+                                implicit, False, True, gradients, head_rate, seepage_flux)
         if erosion_codes[E_ACTIVE] != 0:
             # a pass of its own (sph.coupled_erosion), so that the vectorised passes stay as they are
             _EROSION_STEP[dim](parameters[P_CLOCK] + step * time_step, time_step, implicit, inertial_factor, gravity,
                                interior,
                                positions, volumes, porosity, total_head, conductivity, saturation, storage,
                                acceleration, saturated_conductivity, indices, counts, factors, smoothing_length,
-                               full_renormalisation, head_rate, is_ghost, ghosts, mirror, erosion_codes,
+                               full_renormalisation, head_rate, seepage_flux, is_ghost, ghosts, mirror,
+                               erosion_codes,
                                erosion_rates, ultimate_parameters, permeability_parameters, erosion_fields,
                                erosion_vectors, ghost_concentration, ghost_prescribed)
         # the stress update: in the plane (1D, 2D) per particle without scratch; in 3D in blocks with one each
@@ -678,8 +687,9 @@ def advance_in(dim):
     Arguments of the returned function: first_step, step_count, time_step, then the state listed in
     :meth:`sph.coupled.CoupledColumn._advance`; step_count steps of Eqs. 81-82, all arrays updated in place.
     ``factors`` has the shape of ``indices``; ``carried`` is (n, CARRIED_COUNT); ``gradients`` (n_soil, 3, 3)
-    and ``head_rate`` (n_soil,) are scratch; ``saturated_conductivity`` k_sat (m/s) per particle; ``chunks``: the
-    number of blocks of the 3D stress update (each with its own scratch), a few per thread; then the arrays of
+    and ``head_rate`` (n_soil,) are scratch, ``seepage_flux`` (n_soil, dim) receives -k grad H (m/s);
+    ``saturated_conductivity`` k_sat (m/s) per particle; ``chunks``: the number of blocks of the 3D stress
+    update (each with its own scratch), a few per thread; then the arrays of
     :meth:`sph.coupled_erosion.ErosionState.arguments` and ``is_ghost``: with erosion on, each step runs
     :func:`sph.coupled_erosion.erosion_step` after the first pass (it reuses that pass's pair factors).
 
@@ -747,9 +757,9 @@ def _advance_implicit_in(dim):
                          stress, head, total_head, saturation, conductivity, storage, porosity, volumes,
                          kinematic_volumes, is_kinematic, elevation, indices, counts, factors, carried,
                          smoothing_length, full_renormalisation, kinematic_renormalisation, gradients, head_rate,
-                         ghosts, mirror, position_mode, position_value, velocity_sign, acceleration_sign,
-                         stress_sign, traction_axis, codes, values, parameters, retention, conductivity_model,
-                         hydraulic, saturated_conductivity, chunks, erosion_codes, erosion_rates,
+                         seepage_flux, ghosts, mirror, position_mode, position_value, velocity_sign,
+                         acceleration_sign, stress_sign, traction_axis, codes, values, parameters, retention,
+                         conductivity_model, hydraulic, saturated_conductivity, chunks, erosion_codes, erosion_rates,
                          ultimate_parameters, permeability_parameters, erosion_fields, erosion_vectors,
                          ghost_concentration, ghost_prescribed, is_ghost, inverse, coupling_pointers,
                          coupling_columns, coupling_entries, factorised_storage, divergence, change):
@@ -765,7 +775,7 @@ def _advance_implicit_in(dim):
                        total_head, saturation, conductivity, storage, porosity, volumes, kinematic_volumes,
                        is_kinematic, elevation, indices, counts, plain_slots, near_slots, factors, carried,
                        smoothing_length, full_renormalisation, kinematic_renormalisation, gradients, head_rate,
-                       ghosts, mirror, position_mode, position_value, velocity_sign, acceleration_sign,
+                       seepage_flux, ghosts, mirror, position_mode, position_value, velocity_sign, acceleration_sign,
                        stress_sign, traction_axis, codes, values, parameters, retention, conductivity_model,
                        hydraulic, saturated_conductivity, chunks, erosion_codes, erosion_rates, ultimate_parameters,
                        permeability_parameters, erosion_fields, erosion_vectors, ghost_concentration,
