@@ -303,9 +303,15 @@ def _head_rate_into(dim, slot, interior, positions, velocity, acceleration, tota
     """Pass 1 for soil particle ``slot`` (:func:`_rates_at`), then head_rate[slot] <- dh/dt (m/s) of Eq. 80, or
     with ``implicit`` its explicit part div(k grad H) + inertial term (1/s)."""
     i = interior[slot]
-    seepage, inertial = _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity, volumes,
-                                  kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
-                                  gravity, with_inertia, separate, gradients, flux, slot)
+    # the inertial switch as a constant in each copy of the pass
+    if with_inertia:
+        seepage, inertial = _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity, volumes,
+                                      kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
+                                      gravity, True, separate, gradients, flux, slot)
+    else:
+        seepage, inertial = _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity, volumes,
+                                      kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
+                                      gravity, False, separate, gradients, flux, slot)
     if implicit:
         head_rate[slot] = seepage + inertial_factor * inertial
     else:
@@ -576,34 +582,20 @@ def _step_in(dim):
                        load, unit_weight, elevation_factor, retention, conductivity_model, hydraulic,
                        saturated_conductivity)
         # moments and rates from the positions and half-step velocities (Eq. 81); one loop over the particles
-        # whose kinematic support is their full support, one over those next to a traction ghost, and the
-        # inertial switch as a constant in each copy (see _rates_at)
+        # whose kinematic support is their full support, one over those next to a traction ghost, ``separate``
+        # a constant in each (see _rates_at)
         for k in prange(plain_slots.shape[0]):
-            slot = plain_slots[k]
-            if with_inertia:
-                _head_rate_into(dim, slot, interior, positions, velocity, acceleration, total_head, conductivity,
-                                saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale,
-                                factors, full_renormalisation, kinematic_renormalisation, gravity, inertial_factor,
-                                implicit, True, False, gradients, head_rate, seepage_flux)
-            else:
-                _head_rate_into(dim, slot, interior, positions, velocity, acceleration, total_head, conductivity,
-                                saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale,
-                                factors, full_renormalisation, kinematic_renormalisation, gravity, inertial_factor,
-                                implicit, False, False, gradients, head_rate, seepage_flux)
+            _head_rate_into(dim, plain_slots[k], interior, positions, velocity, acceleration, total_head,
+                            conductivity, saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h,
+                            scale, factors, full_renormalisation, kinematic_renormalisation, gravity, inertial_factor,
+                            implicit, with_inertia, False, gradients, head_rate, seepage_flux)
         # the particles next to a traction ghost, a layer along the loaded face (1 % of them in the 200 x 200
         # benchmark box, one in a 1D column), on one thread: a parallel loop costs more to start
         for k in range(near_slots.shape[0]):
-            slot = near_slots[k]
-            if with_inertia:
-                _head_rate_into(dim, slot, interior, positions, velocity, acceleration, total_head, conductivity,
-                                saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale,
-                                factors, full_renormalisation, kinematic_renormalisation, gravity, inertial_factor,
-                                implicit, True, True, gradients, head_rate, seepage_flux)
-            else:
-                _head_rate_into(dim, slot, interior, positions, velocity, acceleration, total_head, conductivity,
-                                saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale,
-                                factors, full_renormalisation, kinematic_renormalisation, gravity, inertial_factor,
-                                implicit, False, True, gradients, head_rate, seepage_flux)
+            _head_rate_into(dim, near_slots[k], interior, positions, velocity, acceleration, total_head,
+                            conductivity, saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h,
+                            scale, factors, full_renormalisation, kinematic_renormalisation, gravity, inertial_factor,
+                            implicit, with_inertia, True, gradients, head_rate, seepage_flux)
         if erosion_codes[E_ACTIVE] != 0:
             # a pass of its own (sph.coupled_erosion), so that the vectorised passes stay as they are
             _EROSION_STEP[dim](parameters[P_CLOCK] + step * time_step, time_step, implicit, inertial_factor, gravity,
