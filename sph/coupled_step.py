@@ -155,12 +155,12 @@ def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivit
     ``separate``: the kinematic support differs from the full one (a traction ghost among the neighbours).
     Without it the kinematic sums are the full ones and are not summed a second time.
 
-    Why two loops and the ``separate`` copies (decisions 56): one loop kept 19 sums in 2D, more than the
-    16 vector registers, and spilled them to the stack in every iteration; two loops keep 9 and 7, and
-    load the neighbours' positions and volumes twice from the first level of cache. At 40k particles, one
-    thread, the pass took 6.3 against 7.4 ms. A branch on ``separate`` inside the loop over particles kept
-    numba from vectorising either copy of the loop (10.2 ms), so the caller runs one loop over particles
-    per copy.
+    Why two loops and the ``separate`` copies (decisions 56): one loop kept 19 sums in 2D (31 with the z sums
+    of zeros, now left out), more than the 16 vector registers, so part of them lived on the stack; two
+    loops keep 9 and 7, and load the neighbours' positions and volumes a second time, from the first level
+    of cache. At 40k particles, one thread, the pass took 6.9 against 8.1 ms. A branch on ``separate``
+    inside the loop over particles kept numba from vectorising either copy of the neighbour loop
+    (10.2 ms), so the caller runs one loop over particles per copy.
 
     The gradient is written through (``gradients``, ``slot``), not a view ``gradients[slot]``: a view
     argument kept numba from vectorising the neighbour loop (measured: 8.2 against 5.1 ms at 40k particles,
