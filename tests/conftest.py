@@ -23,7 +23,30 @@ def rng():
     return np.random.default_rng(12345)
 
 
+def pytest_addoption(parser):
+    parser.addoption("--no-warm-up", action="store_true",
+                     help="do not compile the coupled solver before the xdist workers start (sph.warmup)")
+
+
+def _distributed(config):
+    """True in the controller of a pytest-xdist run with workers (not in a worker, not with -n 0)."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        return False
+    processes = getattr(config.option, "numprocesses", None)
+    return bool(processes) and getattr(config.option, "dist", "no") != "no"
+
+
+_WARM_UP_TIMES = pytest.StashKey[dict]()
+
+
 def pytest_configure(config):
+    # The controller compiles the coupled solver's 1D and 2D time loops once, in two processes, before the
+    # workers start: from a cold cache each worker compiled both itself (about 110 s each, the same work
+    # twice; decisions 59). On a warm cache this takes a few seconds.
+    if _distributed(config) and not config.getoption("--no-warm-up"):
+        from sph.warmup import warm_up
+
+        config.stash[_WARM_UP_TIMES] = warm_up()
     # Under pytest-xdist (``-n auto`` in pyproject.toml: two workers on the two-core machine) each worker
     # keeps numba's parallel loops on one thread: two workers with two threads each put four busy threads
     # on two cores, and the idle threads' spin-waits took the CPU time the other worker needed (measured:
@@ -32,6 +55,14 @@ def pytest_configure(config):
         import numba
 
         numba.set_num_threads(1)
+
+
+def pytest_report_header(config):
+    times = config.stash.get(_WARM_UP_TIMES, None)
+    if times:
+        return "coupled solver compiled or loaded from numba's cache (sph.warmup): " + ", ".join(
+            f"{dim}D {seconds:.0f} s" for dim, seconds in times.items())
+    return None
 
 
 def pytest_collection_modifyitems(config, items):

@@ -31,6 +31,13 @@ def _run(arguments):
         print(f"error: unknown case(s) {', '.join(unknown)}; see `python -m verification list`", file=sys.stderr)
         return 2
     command = "python -m verification " + " ".join(sys.argv[1:])
+    if arguments.jobs > 1:
+        # the case processes would otherwise each compile the coupled solver from a cold cache (sph.warmup)
+        from sph.warmup import warm_up
+
+        times = warm_up()
+        print("coupled solver compiled or loaded from the cache: "
+              + ", ".join(f"{dim}D {seconds:.0f} s" for dim, seconds in times.items()))
     summary = run_cases(arguments.cases, arguments.level, arguments.out, arguments.jobs, not arguments.quiet, command)
     for outcome in summary["outcomes"]:
         print(f"{'pass' if outcome['passed'] else 'FAIL'}  {outcome['name']}  ({outcome['wall_time_s']:.1f} s)")
