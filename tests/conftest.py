@@ -46,7 +46,11 @@ def pytest_configure(config):
     if _distributed(config) and not config.getoption("--no-warm-up"):
         from sph.warmup import warm_up
 
-        config.stash[_WARM_UP_TIMES] = warm_up()
+        try:
+            config.stash[_WARM_UP_TIMES] = warm_up()
+        except RuntimeError as error:
+            # a solver that does not compile or run fails in its own tests; the rest of the suite runs on
+            config.stash[_WARM_UP_TIMES] = {"failed": " ".join(str(error).splitlines()[:2])}
     # Under pytest-xdist (``-n auto`` in pyproject.toml: two workers on the two-core machine) each worker
     # keeps numba's parallel loops on one thread: two workers with two threads each put four busy threads
     # on two cores, and the idle threads' spin-waits took the CPU time the other worker needed (measured:
@@ -59,6 +63,8 @@ def pytest_configure(config):
 
 def pytest_report_header(config):
     times = config.stash.get(_WARM_UP_TIMES, None)
+    if times and "failed" in times:
+        return f"sph.warmup: {times['failed']} (see the coupled solver's tests)"
     if times:
         return "coupled solver compiled or loaded from numba's cache (sph.warmup): " + ", ".join(
             f"{dim}D {seconds:.0f} s" for dim, seconds in times.items())

@@ -35,9 +35,13 @@ def _run(arguments):
         # the case processes would otherwise each compile the coupled solver from a cold cache (sph.warmup)
         from sph.warmup import warm_up
 
-        times = warm_up()
-        print("coupled solver compiled or loaded from the cache: "
-              + ", ".join(f"{dim}D {seconds:.0f} s" for dim, seconds in times.items()))
+        try:
+            times = warm_up()
+            print("coupled solver compiled or loaded from the cache: "
+                  + ", ".join(f"{dim}D {seconds:.0f} s" for dim, seconds in times.items()))
+        except RuntimeError as error:
+            # the cases that need the solver report the failure themselves
+            print(f"warning: {error}", file=sys.stderr)
     summary = run_cases(arguments.cases, arguments.level, arguments.out, arguments.jobs, not arguments.quiet, command)
     for outcome in summary["outcomes"]:
         print(f"{'pass' if outcome['passed'] else 'FAIL'}  {outcome['name']}  ({outcome['wall_time_s']:.1f} s)")
