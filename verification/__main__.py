@@ -31,8 +31,9 @@ def _run(arguments):
         print(f"error: unknown case(s) {', '.join(unknown)}; see `python -m verification list`", file=sys.stderr)
         return 2
     command = "python -m verification " + " ".join(sys.argv[1:])
-    if arguments.jobs > 1:
-        # the case processes would otherwise each compile the coupled solver from a cold cache (sph.warmup)
+    if arguments.jobs > 1 and len(arguments.cases) != 1:
+        # the case processes would otherwise each compile the coupled solver from a cold cache (sph.warmup);
+        # one case runs in one process, which compiles what it needs once
         from sph.warmup import warm_up
 
         try:
