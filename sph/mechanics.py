@@ -205,7 +205,7 @@ def velocity_gradient_at(i, velocity, positions, volumes, indices, counts, smoot
         for b in range(3):
             out[a, b] = 0.0
     for a in range(dim):
-        gx, gy, gz = _raw_gradient_at(i, velocity[:, a], positions, volumes, indices, counts, smoothing_length,
+        gx, gy, gz = _raw_gradient_at(dim, i, velocity[:, a], positions, volumes, indices, counts, smoothing_length,
                                       scale)
         cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
         out[a, 0] = cx

@@ -88,9 +88,9 @@ def _apply(matrix, i, dim, vx, vy, vz):
 
 
 @inlined
-def _renormalisation_at(i, positions, volumes, indices, counts, smoothing_length, scale, out):
-    """Store M_i^-1 in out[i] (identity where M_i is singular)."""
-    dim = positions.shape[1]
+def _renormalisation_at(dim, i, positions, volumes, indices, counts, smoothing_length, scale, out):
+    """Store M_i^-1 in out[i] (identity where M_i is singular); ``dim``, the dimension, a constant where the
+    caller can make it one (see :func:`_renormalisation_all`)."""
     inverse_h = 1.0 / smoothing_length
     m00 = m01 = m02 = m11 = m12 = m22 = 0.0
     for slot in range(counts[i]):
@@ -99,11 +99,15 @@ def _renormalisation_at(i, positions, volumes, indices, counts, smoothing_length
         # grad_i W = f (x_i - x_j) and x_ji = -(x_i - x_j): M^ab = -V f s^a s^b
         w = -volumes[j] * scale * gradient_shape(np.sqrt(r2) * inverse_h)
         m00 += w * sx * sx
-        m01 += w * sx * sy
-        m02 += w * sx * sz
-        m11 += w * sy * sy
-        m12 += w * sy * sz
-        m22 += w * sz * sz
+        # the components beyond ``dim`` behind tests on it: products with sz = 0 are not folded away under
+        # fast-math without nnan, and their sums cost time (decisions 56 and 60)
+        if dim > 1:
+            m01 += w * sx * sy
+            m11 += w * sy * sy
+        if dim > 2:
+            m02 += w * sx * sz
+            m12 += w * sy * sz
+            m22 += w * sz * sz
     store_inverse(out, i, dim, m00, m01, m02, m11, m12, m22)
 
 
@@ -142,9 +146,8 @@ def store_inverse(out, i, dim, m00, m01, m02, m11, m12, m22):
 
 
 @inlined
-def _raw_gradient_at(i, field, positions, volumes, indices, counts, smoothing_length, scale):
-    """sum_j V_j f_ji grad_i W_ij, three components."""
-    dim = positions.shape[1]
+def _raw_gradient_at(dim, i, field, positions, volumes, indices, counts, smoothing_length, scale):
+    """sum_j V_j f_ji grad_i W_ij, three components (zero beyond ``dim``)."""
     inverse_h = 1.0 / smoothing_length
     gx = gy = gz = 0.0
     field_i = field[i]
@@ -153,15 +156,17 @@ def _raw_gradient_at(i, field, positions, volumes, indices, counts, smoothing_le
         sx, sy, sz, r2 = _separation(positions, i, j, dim)
         w = volumes[j] * (field[j] - field_i) * scale * gradient_shape(np.sqrt(r2) * inverse_h)
         gx += w * sx
-        gy += w * sy
-        gz += w * sz
+        if dim > 1:
+            gy += w * sy
+        if dim > 2:
+            gz += w * sz
     return gx, gy, gz
 
 
 @inlined
-def _diffusion_at(i, field, conductivity, positions, volumes, indices, counts, smoothing_length, scale, renormalisation):
+def _diffusion_at(dim, i, field, conductivity, positions, volumes, indices, counts, smoothing_length, scale,
+                  renormalisation):
     """div(k grad f) at particle i by the corrected Laplacian (Eq. 73 with d/K_i)."""
-    dim = positions.shape[1]
     inverse_h = 1.0 / smoothing_length
     pair_sum = 0.0
     normaliser = 0.0
@@ -177,17 +182,19 @@ def _diffusion_at(i, field, conductivity, positions, volumes, indices, counts, s
         k_j = conductivity[j]
         k_sum = k_i + k_j
         k_ij = 2.0 * k_i * k_j / k_sum if k_sum > 0.0 else 0.0
-        weighted = volumes[j] * k_ij * (field[j] - field_i)
-        pair_sum -= weighted * factor
-        normaliser -= volumes[j] * r2 * factor
-        gx += weighted * factor * sx
-        gy += weighted * factor * sy
-        gz += weighted * factor * sz
+        weighted = volumes[j] * k_ij * (field[j] - field_i) * factor
+        pair_sum -= weighted
         # first moment sum_j V_j x_ji F_ij, with x_ji = -s and F_ij = -factor
         w = volumes[j] * factor
+        normaliser -= w * r2
+        gx += weighted * sx
         mx += w * sx
-        my += w * sy
-        mz += w * sz
+        if dim > 1:
+            gy += weighted * sy
+            my += w * sy
+        if dim > 2:
+            gz += weighted * sz
+            mz += w * sz
     if normaliser <= 0.0:
         return 0.0
     cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
@@ -199,34 +206,73 @@ def _diffusion_at(i, field, conductivity, positions, volumes, indices, counts, s
 # --------------------------------------------------------------------------
 
 
+# Each driver branches once on the dimension and runs a loop over particles per dimension, in which the
+# kernel sees the dimension as a constant: its unused components drop out and the neighbour loop is
+# vectorised (corrected gradient, 40k particles of the kernel bench, one thread: 2.4 against 8.9 ms with
+# the dimension read inside the kernel; decisions 60).
+
+
+@inlined
+def _gradient_into(dim, i, field, positions, volumes, indices, counts, smoothing_length, scale, renormalisation,
+                   out):
+    gx, gy, gz = _raw_gradient_at(dim, i, field, positions, volumes, indices, counts, smoothing_length, scale)
+    cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
+    out[i, 0] = cx
+    if dim > 1:
+        out[i, 1] = cy
+    if dim > 2:
+        out[i, 2] = cz
+
+
 @parallel
 def _renormalisation_all(positions, volumes, indices, counts, smoothing_length, out):
-    scale = normalisation(smoothing_length, positions.shape[1]) / smoothing_length**2
-    for i in prange(positions.shape[0]):
-        _renormalisation_at(i, positions, volumes, indices, counts, smoothing_length, scale, out)
+    dim = positions.shape[1]
+    scale = normalisation(smoothing_length, dim) / smoothing_length**2
+    if dim == 1:
+        for i in prange(positions.shape[0]):
+            _renormalisation_at(1, i, positions, volumes, indices, counts, smoothing_length, scale, out)
+    elif dim == 2:
+        for i in prange(positions.shape[0]):
+            _renormalisation_at(2, i, positions, volumes, indices, counts, smoothing_length, scale, out)
+    else:
+        for i in prange(positions.shape[0]):
+            _renormalisation_at(3, i, positions, volumes, indices, counts, smoothing_length, scale, out)
 
 
 @parallel
 def _gradient_all(field, positions, volumes, indices, counts, smoothing_length, renormalisation, out):
     dim = positions.shape[1]
     scale = normalisation(smoothing_length, dim) / smoothing_length**2
-    for i in prange(positions.shape[0]):
-        gx, gy, gz = _raw_gradient_at(i, field, positions, volumes, indices, counts, smoothing_length, scale)
-        cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
-        out[i, 0] = cx
-        if dim > 1:
-            out[i, 1] = cy
-        if dim > 2:
-            out[i, 2] = cz
+    if dim == 1:
+        for i in prange(positions.shape[0]):
+            _gradient_into(1, i, field, positions, volumes, indices, counts, smoothing_length, scale,
+                           renormalisation, out)
+    elif dim == 2:
+        for i in prange(positions.shape[0]):
+            _gradient_into(2, i, field, positions, volumes, indices, counts, smoothing_length, scale,
+                           renormalisation, out)
+    else:
+        for i in prange(positions.shape[0]):
+            _gradient_into(3, i, field, positions, volumes, indices, counts, smoothing_length, scale,
+                           renormalisation, out)
 
 
 @parallel
 def _diffusion_all(field, conductivity, positions, volumes, indices, counts, smoothing_length, renormalisation, out):
-    scale = normalisation(smoothing_length, positions.shape[1]) / smoothing_length**2
-    for i in prange(positions.shape[0]):
-        out[i] = _diffusion_at(
-            i, field, conductivity, positions, volumes, indices, counts, smoothing_length, scale, renormalisation
-        )
+    dim = positions.shape[1]
+    scale = normalisation(smoothing_length, dim) / smoothing_length**2
+    if dim == 1:
+        for i in prange(positions.shape[0]):
+            out[i] = _diffusion_at(1, i, field, conductivity, positions, volumes, indices, counts,
+                                   smoothing_length, scale, renormalisation)
+    elif dim == 2:
+        for i in prange(positions.shape[0]):
+            out[i] = _diffusion_at(2, i, field, conductivity, positions, volumes, indices, counts,
+                                   smoothing_length, scale, renormalisation)
+    else:
+        for i in prange(positions.shape[0]):
+            out[i] = _diffusion_at(3, i, field, conductivity, positions, volumes, indices, counts,
+                                   smoothing_length, scale, renormalisation)
 
 
 @parallel

@@ -206,13 +206,24 @@ def _hydraulic_state(head, elevation, interior, retention, conductivity_model, p
 @parallel
 def _head_rates(total_head, conductivity, storage, interior, positions, volumes, indices, counts,
                 smoothing_length, renormalisation, rate):
-    scale = normalisation(smoothing_length, positions.shape[1]) / smoothing_length**2
-    for slot in prange(interior.shape[0]):
-        i = interior[slot]
-        divergence = _diffusion_at(
-            i, total_head, conductivity, positions, volumes, indices, counts, smoothing_length, scale, renormalisation
-        )
-        rate[i] = divergence / storage[i]
+    dim = positions.shape[1]
+    scale = normalisation(smoothing_length, dim) / smoothing_length**2
+    # one loop per dimension, the dimension a constant in each (as in sph.operators' drivers)
+    if dim == 1:
+        for slot in prange(interior.shape[0]):
+            i = interior[slot]
+            rate[i] = _diffusion_at(1, i, total_head, conductivity, positions, volumes, indices, counts,
+                                    smoothing_length, scale, renormalisation) / storage[i]
+    elif dim == 2:
+        for slot in prange(interior.shape[0]):
+            i = interior[slot]
+            rate[i] = _diffusion_at(2, i, total_head, conductivity, positions, volumes, indices, counts,
+                                    smoothing_length, scale, renormalisation) / storage[i]
+    else:
+        for slot in prange(interior.shape[0]):
+            i = interior[slot]
+            rate[i] = _diffusion_at(3, i, total_head, conductivity, positions, volumes, indices, counts,
+                                    smoothing_length, scale, renormalisation) / storage[i]
 
 
 @serial

@@ -60,7 +60,8 @@ def _advection_rates(
         if fixed[i]:
             rate[i] = 0.0
             continue
-        gx, gy, gz = _raw_gradient_at(i, concentration, positions, volumes, indices, counts, smoothing_length, scale)
+        gx, gy, gz = _raw_gradient_at(dim, i, concentration, positions, volumes, indices, counts, smoothing_length,
+                                      scale)
         cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
         vx, vy, vz = _padded(velocity, i, dim)
         rate[i] = -(vx * cx + vy * cy + vz * cz)
