@@ -72,7 +72,7 @@ from sph.coupled_step import (ABSOLUTE_DAMPING, CARRIED_COUNT, OFFSET, P_BODY, P
                               P_DAMPING_END, P_DAMPING_FORM, P_ELEVATION, P_FLUID_DENSITY, P_GRAVITY,
                               P_IMPLICIT_HEAD, P_INERTIAL, P_LAMBDA, P_LOAD, P_RAMP, P_SHEAR, P_SOLID_DENSITY,
                               P_SOUND, P_SPACING, P_STRESS_EPSILON, P_STRESS_EXPONENT, P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, PARALLEL_MINIMUM,
-                              PARAMETER_COUNT, REFLECT, RELATIVE_DAMPING, _divergence_into, advance_in,
+                              PARAMETER_COUNT, REFLECT, RELATIVE_DAMPING, advance_in, divergence_into,
                               advance_implicit_in)
 from sph.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.inertial_seepage import InertialSeepageWarning, resolved_growth_rate, short_wave_growth_rate
@@ -594,19 +594,23 @@ class CoupledColumn:
         return self.skeleton.load * (1.0 if ramp <= 0.0 or time >= ramp else time / ramp)
 
     def velocity_divergence(self, codes, values, acceleration_sign, load):
-        """div v_s (1/s) of the soil particles' current velocities (Eq. 71, kinematic support), ghosts refreshed."""
+        """div v_s (1/s) of the soil particles' current velocities (Eq. 71, kinematic support), ghosts refreshed.
+
+        With the pair factors and kinematic renormalisation of the last compiled step: call it after a
+        predictor step of the implicit head, which does not move the particles.
+        """
         retention, conductivity_model = self.model.codes
         out = np.empty(self.interior.size)
         previous = set_threads(1) if self.interior.size < PARALLEL_MINIMUM else None
         try:
-            _divergence_into(self.interior, self.positions, self.velocity, self.acceleration, self.stress, self.head,
-                             self.total_head, self.saturation, self.conductivity, self.porosity, self.volumes,
-                             self.kinematic_volumes, self.is_kinematic, self.elevation, self.neighbours.indices,
-                             self.neighbours.counts, self.smoothing_length,
-                             self.kinematic_renormalisation, self.gradients, self.lattice.ghosts, self.lattice.mirror,
-                             self.position_mode, self.position_value, self.velocity_sign, acceleration_sign,
-                             self.stress_sign, self.traction_axis, codes, values, load, self.parameters, retention,
-                             conductivity_model, self.model.parameters, self.saturated_conductivity, out)
+            divergence_into(self.positions.shape[1])(
+                self.interior, self.positions, self.velocity, self.acceleration, self.stress, self.head,
+                self.total_head, self.saturation, self.conductivity, self.porosity, self.volumes,
+                self.kinematic_volumes, self.is_kinematic, self.elevation, self.neighbours.indices,
+                self.neighbours.counts, self.factors, self.kinematic_renormalisation, self.lattice.ghosts,
+                self.lattice.mirror, self.position_mode, self.position_value, self.velocity_sign, acceleration_sign,
+                self.stress_sign, self.traction_axis, codes, values, load, self.parameters, retention,
+                conductivity_model, self.model.parameters, self.saturated_conductivity, out)
         finally:
             if previous is not None:
                 set_threads(previous)

@@ -53,7 +53,8 @@ import scipy.sparse.linalg as sparse_linalg
 
 from sph._jit import serial
 from sph.boundaries import HEAD
-from sph.coupled_step import C_DENSITY, C_MASS, P_CLOCK, P_FLUID_DENSITY, P_GRAVITY
+from sph.coupled_step import (C_DENSITY, C_MASS, P_CLOCK, P_FLUID_DENSITY, P_GRAVITY, implicit_correction,
+                              implicit_right_hand_side)
 from sph.implicit_head import DIRECT_ORDERING, _assemble
 from sph.mechanics import SOLID
 from sph.operators import _apply, _separation
@@ -299,17 +300,17 @@ class CoupledImplicitHead:
         """After the predictor of ``step``: solve for the head change, correct, drift."""
         column = self.column
         interior = column.interior
-        dim = column.positions.shape[1]
         divergence = column.velocity_divergence(codes, values, acceleration_sign, load)
         # rows rescaled to the storage of the step's start (module docstring)
-        rescale = self._factorised_storage / column.storage[interior]
-        change = self._solve(rescale * (column.head_rate - column.saturation[interior] * divergence))
+        implicit_right_hand_side(interior, column.head_rate, column.saturation, divergence,
+                                 self._factorised_storage, column.storage, divergence)
+        change = self._solve(divergence)
         if not np.all(np.isfinite(change)):
             raise FloatingPointError(f"the implicit head change is not finite at step {step}")
-        correction = (self._coupling @ change).reshape(-1, dim)
-        column.head[interior] += change
-        column._hydraulic_state()
-        column.total_head[interior] = column.head[interior] + column.elevation[interior]
-        column.acceleration[interior] -= correction
-        column.velocity[interior] -= time_step * correction
-        column.positions[interior] += time_step * column.velocity[interior]
+        retention, conductivity_model = column.model.codes
+        coupling = self._coupling
+        implicit_correction(interior, change, time_step, column.head, column.total_head, column.elevation,
+                            column.saturation, column.conductivity, column.storage, column.porosity,
+                            column.acceleration, column.velocity, column.positions, coupling.indptr,
+                            coupling.indices, coupling.data, retention, conductivity_model, column.model.parameters,
+                            column.saturated_conductivity, column.unit_weight, column.bulk_modulus)

@@ -33,7 +33,7 @@ from sph.coupled_erosion import _EROSION_STEP, E_ACTIVE, E_REGULARISATION, regul
 from sph.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.kernels import gradient_shape, normalisation, value_shape
 from sph.mechanics import (SOLID, artificial_stress_of, elastic_update, pair_viscosity, plane_elastic_update,
-                           stress_ratio_power, velocity_gradient_at)
+                           stress_ratio_power)
 from sph.neighbours import neighbour_at
 from sph.operators import _apply, _separation, store_inverse
 
@@ -717,30 +717,115 @@ def _advance_in(dim):
 _ADVANCE = (None, _advance_in(1), _advance_in(2), _advance_in(3))
 
 
-@parallel
-def _divergence_into(interior, positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
-                     porosity, volumes, kinematic_volumes, is_kinematic, elevation, indices, counts, smoothing_length,
-                     kinematic_renormalisation, gradients, ghosts, mirror, position_mode,
-                     position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
-                     load, parameters, retention, conductivity_model, hydraulic, saturated_conductivity, out):
-    """out[slot] <- div v_s (1/s) of the current velocities by Eq. 71 over the kinematic support.
+@inlined
+def _divergence_at(dim, i, positions, velocity, kinematic_volumes, indices, counts, factors, kinematic):
+    """div v_s (1/s) at particle i by Eq. 71 over the kinematic support, with the pair factors F_ij of this
+    step's first pass: the trace of M_k^-1-corrected sum_j V^k_j (v_j - v_i) (x) grad W_ij, as in
+    :func:`_rates_at` (the positions have not moved since that pass)."""
+    g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
+    xi, yi, zi = _row(positions, i, dim)
+    vxi, vyi, vzi = _row(velocity, i, dim)
+    for pair in range(counts[i]):
+        j = neighbour_at(indices, i, pair)
+        w = kinematic_volumes[j] * factors[i, pair]
+        sx = xi - positions[j, 0]
+        dvx = velocity[j, 0] - vxi
+        g00 += w * dvx * sx
+        if dim > 1:
+            sy = yi - positions[j, 1]
+            dvy = velocity[j, 1] - vyi
+            g01 += w * dvx * sy
+            g10 += w * dvy * sx
+            g11 += w * dvy * sy
+        if dim > 2:
+            sz = zi - positions[j, 2]
+            dvz = velocity[j, 2] - vzi
+            g02 += w * dvx * sz
+            g12 += w * dvy * sz
+            g20 += w * dvz * sx
+            g21 += w * dvz * sy
+            g22 += w * dvz * sz
+    divergence = _apply(kinematic, i, dim, g00, g01, g02)[0]
+    if dim > 1:
+        divergence += _apply(kinematic, i, dim, g10, g11, g12)[1]
+    if dim > 2:
+        divergence += _apply(kinematic, i, dim, g20, g21, g22)[2]
+    return divergence
 
-    The ghosts are refreshed first; the kinematic renormalisation is that of the last step of :func:`advance_in`
-    (the positions have not moved since: the predictor does not drift).
+
+def _divergence_in(dim):
+    """:func:`divergence_into` compiled for ``dim`` dimensions (a constant, as in :func:`_step_in`)."""
+
+    @parallel
+    def divergence_into(interior, positions, velocity, acceleration, stress, head, total_head, saturation,
+                        conductivity, porosity, volumes, kinematic_volumes, is_kinematic, elevation, indices, counts,
+                        factors, kinematic_renormalisation, ghosts, mirror, position_mode, position_value,
+                        velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values, load, parameters,
+                        retention, conductivity_model, hydraulic, saturated_conductivity, out):
+        gravity = parameters[P_GRAVITY]
+        refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
+                       porosity, volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
+                       position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
+                       load, parameters[P_FLUID_DENSITY] * gravity, parameters[P_ELEVATION], retention,
+                       conductivity_model, hydraulic, saturated_conductivity)
+        for slot in prange(interior.shape[0]):
+            out[slot] = _divergence_at(dim, interior[slot], positions, velocity, kinematic_volumes, indices, counts,
+                                       factors, kinematic_renormalisation)
+
+    return divergence_into
+
+
+_DIVERGENCE = (None, _divergence_in(1), _divergence_in(2), _divergence_in(3))
+
+
+def divergence_into(dim):
+    """The compiled velocity divergence of the implicit head for ``dim`` dimensions:
+    ``divergence_into(dim)(interior, ..., out)``, out[slot] <- div v_s (1/s) of the current velocities by
+    Eq. 71 over the kinematic support.
+
+    The ghosts are refreshed first. ``factors`` and ``kinematic_renormalisation`` are those of the last step
+    of :func:`advance_in` (the pair factors F_ij and M_k^-1 of its first pass); they hold because the
+    predictor of the implicit head does not drift. (Until 2026-12-18 the kernel gradients were computed
+    again here, per velocity component, with the dimension read from the arrays: 5.4 ms a step at 40k soil
+    particles on two threads, decisions 61.)
     """
+    return _DIVERGENCE[_checked_dimension(dim)]
+
+
+@serial
+def implicit_right_hand_side(interior, head_rate, saturation, divergence, factorised_storage, storage, out):
+    """out[slot] <- (F - S_r div v*) C_r,f / C_r: the right-hand side of the implicit head's solve with the rows
+    of the factorised matrix rescaled to the current storage (:mod:`sph.coupled_implicit`), 1/s."""
+    for slot in range(interior.shape[0]):
+        i = interior[slot]
+        out[slot] = (head_rate[slot] - saturation[i] * divergence[slot]) * factorised_storage[slot] / storage[i]
+
+
+@parallel
+def implicit_correction(interior, change, time_step, head, total_head, elevation, saturation, conductivity, storage,
+                        porosity, acceleration, velocity, positions, coupling_pointers, coupling_columns,
+                        coupling_entries, retention, conductivity_model, hydraulic, saturated_conductivity,
+                        unit_weight, bulk):
+    """The corrector of the implicit head (:mod:`sph.coupled_implicit`) for the head change ``change`` (m) per
+    soil slot: h += change and the hydraulic state; with G in CSR form (rows slot * dim + a),
+    a -= G change, v -= dt G change, then the drift x += dt v. Each slot writes only its own particle."""
     dim = positions.shape[1]
-    soil_count = interior.shape[0]
-    gravity = parameters[P_GRAVITY]
-    refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
-                   porosity, volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
-                   position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
-                   load, parameters[P_FLUID_DENSITY] * gravity, parameters[P_ELEVATION], retention,
-                   conductivity_model, hydraulic, saturated_conductivity)
-    scale = normalisation(smoothing_length, dim) / smoothing_length**2
-    for slot in prange(soil_count):
-        velocity_gradient_at(interior[slot], velocity, positions, kinematic_volumes, indices, counts,
-                             smoothing_length, scale, kinematic_renormalisation, gradients[slot])
-        out[slot] = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
+    for slot in prange(interior.shape[0]):
+        i = interior[slot]
+        head[i] = _cut(head[i] + change[slot], NEGLIGIBLE_HEAD)
+        total_head[i] = head[i] + elevation[i]
+        saturation[i] = saturation_of(head[i], retention, hydraulic)
+        conductivity[i] = conductivity_of(head[i], retention, conductivity_model, hydraulic,
+                                          saturated_conductivity[i])
+        storage[i] = storage_of(head[i], retention, hydraulic, porosity[i], unit_weight, bulk)
+        for a in range(dim):
+            row = slot * dim + a
+            correction = 0.0
+            for k in range(coupling_pointers[row], coupling_pointers[row + 1]):
+                correction += coupling_entries[k] * change[coupling_columns[k]]
+            acceleration[i, a] -= correction
+            velocity[i, a] = _cut(velocity[i, a] - time_step * correction, NEGLIGIBLE_SPEED)
+            positions[i, a] += time_step * velocity[i, a]
 
 
 def _advance_implicit_in(dim):
@@ -774,38 +859,23 @@ def _advance_implicit_in(dim):
                        ghost_prescribed, is_ghost)
             now = parameters[P_CLOCK] + (step + 1) * time_step
             load = load_full if ramp <= 0.0 or now >= ramp else load_full * now / ramp
-            _divergence_into(interior, positions, velocity, acceleration, stress, head, total_head, saturation,
+            _DIVERGENCE[dim](interior, positions, velocity, acceleration, stress, head, total_head, saturation,
                              conductivity, porosity, volumes, kinematic_volumes, is_kinematic, elevation, indices,
-                             counts, smoothing_length, kinematic_renormalisation, gradients, ghosts, mirror,
-                             position_mode, position_value, velocity_sign, acceleration_sign, stress_sign,
-                             traction_axis, codes, values, load, parameters, retention, conductivity_model, hydraulic,
+                             counts, factors, kinematic_renormalisation, ghosts, mirror, position_mode,
+                             position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes,
+                             values, load, parameters, retention, conductivity_model, hydraulic,
                              saturated_conductivity, divergence)
-            for slot in range(soil_count):
-                i = interior[slot]
-                # the rows of the factorised matrix rescaled to the storage of the step's start
-                divergence[slot] = ((head_rate[slot] - saturation[i] * divergence[slot])
-                                    * factorised_storage[slot] / storage[i])
+            implicit_right_hand_side(interior, head_rate, saturation, divergence, factorised_storage, storage,
+                                     divergence)
             for row in range(soil_count):
                 total = 0.0
                 for col in range(soil_count):
                     total += inverse[row, col] * divergence[col]
                 change[row] = total
-            for slot in range(soil_count):
-                i = interior[slot]
-                head[i] = _cut(head[i] + change[slot], NEGLIGIBLE_HEAD)
-                total_head[i] = head[i] + elevation[i]
-                saturation[i] = saturation_of(head[i], retention, hydraulic)
-                conductivity[i] = conductivity_of(head[i], retention, conductivity_model, hydraulic,
-                                                  saturated_conductivity[i])
-                storage[i] = storage_of(head[i], retention, hydraulic, porosity[i], unit_weight, bulk)
-                for a in range(dim):
-                    row = slot * dim + a
-                    correction = 0.0
-                    for k in range(coupling_pointers[row], coupling_pointers[row + 1]):
-                        correction += coupling_entries[k] * change[coupling_columns[k]]
-                    acceleration[i, a] -= correction
-                    velocity[i, a] = _cut(velocity[i, a] - time_step * correction, NEGLIGIBLE_SPEED)
-                    positions[i, a] += time_step * velocity[i, a]
+            implicit_correction(interior, change, time_step, head, total_head, elevation, saturation, conductivity,
+                                storage, porosity, acceleration, velocity, positions, coupling_pointers,
+                                coupling_columns, coupling_entries, retention, conductivity_model, hydraulic,
+                                saturated_conductivity, unit_weight, bulk)
 
     return advance_implicit
 
