@@ -297,26 +297,63 @@ def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivit
 
 
 @inlined
-def _head_rate_into(dim, slot, interior, positions, velocity, acceleration, total_head, conductivity, saturation,
-                    storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
-                    gravity, inertial_factor, implicit, with_inertia, separate, gradients, head_rate, flux):
-    """Pass 1 for soil particle ``slot`` (:func:`_rates_at`), then head_rate[slot] <- dh/dt (m/s) of Eq. 80, or
-    with ``implicit`` its explicit part div(k grad H) + inertial term (1/s)."""
-    i = interior[slot]
-    # the inertial switch as a constant in each copy of the pass
-    if with_inertia:
-        seepage, inertial = _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity, volumes,
-                                      kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
-                                      gravity, True, separate, gradients, flux, slot)
-    else:
-        seepage, inertial = _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity, volumes,
-                                      kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
-                                      gravity, False, separate, gradients, flux, slot)
+def _store_head_rate(slot, i, seepage, inertial, inertial_factor, implicit, saturation, storage, gradients, head_rate):
+    """head_rate[slot] <- dh/dt (m/s) of Eq. 80 from pass 1's sums, or with ``implicit`` its explicit part
+    div(k grad H) + inertial term (1/s)."""
     if implicit:
         head_rate[slot] = seepage + inertial_factor * inertial
     else:
         divergence = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
         head_rate[slot] = (seepage + inertial_factor * inertial - saturation[i] * divergence) / storage[i]
+
+
+@inlined
+def _head_rate_into(dim, slot, interior, positions, velocity, acceleration, total_head, conductivity, saturation,
+                    storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
+                    gravity, inertial_factor, implicit, with_inertia, gradients, head_rate, flux):
+    """Pass 1 for soil particle ``slot`` whose kinematic support is its full support (:func:`_rates_at`), then
+    its head rate (:func:`_store_head_rate`)."""
+    i = interior[slot]
+    # the inertial switch as a constant in each copy of the pass
+    if with_inertia:
+        seepage, inertial = _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity, volumes,
+                                      kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
+                                      gravity, True, False, gradients, flux, slot)
+    else:
+        seepage, inertial = _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity, volumes,
+                                      kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
+                                      gravity, False, False, gradients, flux, slot)
+    _store_head_rate(slot, i, seepage, inertial, inertial_factor, implicit, saturation, storage, gradients, head_rate)
+
+
+def _near_rates_in(dim):
+    """Pass 1 for the soil particles next to a traction ghost, compiled for ``dim`` dimensions.
+
+    A function of its own, not inlined into the step, with one copy of :func:`_rates_at` whose inertial switch
+    is a variable: these particles are a layer along the loaded face (1 % of the 200 x 200 benchmark box),
+    whose loop need not be vectorised, and the two inlined copies it replaces made the step's compilation
+    longer (decisions 62).
+    """
+
+    @serial
+    def near_rates(near_slots, interior, positions, velocity, acceleration, total_head, conductivity, saturation,
+                   storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
+                   gravity, inertial_factor, implicit, gradients, head_rate, flux):
+        with_inertia = inertial_factor != 0.0
+        for k in range(near_slots.shape[0]):
+            slot = near_slots[k]
+            i = interior[slot]
+            seepage, inertial = _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity,
+                                          volumes, kinematic_volumes, indices, counts, inverse_h, scale, factors,
+                                          full, kinematic, gravity, with_inertia, True, gradients, flux, slot)
+            _store_head_rate(slot, i, seepage, inertial, inertial_factor, implicit, saturation, storage, gradients,
+                             head_rate)
+
+    return near_rates
+
+
+#: :func:`_near_rates_in` for 1, 2 and 3 dimensions, indexed by the dimension (entry 0 unused).
+_NEAR_RATES = (None, _near_rates_in(1), _near_rates_in(2), _near_rates_in(3))
 
 
 @serial
@@ -540,6 +577,34 @@ def _general_momentum_in(dim):
 _GENERAL_MOMENTUM = (None, _general_momentum_in(1), _general_momentum_in(2), _general_momentum_in(3))
 
 
+def _plain_momentum_in(dim):
+    """Pass 2 of the step without artificial stress and with the damping on the absolute velocity, in 1D and
+    2D, for ``dim`` dimensions: one vectorised copy of :func:`_momentum_at` per momentum equation, ``solid`` a
+    constant in each. A function of its own rather than inlined into the step: the same machine code, and
+    the step's compilation shorter (decisions 62)."""
+
+    @parallel
+    def plain_momentum(solid, interior, positions, velocity, acceleration, head, total_head, saturation,
+                       conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
+                       smoothing_length, full, parameters, gradients):
+        for slot in prange(interior.shape[0]):
+            if solid:
+                _momentum_at(dim, True, True, interior[slot], positions, velocity, acceleration, head, total_head,
+                             saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
+                             carried, smoothing_length, full, parameters, gradients, slot)
+            else:
+                _momentum_at(dim, False, True, interior[slot], positions, velocity, acceleration, head, total_head,
+                             saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
+                             carried, smoothing_length, full, parameters, gradients, slot)
+
+    return plain_momentum
+
+
+#: :func:`_plain_momentum_in` for 1 and 2 dimensions, indexed by the dimension; 3D always runs the general pass,
+#: which stands in entry 3 so that the 3D step compiles.
+_PLAIN_MOMENTUM = (None, _plain_momentum_in(1), _plain_momentum_in(2), _GENERAL_MOMENTUM[3])
+
+
 def _step_in(dim):
     """One step of :func:`advance_in` compiled for ``dim`` dimensions (1, 2 or 3).
 
@@ -588,14 +653,13 @@ def _step_in(dim):
             _head_rate_into(dim, plain_slots[k], interior, positions, velocity, acceleration, total_head,
                             conductivity, saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h,
                             scale, factors, full_renormalisation, kinematic_renormalisation, gravity, inertial_factor,
-                            implicit, with_inertia, False, gradients, head_rate, seepage_flux)
+                            implicit, with_inertia, gradients, head_rate, seepage_flux)
         # the particles next to a traction ghost, a layer along the loaded face (1 % of them in the 200 x 200
         # benchmark box, one in a 1D column), on one thread: a parallel loop costs more to start
-        for k in range(near_slots.shape[0]):
-            _head_rate_into(dim, near_slots[k], interior, positions, velocity, acceleration, total_head,
-                            conductivity, saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h,
-                            scale, factors, full_renormalisation, kinematic_renormalisation, gravity, inertial_factor,
-                            implicit, with_inertia, True, gradients, head_rate, seepage_flux)
+        _NEAR_RATES[dim](near_slots, interior, positions, velocity, acceleration, total_head, conductivity,
+                         saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale, factors,
+                         full_renormalisation, kinematic_renormalisation, gravity, inertial_factor, implicit,
+                         gradients, head_rate, seepage_flux)
         if erosion_codes[E_ACTIVE] != 0:
             # a pass of its own (sph.coupled_erosion), so that the vectorised passes stay as they are
             _EROSION_STEP[dim](parameters[P_CLOCK] + step * time_step, time_step, implicit, inertial_factor, gravity,
@@ -637,17 +701,9 @@ def _step_in(dim):
         plain = (dim < 3 and parameters[P_STRESS_EPSILON] <= 0.0
                  and not (parameters[P_DAMPING] > 0.0 and parameters[P_DAMPING_FORM] == RELATIVE_DAMPING))
         if plain:
-            for slot in prange(soil_count):
-                if solid:
-                    _momentum_at(dim, True, True, interior[slot], positions, velocity, acceleration, head,
-                                 total_head, saturation, conductivity, porosity, volumes, is_kinematic, indices,
-                                 counts, factors, carried, smoothing_length, full_renormalisation, parameters,
-                                 gradients, slot)
-                else:
-                    _momentum_at(dim, False, True, interior[slot], positions, velocity, acceleration, head,
-                                 total_head, saturation, conductivity, porosity, volumes, is_kinematic, indices,
-                                 counts, factors, carried, smoothing_length, full_renormalisation, parameters,
-                                 gradients, slot)
+            _PLAIN_MOMENTUM[dim](solid, interior, positions, velocity, acceleration, head, total_head, saturation,
+                                 conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
+                                 smoothing_length, full_renormalisation, parameters, gradients)
         else:
             _GENERAL_MOMENTUM[dim](solid, interior, positions, velocity, acceleration, head, total_head,
                                    saturation, conductivity, porosity, volumes, is_kinematic, indices, counts,
