@@ -13,7 +13,8 @@ One leap-frog step (Eqs. 81-82) of the equations listed in :mod:`sph.coupled`:
    own between the two (:mod:`sph.coupled_erosion`): Darcy flux, exchange rates, fines transport;
 2. *momentum*, per soil particle: Eq. 34 or Eq. 77 with :math:`\mathbf{C}_{ij}`, drag, buoyancy and the
    damping of Eq. 86; then the kick and drift. Without artificial stress and with the damping on the absolute
-   velocity the pair loop has no branch and is vectorised; otherwise :func:`_general_momentum_in` runs it.
+   velocity the pair loop has no branch and is vectorised (:func:`_plain_momentum_in`); otherwise
+   :func:`_general_momentum_in` runs it.
 
 Sums over a particle's neighbours are accumulated raw and the renormalisation applied once at the end
 (:math:`\sum_j c_j \hat\nabla_i W_{ij} = M_i^{-1}\sum_j c_j\nabla_i W_{ij}`). Each particle writes only its
@@ -160,7 +161,8 @@ def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivit
     loops keep 9 and 7, and load the neighbours' positions and volumes a second time, from the first level
     of cache. At 40k particles, one thread, the pass took 6.9 against 8.1 ms. A branch on ``separate``
     inside the loop over particles kept numba from vectorising either copy of the neighbour loop
-    (10.2 ms), so the caller runs one loop over particles per copy.
+    (10.2 ms), so the caller runs one loop over particles per copy: the plain ones in the step, the ones next
+    to a traction ghost in :func:`_near_rates_in` (with the inertial switch a variable there, decisions 62).
 
     The gradient is written through (``gradients``, ``slot``), not a view ``gradients[slot]``: a view
     argument kept numba from vectorising the neighbour loop (measured: 8.2 against 5.1 ms at 40k particles,
