@@ -1,7 +1,8 @@
 """The implicit head of the coupled solver (sph.coupled_implicit).
 
 Exact statements checked: the assembled velocity divergence D equals the compiled one of the explicit
-step to round-off (ghost parities folded); the assembled G is the exact head derivative of the momentum
+step to round-off (ghost parities folded), and so does the divergence with the kernel gradients computed
+again (the compiled one reuses the predictor's pair factors); the assembled G is the exact head derivative of the momentum
 equation (the predictor's velocities for two heads differ by -dt G delta, Eq. 34 and Eq. 77, 1D and 2D);
 the dense (compiled) and sparse (SuperLU) paths give the same run. Against Terzaghi's series: the
 implicit column's pore-pressure error is within 25 % of the explicit column's, with fewer steps by the
@@ -22,6 +23,8 @@ from sph.coupled_implicit import CoupledImplicitHead
 from sph.coupled_step import P_IMPLICIT_HEAD
 from sph.hydraulics import HydraulicModel
 from sph.integrate import StabilityError
+from sph.kernels import normalisation
+from sph.mechanics import velocity_gradient_at
 
 E, NU, RHO_S, PHI, LOAD, K_F, K = 2.0e7, 0.33, 2000.0, 0.36, 1.0e4, 2.5e8, 1.0e-4
 
@@ -69,6 +72,26 @@ def test_assembled_divergence_equals_the_compiled_one(dimension):
     assembled = divergence @ column.velocity[column.interior].ravel()
     assert np.max(np.abs(compiled)) > 0.0
     assert np.max(np.abs(assembled - compiled)) <= 1e-12 * np.max(np.abs(compiled))
+
+
+@pytest.mark.parametrize("dimension", [1, 2])
+def test_divergence_from_the_pair_factors_equals_the_one_from_new_kernel_gradients(dimension):
+    """The compiled divergence reuses the predictor's pair factors F_ij and M_k^-1 (the predictor does not
+    drift); computed again from the positions (sph.mechanics.velocity_gradient_at) it is the same."""
+    column, step = _loaded("mixture", dimension)
+    codes, values, signs = _predict(column, step)
+    compiled = column.velocity_divergence(codes, values, signs, LOAD)
+    h = column.smoothing_length
+    scale = normalisation(h, dimension) / h**2
+    gradient = np.empty((3, 3))
+    again = np.empty(column.interior.size)
+    for slot, i in enumerate(column.interior):
+        velocity_gradient_at(i, column.velocity, column.positions, column.kinematic_volumes,
+                             column.neighbours.indices, column.neighbours.counts, h, scale,
+                             column.kinematic_renormalisation, gradient)
+        again[slot] = np.trace(gradient)
+    assert np.max(np.abs(compiled)) > 0.0
+    assert np.max(np.abs(compiled - again)) <= 1e-12 * np.max(np.abs(compiled))
 
 
 @pytest.mark.parametrize("momentum", ["mixture", "solid"])
