@@ -328,6 +328,31 @@ def _head_rate_into(dim, slot, interior, positions, velocity, acceleration, tota
     _store_head_rate(slot, i, seepage, inertial, inertial_factor, implicit, saturation, storage, gradients, head_rate)
 
 
+def _plain_rates_in(dim):
+    """Pass 1 for the soil particles whose kinematic support is their full support (``slots`` of
+    ``interior``), compiled for ``dim`` dimensions: one vectorised copy of :func:`_rates_at` per value of the
+    inertial switch. The step runs the same loop inlined; this copy is for
+    :func:`verification.bench.run_coupled_pass_benchmark`, which times the pass alone (numba compiles it only
+    when it is first called)."""
+
+    @parallel
+    def plain_rates(slots, interior, positions, velocity, acceleration, total_head, conductivity, saturation,
+                    storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
+                    gravity, inertial_factor, implicit, gradients, head_rate, flux):
+        with_inertia = inertial_factor != 0.0
+        for k in prange(slots.shape[0]):
+            _head_rate_into(dim, slots[k], interior, positions, velocity, acceleration, total_head, conductivity,
+                            saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale,
+                            factors, full, kinematic, gravity, inertial_factor, implicit, with_inertia, gradients,
+                            head_rate, flux)
+
+    return plain_rates
+
+
+#: :func:`_plain_rates_in` for 1, 2 and 3 dimensions, indexed by the dimension (entry 0 unused).
+_PLAIN_RATES = (None, _plain_rates_in(1), _plain_rates_in(2), _plain_rates_in(3))
+
+
 def _near_rates_in(dim):
     """Pass 1 for the soil particles next to a traction ghost, compiled for ``dim`` dimensions.
 
@@ -651,6 +676,8 @@ def _step_in(dim):
         # moments and rates from the positions and half-step velocities (Eq. 81); one loop over the particles
         # whose kinematic support is their full support, one over those next to a traction ghost, ``separate``
         # a constant in each (see _rates_at)
+        # (inlined here, as before _PLAIN_RATES existed: a call of it was 0.3 ms slower at 40k particles on one
+        # thread, the mean of four runs in alternating processes, within this machine's noise; decisions 64)
         for k in prange(plain_slots.shape[0]):
             _head_rate_into(dim, plain_slots[k], interior, positions, velocity, acceleration, total_head,
                             conductivity, saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h,

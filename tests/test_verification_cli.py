@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from verification import __main__ as cli
 from verification import harness
 
@@ -77,3 +79,16 @@ def test_coupled_benchmark_times_the_step_with_erosion(capsys):
     plain, eroding = int(rows[1][-1]), int(rows[2][-1])
     # the erosion fields: 7 scalars and 2 vectors per particle; the 1 kB per particle holds
     assert plain < eroding <= 1024
+
+
+def test_coupled_pass_benchmark_prints_each_pass(capsys):
+    from verification.bench import run_coupled_pass_benchmark
+
+    run_coupled_pass_benchmark([400], [1], repeats=2, steps=5, check_every=5)
+    rows = [line.split() for line in capsys.readouterr().out.splitlines() if line.strip().startswith("400")]
+    assert len(rows) == 1
+    step, *passes, rest = (float(value) for value in rows[0][2:])
+    # each pass takes time, and together they take less than the step they are part of
+    assert all(value > 0.0 for value in passes)
+    assert step > sum(passes)
+    assert rest == pytest.approx(step - sum(passes), abs=2e-3)

@@ -8,7 +8,7 @@ particle (positions, volumes, the renormalisation matrices, one field, its
 gradient and the neighbour list). It also times the soil model's stress update
 (Table 2 with the Jaumann rotation, every particle yielding under simple
 shear) per particle per step, the coupled 2D step with and without its erosion fields
-(run_coupled_benchmark), the implicit coupled step (run_coupled_implicit_benchmark) and one
+(run_coupled_benchmark) and its passes one by one (run_coupled_pass_benchmark), the implicit coupled step (run_coupled_implicit_benchmark) and one
 linear solve of the implicit head by each of its solvers (run_implicit_solver_benchmark).
 """
 
@@ -194,6 +194,90 @@ def run_coupled_benchmark(sizes, threads, repeats=5, steps=50, check_every=10):
                         print(f"{column.interior.size:>10} {count_all:>11} {state:>7} {count:>7} "
                               f"{1e3 * seconds:>15.3f} {column.interior.size / seconds:>16.3e} "
                               f"{memory / count_all:>14.0f}")
+    finally:
+        set_threads(previous)
+
+
+def run_coupled_pass_benchmark(sizes, threads, repeats=10, steps=50, check_every=10):
+    """Print where the time of the full coupled 2D step goes: each of its neighbour passes timed alone.
+
+    The ``erosion`` state of :func:`run_coupled_benchmark` (the moving box with the erosion fields), after
+    ``steps`` steps. Timed, each the best of ``repeats`` on its own: the whole step (through ``iterate``, as
+    there); the first pass over the particles whose kinematic support is their full support
+    (sph.coupled_step._PLAIN_RATES, a compiled copy of the step's inlined loop: pair factors, M^-1 twice,
+    velocity gradient, Laplacian and inertial term, the head rate) and over those next to a traction ghost (_NEAR_RATES); the erosion pass
+    (sph.coupled_erosion.erosion_step); the momentum pass (_PLAIN_MOMENTUM). "rest" is the step minus the
+    passes: ghost refreshes, the stress and state update, the carried stresses, the kick and drift, the
+    checks after every ``check_every`` steps. The passes are timed on a copy of the box, whose erosion
+    fields they advance by one step per call.
+    """
+    import copy
+
+    from sph._jit import set_threads
+    from sph.coupled_erosion import erosion_step
+    from sph.coupled_step import (_NEAR_RATES, _PLAIN_MOMENTUM, _PLAIN_RATES, P_CLOCK, P_GRAVITY, P_INERTIAL,
+                                  kinematic_support_split)
+    from sph.kernels import normalisation
+    from sph.mechanics import SOLID
+
+    names = ("step", "first pass", "near face", "erosion", "momentum", "rest")
+    header = f"{'particles':>10} {'threads':>7} " + " ".join(f"{name:>10}" for name in names) + "   (ms)"
+    print()
+    print("full coupled 2D step (moving, with erosion) by pass")
+    print(header)
+    print("-" * len(header))
+    previous = set_threads(None)
+    try:
+        for size in sizes:
+            column = _coupled_box(size, 2.0e8, 1.0, erosion=True)
+            time_step = 0.9 * column.stable_time_step()
+            column.velocity[column.interior] += 1.0e-6 * np.random.default_rng(7).standard_normal(
+                (column.interior.size, 2))
+            for _ in column.iterate(time_step, [steps], check_every=check_every):
+                pass
+            box = copy.deepcopy(column)
+            h = box.smoothing_length
+            scale = normalisation(h, 2) / h**2
+            indices, counts = box.neighbours.indices, box.neighbours.counts
+            plain_slots, near_slots = kinematic_support_split(box.interior, box.is_kinematic, indices, counts)
+            gravity, inertial_factor = box.parameters[P_GRAVITY], box.parameters[P_INERTIAL]
+            rates_arguments = (box.interior, box.positions, box.velocity, box.acceleration, box.total_head,
+                               box.conductivity, box.saturation, box.storage, box.volumes, box.kinematic_volumes,
+                               indices, counts, 1.0 / h, scale, box.factors, box.full_renormalisation,
+                               box.kinematic_renormalisation, gravity, inertial_factor, False, box.gradients,
+                               box.head_rate, box.seepage_flux)
+            momentum_gradients = np.empty_like(box.gradients)
+
+            def first_pass():
+                _PLAIN_RATES[2](plain_slots, *rates_arguments)
+
+            def near_face():
+                _NEAR_RATES[2](near_slots, *rates_arguments)
+
+            def erosion():
+                erosion_step(2)(box.parameters[P_CLOCK], time_step, False, inertial_factor, gravity, box.interior,
+                                box.positions, box.volumes, box.porosity, box.total_head, box.conductivity,
+                                box.saturation, box.storage, box.acceleration, box.saturated_conductivity, indices,
+                                counts, box.factors, h, box.full_renormalisation, box.head_rate, box.seepage_flux,
+                                box.lattice.is_ghost, box.lattice.ghosts, box.lattice.mirror,
+                                *box.erosion.arguments())
+
+            def momentum():
+                _PLAIN_MOMENTUM[2](box.momentum == SOLID, box.interior, box.positions, box.velocity,
+                                   box.acceleration, box.head, box.total_head, box.saturation, box.conductivity,
+                                   box.porosity, box.volumes, box.is_kinematic, indices, counts, box.factors,
+                                   box.carried, h, box.full_renormalisation, box.parameters, momentum_gradients)
+
+            def step():
+                for _ in column.iterate(time_step, [steps], check_every=check_every):
+                    pass
+
+            for count in threads:
+                set_threads(count)
+                times = [_best_time(step, max(1, repeats // 2)) / steps]
+                times += [_best_time(function, repeats) for function in (first_pass, near_face, erosion, momentum)]
+                times.append(times[0] - sum(times[1:]))
+                print(f"{column.interior.size:>10} {count:>7} " + " ".join(f"{1e3 * t:>10.3f}" for t in times))
     finally:
         set_threads(previous)
 
