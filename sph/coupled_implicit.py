@@ -302,9 +302,10 @@ class CoupledImplicitHead:
         interior = column.interior
         divergence = column.velocity_divergence(codes, values, acceleration_sign, load)
         # rows rescaled to the storage of the step's start (module docstring)
+        right_hand_side = np.empty_like(divergence)
         implicit_right_hand_side(interior, column.head_rate, column.saturation, divergence,
-                                 self._factorised_storage, column.storage, divergence)
-        change = self._solve(divergence)
+                                 self._factorised_storage, column.storage, right_hand_side)
+        change = self._solve(right_hand_side)
         if not np.all(np.isfinite(change)):
             raise FloatingPointError(f"the implicit head change is not finite at step {step}")
         retention, conductivity_model = column.model.codes
