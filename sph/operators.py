@@ -46,7 +46,7 @@ Shepard regularisation (Eqs. 87, 88, 91)
 
 import numpy as np
 
-from sph._jit import inlined, parallel, prange, serial
+from sph._jit import inlined, parallel, prange
 from sph.kernels import gradient_shape, normalisation, value_shape
 from sph.neighbours import NeighbourList, neighbour_at
 

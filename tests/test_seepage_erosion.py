@@ -13,7 +13,7 @@ import pytest
 import sph
 from reference.erosion_ode import SterpiTest, solve_sterpi
 from sph.case import CaseError, load_case
-from sph.seepage_erosion import ErosionSettings, SeepageErosion, VolumeFractionError
+from sph.seepage_erosion import ErosionSettings, SeepageErosion
 from sph.simulation import SimulationError
 
 HOUR = 3600.0

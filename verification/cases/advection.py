@@ -121,7 +121,7 @@ def _figures(label, norm):
 def _interval_study(parameters, level, sph_scaling):
     """Error and total variation against the regularisation interval at the paper's dx = 0.01 m."""
     intervals = [0, 20, 40, 80, 160, 320, 640, 1280, 2560]
-    rows, l1, l2, tv, labels = [], [], [], [], []
+    rows, l1, l2, tv = [], [], [], []
     arrays = {}
     exact_tv = None
     for interval in intervals:
