@@ -634,3 +634,46 @@ def strength_table(parameters, suctions=SECTION_4_1_SUCTIONS, erosion_degrees=SE
             result = simple_shear(parameters, suction, parameters.fines_for_erosion(degree), **shear)
             table[(suction, degree)] = (result.peak_shear_stress, result.final_shear_stress)
     return table
+
+
+@dataclass(frozen=True)
+class OedometerResult:
+    """One-dimensional (oedometric) compression along axis 0, the other two strains held at zero.
+
+    axial_strain eps_00 (-, compression negative), axial_stress sigma_00 and lateral_stress sigma_11 = sigma_22
+    (Pa, tension positive), plastic_strain eps_eq (-), each (steps + 1,); path: the :class:`StrainPathResult`.
+    """
+
+    axial_strain: np.ndarray
+    axial_stress: np.ndarray
+    lateral_stress: np.ndarray
+    plastic_strain: np.ndarray
+    path: StrainPathResult
+
+    def at_axial_stress(self, axial_stress):
+        """(axial strain, lateral stress (Pa), plastic strain) where sigma_00 = ``axial_stress`` (Pa), linearly
+        interpolated along the path; ValueError if the path does not reach it or its stress is not monotonic."""
+        stress = self.axial_stress
+        if not np.all(np.diff(stress) < 0.0):
+            raise ValueError("the axial stress does not fall monotonically along the path: no unique state")
+        if not stress[-1] <= axial_stress <= stress[0]:
+            raise ValueError(f"axial_stress = {axial_stress!r} Pa: the path spans [{stress[-1]!r}, {stress[0]!r}] Pa")
+        order = slice(None, None, -1)  # np.interp needs rising abscissae
+        return tuple(float(np.interp(axial_stress, stress[order], field[order]))
+                     for field in (self.axial_strain, self.lateral_stress, self.plastic_strain))
+
+
+def oedometer(parameters, final_strain, steps, suction=0.0, fines_content=None, initial_stress=0.0):
+    """Oedometric compression to the axial strain ``final_strain`` (-, negative) in ``steps`` equal strain steps
+    (the model is rate independent; the step's length is 1 s), from ``initial_stress`` (number: isotropic, or
+    3x3; Pa), at a constant ``suction`` (Pa) and ``fines_content`` (default fc0)."""
+    if not (_finite(final_strain) and final_strain < 0.0):
+        raise ValueError(f"final_strain = {final_strain!r}: must be negative (compression)")
+    if not (isinstance(steps, (int, np.integer)) and steps >= 1):
+        raise ValueError(f"steps = {steps!r}: must be a positive integer")
+    gradient = np.zeros((3, 3))
+    gradient[0, 0] = final_strain / steps
+    path = integrate_strain_path(parameters, np.broadcast_to(gradient, (steps, 3, 3)), 1.0, initial_stress,
+                                 suction, fines_content)
+    return OedometerResult(path.strain[:, 0, 0].copy(), path.stress[:, 0, 0].copy(), path.stress[:, 1, 1].copy(),
+                           path.equivalent_plastic_strain.copy(), path)

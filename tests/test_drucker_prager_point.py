@@ -15,6 +15,7 @@ from reference.drucker_prager_point import (
     ELASTIC,
     DruckerPragerParameters,
     integrate_strain_path,
+    oedometer,
     simple_shear,
     strength,
 )
@@ -306,3 +307,51 @@ def test_simple_shear_spin_is_a_small_correction():
     assert spun.peak_shear_stress == pytest.approx(plain.peak_shear_stress, rel=2e-3)
     assert np.all(plain.stress_xx == plain.stress_yy)
     assert not np.allclose(spun.stress_xx, spun.stress_yy)
+
+
+# --------------------------------------------------------------------------
+# oedometric compression (the reference of the verification case "oedometer")
+# --------------------------------------------------------------------------
+OEDOMETER_SOIL = DruckerPragerParameters(peak_friction_angle=25.0, residual_friction_angle=20.0)
+
+
+def test_oedometer_is_elastic_with_k0_until_the_cone():
+    result = oedometer(OEDOMETER_SOIL, -0.03, 3000)
+    elastic = result.plastic_strain == 0.0
+    nu = OEDOMETER_SOIL.poisson_ratio
+    lam, mu = lame(OEDOMETER_SOIL)
+    assert elastic[:10].all() and not elastic[-10:].any()
+    # Hooke along eps_xx alone: sigma_xx = (lambda + 2 mu) eps, sigma_yy = lambda eps, K0 = nu / (1 - nu)
+    assert np.allclose(result.axial_stress[elastic], (lam + 2 * mu) * result.axial_strain[elastic], rtol=1e-12)
+    assert np.allclose(result.lateral_stress[elastic], nu / (1 - nu) * result.axial_stress[elastic], rtol=1e-12)
+    # first yield where sqrt(J2) + alpha I1 = k_c on that path (Eqs. 59-60, written out here)
+    k0 = nu / (1 - nu)
+    alpha = drucker_prager_alpha(25.0)
+    k_c = 3 * OEDOMETER_SOIL.peak_cohesion / math.sqrt(9 + 12 * math.tan(math.radians(25.0)) ** 2)
+    first_yield = -k_c / ((1 - k0) / math.sqrt(3) - alpha * (1 + 2 * k0))
+    last_elastic = result.axial_stress[elastic][-1]
+    assert first_yield <= last_elastic < first_yield + (lam + 2 * mu) * 1e-5 + 1.0
+
+
+def test_oedometer_follows_the_cone_and_converges_at_first_order():
+    values = []
+    for steps in (750, 1500, 3000):
+        result = oedometer(OEDOMETER_SOIL, -0.03, steps)
+        assert np.all(np.abs(result.path.yield_value[result.plastic_strain > 0.0])
+                      <= 1e-9 * result.path.yield_scale[result.plastic_strain > 0.0])
+        values.append(result.at_axial_stress(-50.0e3)[2])
+    first, second = values[0] - values[1], values[1] - values[2]
+    assert second != 0.0 and 1.7 < first / second < 2.3  # halving the step halves the change: first order
+
+
+def test_oedometer_reads_states_at_an_axial_stress_and_refuses_bad_input():
+    result = oedometer(OEDOMETER_SOIL, -0.02, 400)
+    strain, lateral, plastic = result.at_axial_stress(result.axial_stress[200])
+    assert strain == pytest.approx(result.axial_strain[200], rel=1e-12)
+    assert lateral == pytest.approx(result.lateral_stress[200], rel=1e-12)
+    with pytest.raises(ValueError, match="axial_stress"):
+        result.at_axial_stress(1.1 * result.axial_stress[-1])
+    with pytest.raises(ValueError, match="final_strain"):
+        oedometer(OEDOMETER_SOIL, 0.01, 10)
+    with pytest.raises(ValueError, match="steps"):
+        oedometer(OEDOMETER_SOIL, -0.01, 0)
