@@ -49,6 +49,9 @@ from sph.mechanics import jaumann_rotation_into, rotated_into
 #: Positions in the parameter vector of the compiled functions.
 (_YOUNG, _POISSON, _PHI_PEAK, _PHI_RES, _C_PEAK, _C_RES, _PHI_SUCTION, _C_SUCTION, _B_SUCTION, _ETA, _ALPHA,
  _PSI0, _FC0, _FC_INF, _P_ATM, _PHI_CAP) = range(16)
+#: Length of the parameter vector (:attr:`DruckerPrager.vector`); the f_c0 entry, for callers without erosion.
+MODEL_PARAMETER_COUNT = 16
+INITIAL_FINES_ENTRY = _FC0
 
 #: Relative tolerance of the return: |y| <= RETURN_TOLERANCE (k_c + |alpha I1|).
 RETURN_TOLERANCE = 1.0e-10
@@ -212,15 +215,33 @@ def _update_stress_into(stress, strain_increment, spin, time_step, state, parame
             trial[a, b] += 2.0 * shear * strain_increment[a, b]
             if a == b:
                 trial[a, b] += (bulk - 2.0 * shear / 3.0) * volumetric
-    first, root_j2 = _invariants(trial)
-    plastic = state[0]
-    alpha, k_c, alpha_psi, d_alpha, d_k = strength(parameters, plastic, state[1], state[2])
+    mode, plastic = plastic_return(trial, state[0], state[1], state[2], parameters)
+    state[0] = plastic
+    for a in range(3):
+        for b in range(3):
+            stress[a, b] = trial[a, b]
+    return mode
+
+
+@serial
+def plastic_return(stress, plastic_strain, suction, fines_content, parameters):
+    """The plastic corrector of Table 2 in place on the trial ``stress`` (3x3, Pa): (mode, plastic strain).
+
+    ``plastic_strain`` is the accumulated equivalent plastic strain (-) before the step, ``suction`` p_s (Pa;
+    negative values count as zero), ``fines_content`` f_c (-). A trial state inside the yield surface is left
+    as it is (ELASTIC); else it returns to the cone (CONE) or, past it, to the apex (APEX). Shared by
+    :func:`update_stress` and the coupled step (:mod:`sph.coupled_step`), which form the trial stress each in
+    its own way.
+    """
+    young, poisson = parameters[_YOUNG], parameters[_POISSON]
+    bulk = young / (3.0 * (1.0 - 2.0 * poisson))
+    shear = young / (2.0 * (1.0 + poisson))
+    first, root_j2 = _invariants(stress)
+    plastic = plastic_strain
+    alpha, k_c, alpha_psi, d_alpha, d_k = strength(parameters, plastic, suction, fines_content)
     value = root_j2 + alpha * first - k_c
     if value <= RETURN_TOLERANCE * (k_c + abs(alpha * first)):
-        for a in range(3):
-            for b in range(3):
-                stress[a, b] = trial[a, b]
-        return ELASTIC
+        return ELASTIC, plastic
     # the flow direction (s_tr / |s_tr| and alpha_psi) stays at the trial state: Table 2's semi-implicit corrector
     multiplier = 0.0
     mode = CONE
@@ -231,28 +252,27 @@ def _update_stress_into(stress, strain_increment, spin, time_step, state, parame
         if shear * multiplier >= root_j2:
             mode = APEX
             break
-        alpha, k_c, _, d_alpha, d_k = strength(parameters, plastic + multiplier / np.sqrt(2.0), state[1], state[2])
+        alpha, k_c, _, d_alpha, d_k = strength(parameters, plastic + multiplier / np.sqrt(2.0), suction,
+                                               fines_content)
         value = root_j2 - shear * multiplier + alpha * (first - 9.0 * bulk * alpha_psi * multiplier) - k_c
         if abs(value) <= RETURN_TOLERANCE * (k_c + abs(alpha * first)):
             break
     mean_trial = first / 3.0
     if mode == APEX:
         plastic_increment = root_j2 / (shear * np.sqrt(2.0))
-        alpha, k_c, _, _, _ = strength(parameters, plastic + plastic_increment, state[1], state[2])
+        alpha, k_c, _, _, _ = strength(parameters, plastic + plastic_increment, suction, fines_content)
         apex_mean = k_c / (3.0 * alpha) if alpha > 0.0 else mean_trial
         for a in range(3):
             for b in range(3):
                 stress[a, b] = apex_mean if a == b else 0.0
-        state[0] = plastic + plastic_increment
-        return APEX
+        return APEX, plastic + plastic_increment
     scale = 1.0 - shear * multiplier / root_j2
     mean = mean_trial - 3.0 * bulk * alpha_psi * multiplier
     for a in range(3):
         for b in range(3):
-            deviator = trial[a, b] - (mean_trial if a == b else 0.0)
+            deviator = stress[a, b] - (mean_trial if a == b else 0.0)
             stress[a, b] = deviator * scale + (mean if a == b else 0.0)
-    state[0] = plastic + multiplier / np.sqrt(2.0)
-    return CONE
+    return CONE, plastic + multiplier / np.sqrt(2.0)
 
 
 @serial
