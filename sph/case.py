@@ -61,8 +61,9 @@ PHYSICS_SECTIONS = {"advection": ("advection",), "seepage": ("seepage",), "erosi
 #: Sections that belong to a physics without being named after one.
 EXTRA_SECTIONS = ("soil", "shear", "consolidation")
 
-#: Sections a physics may take besides those it needs: the coupled solver erodes with an [erosion] section.
-OPTIONAL_SECTIONS = {"consolidation": ("erosion",)}
+#: Sections a physics may take besides those it needs: the coupled solver erodes with an [erosion] section
+#: and its skeleton is the Drucker-Prager model of a [soil] section (elastic without one).
+OPTIONAL_SECTIONS = {"consolidation": ("erosion", "soil")}
 
 #: Initial stress states of the [consolidation] section.
 INITIAL_STATES = ("uniform", "equilibrium")
@@ -467,8 +468,9 @@ class Soil(_Section):
     poisson_ratio: Annotated[float, _quantity("dimensionless", minimum=-1.0, maximum=0.5, include_minimum=False,
                                               include_maximum=False)]
     """nu (-), in (-1, 0.5)."""
-    density: Annotated[float, _quantity("dimensionless", minimum=0.0, include_minimum=False)]
-    """Density of the soil (kg/m^3)."""
+    density: Optional[Annotated[float, _quantity("dimensionless", minimum=0.0, include_minimum=False)]] = None
+    """Density of the soil (kg/m^3); simple_shear needs it, consolidation takes its densities from
+    consolidation.solid_density and the porosity."""
     peak_friction_angle: Angle
     """phi'_pk0 (degrees), the initial (uneroded) peak effective friction angle, in (0, 90)."""
     residual_friction_angle: Angle
@@ -534,7 +536,8 @@ class Shear(_Section):
 
 
 class Consolidation(_Section):
-    """The ``[consolidation]`` section: an elastic skeleton coupled to the [seepage] head (Sec. 4.2, Eqs. 34-36, 77, 80).
+    """The ``[consolidation]`` section: a skeleton coupled to the [seepage] head (Sec. 4.2, Eqs. 34-36, 77, 80),
+    elastic, or the Drucker-Prager model of a ``[soil]`` section (Sec. 2.8) with the same E and nu.
 
     Stage 1 (until ``undrained_duration``) uses ``seepage.boundaries``; stage 2 uses
     ``drained_boundaries``. See :mod:`sph.coupled`.
@@ -928,6 +931,9 @@ def _cross_field_problems(data, sections):
                 if domain.jitter != 0.0:
                     problem(("domain", "jitter"), "must be 0 for seepage (the ghost boundaries need a regular lattice)")
     shear = sections.get("shear")
+    soil = sections.get("soil")
+    if shear is not None and soil is not None and soil.density is None:
+        problems.append("soil.density: simple_shear needs the density of the soil (kg/m^3)")
     if shear is not None and domain is not None:
         if domain.dimension != 2:
             problem(("domain", "dimension"), "must be 2 for simple_shear (plane strain)")
@@ -961,6 +967,12 @@ def _cross_field_problems(data, sections):
                                         "(use 'head' or 'impervious')")
         if time is not None and consolidation.undrained_duration > time.end_time:
             problem(("consolidation", "undrained_duration"), f"must not exceed time.end_time = {time.end_time:.10g} s")
+
+    if soil is not None and consolidation is not None:
+        for name in ("young_modulus", "poisson_ratio"):
+            if getattr(soil, name) != getattr(consolidation, name):
+                problem(("soil", name), f"must equal consolidation.{name} = {getattr(consolidation, name):.10g} "
+                                        "(the elastic part of the Drucker-Prager skeleton)")
 
     erosion = sections.get("erosion")
     if erosion is not None and consolidation is not None:

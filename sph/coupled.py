@@ -30,7 +30,9 @@ Pressure head, Eq. 80
 
 Skeleton
     Velocity gradient :math:`L_i = \sum_j V_j (\mathbf{v}_j - \mathbf{v}_i)\otimes\hat\nabla_i W_{ij}`
-    (Eq. 71), the elastic update with the Jaumann rate of :mod:`sph.mechanics`, porosity by Eq. 75,
+    (Eq. 71), the elastic update with the Jaumann rate of :mod:`sph.mechanics` (with a Drucker-Prager
+    ``Skeleton.plasticity``, the trial stress of Table 2, returned by :func:`sph.constitutive.plastic_return`
+    at the particle's suction :math:`-\gamma_f h` and fines content; docs/decisions.md item 66), porosity by Eq. 75,
     :math:`\dot\phi = (1-\phi)\nabla\cdot\mathbf{v}_s`, and :math:`\dot V = V\nabla\cdot\mathbf{v}_s`,
     the porosity updated as :math:`1 - (1-\phi)V^n/V^{n+1}` so that deformation keeps the solid mass
     :math:`(1-\phi)\rho_s V` of each particle to round-off (docs/decisions.md item 50; only erosion changes it).
@@ -41,8 +43,10 @@ Erosion (optional, ``erosion=``): porosity, fines content, fluidised fines and d
 Boundaries: ghost particles, images of soil particles across the box faces (:mod:`sph.boundaries`)
     * ``fixed`` (no-slip): velocity odd (zero on the face), stress even;
     * ``slip`` (free-slip, roller): normal velocity odd, tangential even; shear stress odd, normal even;
-    * ``traction``: the ghosts follow their mirror (they are not reflected across the moving face) and
-      carry the total normal stress :math:`-q(t)` of the applied load, the shear stress odd; they are left
+    * ``traction``: the ghosts are reflected across the moving face, located half the current spacing of
+      the two soil layers next to it beyond the outer one (docs/decisions.md item 65: ghosts that kept their
+      initial offset from the mirror left a strained column short of its load), and carry the total
+      normal stress :math:`-q(t)` of the applied load, the shear stress odd; they are left
       out of the velocity gradient (the corrected gradient of Eq. 71 is consistent on the truncated
       support), so the load acts through the stress divergence of Eq. 72 rather than as a force on the
       top layer (docs/decisions.md item 29). The load ramps linearly from 0 to q over ``ramp_duration``.
@@ -68,12 +72,13 @@ from sph.boundaries import FACES, HEAD, IMPERVIOUS, FaceCondition, box_with_ghos
 from sph.coupled_erosion import (F_CONCENTRATION, F_COARSE, F_DEPOSIT, F_DEPOSITION, F_EROSION, F_GRADIENT, V_FLUX,
                                  V_RELATIVE, erosion_state, first_fraction_problem, no_erosion)
 from sph.coupled_implicit import CoupledImplicitHead
-from sph.coupled_step import (ABSOLUTE_DAMPING, CARRIED_COUNT, OFFSET, P_BODY, P_BULK, P_CLOCK, P_DAMPING,
+from sph.constitutive import DruckerPrager
+from sph.coupled_step import (ABSOLUTE_DAMPING, CARRIED_COUNT, MOVING_FACE, P_BODY, P_BULK, P_CLOCK, P_DAMPING,
                               P_DAMPING_END, P_DAMPING_FORM, P_ELEVATION, P_FLUID_DENSITY, P_GRAVITY,
-                              P_IMPLICIT_HEAD, P_INERTIAL, P_LAMBDA, P_LOAD, P_RAMP, P_SHEAR, P_SOLID_DENSITY,
-                              P_SOUND, P_SPACING, P_STRESS_EPSILON, P_STRESS_EXPONENT, P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, PARALLEL_MINIMUM,
-                              PARAMETER_COUNT, REFLECT, RELATIVE_DAMPING, advance_in, divergence_into,
-                              advance_implicit_in)
+                              P_IMPLICIT_HEAD, P_INERTIAL, P_LAMBDA, P_LOAD, P_PLASTIC, P_PLASTICITY, P_RAMP,
+                              P_SHEAR, P_SOLID_DENSITY, P_SOUND, P_SPACING, P_STRESS_EPSILON, P_STRESS_EXPONENT,
+                              P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, PARALLEL_MINIMUM, PARAMETER_COUNT, REFLECT,
+                              RELATIVE_DAMPING, advance_in, divergence_into, advance_implicit_in)
 from sph.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.inertial_seepage import InertialSeepageWarning, resolved_growth_rate, short_wave_growth_rate
 from sph.integrate import ADVECTION_COURANT, FLUID_COURANT, SOLID_COURANT, check_stable_step, fluid_time_step, run_plan
@@ -90,7 +95,7 @@ DAMPING_FORMS = {"absolute": ABSOLUTE_DAMPING, "relative": RELATIVE_DAMPING}
 
 @dataclass(frozen=True)
 class Skeleton:
-    """Elastic soil skeleton and loading (SI units), validated.
+    """Soil skeleton (elastic, or elastoplastic with ``plasticity``) and loading (SI units), validated.
 
     young_modulus E (Pa), poisson_ratio nu (-), solid_density rho_s of the grains (kg/m^3);
     momentum "mixture" (Eq. 34) or "solid" (Eq. 36/77); load q (Pa, compression positive) on the
@@ -100,7 +105,10 @@ class Skeleton:
     equations themselves grow where M phi rho_w > K_f (rho_t - rho_w), a stiff skeleton in a soft pore fluid:
     :mod:`sph.inertial_seepage`, docs/decisions.md items 51 and 53; construction warns there); damping_form
     "absolute" (on v) or "relative" (on v minus its Shepard average); damping_duration (s): the damping
-    acts until then (None: throughout), as the paper does for elastoplastic soil (Sec. 3.4.1).
+    acts until then (None: throughout), as the paper does for elastoplastic soil (Sec. 3.4.1);
+    plasticity: a :class:`sph.constitutive.DruckerPrager` with the same young_modulus and poisson_ratio, for the
+    suction- and erosion-dependent Drucker-Prager skeleton of Sec. 2.8 (Table 2's corrector on the elastic
+    trial stress of each step); None: elastic.
     """
 
     young_modulus: float
@@ -118,8 +126,16 @@ class Skeleton:
     inertial_seepage: bool = True
     damping_form: str = "absolute"
     damping_duration: float = None
+    plasticity: DruckerPrager = None
 
     def __post_init__(self):
+        if self.plasticity is not None:
+            if not isinstance(self.plasticity, DruckerPrager):
+                raise TypeError(f"plasticity = {self.plasticity!r}: give an sph.constitutive.DruckerPrager or None")
+            for name in ("young_modulus", "poisson_ratio"):
+                if getattr(self.plasticity, name) != getattr(self, name):
+                    raise ValueError(f"plasticity.{name} = {getattr(self.plasticity, name)!r} differs from the "
+                                     f"skeleton's {name} = {getattr(self, name)!r}: give one elastic law")
         if self.damping_duration is not None and not self.damping_duration >= 0.0:
             raise ValueError(f"damping_duration = {self.damping_duration!r}: must be non-negative (s) or None")
         if self.damping_form not in DAMPING_FORMS:
@@ -142,13 +158,21 @@ class Skeleton:
 
 
 def _ghost_rules(lattice, lower, upper, mechanical, hydraulic_sets, elevation_factor):
-    """Per-ghost position modes, parities, traction axes and the hydraulic codes/values of each stage."""
+    """Per-ghost position modes, parities, traction axes and the hydraulic codes/values of each stage.
+
+    face_anchors (ghosts, dim, 2): for a ghost beyond a traction face along an axis, the soil particles of its
+    mirror's lattice line next to that face (the outer one, then the one inside it), from which the moving face
+    is found (:func:`sph.coupled_step.refresh_ghosts`); -1 elsewhere.
+    """
     positions = lattice.positions
     ghosts, mirror = lattice.ghosts, lattice.mirror
     dim = positions.shape[1]
     count = ghosts.size
     position_mode = np.zeros((count, dim), dtype=np.int64)
     position_value = np.zeros((count, dim))
+    face_anchors = np.full((count, dim, 2), -1, dtype=np.int64)
+    soil = np.flatnonzero(~lattice.is_ghost)
+    soil_positions = positions[soil]
     velocity_sign = np.ones((count, dim))
     stress_sign = np.ones((count, 3, 3))
     traction_axis = np.full(count, -1, dtype=np.int64)
@@ -162,9 +186,10 @@ def _ghost_rules(lattice, lower, upper, mechanical, hydraulic_sets, elevation_fa
             plane = (lower, upper)[side][axis]
             kind = MECHANICAL_CODES[mechanical.get(face, "fixed")]
             if kind == TRACTION:
-                position_mode[beyond, axis] = OFFSET
-                position_value[beyond, axis] = positions[ghosts[beyond], axis] - positions[mirror[beyond], axis]
+                position_mode[beyond, axis] = MOVING_FACE
                 traction_axis[beyond] = axis
+                face_anchors[beyond, axis] = _face_line_ends(soil, soil_positions, positions[mirror[beyond]],
+                                                             axis, side)
             else:
                 position_mode[beyond, axis] = REFLECT
                 position_value[beyond, axis] = plane
@@ -195,7 +220,25 @@ def _ghost_rules(lattice, lower, upper, mechanical, hydraulic_sets, elevation_fa
                 elif condition.kind != "impervious":
                     raise ValueError(f"boundaries.{face} = {condition.kind!r}: the coupled solver takes "
                                      "'impervious' or 'head' faces")
-    return position_mode, position_value, velocity_sign, stress_sign, traction_axis, hydraulic
+    return position_mode, position_value, face_anchors, velocity_sign, stress_sign, traction_axis, hydraulic
+
+
+def _face_line_ends(soil, soil_positions, points, axis, side):
+    """(n, 2) indices: for each of ``points`` (n, dim), the two soil particles of the lattice line along
+    ``axis`` through it nearest the face ``side`` (0 lower, 1 upper): the outer one, then the next inside."""
+    others = [b for b in range(soil_positions.shape[1]) if b != axis]
+    scale = np.ptp(soil_positions) + 1.0
+    out = np.empty((points.shape[0], 2), dtype=np.int64)
+    for n, point in enumerate(points):
+        same_line = np.all(np.abs(soil_positions[:, others] - point[others]) <= 1e-9 * scale, axis=1)
+        line = np.flatnonzero(same_line)
+        if line.size < 2:
+            raise ValueError("a traction face needs at least two soil layers next to it")
+        order = np.argsort(soil_positions[line, axis])
+        if side == 1:
+            order = order[::-1]
+        out[n] = soil[line[order[:2]]]
+    return out
 
 
 class CoupledColumn:
@@ -248,9 +291,9 @@ class CoupledColumn:
         self.bulk_modulus = float(fluid_bulk_modulus)
         self.stage_time = float(stage_time)
         self.elevation_factor = 1.0 if skeleton.self_weight else 0.0
-        (self.position_mode, self.position_value, self.velocity_sign, self.stress_sign, self.traction_axis,
-         stages) = _ghost_rules(lattice, lower, upper, dict(mechanical), (dict(undrained), dict(drained)),
-                                self.elevation_factor)
+        (self.position_mode, self.position_value, self.face_anchors, self.velocity_sign, self.stress_sign,
+         self.traction_axis, stages) = _ghost_rules(lattice, lower, upper, dict(mechanical),
+                                                     (dict(undrained), dict(drained)), self.elevation_factor)
         self.stage_codes = stages
         positions = lattice.positions.copy()
         count = positions.shape[0]
@@ -309,6 +352,11 @@ class CoupledColumn:
         self.parameters[P_INERTIAL] = 1.0 if skeleton.inertial_seepage else 0.0
         self.parameters[P_DAMPING_FORM] = DAMPING_FORMS[skeleton.damping_form]
         self.parameters[P_DAMPING_END] = np.inf if skeleton.damping_duration is None else skeleton.damping_duration
+        if skeleton.plasticity is not None:
+            self.parameters[P_PLASTIC] = 1.0
+            self.parameters[P_PLASTICITY:] = skeleton.plasticity.vector
+        #: accumulated equivalent plastic strain (-) per particle (zero for an elastic skeleton)
+        self.plastic_strain = np.zeros(count)
         self._damping = self.parameters[P_DAMPING]
         self.parameters[P_SOUND] = self.wave_speed()
         self.momentum = MOMENTUM_EQUATIONS[skeleton.momentum]
@@ -453,6 +501,8 @@ class CoupledColumn:
             fields[f"total_stress_{name}{name}"] = self.stress[interior, a, a] - saturation * pressure
         if dim > 1:
             fields["effective_stress_xz"] = self.stress[interior, 0, dim - 1].copy()
+        if self.skeleton.plasticity is not None:
+            fields["plastic_strain"] = self.plastic_strain[interior].copy()
         if self.erosion.active:
             fields.update(self.erosion_snapshot())
         return fields
@@ -608,9 +658,9 @@ class CoupledColumn:
                 self.total_head, self.saturation, self.conductivity, self.porosity, self.volumes,
                 self.kinematic_volumes, self.is_kinematic, self.elevation, self.neighbours.indices,
                 self.neighbours.counts, self.factors, self.kinematic_renormalisation, self.lattice.ghosts,
-                self.lattice.mirror, self.position_mode, self.position_value, self.velocity_sign, acceleration_sign,
-                self.stress_sign, self.traction_axis, codes, values, load, self.parameters, retention,
-                conductivity_model, self.model.parameters, self.saturated_conductivity, out)
+                self.lattice.mirror, self.position_mode, self.position_value, self.face_anchors, self.velocity_sign,
+                acceleration_sign, self.stress_sign, self.traction_axis, codes, values, load, self.parameters,
+                retention, conductivity_model, self.model.parameters, self.saturated_conductivity, out)
         finally:
             if previous is not None:
                 set_threads(previous)
@@ -619,9 +669,10 @@ class CoupledColumn:
     def _advance(self, start, count, time_step, codes, values, acceleration_sign, dense=None):
         """``count`` compiled steps from step ``start`` under one set of hydraulic conditions.
 
-        dense: (inverse, G pointers, G columns, G entries, storage at the factorisation) of
-        :mod:`sph.coupled_implicit`: the implicit head steps with that matrix (``P_IMPLICIT_HEAD`` set); None:
-        :func:`sph.coupled_step.advance_in`.
+        dense: (inverse, G pointers, G columns, G entries, storage at the factorisation, storage floor) of
+        :mod:`sph.coupled_implicit`: the implicit head steps with that matrix (``P_IMPLICIT_HEAD`` set) and the
+        step it stopped before is returned (see :func:`sph.coupled_step.advance_implicit_in`); None:
+        :func:`sph.coupled_step.advance_in`, and ``start + count`` is returned.
         """
         retention, conductivity_model = self.model.codes
         if self.factors.shape != self.neighbours.indices.shape:
@@ -633,19 +684,19 @@ class CoupledColumn:
                      self.factors, self.carried, self.smoothing_length, self.full_renormalisation,
                      self.kinematic_renormalisation, self.gradients, self.head_rate, self.seepage_flux,
                      self.lattice.ghosts, self.lattice.mirror, self.position_mode, self.position_value,
-                     self.velocity_sign,
+                     self.face_anchors, self.velocity_sign,
                      acceleration_sign, self.stress_sign, self.traction_axis, codes, values, self.parameters,
                      retention, conductivity_model, self.model.parameters, self.saturated_conductivity,
                      max(1, min(self.interior.size, 4 * thread_count())), *self.erosion.arguments(),
-                     self.lattice.is_ghost)
+                     self.lattice.is_ghost, self.plastic_strain)
         dim = self.positions.shape[1]
         previous = set_threads(1) if self.interior.size < PARALLEL_MINIMUM else None
         try:
             if dense is None:
                 advance_in(dim)(*arguments)
-            else:
-                advance_implicit_in(dim)(*arguments, *dense, np.empty(self.interior.size),
-                                         np.empty(self.interior.size))
+                return start + count
+            return advance_implicit_in(dim)(*arguments, *dense, np.empty(self.interior.size),
+                                            np.empty(self.interior.size))
         finally:
             if previous is not None:
                 set_threads(previous)

@@ -54,11 +54,23 @@ import scipy.sparse.linalg as sparse_linalg
 from sph._jit import serial
 from sph.boundaries import HEAD
 from sph.coupled_step import (C_DENSITY, C_MASS, P_CLOCK, P_FLUID_DENSITY, P_GRAVITY, implicit_correction,
-                              implicit_right_hand_side)
+                              implicit_right_hand_side, storage_ratio_floor)
 from sph.implicit_head import DIRECT_ORDERING, _assemble
 from sph.mechanics import SOLID
 from sph.operators import _apply, _separation
 
+
+#: The factorised matrix serves while every soil particle's storage C_r is at least this fraction of its C_r,f
+#: at the factorisation; below, the matrix is factorised again. The rescaled rows weaken the implicit terms by
+#: C_r / C_r,f (module docstring): in the limit of an incompressible pore fluid the head then corrects the
+#: velocity divergence by C_r,f / C_r times too much, so that it changes sign and grows below a ratio of 1/2
+#: (an amplification 1 - C_r,f / C_r). At 2/3 the divergence left is at most half of it, the other sign.
+#: Found on a drained Drucker-Prager column whose head oscillated about zero after loading: the Gardner curve's
+#: storage jumps from phi gamma_f / K_f = 2e-6 to about phi g_a = 0.39 1/m as h turns negative; a matrix
+#: factorised at a negative head served the next steps at a positive one with C_r / C_r,f = 5e-6 and the
+#: run blew up within 7 steps (docs/decisions.md item 65). Rises of the storage (a wetting front) weaken
+#: nothing and keep the matrix.
+STORAGE_RATIO_FLOOR = 2.0 / 3.0
 
 #: Up to this many soil particles the implicit matrix is inverted densely and the steps between
 #: factorisations run in compiled code (an inverse of 400 x 400 takes about 10 ms here).
@@ -271,7 +283,8 @@ class CoupledImplicitHead:
             # the first step after a factorisation is taken here: its predictor provides the pair factors,
             # renormalisations and carried densities that the matrix is assembled from
             column._advance(step, 1, time_step, codes, values, acceleration_sign)
-            if self._solve is None or self._age >= self.refresh_interval or key != self._key:
+            if (self._solve is None or self._age >= self.refresh_interval or key != self._key
+                    or self._storage_fell()):
                 self._factorise(time_step, codes)
                 self._key = key
             self._finish(step, time_step, codes, values, acceleration_sign,
@@ -283,18 +296,28 @@ class CoupledImplicitHead:
                 continue
             if self._inverse is not None:
                 coupling = self._coupling
-                column._advance(step, todo, time_step, codes, values, acceleration_sign,
-                                dense=(self._inverse, coupling.indptr, coupling.indices, coupling.data,
-                                       self._factorised_storage))
-                step += todo
-                self._age += todo
+                reached = column._advance(step, todo, time_step, codes, values, acceleration_sign,
+                                          dense=(self._inverse, coupling.indptr, coupling.indices, coupling.data,
+                                                 self._factorised_storage, STORAGE_RATIO_FLOOR))
+                self._age += reached - step
+                if reached < step + todo:
+                    self.invalidate()
+                step = reached
             else:
                 for _ in range(todo):
+                    if self._storage_fell():
+                        self.invalidate()
+                        break
                     column._advance(step, 1, time_step, codes, values, acceleration_sign)
                     self._finish(step, time_step, codes, values, acceleration_sign,
                                  column._load(column.parameters[P_CLOCK] + (step + 1) * time_step))
                     step += 1
                     self._age += 1
+
+    def _storage_fell(self):
+        """Whether some soil particle's storage fell below STORAGE_RATIO_FLOOR times the factorised one."""
+        column = self.column
+        return storage_ratio_floor(column.interior, column.storage, self._factorised_storage) < STORAGE_RATIO_FLOOR
 
     def _finish(self, step, time_step, codes, values, acceleration_sign, load):
         """After the predictor of ``step``: solve for the head change, correct, drift."""

@@ -30,7 +30,8 @@ import numpy as np
 
 from sph._jit import inlined, parallel, prange, serial
 from sph.boundaries import HEAD
-from sph.coupled_erosion import _EROSION_STEP, E_ACTIVE, E_REGULARISATION, regularise_concentration
+from sph.constitutive import INITIAL_FINES_ENTRY, MODEL_PARAMETER_COUNT, plastic_return
+from sph.coupled_erosion import _EROSION_STEP, E_ACTIVE, E_REGULARISATION, F_COARSE, regularise_concentration
 from sph.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.kernels import gradient_shape, normalisation, value_shape
 from sph.mechanics import (SOLID, artificial_stress_of, elastic_update, pair_viscosity, plane_elastic_update,
@@ -63,8 +64,9 @@ def _cut(value, negligible):
     return 0.0 if abs(value) < negligible else value
 
 
-#: How a ghost's coordinate follows its mirror's: copied, reflected across a face, or shifted.
-COPY, REFLECT, OFFSET = 0, 1, 2
+#: How a ghost's coordinate follows its mirror's: copied, reflected across a fixed face, or reflected across a
+#: face that moves with the soil (a traction face, located from the two soil layers next to it).
+COPY, REFLECT, MOVING_FACE = 0, 1, 2
 #: Forms of the damping of Eq. 86: on the particle's velocity, or on its velocity relative to its neighbours.
 ABSOLUTE_DAMPING, RELATIVE_DAMPING = 0, 1
 
@@ -73,8 +75,10 @@ ABSOLUTE_DAMPING, RELATIVE_DAMPING = 0, 1
 # the time since the column was built when a simulation runs in several calls)
 (P_LAMBDA, P_SHEAR, P_SOLID_DENSITY, P_FLUID_DENSITY, P_GRAVITY, P_BULK, P_DAMPING, P_LOAD, P_RAMP,
  P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, P_SOUND, P_STRESS_EPSILON, P_STRESS_EXPONENT, P_SPACING, P_BODY,
- P_ELEVATION, P_INERTIAL, P_DAMPING_FORM, P_DAMPING_END, P_IMPLICIT_HEAD, P_CLOCK) = range(22)
-PARAMETER_COUNT = 22
+ P_ELEVATION, P_INERTIAL, P_DAMPING_FORM, P_DAMPING_END, P_IMPLICIT_HEAD, P_CLOCK, P_PLASTIC) = range(23)
+#: From here on, with ``P_PLASTIC`` set, the Drucker-Prager parameters (:attr:`sph.constitutive.DruckerPrager.vector`)
+P_PLASTICITY = 23
+PARAMETER_COUNT = P_PLASTICITY + MODEL_PARAMETER_COUNT
 
 # columns of the per-particle carried state of the momentum pass
 (C_XX, C_YY, C_XY, C_DENSITY, C_RXX, C_RYY, C_RXY, C_MASS) = range(8)
@@ -84,8 +88,9 @@ CARRIED_COUNT = 8
 @serial
 def refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity, porosity,
                    volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
-                   position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values, load,
-                   unit_weight, elevation_factor, retention, conductivity_model, hydraulic, saturated_conductivity):
+                   position_value, anchors, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes,
+                   values, load, unit_weight, elevation_factor, retention, conductivity_model, hydraulic,
+                   saturated_conductivity):
     """Set every ghost from its mirror: position, kinematics, head, hydraulic state and effective stress."""
     dim = positions.shape[1]
     for g in range(ghosts.shape[0]):
@@ -98,7 +103,13 @@ def refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, 
             elif mode == REFLECT:
                 positions[p, a] = 2.0 * position_value[g, a] - positions[m, a]
             else:
-                positions[p, a] = positions[m, a] + position_value[g, a]
+                # a traction face moves with the soil: reflect about it, half the current spacing of the two
+                # soil layers next to it beyond the outer one (a fixed offset from the mirror left the ghost
+                # layer at the initial spacing, so that a uniformly strained column lost the symmetry of its
+                # support there and carried 94 % of the load at 2 % strain; docs/decisions.md item 65)
+                outer = positions[anchors[g, a, 0], a]
+                face = outer + 0.5 * (outer - positions[anchors[g, a, 1], a])
+                positions[p, a] = 2.0 * face - positions[m, a]
             velocity[p, a] = velocity_sign[g, a] * velocity[m, a]
             acceleration[p, a] = acceleration_sign[g, a] * acceleration[m, a]
         elevation[p] = elevation_factor * positions[p, dim - 1]
@@ -436,6 +447,22 @@ def _state_update_at(slot, i, time_step, implicit, momentum, stress, head, total
     _carried_at(i, momentum, stress, head, saturation, porosity, volumes, parameters, dim, carried)
 
 
+@serial
+def _plastic_at(i, stress, head, volumes, porosity, erosion_active, erosion_fields, unit_weight, parameters,
+                plastic_strain):
+    """The Drucker-Prager corrector of :func:`sph.constitutive.plastic_return` on the elastic trial stress[i]
+    (Pa) of soil particle i, at the suction p_s = -gamma_f h (Pa, pore air at zero, Sec. 2.5) and the fines
+    content of the particle (Eq. 2 from the coarse-grain volume with erosion; the model's f_c0 without, so
+    the strength is the uneroded peak); ``plastic_strain[i]`` (-) accumulates."""
+    model = parameters[P_PLASTICITY:]
+    if erosion_active:
+        fines = 1.0 - erosion_fields[F_COARSE, i] / (volumes[i] * (1.0 - porosity[i]))
+    else:
+        fines = model[INITIAL_FINES_ENTRY]
+    _, accumulated = plastic_return(stress[i], plastic_strain[i], -unit_weight * head[i], fines, model)
+    plastic_strain[i] = accumulated
+
+
 @inlined
 def _carried_at(p, momentum, stress, head, saturation, porosity, volumes, parameters, dim, carried):
     """Per particle p: density (kg/m^3) and mass (kg) of the momentum equation, carried stress T/rho^2, R of C_ij."""
@@ -647,10 +674,10 @@ def _step_in(dim):
                  total_head, saturation, conductivity, storage, porosity, volumes, kinematic_volumes, is_kinematic,
                  elevation, indices, counts, plain_slots, near_slots, factors, carried, smoothing_length,
                  full_renormalisation, kinematic_renormalisation, gradients, head_rate, seepage_flux, ghosts, mirror,
-                 position_mode, position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes,
-                 values, parameters, retention, conductivity_model, hydraulic, saturated_conductivity, chunks,
+                 position_mode, position_value, anchors, velocity_sign, acceleration_sign, stress_sign, traction_axis,
+                 codes, values, parameters, retention, conductivity_model, hydraulic, saturated_conductivity, chunks,
                  erosion_codes, erosion_rates, ultimate_parameters, permeability_parameters, erosion_fields,
-                 erosion_vectors, ghost_concentration, ghost_prescribed, is_ghost):
+                 erosion_vectors, ghost_concentration, ghost_prescribed, is_ghost, plastic_strain):
         soil_count = interior.shape[0]
         scale = normalisation(smoothing_length, dim) / smoothing_length**2
         inverse_h = 1.0 / smoothing_length
@@ -666,12 +693,14 @@ def _step_in(dim):
         inertial_factor = parameters[P_INERTIAL]
         with_inertia = inertial_factor != 0.0
         implicit = parameters[P_IMPLICIT_HEAD] != 0.0
+        plastic = parameters[P_PLASTIC] != 0.0
+        erosion_active = erosion_codes[E_ACTIVE] != 0
         now = parameters[P_CLOCK] + (step + 1) * time_step
         load = load_full if ramp <= 0.0 or now >= ramp else load_full * now / ramp
         refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
                        porosity, volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
-                       position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
-                       load, unit_weight, elevation_factor, retention, conductivity_model, hydraulic,
+                       position_value, anchors, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes,
+                       values, load, unit_weight, elevation_factor, retention, conductivity_model, hydraulic,
                        saturated_conductivity)
         # moments and rates from the positions and half-step velocities (Eq. 81); one loop over the particles
         # whose kinematic support is their full support, one over those next to a traction ghost, ``separate``
@@ -689,7 +718,7 @@ def _step_in(dim):
                          saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale, factors,
                          full_renormalisation, kinematic_renormalisation, gravity, inertial_factor, implicit,
                          gradients, head_rate, seepage_flux)
-        if erosion_codes[E_ACTIVE] != 0:
+        if erosion_active:
             # a pass of its own (sph.coupled_erosion), so that the vectorised passes stay as they are
             _EROSION_STEP[dim](parameters[P_CLOCK] + step * time_step, time_step, implicit, inertial_factor, gravity,
                                interior,
@@ -699,10 +728,14 @@ def _step_in(dim):
                                erosion_codes,
                                erosion_rates, ultimate_parameters, permeability_parameters, erosion_fields,
                                erosion_vectors, ghost_concentration, ghost_prescribed)
-        # the stress update: in the plane (1D, 2D) per particle without scratch; in 3D in blocks with one each
+        # the stress update: in the plane (1D, 2D) per particle without scratch; in 3D in blocks with one each;
+        # with plasticity the elastic update is the trial state of Table 2
         if dim < 3:
             for slot in prange(soil_count):
                 plane_elastic_update(stress, interior[slot], gradients, slot, time_step, lame, shear)
+                if plastic:
+                    _plastic_at(interior[slot], stress, head, volumes, porosity, erosion_active, erosion_fields,
+                                unit_weight, parameters, plastic_strain)
                 _state_update_at(slot, interior[slot], time_step, implicit, momentum, stress, head, total_head,
                                  saturation, conductivity, storage, porosity, volumes, kinematic_volumes, elevation,
                                  gradients, head_rate, parameters, retention, conductivity_model, hydraulic,
@@ -712,6 +745,9 @@ def _step_in(dim):
                 scratch = np.empty((3, 3, 3))
                 for slot in range(chunk * soil_count // chunks, (chunk + 1) * soil_count // chunks):
                     elastic_update(stress[interior[slot]], gradients[slot], time_step, lame, shear, scratch)
+                    if plastic:
+                        _plastic_at(interior[slot], stress, head, volumes, porosity, erosion_active,
+                                    erosion_fields, unit_weight, parameters, plastic_strain)
                     _state_update_at(slot, interior[slot], time_step, implicit, momentum, stress, head,
                                      total_head, saturation, conductivity, storage, porosity, volumes,
                                      kinematic_volumes, elevation, gradients, head_rate, parameters, retention,
@@ -719,8 +755,8 @@ def _step_in(dim):
                                      carried)
         refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
                        porosity, volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
-                       position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
-                       load, unit_weight, elevation_factor, retention, conductivity_model, hydraulic,
+                       position_value, anchors, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes,
+                       values, load, unit_weight, elevation_factor, retention, conductivity_model, hydraulic,
                        saturated_conductivity)
         for g in prange(ghosts.shape[0]):
             _carried_at(ghosts[g], momentum, stress, head, saturation, porosity, volumes, parameters, dim, carried)
@@ -768,7 +804,9 @@ def advance_in(dim):
     ``saturated_conductivity`` k_sat (m/s) per particle; ``chunks``: the number of blocks of the 3D stress
     update (each with its own scratch), a few per thread; then the arrays of
     :meth:`sph.coupled_erosion.ErosionState.arguments` and ``is_ghost``: with erosion on, each step runs
-    :func:`sph.coupled_erosion.erosion_step` after the first pass (it reuses that pass's pair factors).
+    :func:`sph.coupled_erosion.erosion_step` after the first pass (it reuses that pass's pair factors); last
+    ``plastic_strain`` (n,), the accumulated equivalent plastic strain (-), updated where
+    ``parameters[P_PLASTIC]`` is set (the Drucker-Prager model's parameters from ``P_PLASTICITY`` on).
 
     With ``parameters[P_IMPLICIT_HEAD]`` set (the predictor of :mod:`sph.coupled_implicit`), the head and the
     hydraulic state stay as they are, ``head_rate`` receives the explicit part of Eq. 80's right-hand side,
@@ -844,14 +882,14 @@ def _divergence_in(dim):
     @parallel
     def divergence_into(interior, positions, velocity, acceleration, stress, head, total_head, saturation,
                         conductivity, porosity, volumes, kinematic_volumes, is_kinematic, elevation, indices, counts,
-                        factors, kinematic_renormalisation, ghosts, mirror, position_mode, position_value,
+                        factors, kinematic_renormalisation, ghosts, mirror, position_mode, position_value, anchors,
                         velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values, load, parameters,
                         retention, conductivity_model, hydraulic, saturated_conductivity, out):
         gravity = parameters[P_GRAVITY]
         refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
                        porosity, volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
-                       position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values,
-                       load, parameters[P_FLUID_DENSITY] * gravity, parameters[P_ELEVATION], retention,
+                       position_value, anchors, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes,
+                       values, load, parameters[P_FLUID_DENSITY] * gravity, parameters[P_ELEVATION], retention,
                        conductivity_model, hydraulic, saturated_conductivity)
         for slot in prange(interior.shape[0]):
             out[slot] = _divergence_at(dim, interior[slot], positions, velocity, kinematic_volumes, indices, counts,
@@ -884,6 +922,15 @@ def implicit_right_hand_side(interior, head_rate, saturation, divergence, factor
     for slot in range(interior.shape[0]):
         i = interior[slot]
         out[slot] = (head_rate[slot] - saturation[i] * divergence[slot]) * factorised_storage[slot] / storage[i]
+
+
+@serial
+def storage_ratio_floor(interior, storage, factorised_storage):
+    """min over the soil particles of C_r / C_r,f: how far the storage fell below the factorised matrix's (-)."""
+    smallest = np.inf
+    for slot in range(interior.shape[0]):
+        smallest = min(smallest, storage[interior[slot]] / factorised_storage[slot])
+    return smallest
 
 
 @parallel
@@ -919,12 +966,12 @@ def _advance_implicit_in(dim):
                          stress, head, total_head, saturation, conductivity, storage, porosity, volumes,
                          kinematic_volumes, is_kinematic, elevation, indices, counts, factors, carried,
                          smoothing_length, full_renormalisation, kinematic_renormalisation, gradients, head_rate,
-                         seepage_flux, ghosts, mirror, position_mode, position_value, velocity_sign,
+                         seepage_flux, ghosts, mirror, position_mode, position_value, anchors, velocity_sign,
                          acceleration_sign, stress_sign, traction_axis, codes, values, parameters, retention,
                          conductivity_model, hydraulic, saturated_conductivity, chunks, erosion_codes, erosion_rates,
                          ultimate_parameters, permeability_parameters, erosion_fields, erosion_vectors,
-                         ghost_concentration, ghost_prescribed, is_ghost, inverse, coupling_pointers,
-                         coupling_columns, coupling_entries, factorised_storage, divergence, change):
+                         ghost_concentration, ghost_prescribed, is_ghost, plastic_strain, inverse, coupling_pointers,
+                         coupling_columns, coupling_entries, factorised_storage, storage_floor, divergence, change):
         soil_count = interior.shape[0]
         gravity = parameters[P_GRAVITY]
         unit_weight = parameters[P_FLUID_DENSITY] * gravity
@@ -933,22 +980,25 @@ def _advance_implicit_in(dim):
         ramp = parameters[P_RAMP]
         plain_slots, near_slots = kinematic_support_split(interior, is_kinematic, indices, counts)
         for step in range(first_step, first_step + step_count):
+            if storage_ratio_floor(interior, storage, factorised_storage) < storage_floor:
+                return step
             _STEP[dim](step, time_step, momentum, interior, positions, velocity, acceleration, stress, head,
                        total_head, saturation, conductivity, storage, porosity, volumes, kinematic_volumes,
                        is_kinematic, elevation, indices, counts, plain_slots, near_slots, factors, carried,
                        smoothing_length, full_renormalisation, kinematic_renormalisation, gradients, head_rate,
-                       seepage_flux, ghosts, mirror, position_mode, position_value, velocity_sign, acceleration_sign,
+                       seepage_flux, ghosts, mirror, position_mode, position_value, anchors, velocity_sign,
+                       acceleration_sign,
                        stress_sign, traction_axis, codes, values, parameters, retention, conductivity_model,
                        hydraulic, saturated_conductivity, chunks, erosion_codes, erosion_rates, ultimate_parameters,
                        permeability_parameters, erosion_fields, erosion_vectors, ghost_concentration,
-                       ghost_prescribed, is_ghost)
+                       ghost_prescribed, is_ghost, plastic_strain)
             now = parameters[P_CLOCK] + (step + 1) * time_step
             load = load_full if ramp <= 0.0 or now >= ramp else load_full * now / ramp
             _DIVERGENCE[dim](interior, positions, velocity, acceleration, stress, head, total_head, saturation,
                              conductivity, porosity, volumes, kinematic_volumes, is_kinematic, elevation, indices,
                              counts, factors, kinematic_renormalisation, ghosts, mirror, position_mode,
-                             position_value, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes,
-                             values, load, parameters, retention, conductivity_model, hydraulic,
+                             position_value, anchors, velocity_sign, acceleration_sign, stress_sign, traction_axis,
+                             codes, values, load, parameters, retention, conductivity_model, hydraulic,
                              saturated_conductivity, divergence)
             implicit_right_hand_side(interior, head_rate, saturation, divergence, factorised_storage, storage,
                                      divergence)
@@ -961,6 +1011,7 @@ def _advance_implicit_in(dim):
                                 storage, porosity, acceleration, velocity, positions, coupling_pointers,
                                 coupling_columns, coupling_entries, retention, conductivity_model, hydraulic,
                                 saturated_conductivity, unit_weight, bulk)
+        return first_step + step_count
 
     return advance_implicit
 
@@ -973,7 +1024,10 @@ def advance_implicit_in(dim):
 
     Arguments of the returned function: those of :func:`advance_in` (``parameters[P_IMPLICIT_HEAD]`` set),
     then the inverse of the implicit matrix (n_soil, n_soil), G in CSR form (n_soil dim rows), the storage
-    C_r (1/m) of the soil particles when the matrix was factorised and two (n_soil,) scratch arrays;
-    step_count steps of the implicit head of :mod:`sph.coupled_implicit`.
+    C_r (1/m) of the soil particles when the matrix was factorised, the smallest ratio C_r / C_r,f the matrix
+    may serve (:data:`sph.coupled_implicit.STORAGE_RATIO_FLOOR`) and two (n_soil,) scratch arrays; up to
+    step_count steps of the implicit head of :mod:`sph.coupled_implicit`. Returns the step it stopped before:
+    first_step + step_count, or an earlier step whose start found the storage below the floor (the caller
+    factorises again).
     """
     return _ADVANCE_IMPLICIT[_checked_dimension(dim)]

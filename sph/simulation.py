@@ -299,9 +299,10 @@ def equilibrium_stress(case, model):
     positions (n, dim) -> (n, 3, 3) (Pa, tension positive).
 
     For a laterally uniform column with its traction face on top: the vertical total stress
-    sigma_zz(z) = -q - g int_z^top rho_t(z') dz' (rho_t = (1 - phi) rho_s + phi S_r(h0) rho_f, the weight only
-    with ``self_weight``), the effective stress sigma'_zz = sigma_zz + S_r(h0) gamma_f h0 (Eq. 11) and
-    sigma'_xx = sigma'_yy = nu / (1 - nu) sigma'_zz (K0, no lateral strain). The weight is integrated by the
+    sigma_zz(z) = -q - g int_z^top rho_t(z') dz' (q the load at t = 0, zero where it is ramped;
+    rho_t = (1 - phi) rho_s + phi S_r(h0) rho_f, the weight only with ``self_weight``), the effective stress
+    sigma'_zz = sigma_zz + S_r(h0) gamma_f h0 (Eq. 11) and sigma'_xx = sigma'_yy = nu / (1 - nu) sigma'_zz (K0,
+    no lateral strain). The weight is integrated by the
     trapezoidal rule on EQUILIBRIUM_POINTS_PER_METRE points per metre from the initial head h0(z).
     """
     settings, coupled = case.seepage, case.consolidation
@@ -327,7 +328,9 @@ def equilibrium_stress(case, model):
             pieces = 0.5 * (density[1:] + density[:-1]) * np.diff(levels)
             weight[:-1] = np.cumsum(pieces[::-1])[::-1]
         z = points[:, vertical]
-        total = -coupled.load - settings.gravity * np.interp(z, levels, weight)
+        # the load at t = 0: none yet where it is ramped up from zero
+        load = coupled.load if coupled.ramp_duration <= 0.0 else 0.0
+        total = -load - settings.gravity * np.interp(z, levels, weight)
         pressure = unit_weight * head(points)
         vertical_stress = total + model.saturation(head(points)) * pressure
         values = np.zeros((points.shape[0], 3, 3))
@@ -339,12 +342,8 @@ def equilibrium_stress(case, model):
     return stress
 
 
-def _run_consolidation(case, progress, summary):
-    """Elastic skeleton coupled to the head (sph.coupled): stage 1 with seepage.boundaries, then drained_boundaries.
-
-    ``summary`` gets the surface displacement (m, positive upward, extrapolated to the traction face) at every
-    snapshot, the stage-switch time, the undrained wave speed and the stable step.
-    """
+def coupled_column(case):
+    """The :class:`sph.coupled.CoupledColumn` of a validated consolidation case, at its initial state."""
     settings, coupled = case.seepage, case.consolidation
     model = HydraulicModel(settings.retention, settings.conductivity, settings.residual_saturation,
                            settings.saturated_saturation, settings.shape_a, settings.saturated_conductivity,
@@ -353,7 +352,8 @@ def _run_consolidation(case, progress, summary):
                         coupled.load, coupled.ramp_duration, coupled.damping, coupled.artificial_viscosity,
                         coupled.artificial_viscosity_beta, coupled.artificial_stress,
                         coupled.artificial_stress_exponent, coupled.self_weight, coupled.inertial_seepage,
-                        coupled.damping_form, coupled.damping_duration)
+                        coupled.damping_form, coupled.damping_duration,
+                        None if case.soil is None else soil_model(case.soil))
     undrained = {face: FaceCondition(b.type, b.value) for face, b in settings.boundaries.items()}
     drained = {face: FaceCondition(b.type, b.value) for face, b in coupled.drained_boundaries.items()}
     vertical = case.domain.dimension - 1
@@ -369,6 +369,18 @@ def _run_consolidation(case, progress, summary):
                            initial_stress, skin=case.neighbour_skin, fluid_density=settings.fluid_density,
                            gravity=settings.gravity,
                            stress_regularisation_interval=coupled.stress_regularisation_interval, **erosion)
+    return column
+
+
+def _run_consolidation(case, progress, summary):
+    """The skeleton (elastic, or Drucker-Prager with a [soil] section) coupled to the head (sph.coupled): stage 1
+    with seepage.boundaries, then drained_boundaries.
+
+    ``summary`` gets the surface displacement (m, positive upward, extrapolated to the traction face) at every
+    snapshot, the stage-switch time, the undrained wave speed and the stable step.
+    """
+    coupled = case.consolidation
+    column = coupled_column(case)
     traction = [face for face, kind in coupled.boundaries.items() if kind == "traction"]
     steps = _output_steps(case.time.output_times, case.time.time_step)
     surface = []
@@ -422,6 +434,8 @@ def field_names(case):
         return SHEAR_FIELDS
     if case.case.physics == "consolidation":
         names = _consolidation_fields(case.domain.dimension)
+        if case.soil is not None:
+            names += ("plastic_strain",)
         if case.erosion is not None:
             names += COUPLED_EROSION_FIELDS + tuple(f"darcy_flux_{a}" for a in AXIS_NAMES[case.domain.dimension])
         return names

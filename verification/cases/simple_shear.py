@@ -52,7 +52,8 @@ def parameters(level):
     return {name: sph.load_case(sph.case_path(name)).to_dict() for name in RUNS}
 
 
-def _reference_parameters(data):
+def reference_parameters(data):
+    """The reference's DruckerPragerParameters from a case dictionary's [soil] section."""
     soil = data["soil"]
     return DruckerPragerParameters(
         young_modulus=soil["young_modulus"], poisson_ratio=soil["poisson_ratio"],
@@ -76,7 +77,7 @@ def _reference(name):
     fines = data["soil"]["initial_fines"] * (1.0 - shear["erosion_degree"])
     runs = []
     for step in (2.0 * REFERENCE_STRAIN_STEP, REFERENCE_STRAIN_STEP):
-        result = simple_shear(_reference_parameters(data), shear["suction"], fines, shear_strain_rate=rate,
+        result = simple_shear(reference_parameters(data), shear["suction"], fines, shear_strain_rate=rate,
                               duration=duration, steps=int(round(strain / step)),
                               initial_stress=shear["initial_stress"], jaumann=True)
         runs.append((np.asarray(result.shear_strain), np.asarray(result.shear_stress)))
