@@ -12,14 +12,16 @@ and impervious, k_sat = 1 m/s (drained), the implicit head (time step 0.79 of Eq
 speed); Table 5's soil with phi' = 25 degrees peak and 20 residual (with 35 degrees the oedometric path of
 nu = 0.3 stays elastic), c' = 1 kPa, softening, dilatancy and Eq. 54's suction cohesion. A second run,
 "suction", starts at a uniform h = -0.5 m (Gardner, g_a = 1 1/m: S_r = 0.61, p_s = 4.9 kPa, c_s = 193 Pa)
-in equilibrium with it (initial_state = "equilibrium") and holds the top at that head. The column yields at
+in equilibrium with it (initial_state = "equilibrium") and holds the top at that head. A third, "eroded",
+is saturated with a fines content of 0.05 against the soil's f_c0 = 0.1 (erosion fields with lambda_e = 0, so
+Eqs. 57-58 give r = 0.5: phi'_peak 22.5 degrees, c'_peak 500 Pa, and nothing erodes). The column yields at
 a vertical effective stress of about 12 kPa and ends at about 2 % strain and eps_p = 2.7e-3.
 
 Reference: Eqs. 51-62 integrated at one point along eps_xx with the lateral strains zero, from the run's
-initial effective stress (zero, or the K0 state of the suction) at the run's suction, in steps of
-1e-6 of strain; read where its axial stress equals the SPH particle's own. Its own error: 2e-9 of the
-plastic strain against steps of 4e-7 (first order; Table 2's corrector in the SPH update agrees with it to
-1e-8 along this path at strain steps of 1e-6 to 1.5e-5).
+initial effective stress (zero, or the K0 state of the suction) at the run's suction and fines content, in
+steps of 1e-6 of strain; read where its axial stress equals the SPH particle's own. Its own error: at most
+1.5e-7 of the plastic strain and 4e-8 of the axial strain against steps of 4e-7 (first order; Table 2's
+corrector in the SPH update agrees with it to 1e-8 along this path at strain steps of 1e-6 to 1.5e-5).
 
 Compared, per run, at the end of the hold, over the soil particles: the axial effective stress against the
 load it must carry (-q + S_r gamma_f h at the drained head, Eq. 11), over q: this checks how the traction
@@ -60,9 +62,12 @@ BASE_SPACING = 0.05
 BASE_RAMP = 1.0
 BASE_TIME_STEP = 2.5e-4  # 0.79 of Eq. 83 at the drained wave speed (3.17e-4 s at dx = 0.05 m)
 HOLD = 0.5  # s at the full load
-#: Runs: the shipped (saturated) file, and the same with a uniform suction (its head, m).
+#: Runs: the shipped (saturated) file, the same with a uniform suction (its head, m), and saturated with
+#: part of the fines gone (the erosion fields at ERODED_FINES with lambda_e = 0: the strength of Eqs. 57-58
+#: at r = 0.5 without erosion during the run).
 SUCTION_HEAD = -0.5
-RUNS = ("saturated", "suction")
+ERODED_FINES = 0.05
+RUNS = ("saturated", "suction", "eroded")
 REFERENCE_STRAIN = -0.03
 REFERENCE_STEPS = 30000
 
@@ -75,7 +80,10 @@ def parameters(level):
     suction["seepage"]["boundaries"] = {"top": {"type": "head", "head": SUCTION_HEAD}}
     suction["consolidation"]["drained_boundaries"] = {"top": {"type": "head", "head": SUCTION_HEAD}}
     suction["consolidation"]["initial_state"] = "equilibrium"
-    return {"saturated": data, "suction": suction}
+    eroded = copy.deepcopy(data)
+    eroded["erosion"] = {"initial_fines": ERODED_FINES, "solid_density": data["consolidation"]["solid_density"],
+                         "erosion_coefficient": 0.0}
+    return {"saturated": data, "suction": suction, "eroded": eroded}
 
 
 def _held_head(data):
@@ -92,8 +100,9 @@ def _saturation(data, head):
 
 
 def _states(data):
-    """(initial effective stress 3x3, suction (Pa), final axial effective stress (Pa)) of the reference, from the
-    case's own numbers: Eq. 11 at the held head, K0 = nu / (1 - nu) for the initial state."""
+    """(initial effective stress 3x3, suction (Pa), fines content (-), final axial effective stress (Pa)) of the
+    reference, from the case's own numbers: Eq. 11 at the held head, K0 = nu / (1 - nu) for the initial state,
+    the erosion section's initial fines (the soil's f_c0 without one)."""
     seepage, skeleton = data["seepage"], data["consolidation"]
     unit_weight = seepage["fluid_density"] * seepage["gravity"]
     head = _held_head(data)
@@ -103,20 +112,21 @@ def _states(data):
         lateral = skeleton["poisson_ratio"] / (1.0 - skeleton["poisson_ratio"])
         initial[0, 0] = bishop
         initial[1, 1] = initial[2, 2] = lateral * bishop
-    return initial, max(-unit_weight * head, 0.0), -skeleton["load"] + bishop
+    fines = data["erosion"]["initial_fines"] if data.get("erosion") else data["soil"]["initial_fines"]
+    return initial, max(-unit_weight * head, 0.0), fines, -skeleton["load"] + bishop
 
 
-@functools.lru_cache(maxsize=4)
-def _reference(run, soil_items, initial_items, suction):
+@functools.lru_cache(maxsize=8)
+def _reference(soil_items, initial_items, suction, fines):
     soil = dict(soil_items)
     initial = np.array(initial_items).reshape(3, 3)
-    return oedometer(reference_parameters({"soil": soil}), REFERENCE_STRAIN, REFERENCE_STEPS, suction,
+    return oedometer(reference_parameters({"soil": soil}), REFERENCE_STRAIN, REFERENCE_STEPS, suction, fines,
                      initial_stress=initial)
 
 
-def reference_path(run, data):
-    initial, suction, final = _states(data)
-    path = _reference(run, tuple(sorted(data["soil"].items())), tuple(initial.ravel()), suction)
+def reference_path(data):
+    initial, suction, fines, final = _states(data)
+    path = _reference(tuple(sorted(data["soil"].items())), tuple(initial.ravel()), suction, fines)
     return path, final
 
 
@@ -144,7 +154,7 @@ def run_rung(spacing, data, sph_scaling):
     errors, arrays, extra = {}, {}, {}
     for run in RUNS:
         column, steps, wall = _run(data[run], spacing, sph_scaling)
-        path, final = reference_path(run, data[run])
+        path, final = reference_path(data[run])
         load = data[run]["consolidation"]["load"]
         soil = column.interior
         axial = column.stress[soil, 0, 0]
@@ -234,6 +244,11 @@ MEASURED = {
     ("plastic strain, suction", "Linf"): (4.0616e-03, 5.8736e-04),
     ("axial strain, suction", "Linf"): (2.2388e-04, 3.2371e-05),
     ("settlement, suction", "relative"): (1.2631e-04, 2.1327e-05),
+    ("axial stress, eroded", "Linf"): (3.9046e-07, 2.0347e-07),
+    ("lateral stress, eroded", "Linf"): (2.7445e-04, 3.3005e-05),
+    ("plastic strain, eroded", "Linf"): (2.5352e-03, 3.0464e-04),
+    ("axial strain, eroded", "Linf"): (2.1216e-04, 2.5474e-05),
+    ("settlement, eroded", "relative"): (1.3088e-04, 1.7333e-05),
 }
 
 
@@ -255,7 +270,7 @@ ORDERS = tuple(
                       "proportional to it), which each rung halves with the spacing. The residual vibration of a "
                       "linear ramp also goes with |sin(omega T / 2)| / (omega T / 2), omega the column's first "
                       "mode (64 1/s), so the order per halving scatters about the trend: measured 0.94, 1.44 and "
-                      "3.0 (fits 1.20-1.27 at ci, 1.75-1.77 at full); margin 0.3 below first order")
+                      "3.0 (fits 1.20-1.27 at ci, 1.75-1.79 at full); margin 0.3 below first order")
     for run in RUNS for quantity in ("lateral stress", "plastic strain"))
 
 
