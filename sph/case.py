@@ -948,6 +948,9 @@ def _cross_field_problems(data, sections):
                 problem(("domain", "spacing"), "must divide the box evenly for simple_shear")
 
     consolidation = sections.get("consolidation")
+    if consolidation is not None and domain is not None and domain.dimension == 3:
+        problem(("domain", "dimension"), "must be 1 or 2 for consolidation (the coupled momentum pass has no "
+                                         "third component yet)")
     if consolidation is not None and domain is not None:
         faces = {1: ("bottom", "top"), 2: ("left", "right", "bottom", "top"),
                  3: ("left", "right", "front", "back", "bottom", "top")}[domain.dimension]

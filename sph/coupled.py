@@ -270,6 +270,11 @@ class CoupledColumn:
         lower = np.asarray(lower, dtype=np.float64)
         upper = np.asarray(upper, dtype=np.float64)
         dim = lower.size
+        if dim not in (1, 2):
+            # the momentum pass (sph.coupled_step._momentum_at) carries the in-plane stresses only: a 3D box
+            # would run without the third momentum component (found 2026-12-18: a loaded 3D box stayed at rest)
+            raise ValueError(f"lower = {lower.tolist()!r}: the coupled solver runs 1D and 2D boxes (its momentum "
+                             f"pass has no third component yet), not {dim}D")
         names = [name for pair in FACES[dim] for name in pair]
         for face, kind in mechanical.items():
             if face not in names:

@@ -30,15 +30,16 @@ DEFAULT_DIMENSIONS = (1, 2)
 
 
 def compile_dimension(dim):
-    """Run a few steps of a small coupled column of ``dim`` dimensions (1, 2 or 3) with erosion fields, in
-    both head modes, so that every compiled loop of the coupled solver for ``dim`` is in numba's cache."""
+    """Run a few steps of a small coupled column of ``dim`` dimensions (1 or 2: :class:`sph.coupled.CoupledColumn`
+    refuses 3D boxes) with erosion fields, in both head modes, so that every compiled loop of the coupled
+    solver for ``dim`` is in numba's cache."""
     from sph.boundaries import FaceCondition
     from sph.coupled import CoupledColumn, Skeleton
     from sph.hydraulics import HydraulicModel
     from sph.seepage_erosion import ErosionSettings
 
-    if dim not in (1, 2, 3):
-        raise ValueError(f"dim = {dim!r}: the coupled solver is compiled for 1, 2 or 3 dimensions")
+    if dim not in (1, 2):
+        raise ValueError(f"dim = {dim!r}: the coupled solver runs 1D and 2D boxes")
     spacing = 0.05
     lower, upper = [0.0] * dim, [0.2] * (dim - 1) + [0.5]
     mechanical = {"bottom": "fixed", "top": "traction"}
@@ -66,9 +67,9 @@ def warm_up(dims=DEFAULT_DIMENSIONS, timeout=1800.0):
     fails, and ValueError for a dimension other than 1, 2 or 3 (before any process starts).
     """
     dims = tuple(int(dim) for dim in dims)
-    bad = [dim for dim in dims if dim not in (1, 2, 3)]
+    bad = [dim for dim in dims if dim not in (1, 2)]
     if bad:
-        raise ValueError(f"dims = {list(dims)}: {bad} not among 1, 2, 3")
+        raise ValueError(f"dims = {list(dims)}: {bad} not among 1, 2")
     started = time.perf_counter()
     children = {dim: subprocess.Popen([sys.executable, "-m", "sph.warmup", "--child", str(dim)],
                                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -164,3 +164,24 @@ def test_a_plane_column_with_free_slip_sides_yields_as_the_line_of_particles():
     assert 0.0 < difference < 1.25 * 5.54e-3  # measured 5.54e-3 of the largest plastic strain, 2026-12-18
     lateral = two.stress[two.interior, 0, 0]
     assert np.allclose(lateral, two.stress[two.interior, 2, 2], rtol=1e-9)  # in-plane and out-of-plane alike
+
+
+def test_a_three_dimensional_box_is_refused_with_the_reason():
+    # its momentum pass has no third component: a loaded 3D box used to stay at rest
+    from sph.boundaries import FaceCondition
+    from sph.coupled import CoupledColumn, Skeleton
+    from sph.hydraulics import HydraulicModel
+
+    skeleton = Skeleton(2.0e7, 0.33, 2000.0, load=1.0e4, self_weight=False)
+    model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, 1.0e-4)
+    with pytest.raises(ValueError, match="1D and 2D"):
+        CoupledColumn([0.0, 0.0, 0.0], [0.4, 0.4, 1.0], 0.1, 0.13, skeleton, model, 0.36, 2.0e8,
+                      {"top": "traction"}, {}, {"top": FaceCondition("head", 0.0)}, 0.0)
+
+
+def test_a_three_dimensional_consolidation_case_is_refused_on_load():
+    data = copy.deepcopy(sph.load_case(sph.case_path("oedometer_drucker_prager_1d")).to_dict())
+    data["domain"].update(dimension=3, lower=[0.0, 0.0, 0.0], upper=[0.4, 0.4, 1.0], spacing=0.1)
+    data["consolidation"]["boundaries"] = {"bottom": "fixed", "top": "traction"}
+    with pytest.raises(sph.CaseError, match="domain.dimension"):
+        sph.load_case(data)
