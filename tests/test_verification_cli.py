@@ -91,4 +91,6 @@ def test_coupled_pass_benchmark_prints_each_pass(capsys):
     # each pass takes time, and together they take less than the step they are part of
     assert all(value > 0.0 for value in passes)
     assert step > sum(passes)
-    assert rest == pytest.approx(step - sum(passes), abs=2e-3)
+    # six printed values, each rounded to 0.001 ms: their sum may be off by 6 x 0.0005 ms (2e-3 failed once
+    # on a busy machine: 0.086 against 0.088)
+    assert rest == pytest.approx(step - sum(passes), abs=3.0e-3 + 1e-9)
