@@ -302,62 +302,64 @@ ISSUE_SOURCE = {"stage 1 pore pressure": "issue figure: within 2 % (of p_0 here;
                 "FEM pore pressure, T_v >= 0.005": "issue figure: 0.5 % of the load"}
 WHERE = {"ci": "K_f = 2.5e8 Pa, dx = 0.02 m (k = 1e-6: 0.04 m, T_v <= 0.1)",
          "full": "K_f = 2e9 Pa, dx = 0.01 m (k = 1e-6: 0.04 m)"}
-#: Measured on 2026-12-13 (quantity prefix, run) -> (ci, full): the finest rung for k = 1e-4, 0.04 m for 1e-6.
+#: Measured (quantity prefix, run) -> (ci, full): the finest rung for k = 1e-4, 0.04 m for 1e-6. Re-measured at
+#: both levels on 2026-12-18 after the traction face was fixed (docs/decisions.md item 65): the mixture's errors
+#: fell (U at full 1.71e-3 -> 8.5e-4), the solid form's rose (U at full 8.9e-4 -> 1.67e-3).
 MEASURED = {
-    ("stage 1 pore pressure", "consolidation_k4_mixture"): (1.2856e-04, 3.5562e-05),
-    ("stage 1 effective stress", "consolidation_k4_mixture"): (4.1053e-02, 5.3361e-03),
-    ("pore pressure, T_v >= 0.05", "consolidation_k4_mixture"): (1.1523e-03, 3.6149e-03),
-    ("degree of consolidation", "consolidation_k4_mixture"): (9.9437e-04, 1.7065e-03),
+    ("stage 1 pore pressure", "consolidation_k4_mixture"): (1.2856e-04, 2.9551e-05),
+    ("stage 1 effective stress", "consolidation_k4_mixture"): (4.1053e-02, 5.3352e-03),
+    ("pore pressure, T_v >= 0.05", "consolidation_k4_mixture"): (1.1523e-03, 2.5028e-03),
+    ("degree of consolidation", "consolidation_k4_mixture"): (9.9437e-04, 8.4947e-04),
     ("FEM pore pressure, T_v >= 0.005", "consolidation_k4_mixture"): (1.6227e-05, 1.6829e-05),
-    ("pore pressure at T_v = 0.005", "consolidation_k4_mixture"): (3.2599e-02, 1.8870e-02),
-    ("pore pressure at T_v = 0.01", "consolidation_k4_mixture"): (1.1114e-02, 9.4365e-03),
-    ("stage 1 pore pressure", "consolidation_k4_solid"): (1.6716e-04, 3.2775e-05),
-    ("stage 1 effective stress", "consolidation_k4_solid"): (4.1093e-02, 5.3351e-03),
-    ("pore pressure, T_v >= 0.05", "consolidation_k4_solid"): (5.9423e-03, 4.6010e-03),
-    ("degree of consolidation", "consolidation_k4_solid"): (1.7367e-03, 8.9203e-04),
+    ("pore pressure at T_v = 0.005", "consolidation_k4_mixture"): (3.2599e-02, 2.0060e-02),
+    ("pore pressure at T_v = 0.01", "consolidation_k4_mixture"): (1.1114e-02, 8.3298e-03),
+    ("stage 1 pore pressure", "consolidation_k4_solid"): (1.6716e-04, 2.8919e-05),
+    ("stage 1 effective stress", "consolidation_k4_solid"): (4.1093e-02, 5.3345e-03),
+    ("pore pressure, T_v >= 0.05", "consolidation_k4_solid"): (5.9423e-03, 5.7261e-03),
+    ("degree of consolidation", "consolidation_k4_solid"): (1.7367e-03, 1.6677e-03),
     ("FEM pore pressure, T_v >= 0.005", "consolidation_k4_solid"): (1.6227e-05, 1.6829e-05),
-    ("pore pressure at T_v = 0.005", "consolidation_k4_solid"): (1.0764e-01, 2.7889e-02),
-    ("pore pressure at T_v = 0.01", "consolidation_k4_solid"): (2.3985e-02, 1.0757e-02),
-    ("stage 1 pore pressure", "consolidation_k6_mixture"): (3.3716e-03, 1.1889e-03),
+    ("pore pressure at T_v = 0.005", "consolidation_k4_solid"): (1.0764e-01, 2.9101e-02),
+    ("pore pressure at T_v = 0.01", "consolidation_k4_solid"): (2.3985e-02, 9.6425e-03),
+    ("stage 1 pore pressure", "consolidation_k6_mixture"): (3.3716e-03, 1.1957e-03),
     ("stage 1 effective stress", "consolidation_k6_mixture"): (4.1069e-02, 5.3124e-03),
-    ("pore pressure, T_v >= 0.05", "consolidation_k6_mixture"): (5.7954e-03, 5.6319e-03),
-    ("degree of consolidation", "consolidation_k6_mixture"): (3.3537e-03, 3.5999e-03),
+    ("pore pressure, T_v >= 0.05", "consolidation_k6_mixture"): (5.7954e-03, 6.2307e-03),
+    ("degree of consolidation", "consolidation_k6_mixture"): (3.3537e-03, 3.4979e-03),
     ("FEM pore pressure, T_v >= 0.005", "consolidation_k6_mixture"): (1.6213e-05, 1.6829e-05),
-    ("pore pressure at T_v = 0.005", "consolidation_k6_mixture"): (5.6430e-02, 6.0478e-02),
-    ("pore pressure at T_v = 0.01", "consolidation_k6_mixture"): (2.8015e-02, 2.9580e-02),
-    ("stage 1 pore pressure", "consolidation_k6_solid"): (1.2619e-03, 2.0401e-04),
+    ("pore pressure at T_v = 0.005", "consolidation_k6_mixture"): (5.6430e-02, 6.1050e-02),
+    ("pore pressure at T_v = 0.01", "consolidation_k6_mixture"): (2.8015e-02, 3.0186e-02),
+    ("stage 1 pore pressure", "consolidation_k6_solid"): (1.2619e-03, 2.0745e-04),
     ("stage 1 effective stress", "consolidation_k6_solid"): (4.0980e-02, 5.3078e-03),
-    ("pore pressure, T_v >= 0.05", "consolidation_k6_solid"): (9.3579e-03, 9.3218e-03),
-    ("degree of consolidation", "consolidation_k6_solid"): (4.6014e-03, 4.9727e-03),
+    ("pore pressure, T_v >= 0.05", "consolidation_k6_solid"): (9.3579e-03, 1.0064e-02),
+    ("degree of consolidation", "consolidation_k6_solid"): (4.6014e-03, 4.8728e-03),
     ("FEM pore pressure, T_v >= 0.005", "consolidation_k6_solid"): (1.6213e-05, 1.6829e-05),
-    ("pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.7223e-02, 6.0908e-02),
-    ("pore pressure at T_v = 0.01", "consolidation_k6_solid"): (3.1092e-02, 3.2767e-02),
+    ("pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.7223e-02, 6.1472e-02),
+    ("pore pressure at T_v = 0.01", "consolidation_k6_solid"): (3.1092e-02, 3.3383e-02),
     # the implicit head (sph.coupled_implicit), measured on 2026-12-18 after its storage rescaling (decisions
     # 47: the values of 2026-12-15 moved by at most 1.5 % at ci and 0.6 % at full, the stage 1 pore pressure)
-    ("implicit stage 1 pore pressure", "consolidation_k4_mixture"): (6.4649e-05, 2.3428e-05),
-    ("implicit stage 1 effective stress", "consolidation_k4_mixture"): (4.0990e-02, 5.3240e-03),
-    ("implicit pore pressure, T_v >= 0.05", "consolidation_k4_mixture"): (1.1838e-03, 3.6089e-03),
-    ("implicit degree of consolidation", "consolidation_k4_mixture"): (9.8455e-04, 1.7000e-03),
-    ("implicit pore pressure at T_v = 0.005", "consolidation_k4_mixture"): (2.3793e-02, 4.4261e-03),
-    ("implicit pore pressure at T_v = 0.01", "consolidation_k4_mixture"): (8.3366e-03, 4.1198e-03),
-    ("implicit stage 1 pore pressure", "consolidation_k4_solid"): (5.0269e-05, 1.7429e-05),
-    ("implicit stage 1 effective stress", "consolidation_k4_solid"): (4.0975e-02, 5.3198e-03),
-    ("implicit pore pressure, T_v >= 0.05", "consolidation_k4_solid"): (6.1753e-03, 4.6071e-03),
-    ("implicit degree of consolidation", "consolidation_k4_solid"): (1.7834e-03, 8.9865e-04),
-    ("implicit pore pressure at T_v = 0.005", "consolidation_k4_solid"): (7.2050e-02, 8.8446e-03),
-    ("implicit pore pressure at T_v = 0.01", "consolidation_k4_solid"): (1.6189e-02, 4.5491e-03),
-    ("implicit stage 1 pore pressure", "consolidation_k6_mixture"): (3.9979e-06, 6.1526e-06),
-    ("implicit stage 1 effective stress", "consolidation_k6_mixture"): (4.0929e-02, 5.3062e-03),
-    ("implicit pore pressure, T_v >= 0.05", "consolidation_k6_mixture"): (5.7962e-03, 5.6327e-03),
-    ("implicit degree of consolidation", "consolidation_k6_mixture"): (3.2572e-03, 3.5960e-03),
-    ("implicit pore pressure at T_v = 0.005", "consolidation_k6_mixture"): (5.6439e-02, 6.0489e-02),
-    ("implicit pore pressure at T_v = 0.01", "consolidation_k6_mixture"): (2.8019e-02, 2.9584e-02),
-    ("implicit stage 1 pore pressure", "consolidation_k6_solid"): (3.4164e-06, 3.9966e-06),
-    ("implicit stage 1 effective stress", "consolidation_k6_solid"): (4.0928e-02, 5.3060e-03),
-    ("implicit pore pressure, T_v >= 0.05", "consolidation_k6_solid"): (9.3588e-03, 9.3228e-03),
-    ("implicit degree of consolidation", "consolidation_k6_solid"): (4.5615e-03, 4.9723e-03),
-    ("implicit pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.7233e-02, 6.0918e-02),
-    ("implicit pore pressure at T_v = 0.01", "consolidation_k6_solid"): (3.1097e-02, 3.2772e-02),
+    ("implicit stage 1 pore pressure", "consolidation_k4_mixture"): (6.4649e-05, 1.7431e-05),
+    ("implicit stage 1 effective stress", "consolidation_k4_mixture"): (4.0990e-02, 5.3230e-03),
+    ("implicit pore pressure, T_v >= 0.05", "consolidation_k4_mixture"): (1.1838e-03, 2.4967e-03),
+    ("implicit degree of consolidation", "consolidation_k4_mixture"): (9.8455e-04, 8.4310e-04),
+    ("implicit pore pressure at T_v = 0.005", "consolidation_k4_mixture"): (2.3793e-02, 5.0432e-03),
+    ("implicit pore pressure at T_v = 0.01", "consolidation_k4_mixture"): (8.3366e-03, 3.0138e-03),
+    ("implicit stage 1 pore pressure", "consolidation_k4_solid"): (5.0269e-05, 1.3584e-05),
+    ("implicit stage 1 effective stress", "consolidation_k4_solid"): (4.0975e-02, 5.3192e-03),
+    ("implicit pore pressure, T_v >= 0.05", "consolidation_k4_solid"): (6.1753e-03, 5.7323e-03),
+    ("implicit degree of consolidation", "consolidation_k4_solid"): (1.7834e-03, 1.6747e-03),
+    ("implicit pore pressure at T_v = 0.005", "consolidation_k4_solid"): (7.2050e-02, 9.9865e-03),
+    ("implicit pore pressure at T_v = 0.01", "consolidation_k4_solid"): (1.6189e-02, 5.4185e-03),
+    ("implicit stage 1 pore pressure", "consolidation_k6_mixture"): (3.9979e-06, 3.5761e-07),
+    ("implicit stage 1 effective stress", "consolidation_k6_mixture"): (4.0929e-02, 5.3060e-03),
+    ("implicit pore pressure, T_v >= 0.05", "consolidation_k6_mixture"): (5.7962e-03, 6.2315e-03),
+    ("implicit degree of consolidation", "consolidation_k6_mixture"): (3.2572e-03, 3.4940e-03),
+    ("implicit pore pressure at T_v = 0.005", "consolidation_k6_mixture"): (5.6439e-02, 6.1061e-02),
+    ("implicit pore pressure at T_v = 0.01", "consolidation_k6_mixture"): (2.8019e-02, 3.0190e-02),
+    ("implicit stage 1 pore pressure", "consolidation_k6_solid"): (3.4164e-06, 2.5466e-07),
+    ("implicit stage 1 effective stress", "consolidation_k6_solid"): (4.0928e-02, 5.3059e-03),
+    ("implicit pore pressure, T_v >= 0.05", "consolidation_k6_solid"): (9.3588e-03, 1.0065e-02),
+    ("implicit degree of consolidation", "consolidation_k6_solid"): (4.5615e-03, 4.8724e-03),
+    ("implicit pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.7233e-02, 6.1482e-02),
+    ("implicit pore pressure at T_v = 0.01", "consolidation_k6_solid"): (3.1097e-02, 3.3388e-02),
 }
 
 
@@ -393,7 +395,7 @@ def _comparisons():
                     comparisons.append(measured_comparison(f"{head}{prefix}, {label}", "Linf",
                                                            {"ci": ci, "full": full}, WHERE,
                                                            "load (10 kPa)" if "degree" not in prefix else "-", rung,
-                                                           "2026-12-18" if head else "2026-12-13"))
+                                                           "2026-12-18"))
         for prefix in ("pore pressure, T_v >= 0.05", "degree of consolidation"):
             comparisons.append(Comparison(
                 f"implicit excess error, {prefix}, {label}", "relative", {"ci": EXCESS_ERROR, "full": EXCESS_ERROR},
@@ -421,10 +423,13 @@ CONSOLIDATION = register(
         orders=tuple(
             OrderCheck(f"{head}pore pressure at T_v = 0.1, k = 1e-4 m/s, {momentum}", "L2", expected=1.0, minimum=0.5,
                        reason="first order expected (the kinematics at the loaded face use a one-sided support; the "
-                              "drainage starts with a jump); margin 0.5. Measured 0.55 (mixture) and 0.64 (solid) at "
-                              "ci; at full the mixture's error rises from dx = 0.02 to 0.01 m (order -0.17) and the "
-                              "solid's falls at 0.55: the error does not converge there, a finding (docs/decisions.md "
-                              "item 33). The implicit runs repeat the pattern (their time error is not the cause)")
+                              "drainage starts with a jump); margin 0.5. Measured on 2026-12-18 after the traction-face "
+                              "fix of docs/decisions.md item 65: 2.24 (mixture) and 0.54 (solid) at ci (0.55 and 0.64 "
+                              "before); at full the mixture's error falls at 2.05 from dx = 0.04 to 0.02 m and rises "
+                              "from 0.02 to 0.01 m (order -1.34; -0.17 before), and the solid's falls at 0.45 (0.55 "
+                              "before): the error does not converge there, a finding (item 33), and the full level "
+                              "fails these checks. The implicit runs repeat the pattern (their time error is not the "
+                              "cause)")
             for momentum in ("mixture", "solid") for head in ("", "implicit ")),
         parameters=parameters,
         run_rung=run_rung,
