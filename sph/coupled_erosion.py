@@ -75,6 +75,13 @@ PAPER_BALANCE = MIXTURE_BALANCES["paper"]
 FRACTION_TOLERANCE = 1.0e-12
 
 
+@inlined
+def fines_content_at(fields, i, volumes, porosity):
+    """f_c (-) of particle i from its coarse-grain volume, which neither deformation nor erosion changes:
+    f_c = 1 - V_c / (V (1 - phi)) (Eq. 2)."""
+    return 1.0 - fields[F_COARSE, i] / (volumes[i] * (1.0 - porosity[i]))
+
+
 @dataclass
 class ErosionState:
     """The packed arrays of the erosion fields of a :class:`sph.coupled.CoupledColumn` (see the E_, R_, F_, V_
@@ -223,7 +230,7 @@ def _erosion_rates_at(dim, slot, i, time, positions, volumes, porosity, total_he
     speed = np.sqrt(qx * qx + qy * qy + qz * qz)
     phi = porosity[i]
     sr = saturation[i]
-    fines = 1.0 - fields[F_COARSE, i] / (volumes[i] * (1.0 - phi))
+    fines = fines_content_at(fields, i, volumes, porosity)
     eroded = 0.0
     if erosion_active(gradient, sr, rates[R_CRITICAL_GRADIENT], rates[R_SATURATION_THRESHOLD]):
         ultimate = ultimate_fines_content(codes[E_ULTIMATE], ultimate_parameters, speed, gradient, time)
@@ -328,7 +335,7 @@ def first_fraction_problem(interior, volumes, porosity, fields):
     high = 1.0 + FRACTION_TOLERANCE
     for slot in range(interior.shape[0]):
         i = interior[slot]
-        fines = 1.0 - fields[F_COARSE, i] / (volumes[i] * (1.0 - porosity[i]))
+        fines = fines_content_at(fields, i, volumes, porosity)
         if not low <= fines <= high:
             return 0, slot
         if not low <= fields[F_CONCENTRATION, i] <= high:

@@ -31,7 +31,7 @@ import numpy as np
 from sph._jit import inlined, parallel, prange, serial
 from sph.boundaries import HEAD
 from sph.constitutive import INITIAL_FINES_ENTRY, MODEL_PARAMETER_COUNT, plastic_return
-from sph.coupled_erosion import _EROSION_STEP, E_ACTIVE, E_REGULARISATION, F_COARSE, regularise_concentration
+from sph.coupled_erosion import _EROSION_STEP, E_ACTIVE, E_REGULARISATION, fines_content_at, regularise_concentration
 from sph.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.kernels import gradient_shape, normalisation, value_shape
 from sph.mechanics import (SOLID, artificial_stress_of, elastic_update, pair_viscosity, plane_elastic_update,
@@ -456,7 +456,7 @@ def _plastic_at(i, stress, head, volumes, porosity, erosion_active, erosion_fiel
     the strength is the uneroded peak); ``plastic_strain[i]`` (-) accumulates."""
     model = parameters[P_PLASTICITY:]
     if erosion_active:
-        fines = 1.0 - erosion_fields[F_COARSE, i] / (volumes[i] * (1.0 - porosity[i]))
+        fines = fines_content_at(erosion_fields, i, volumes, porosity)
     else:
         fines = model[INITIAL_FINES_ENTRY]
     _, accumulated = plastic_return(stress[i], plastic_strain[i], -unit_weight * head[i], fines, model)
