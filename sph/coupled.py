@@ -227,18 +227,19 @@ def _face_line_ends(soil, soil_positions, points, axis, side):
     """(n, 2) indices: for each of ``points`` (n, dim), the two soil particles of the lattice line along
     ``axis`` through it nearest the face ``side`` (0 lower, 1 upper): the outer one, then the next inside."""
     others = [b for b in range(soil_positions.shape[1]) if b != axis]
-    scale = np.ptp(soil_positions) + 1.0
-    out = np.empty((points.shape[0], 2), dtype=np.int64)
-    for n, point in enumerate(points):
-        same_line = np.all(np.abs(soil_positions[:, others] - point[others]) <= 1e-9 * scale, axis=1)
-        line = np.flatnonzero(same_line)
-        if line.size < 2:
-            raise ValueError("a traction face needs at least two soil layers next to it")
-        order = np.argsort(soil_positions[line, axis])
-        if side == 1:
-            order = order[::-1]
-        out[n] = soil[line[order[:2]]]
-    return out
+    tolerance = 1e-9 * (np.ptp(soil_positions) + 1.0)
+    # a line is its other coordinates on the lattice, rounded; soil particles and points numbered together
+    keys = np.round(np.concatenate((soil_positions, points))[:, others] / tolerance).astype(np.int64)
+    line_of = np.unique(keys, axis=0, return_inverse=True)[1].ravel()
+    soil_line, point_line = line_of[:soil.size], line_of[soil.size:]
+    # soil particles by line, and within a line towards the face: the last two of a line are the face's
+    order = np.lexsort((soil_positions[:, axis] * (1.0 if side == 1 else -1.0), soil_line))
+    last = np.full(line_of.max() + 1, -1, dtype=np.int64)
+    last[soil_line[order]] = np.arange(order.size)  # the last position of each line wins
+    outer = last[point_line]
+    if np.any(outer < 1) or np.any(soil_line[order[outer - 1]] != point_line):
+        raise ValueError("a traction face needs at least two soil layers next to it")
+    return np.column_stack([soil[order[outer]], soil[order[outer - 1]]])
 
 
 class CoupledColumn:
