@@ -88,9 +88,10 @@ def test_coupled_pass_benchmark_prints_each_pass(capsys):
     rows = [line.split() for line in capsys.readouterr().out.splitlines() if line.strip().startswith("400")]
     assert len(rows) == 1
     step, *passes, rest = (float(value) for value in rows[0][2:])
-    # each pass takes time, and together they take less than the step they are part of
-    assert all(value > 0.0 for value in passes)
-    assert step > sum(passes)
+    # each pass takes time. Whether the passes, timed alone, sum to less than the step is a timing claim, which
+    # belongs to the benchmark's figures, not to a test (house rule 3): at 400 particles it failed once in CI,
+    # 0.271 ms for the passes against 0.241 ms for a step timed once
+    assert step > 0.0 and all(value > 0.0 for value in passes)
     # six printed values, each rounded to 0.001 ms: their sum may be off by 6 x 0.0005 ms (2e-3 failed once
     # on a busy machine: 0.086 against 0.088)
     assert rest == pytest.approx(step - sum(passes), abs=3.0e-3 + 1e-9)
