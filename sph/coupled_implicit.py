@@ -95,7 +95,7 @@ def ghost_maps(column, codes):
 @serial
 def _assemble_coupling(momentum, interior, slot_of, mirror_of, ghost_scale, velocity_scale, traction_of, positions,
                        volumes, kinematic_volumes, porosity, saturation, conductivity, carried, indices, counts,
-                       factors, full, kinematic, parameters, d_rows, d_columns, d_entries, g_rows, g_columns,
+                       factors, kinematic, parameters, d_rows, d_columns, d_entries, g_rows, g_columns,
                        g_entries):
     """COO entries of D (n_soil x n_soil dim, 1/m) and G (n_soil dim x n_soil, m/s^2 per m of head).
 
@@ -157,30 +157,29 @@ def _assemble_coupling(momentum, interior, slot_of, mirror_of, ghost_scale, velo
                 g_entries[written_g] = mass_factor * carried_share / (density_j * density_j) * component * scale
                 written_g += 1
             if solid:
-                # drag: + drag_i M^-1 sum_j V_j (k_ij / k_i) (h_j - h_i) F s
+                # drag: + drag_i sum_j V_j (k_ij / k_i) (h_j - h_i) F s, the raw sum as in the momentum pass
+                # (sph.coupled_step._momentum_at: not renormalised, like the stress divergence of Eq. 72)
                 k_sum = conductivity[i] + conductivity[j]
                 ratio = 2.0 * conductivity[j] / k_sum if k_sum > 0.0 else 0.0
-                cx, cy, cz = _apply(full, i, dim, sx, sy, sz)
                 w = drag * volumes[j] * ratio * factor
                 for a in range(dim):
-                    component = cx if a == 0 else (cy if a == 1 else cz)
+                    component = sx if a == 0 else (sy if a == 1 else sz)
                     g_rows[written_g] = slot * dim + a
                     g_columns[written_g] = target
                     g_entries[written_g] = w * component * scale
                     written_g += 1
-                self_x -= w * cx
-                self_y -= w * cy
-                self_z -= w * cz
+                self_x -= w * sx
+                self_y -= w * sy
+                self_z -= w * sz
                 fluid_term = (porosity[j] * saturation[j] - fluid_i) * volumes[j] * factor
                 nx += fluid_term * sx
                 ny += fluid_term * sy
                 nz += fluid_term * sz
         if solid:
-            # buoyancy -p grad n_f / rho_s-bar: + gamma (M^-1 sum_j V_j (n_f,j - n_f,i) grad W) / rho_s-bar
-            ex, ey, ez = _apply(full, i, dim, nx, ny, nz)
-            self_x += unit_weight * ex / density_i
-            self_y += unit_weight * ey / density_i
-            self_z += unit_weight * ez / density_i
+            # buoyancy -p grad n_f / rho_s-bar: + gamma (sum_j V_j (n_f,j - n_f,i) grad W) / rho_s-bar, raw
+            self_x += unit_weight * nx / density_i
+            self_y += unit_weight * ny / density_i
+            self_z += unit_weight * nz / density_i
         for a in range(dim):
             g_rows[written_g] = slot * dim + a
             g_columns[written_g] = slot
@@ -242,7 +241,7 @@ class CoupledImplicitHead:
             column.momentum, interior, slot_of, mirror_of, ghost_scale, self._velocity_scale, self._traction_of,
             column.positions, column.volumes, column.kinematic_volumes, column.porosity, column.saturation,
             column.conductivity, column.carried, column.neighbours.indices, column.neighbours.counts, column.factors,
-            column.full_renormalisation, column.kinematic_renormalisation, column.parameters, d_rows, d_columns,
+            column.kinematic_renormalisation, column.parameters, d_rows, d_columns,
             d_entries, g_rows, g_columns, g_entries)
         divergence = sparse.csr_matrix((d_entries[:written_d], (d_rows[:written_d], d_columns[:written_d])),
                                        shape=(soil, soil * dim))

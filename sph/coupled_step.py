@@ -490,7 +490,7 @@ def _carried_at(p, momentum, stress, head, saturation, porosity, volumes, parame
 @inlined
 def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, total_head, saturation,
                  conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried, smoothing_length,
-                 full, parameters, gradients, slot):
+                 parameters, gradients, slot):
     """Pass 2 for soil particle i: acceleration (m/s^2) into gradients[slot, 0, :dim] by Eq. 34 or 77, C_ij, damping.
 
     ``solid``: Eq. 77 (drag and buoyancy) instead of Eq. 34. ``plain``: no artificial stress and the damping on
@@ -584,16 +584,20 @@ def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, 
     if dim > 2:
         gradients[slot, 0, 2] = 0.0
     if solid:
-        # drag (rho_f-bar g / (rho_s-bar k)) q_f with q_f of Eq. 79, and the buoyancy -p grad n_f / rho_s-bar
-        cx, cy, cz = _apply(full, i, dim, gx, gy, gz)
-        ex, ey, ez = _apply(full, i, dim, nx, ny, nz)
+        # drag (rho_f-bar g / (rho_s-bar k)) q_f with q_f of Eq. 79, and the buoyancy -p grad n_f / rho_s-bar.
+        # Their gradients are the raw sums, not renormalised by M^-1 as Eqs. 71, 77 and 79 print: the stress
+        # divergence of Eq. 72 is not renormalised either, and on a lattice both raw sums carry the same
+        # factor M = 1 + eps (eps = 2.2 % in 1D, 1.1 % in 2D at h = 1.3 dx), which cancels in the equilibrium
+        # div sigma' = grad p. Split between a raw (1 - phi) grad p and a renormalised phi grad p, a fraction
+        # phi eps of the pore-pressure gradient was left unbalanced at every spacing: the consolidation
+        # column's pore pressure stayed 0.4 % of the load off Terzaghi's series (docs/decisions.md item 68)
         drag = fluid_i * fluid_density * gravity / density_i
         buoyancy = fluid_density * gravity * head[i] / density_i
-        gradients[slot, 0, 0] += drag * (-cx - acceleration[i, 0] / gravity) - buoyancy * ex
+        gradients[slot, 0, 0] += drag * (-gx - acceleration[i, 0] / gravity) - buoyancy * nx
         if dim > 1:
-            gradients[slot, 0, 1] += drag * (-cy - acceleration[i, 1] / gravity) - buoyancy * ey
+            gradients[slot, 0, 1] += drag * (-gy - acceleration[i, 1] / gravity) - buoyancy * ny
         if dim > 2:
-            gradients[slot, 0, 2] += drag * (-cz - acceleration[i, 2] / gravity) - buoyancy * ez
+            gradients[slot, 0, 2] += drag * (-gz - acceleration[i, 2] / gravity) - buoyancy * nz
     gradients[slot, 0, dim - 1] -= parameters[P_BODY] * gravity
     damping = parameters[P_DAMPING]
     if damping > 0.0:
@@ -618,11 +622,11 @@ def _general_momentum_in(dim):
     @parallel
     def general_momentum(solid, interior, positions, velocity, acceleration, head, total_head, saturation,
                          conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
-                         smoothing_length, full, parameters, gradients):
+                         smoothing_length, parameters, gradients):
         for slot in prange(interior.shape[0]):
             _momentum_at(dim, solid, False, interior[slot], positions, velocity, acceleration, head, total_head,
                          saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
-                         carried, smoothing_length, full, parameters, gradients, slot)
+                         carried, smoothing_length, parameters, gradients, slot)
 
     return general_momentum
 
@@ -640,16 +644,16 @@ def _plain_momentum_in(dim):
     @parallel
     def plain_momentum(solid, interior, positions, velocity, acceleration, head, total_head, saturation,
                        conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
-                       smoothing_length, full, parameters, gradients):
+                       smoothing_length, parameters, gradients):
         for slot in prange(interior.shape[0]):
             if solid:
                 _momentum_at(dim, True, True, interior[slot], positions, velocity, acceleration, head, total_head,
                              saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
-                             carried, smoothing_length, full, parameters, gradients, slot)
+                             carried, smoothing_length, parameters, gradients, slot)
             else:
                 _momentum_at(dim, False, True, interior[slot], positions, velocity, acceleration, head, total_head,
                              saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
-                             carried, smoothing_length, full, parameters, gradients, slot)
+                             carried, smoothing_length, parameters, gradients, slot)
 
     return plain_momentum
 
@@ -768,11 +772,11 @@ def _step_in(dim):
         if plain:
             _PLAIN_MOMENTUM[dim](solid, interior, positions, velocity, acceleration, head, total_head, saturation,
                                  conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
-                                 smoothing_length, full_renormalisation, parameters, gradients)
+                                 smoothing_length, parameters, gradients)
         else:
             _GENERAL_MOMENTUM[dim](solid, interior, positions, velocity, acceleration, head, total_head,
                                    saturation, conductivity, porosity, volumes, is_kinematic, indices, counts,
-                                   factors, carried, smoothing_length, full_renormalisation, parameters, gradients)
+                                   factors, carried, smoothing_length, parameters, gradients)
         for slot in prange(soil_count):
             i = interior[slot]
             for a in range(dim):

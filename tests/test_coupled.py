@@ -387,3 +387,33 @@ def test_a_run_in_several_calls_equals_one_call(implicit):
     for name in ("pore_pressure", "effective_stress_zz", "displacement_z"):
         scale = np.abs(expected[name]).max()
         assert np.abs(computed[name] - expected[name]).max() <= 1e-9 * scale, name
+
+
+@pytest.mark.parametrize("momentum", ["mixture", "solid"])
+def test_a_column_in_equilibrium_with_a_pore_pressure_gradient_stays_at_rest(momentum):
+    """sigma'_zz = -q + p(z) with p linear in z balances the load at every depth (the total stress is -q).
+
+    On a lattice the stress divergence of Eq. 72 is the raw kernel sum, which carries the factor
+    M = sum_j V_j (x_j - x_i) F_ij (x_i - x_j) = 1 + eps (eps = 2.2 % in 1D at h = 1.3 dx). The mixture form
+    takes all of grad p through it, so eps cancels. The solid form (Eq. 77) takes (1 - phi) grad p through it
+    and phi grad p through the drag; with the drag's gradient renormalised by M^-1, as Eqs. 77 and 79 print,
+    phi eps grad p was left over: an acceleration of 0.062 m/s^2 per metre of head over a metre, which held
+    the consolidation column's pore pressure 0.4 % of the load off Terzaghi's series at every spacing
+    (docs/decisions.md item 68). Both forms must now stay at rest to round-off.
+    """
+    skeleton = Skeleton(E, NU, RHO_S, momentum=momentum, load=LOAD, ramp_duration=0.0, damping=0.02,
+                        viscosity_alpha=0.1, self_weight=False)
+    model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, 1.0e-4)
+    column = CoupledColumn([0.0], [1.0], 0.02, 1.3 * 0.02, skeleton, model, PHI, 2.5e8,
+                           {"bottom": "fixed", "top": "traction"}, {}, {"top": FaceCondition("head", 0.0)}, 0.0,
+                           skin=0.13 * 0.02)
+    interior = column.interior
+    elevation = column.positions[interior, 0]
+    head_gradient = 1.0  # m of head per m
+    column.head[interior] = head_gradient * (1.0 - elevation)  # zero at the drained face
+    column.total_head[interior] = column.head[interior]
+    column.stress[interior, 0, 0] = -LOAD + column.unit_weight * column.head[interior]
+    list(column.iterate(1.0e-12, [1]))
+    middle = (elevation > 0.25) & (elevation < 0.75)
+    scale = column.unit_weight * head_gradient / ((1.0 - PHI) * RHO_S)  # grad p / rho_s-bar, m/s^2
+    assert np.max(np.abs(column.acceleration[interior[middle], 0])) < 1e-9 * scale

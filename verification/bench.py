@@ -266,7 +266,7 @@ def run_coupled_pass_benchmark(sizes, threads, repeats=10, steps=50, check_every
                 _PLAIN_MOMENTUM[2](box.momentum == SOLID, box.interior, box.positions, box.velocity,
                                    box.acceleration, box.head, box.total_head, box.saturation, box.conductivity,
                                    box.porosity, box.volumes, box.is_kinematic, indices, counts, box.factors,
-                                   box.carried, h, box.full_renormalisation, box.parameters, momentum_gradients)
+                                   box.carried, h, box.parameters, momentum_gradients)
 
             def step():
                 for _ in column.iterate(time_step, [steps], check_every=check_every):

@@ -51,6 +51,16 @@ PROFILE_TIME_FACTORS = (0.005, 0.01, 0.05, 0.1, 0.2, 0.5)
 COURANT_MARGIN = 0.9
 #: Pressure-head modes each run is made in: the paper's explicit head and sph.coupled_implicit.
 MODES = ("explicit", "implicit")
+#: Runs with k = 1e-4 m/s made a third time: implicit head, the damping of Eq. 86 stopped at the end of stage 1
+#: (docs/decisions.md item 68). Eq. 86's mu_d = theta sqrt(E / rho_s) / h grows as 1/h, and on the slow
+#: consolidation motion its body force rho mu_d v biases the pore pressure by about 0.1 % of the load at
+#: dx = 0.01 m and twice that at 0.005 m, so that with it the error stops converging below dx = 0.02 m (the
+#: finding of item 33). Without it the implicit runs converge at second order (L2 at T_v = 0.1, K_f = 2e9 Pa,
+#: dx = 0.04 to 0.005 m: 2.4e-3, 6.0e-4, 1.3e-4, 9.4e-6 of the load, mixture). The explicit runs cannot drop
+#: it: the fast (undrained) wave that the drainage starts then rings on (1.2 % of the load at T_v >= 0.05 at
+#: the ci level), where the implicit head damps it by itself. The comparisons and the figures of the issue
+#: stay on the damped runs of both modes, as the paper runs them.
+UNDAMPED_PREFIX = "undamped implicit "
 
 
 def _label(name):
@@ -104,7 +114,9 @@ def _reference(key):
     return factors, solve_consolidation(problem, problem.time_of(factors), elements=400, steps_per_output=100)
 
 
-def _run(name, data, spacing, sph_scaling, largest, implicit=False):
+def _run(name, data, spacing, sph_scaling, largest, implicit=False, damped_drainage=True):
+    """The SPH run of case ``name`` as a 1D line at ``spacing`` (m); ``damped_drainage`` False stops the damping
+    of Eq. 86 at the end of stage 1 (see UNDAMPED_PREFIX)."""
     case = copy.deepcopy(data["cases"][name])
     height = case["domain"]["upper"][-1]
     case["domain"].update(dimension=1, lower=[case["domain"]["lower"][-1]], upper=[height], spacing=spacing)
@@ -117,6 +129,8 @@ def _run(name, data, spacing, sph_scaling, largest, implicit=False):
         case[section][key] *= factor
     stage = case["consolidation"]["undrained_duration"]
     ramp = case["consolidation"]["ramp_duration"]
+    if not damped_drainage:
+        case["consolidation"]["damping_duration"] = stage
     factors = _time_factors(largest)
     time_step = _stable_step(case, spacing, implicit)
     times = [0.0, ramp, stage] + list(stage + problem.time_of(factors))
@@ -214,6 +228,14 @@ def run_rung(spacing, data, sph_scaling):
             arrays.update({f"{tag_mode}_{key}": value for key, value in run_arrays.items()})
             extra.update({f"{tag_mode}_{key}": value for key, value in run_extra.items()})
         label = _label(name)
+        if not slow:
+            problem, factors, result = _run(name, data, spacing, sph_scaling, largest, True, damped_drainage=False)
+            key = (problem.height, problem.young_modulus, problem.poisson_ratio, problem.porosity,
+                   problem.fluid_bulk_modulus, problem.permeability, problem.load, problem.unit_weight, largest)
+            run_errors, _, run_extra = _errors(name, problem, factors, result, _reference(key))
+            for quantity in (f"pore pressure at T_v = 0.1, {label}", f"pore pressure, T_v >= 0.05, {label}"):
+                errors[UNDAMPED_PREFIX + quantity] = run_errors[quantity]
+            extra.update({f"{tag}_undamped_{key}": run_extra[key] for key in ("steps", "wall_time_s")})
         for prefix in ("pore pressure, T_v >= 0.05", "degree of consolidation"):
             explicit_error = errors[f"{prefix}, {label}"]["Linf"]
             errors[f"implicit excess error, {prefix}, {label}"] = {
@@ -313,13 +335,13 @@ MEASURED = {
     ("FEM pore pressure, T_v >= 0.005", "consolidation_k4_mixture"): (1.6227e-05, 1.6829e-05),
     ("pore pressure at T_v = 0.005", "consolidation_k4_mixture"): (3.2599e-02, 2.0060e-02),
     ("pore pressure at T_v = 0.01", "consolidation_k4_mixture"): (1.1114e-02, 8.3298e-03),
-    ("stage 1 pore pressure", "consolidation_k4_solid"): (1.6716e-04, 2.8919e-05),
+    ("stage 1 pore pressure", "consolidation_k4_solid"): (1.7520e-04, 2.8919e-05),
     ("stage 1 effective stress", "consolidation_k4_solid"): (4.1093e-02, 5.3345e-03),
-    ("pore pressure, T_v >= 0.05", "consolidation_k4_solid"): (5.9423e-03, 5.7261e-03),
-    ("degree of consolidation", "consolidation_k4_solid"): (1.7367e-03, 1.6677e-03),
+    ("pore pressure, T_v >= 0.05", "consolidation_k4_solid"): (1.5234e-03, 5.7261e-03),
+    ("degree of consolidation", "consolidation_k4_solid"): (1.6632e-03, 1.6677e-03),
     ("FEM pore pressure, T_v >= 0.005", "consolidation_k4_solid"): (1.6227e-05, 1.6829e-05),
-    ("pore pressure at T_v = 0.005", "consolidation_k4_solid"): (1.0764e-01, 2.9101e-02),
-    ("pore pressure at T_v = 0.01", "consolidation_k4_solid"): (2.3985e-02, 9.6425e-03),
+    ("pore pressure at T_v = 0.005", "consolidation_k4_solid"): (1.0132e-01, 2.9101e-02),
+    ("pore pressure at T_v = 0.01", "consolidation_k4_solid"): (2.4140e-02, 9.6425e-03),
     ("stage 1 pore pressure", "consolidation_k6_mixture"): (3.3716e-03, 1.1957e-03),
     ("stage 1 effective stress", "consolidation_k6_mixture"): (4.1069e-02, 5.3124e-03),
     ("pore pressure, T_v >= 0.05", "consolidation_k6_mixture"): (5.7954e-03, 6.2307e-03),
@@ -327,13 +349,13 @@ MEASURED = {
     ("FEM pore pressure, T_v >= 0.005", "consolidation_k6_mixture"): (1.6213e-05, 1.6829e-05),
     ("pore pressure at T_v = 0.005", "consolidation_k6_mixture"): (5.6430e-02, 6.1050e-02),
     ("pore pressure at T_v = 0.01", "consolidation_k6_mixture"): (2.8015e-02, 3.0186e-02),
-    ("stage 1 pore pressure", "consolidation_k6_solid"): (1.2619e-03, 2.0745e-04),
-    ("stage 1 effective stress", "consolidation_k6_solid"): (4.0980e-02, 5.3078e-03),
-    ("pore pressure, T_v >= 0.05", "consolidation_k6_solid"): (9.3579e-03, 1.0064e-02),
-    ("degree of consolidation", "consolidation_k6_solid"): (4.6014e-03, 4.8728e-03),
+    ("stage 1 pore pressure", "consolidation_k6_solid"): (5.8604e-03, 2.0745e-04),
+    ("stage 1 effective stress", "consolidation_k6_solid"): (4.1175e-02, 5.3078e-03),
+    ("pore pressure, T_v >= 0.05", "consolidation_k6_solid"): (6.4447e-03, 1.0064e-02),
+    ("degree of consolidation", "consolidation_k6_solid"): (5.6146e-03, 4.8728e-03),
     ("FEM pore pressure, T_v >= 0.005", "consolidation_k6_solid"): (1.6213e-05, 1.6829e-05),
-    ("pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.7223e-02, 6.1472e-02),
-    ("pore pressure at T_v = 0.01", "consolidation_k6_solid"): (3.1092e-02, 3.3383e-02),
+    ("pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.4321e-02, 6.1472e-02),
+    ("pore pressure at T_v = 0.01", "consolidation_k6_solid"): (2.8263e-02, 3.3383e-02),
     # the implicit head (sph.coupled_implicit), measured on 2026-12-18 after its storage rescaling (decisions
     # 47: the values of 2026-12-15 moved by at most 1.5 % at ci and 0.6 % at full, the stage 1 pore pressure)
     ("implicit stage 1 pore pressure", "consolidation_k4_mixture"): (6.4649e-05, 1.7431e-05),
@@ -342,24 +364,24 @@ MEASURED = {
     ("implicit degree of consolidation", "consolidation_k4_mixture"): (9.8455e-04, 8.4310e-04),
     ("implicit pore pressure at T_v = 0.005", "consolidation_k4_mixture"): (2.3793e-02, 5.0432e-03),
     ("implicit pore pressure at T_v = 0.01", "consolidation_k4_mixture"): (8.3366e-03, 3.0138e-03),
-    ("implicit stage 1 pore pressure", "consolidation_k4_solid"): (5.0269e-05, 1.3584e-05),
+    ("implicit stage 1 pore pressure", "consolidation_k4_solid"): (5.0408e-05, 1.3584e-05),
     ("implicit stage 1 effective stress", "consolidation_k4_solid"): (4.0975e-02, 5.3192e-03),
-    ("implicit pore pressure, T_v >= 0.05", "consolidation_k4_solid"): (6.1753e-03, 5.7323e-03),
-    ("implicit degree of consolidation", "consolidation_k4_solid"): (1.7834e-03, 1.6747e-03),
-    ("implicit pore pressure at T_v = 0.005", "consolidation_k4_solid"): (7.2050e-02, 9.9865e-03),
-    ("implicit pore pressure at T_v = 0.01", "consolidation_k4_solid"): (1.6189e-02, 5.4185e-03),
+    ("implicit pore pressure, T_v >= 0.05", "consolidation_k4_solid"): (1.5711e-03, 5.7323e-03),
+    ("implicit degree of consolidation", "consolidation_k4_solid"): (1.6673e-03, 1.6747e-03),
+    ("implicit pore pressure at T_v = 0.005", "consolidation_k4_solid"): (6.7891e-02, 9.9865e-03),
+    ("implicit pore pressure at T_v = 0.01", "consolidation_k4_solid"): (1.1384e-02, 5.4185e-03),
     ("implicit stage 1 pore pressure", "consolidation_k6_mixture"): (3.9979e-06, 3.5761e-07),
     ("implicit stage 1 effective stress", "consolidation_k6_mixture"): (4.0929e-02, 5.3060e-03),
     ("implicit pore pressure, T_v >= 0.05", "consolidation_k6_mixture"): (5.7962e-03, 6.2315e-03),
     ("implicit degree of consolidation", "consolidation_k6_mixture"): (3.2572e-03, 3.4940e-03),
     ("implicit pore pressure at T_v = 0.005", "consolidation_k6_mixture"): (5.6439e-02, 6.1061e-02),
     ("implicit pore pressure at T_v = 0.01", "consolidation_k6_mixture"): (2.8019e-02, 3.0190e-02),
-    ("implicit stage 1 pore pressure", "consolidation_k6_solid"): (3.4164e-06, 2.5466e-07),
+    ("implicit stage 1 pore pressure", "consolidation_k6_solid"): (4.1095e-06, 2.5466e-07),
     ("implicit stage 1 effective stress", "consolidation_k6_solid"): (4.0928e-02, 5.3059e-03),
-    ("implicit pore pressure, T_v >= 0.05", "consolidation_k6_solid"): (9.3588e-03, 1.0065e-02),
-    ("implicit degree of consolidation", "consolidation_k6_solid"): (4.5615e-03, 4.8724e-03),
-    ("implicit pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.7233e-02, 6.1482e-02),
-    ("implicit pore pressure at T_v = 0.01", "consolidation_k6_solid"): (3.1097e-02, 3.3388e-02),
+    ("implicit pore pressure, T_v >= 0.05", "consolidation_k6_solid"): (6.4455e-03, 1.0065e-02),
+    ("implicit degree of consolidation", "consolidation_k6_solid"): (5.4435e-03, 4.8724e-03),
+    ("implicit pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.4330e-02, 6.1482e-02),
+    ("implicit pore pressure at T_v = 0.01", "consolidation_k6_solid"): (2.8268e-02, 3.3388e-02),
 }
 
 
@@ -430,7 +452,16 @@ CONSOLIDATION = register(
                               "before): the error does not converge there, a finding (item 33), and the full level "
                               "fails these checks. The implicit runs repeat the pattern (their time error is not the "
                               "cause)")
-            for momentum in ("mixture", "solid") for head in ("", "implicit ")),
+            for momentum in ("mixture", "solid") for head in ("", "implicit "))
+        + tuple(
+            OrderCheck(f"{UNDAMPED_PREFIX}pore pressure at T_v = 0.1, k = 1e-4 m/s, {momentum}", "L2", expected=2.0,
+                       minimum=1.5,
+                       reason="second order measured without the damping in stage 2 (docs/decisions.md item 68): "
+                              "K_f = 2e9 Pa, dx = 0.04/0.02/0.01/0.005 m, 1.98/2.27/3.7 (mixture) and "
+                              "1.87/2.08/3.6 (solid); ci 2.07 and 1.95; margin 0.5. Before the drag and buoyancy "
+                              "gradients of Eq. 77 were left unrenormalised, the solid form stalled at 0.4 % of "
+                              "the load (order 0.15 from 0.02 to 0.01 m)")
+            for momentum in ("mixture", "solid")),
         parameters=parameters,
         run_rung=run_rung,
         wrong_input={"young_modulus": 1.05},
