@@ -109,7 +109,10 @@ class Skeleton:
     equations themselves grow where M phi rho_w > K_f (rho_t - rho_w), a stiff skeleton in a soft pore fluid:
     :mod:`sph.inertial_seepage`, docs/decisions.md items 51 and 53; construction warns there); damping_form
     "absolute" (on v) or "relative" (on v minus its Shepard average); damping_duration (s): the damping
-    acts until then (None: throughout), as the paper does for elastoplastic soil (Sec. 3.4.1);
+    acts until then (None: throughout), as the paper does for elastoplastic soil (Sec. 3.4.1). Eq. 86's
+    mu_d = theta sqrt(E / rho_s) / h grows as 1/h: on a slow (quasi-static) motion its force rho mu_d v is a
+    bias that grows at each finer spacing, so stop it once the transient it is there for has gone when the
+    slow phase is what is measured (docs/decisions.md item 68);
     plasticity: a :class:`sph.constitutive.DruckerPrager` with the same young_modulus and poisson_ratio, for the
     suction- and erosion-dependent Drucker-Prager skeleton of Sec. 2.8 (Table 2's corrector on the elastic
     trial stress of each step); None: elastic.

@@ -28,6 +28,11 @@ sph.coupled_implicit (head and its coupling to the velocity solved together each
 Eq. 83 at the drained wave speed sqrt(E_oed / rho)). The implicit run meets the same figures; its errors
 at T_v >= 0.05 and in U may exceed the explicit run's by at most 10 %, and its step count is compared
 with the explicit one (full: at most a tenth, the issue's figure; ci: 1.02 x the measured 0.2023).
+
+The k = 1e-4 m/s columns run a third time, implicit with the damping of Eq. 86 stopped at the end of stage 1,
+for the order of the scheme itself: the damping's mu_d grows as 1/h and biases the slow settlement, so that
+the damped runs' error stops converging below dx = 0.02 m (docs/decisions.md item 68); undamped, the error at
+T_v = 0.1 falls at second order.
 """
 
 import copy
