@@ -331,7 +331,9 @@ WHERE = {"ci": "K_f = 2.5e8 Pa, dx = 0.02 m (k = 1e-6: 0.04 m, T_v <= 0.1)",
          "full": "K_f = 2e9 Pa, dx = 0.01 m (k = 1e-6: 0.04 m)"}
 #: Measured (quantity prefix, run) -> (ci, full): the finest rung for k = 1e-4, 0.04 m for 1e-6. Re-measured at
 #: both levels on 2026-12-18 after the traction face was fixed (docs/decisions.md item 65): the mixture's errors
-#: fell (U at full 1.71e-3 -> 8.5e-4), the solid form's rose (U at full 8.9e-4 -> 1.67e-3).
+#: fell (U at full 1.71e-3 -> 8.5e-4), the solid form's rose (U at full 8.9e-4 -> 1.67e-3). The solid form's
+#: re-measured at both levels on 2026-12-20 after its drag and buoyancy gradients became raw sums (item 68):
+#: p at T_v >= 0.05 at full 5.73e-3 -> 2.06e-3, U 1.67e-3 -> 8.3e-4 (the mixture's values are unchanged).
 MEASURED = {
     ("stage 1 pore pressure", "consolidation_k4_mixture"): (1.2856e-04, 2.9551e-05),
     ("stage 1 effective stress", "consolidation_k4_mixture"): (4.1053e-02, 5.3352e-03),
@@ -340,13 +342,13 @@ MEASURED = {
     ("FEM pore pressure, T_v >= 0.005", "consolidation_k4_mixture"): (1.6227e-05, 1.6829e-05),
     ("pore pressure at T_v = 0.005", "consolidation_k4_mixture"): (3.2599e-02, 2.0060e-02),
     ("pore pressure at T_v = 0.01", "consolidation_k4_mixture"): (1.1114e-02, 8.3298e-03),
-    ("stage 1 pore pressure", "consolidation_k4_solid"): (1.7520e-04, 2.8919e-05),
+    ("stage 1 pore pressure", "consolidation_k4_solid"): (1.7520e-04, 2.8896e-05),
     ("stage 1 effective stress", "consolidation_k4_solid"): (4.1093e-02, 5.3345e-03),
-    ("pore pressure, T_v >= 0.05", "consolidation_k4_solid"): (1.5234e-03, 5.7261e-03),
-    ("degree of consolidation", "consolidation_k4_solid"): (1.6632e-03, 1.6677e-03),
+    ("pore pressure, T_v >= 0.05", "consolidation_k4_solid"): (1.5234e-03, 2.0604e-03),
+    ("degree of consolidation", "consolidation_k4_solid"): (1.6632e-03, 8.3423e-04),
     ("FEM pore pressure, T_v >= 0.005", "consolidation_k4_solid"): (1.6227e-05, 1.6829e-05),
-    ("pore pressure at T_v = 0.005", "consolidation_k4_solid"): (1.0132e-01, 2.9101e-02),
-    ("pore pressure at T_v = 0.01", "consolidation_k4_solid"): (2.4140e-02, 9.6425e-03),
+    ("pore pressure at T_v = 0.005", "consolidation_k4_solid"): (1.0132e-01, 3.2424e-02),
+    ("pore pressure at T_v = 0.01", "consolidation_k4_solid"): (2.4140e-02, 1.7232e-02),
     ("stage 1 pore pressure", "consolidation_k6_mixture"): (3.3716e-03, 1.1957e-03),
     ("stage 1 effective stress", "consolidation_k6_mixture"): (4.1069e-02, 5.3124e-03),
     ("pore pressure, T_v >= 0.05", "consolidation_k6_mixture"): (5.7954e-03, 6.2307e-03),
@@ -354,13 +356,13 @@ MEASURED = {
     ("FEM pore pressure, T_v >= 0.005", "consolidation_k6_mixture"): (1.6213e-05, 1.6829e-05),
     ("pore pressure at T_v = 0.005", "consolidation_k6_mixture"): (5.6430e-02, 6.1050e-02),
     ("pore pressure at T_v = 0.01", "consolidation_k6_mixture"): (2.8015e-02, 3.0186e-02),
-    ("stage 1 pore pressure", "consolidation_k6_solid"): (5.8604e-03, 2.0745e-04),
-    ("stage 1 effective stress", "consolidation_k6_solid"): (4.1175e-02, 5.3078e-03),
-    ("pore pressure, T_v >= 0.05", "consolidation_k6_solid"): (6.4447e-03, 1.0064e-02),
-    ("degree of consolidation", "consolidation_k6_solid"): (5.6146e-03, 4.8728e-03),
+    ("stage 1 pore pressure", "consolidation_k6_solid"): (5.8604e-03, 1.3244e-03),
+    ("stage 1 effective stress", "consolidation_k6_solid"): (4.1175e-02, 5.3131e-03),
+    ("pore pressure, T_v >= 0.05", "consolidation_k6_solid"): (6.4447e-03, 6.9281e-03),
+    ("degree of consolidation", "consolidation_k6_solid"): (5.6146e-03, 5.4827e-03),
     ("FEM pore pressure, T_v >= 0.005", "consolidation_k6_solid"): (1.6213e-05, 1.6829e-05),
-    ("pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.4321e-02, 6.1472e-02),
-    ("pore pressure at T_v = 0.01", "consolidation_k6_solid"): (2.8263e-02, 3.3383e-02),
+    ("pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.4321e-02, 5.8302e-02),
+    ("pore pressure at T_v = 0.01", "consolidation_k6_solid"): (2.8263e-02, 3.0319e-02),
     # the implicit head (sph.coupled_implicit), measured on 2026-12-18 after its storage rescaling (decisions
     # 47: the values of 2026-12-15 moved by at most 1.5 % at ci and 0.6 % at full, the stage 1 pore pressure)
     ("implicit stage 1 pore pressure", "consolidation_k4_mixture"): (6.4649e-05, 1.7431e-05),
@@ -369,24 +371,24 @@ MEASURED = {
     ("implicit degree of consolidation", "consolidation_k4_mixture"): (9.8455e-04, 8.4310e-04),
     ("implicit pore pressure at T_v = 0.005", "consolidation_k4_mixture"): (2.3793e-02, 5.0432e-03),
     ("implicit pore pressure at T_v = 0.01", "consolidation_k4_mixture"): (8.3366e-03, 3.0138e-03),
-    ("implicit stage 1 pore pressure", "consolidation_k4_solid"): (5.0408e-05, 1.3584e-05),
+    ("implicit stage 1 pore pressure", "consolidation_k4_solid"): (5.0408e-05, 1.3573e-05),
     ("implicit stage 1 effective stress", "consolidation_k4_solid"): (4.0975e-02, 5.3192e-03),
-    ("implicit pore pressure, T_v >= 0.05", "consolidation_k4_solid"): (1.5711e-03, 5.7323e-03),
-    ("implicit degree of consolidation", "consolidation_k4_solid"): (1.6673e-03, 1.6747e-03),
-    ("implicit pore pressure at T_v = 0.005", "consolidation_k4_solid"): (6.7891e-02, 9.9865e-03),
-    ("implicit pore pressure at T_v = 0.01", "consolidation_k4_solid"): (1.1384e-02, 5.4185e-03),
+    ("implicit pore pressure, T_v >= 0.05", "consolidation_k4_solid"): (1.5711e-03, 2.0543e-03),
+    ("implicit degree of consolidation", "consolidation_k4_solid"): (1.6673e-03, 7.7937e-04),
+    ("implicit pore pressure at T_v = 0.005", "consolidation_k4_solid"): (6.7891e-02, 6.1505e-03),
+    ("implicit pore pressure at T_v = 0.01", "consolidation_k4_solid"): (1.1384e-02, 3.6185e-03),
     ("implicit stage 1 pore pressure", "consolidation_k6_mixture"): (3.9979e-06, 3.5761e-07),
     ("implicit stage 1 effective stress", "consolidation_k6_mixture"): (4.0929e-02, 5.3060e-03),
     ("implicit pore pressure, T_v >= 0.05", "consolidation_k6_mixture"): (5.7962e-03, 6.2315e-03),
     ("implicit degree of consolidation", "consolidation_k6_mixture"): (3.2572e-03, 3.4940e-03),
     ("implicit pore pressure at T_v = 0.005", "consolidation_k6_mixture"): (5.6439e-02, 6.1061e-02),
     ("implicit pore pressure at T_v = 0.01", "consolidation_k6_mixture"): (2.8019e-02, 3.0190e-02),
-    ("implicit stage 1 pore pressure", "consolidation_k6_solid"): (4.1095e-06, 2.5466e-07),
+    ("implicit stage 1 pore pressure", "consolidation_k6_solid"): (4.1095e-06, 2.5226e-07),
     ("implicit stage 1 effective stress", "consolidation_k6_solid"): (4.0928e-02, 5.3059e-03),
-    ("implicit pore pressure, T_v >= 0.05", "consolidation_k6_solid"): (6.4455e-03, 1.0065e-02),
-    ("implicit degree of consolidation", "consolidation_k6_solid"): (5.4435e-03, 4.8724e-03),
-    ("implicit pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.4330e-02, 6.1482e-02),
-    ("implicit pore pressure at T_v = 0.01", "consolidation_k6_solid"): (2.8268e-02, 3.3388e-02),
+    ("implicit pore pressure, T_v >= 0.05", "consolidation_k6_solid"): (6.4455e-03, 6.9290e-03),
+    ("implicit degree of consolidation", "consolidation_k6_solid"): (5.4435e-03, 5.4786e-03),
+    ("implicit pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.4330e-02, 5.8312e-02),
+    ("implicit pore pressure at T_v = 0.01", "consolidation_k6_solid"): (2.8268e-02, 3.0324e-02),
 }
 
 
@@ -422,7 +424,7 @@ def _comparisons():
                     comparisons.append(measured_comparison(f"{head}{prefix}, {label}", "Linf",
                                                            {"ci": ci, "full": full}, WHERE,
                                                            "load (10 kPa)" if "degree" not in prefix else "-", rung,
-                                                           "2026-12-18"))
+                                                           "2026-12-20" if name.endswith("solid") else "2026-12-18"))
         for prefix in ("pore pressure, T_v >= 0.05", "degree of consolidation"):
             comparisons.append(Comparison(
                 f"implicit excess error, {prefix}, {label}", "relative", {"ci": EXCESS_ERROR, "full": EXCESS_ERROR},
@@ -450,20 +452,21 @@ CONSOLIDATION = register(
         orders=tuple(
             OrderCheck(f"{head}pore pressure at T_v = 0.1, k = 1e-4 m/s, {momentum}", "L2", expected=1.0, minimum=0.5,
                        reason="first order expected (the kinematics at the loaded face use a one-sided support; the "
-                              "drainage starts with a jump); margin 0.5. Measured on 2026-12-18 after the traction-face "
-                              "fix of docs/decisions.md item 65: 2.24 (mixture) and 0.54 (solid) at ci (0.55 and 0.64 "
-                              "before); at full the mixture's error falls at 2.05 from dx = 0.04 to 0.02 m and rises "
-                              "from 0.02 to 0.01 m (order -1.34; -0.17 before), and the solid's falls at 0.45 (0.55 "
-                              "before): the error does not converge there, a finding (item 33), and the full level "
-                              "fails these checks. The implicit runs repeat the pattern (their time error is not the "
-                              "cause)")
+                              "drainage starts with a jump); margin 0.5. Measured on 2026-12-20 (docs/decisions.md "
+                              "item 68): at ci 2.24 and 2.28 (mixture, explicit and implicit), 2.33 and 2.32 (solid; "
+                              "0.54 before its drag and buoyancy gradients became raw sums); at full 0.36 and 0.39 "
+                              "(mixture: the error rises from dx = 0.02 to 0.01 m), 0.68 and 0.71 (solid). The "
+                              "damping of Eq. 86, whose mu_d grows as 1/h, biases the slow settlement more at each "
+                              "finer spacing: the full level fails the mixture's checks, a finding of the paper's "
+                              "scheme (items 33, 68); the undamped implicit runs below converge at second order")
             for momentum in ("mixture", "solid") for head in ("", "implicit "))
         + tuple(
             OrderCheck(f"{UNDAMPED_PREFIX}pore pressure at T_v = 0.1, k = 1e-4 m/s, {momentum}", "L2", expected=2.0,
                        minimum=1.5,
                        reason="second order measured without the damping in stage 2 (docs/decisions.md item 68): "
                               "K_f = 2e9 Pa, dx = 0.04/0.02/0.01/0.005 m, 1.98/2.27/3.7 (mixture) and "
-                              "1.87/2.08/3.6 (solid); ci 2.07 and 1.95; margin 0.5. Before the drag and buoyancy "
+                              "1.87/2.08/3.6 (solid) per halving, fitted over the full ladder 2.13 and 1.98; ci 2.07 "
+                              "and 1.95; margin 0.5. Before the drag and buoyancy "
                               "gradients of Eq. 77 were left unrenormalised, the solid form stalled at 0.4 % of "
                               "the load (order 0.15 from 0.02 to 0.01 m)")
             for momentum in ("mixture", "solid")),
