@@ -14,7 +14,7 @@ p_0 = q (K_f/phi) / (E_oed + K_f/phi).
 Levels: full runs the paper's K_f = 2e9 Pa on dx = 0.04, 0.02, 0.01 m for k = 1e-4 m/s and dx = 0.04 m for
 k = 1e-6 m/s (whose explicit run, bound by the undrained wave speed, takes 6e7 steps at that spacing); ci
 runs K_f = 2.5e8 Pa (K_f/phi = 23 E_oed, the issue asks for at least 20) on dx = 0.04, 0.02 m, and k = 1e-6
-m/s at 0.04 m to T_v = 0.1 only. The time step is 0.9 of Eq. 85 (Eq. 83 with the undrained P-wave speed).
+m/s at 0.04 m to T_v = 0.05 only. The time step is 0.9 of Eq. 85 (Eq. 83 with the undrained P-wave speed).
 
 Compared, for each run: at the end of stage 1 the pore pressure against p_0 and the largest vertical
 effective stress, both over the load; in stage 2 the largest pore-pressure difference from the series
@@ -49,7 +49,9 @@ RUNS = ("consolidation_k4_mixture", "consolidation_k4_solid", "consolidation_k6_
 LADDER = {"ci": [0.04, 0.02], "full": [0.04, 0.02, 0.01]}
 FLUID_BULK_MODULUS = {"ci": 2.5e8, "full": 2.0e9}
 #: Largest time factor of the k = 1e-6 m/s runs per level (their cost is the wave bound: see the docstring).
-SLOW_TIME_FACTOR = {"ci": 0.1, "full": 1.0}
+#: (ci: 0.05 since 2026-12-20, 0.1 before: the k = 1e-6 m/s runs took 170 of the case's 267 s at ci, twice in
+#: the test suite, whose CI run had reached 19.8 min of its 20 on a slow machine)
+SLOW_TIME_FACTOR = {"ci": 0.05, "full": 1.0}
 #: Spacings at which the k = 1e-6 m/s runs are made.
 SLOW_SPACINGS = (0.04,)
 PROFILE_TIME_FACTORS = (0.005, 0.01, 0.05, 0.1, 0.2, 0.5)
@@ -327,7 +329,7 @@ ISSUE_SOURCE = {"stage 1 pore pressure": "issue figure: within 2 % (of p_0 here;
                 "pore pressure, T_v >= 0.05": "issue figure: 3 % of the load",
                 "degree of consolidation": "issue figure: 0.02",
                 "FEM pore pressure, T_v >= 0.005": "issue figure: 0.5 % of the load"}
-WHERE = {"ci": "K_f = 2.5e8 Pa, dx = 0.02 m (k = 1e-6: 0.04 m, T_v <= 0.1)",
+WHERE = {"ci": "K_f = 2.5e8 Pa, dx = 0.02 m (k = 1e-6: 0.04 m, T_v <= 0.05)",
          "full": "K_f = 2e9 Pa, dx = 0.01 m (k = 1e-6: 0.04 m)"}
 #: Measured (quantity prefix, run) -> (ci, full): the finest rung for k = 1e-4, 0.04 m for 1e-6. Re-measured at
 #: both levels on 2026-12-18 after the traction face was fixed (docs/decisions.md item 65): the mixture's errors
@@ -353,14 +355,14 @@ MEASURED = {
     ("stage 1 effective stress", "consolidation_k6_mixture"): (4.1069e-02, 5.3124e-03),
     ("pore pressure, T_v >= 0.05", "consolidation_k6_mixture"): (5.7954e-03, 6.2307e-03),
     ("degree of consolidation", "consolidation_k6_mixture"): (3.3537e-03, 3.4979e-03),
-    ("FEM pore pressure, T_v >= 0.005", "consolidation_k6_mixture"): (1.6213e-05, 1.6829e-05),
+    ("FEM pore pressure, T_v >= 0.005", "consolidation_k6_mixture"): (1.6210e-05, 1.6829e-05),
     ("pore pressure at T_v = 0.005", "consolidation_k6_mixture"): (5.6430e-02, 6.1050e-02),
     ("pore pressure at T_v = 0.01", "consolidation_k6_mixture"): (2.8015e-02, 3.0186e-02),
     ("stage 1 pore pressure", "consolidation_k6_solid"): (5.8604e-03, 1.3244e-03),
     ("stage 1 effective stress", "consolidation_k6_solid"): (4.1175e-02, 5.3131e-03),
     ("pore pressure, T_v >= 0.05", "consolidation_k6_solid"): (6.4447e-03, 6.9281e-03),
     ("degree of consolidation", "consolidation_k6_solid"): (5.6146e-03, 5.4827e-03),
-    ("FEM pore pressure, T_v >= 0.005", "consolidation_k6_solid"): (1.6213e-05, 1.6829e-05),
+    ("FEM pore pressure, T_v >= 0.005", "consolidation_k6_solid"): (1.6210e-05, 1.6829e-05),
     ("pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.4321e-02, 5.8302e-02),
     ("pore pressure at T_v = 0.01", "consolidation_k6_solid"): (2.8263e-02, 3.0319e-02),
     # the implicit head (sph.coupled_implicit), measured on 2026-12-18 after its storage rescaling (decisions
