@@ -14,10 +14,10 @@ Momentum, one of (``momentum = "mixture"`` or ``"solid"``)
     or Eq. 77 (the solid mixture, Eq. 36), :math:`\bar\rho_s = (1-\phi)\rho_s`, :math:`\bar m_s = \bar\rho_s V`,
     partial stress :math:`\boldsymbol\sigma' - (1-\phi) S_r p I`, the drag with the Darcy velocity of Eq. 79,
     :math:`\frac{\bar\rho_f g}{\bar\rho_s k} \mathbf{q}_f`, :math:`\bar\rho_f = \phi S_r \rho_f`, and the
-    buoyancy :math:`-\frac{p_i}{\bar\rho_{s,i}}\sum_j V_j (n_{f,j} - n_{f,i})\hat\nabla_i W_{ij}`,
+    buoyancy :math:`-\frac{p_i}{\bar\rho_{s,i}}\sum_j V_j (n_{f,j} - n_{f,i})\nabla_i W_{ij}`,
     :math:`n_f = \phi S_r`. The paper prints :math:`\bar m_{sj}` in that last sum, which has the wrong
-    dimensions (kg instead of m^3) for a gradient of :math:`n_f`; :math:`V_j` (docs/decisions.md item 28).
-    The drag's head gradient and the buoyancy's gradient of :math:`n_f` are the raw sums
+    dimensions (kg instead of m^3) for a gradient of :math:`n_f`; it is :math:`V_j` here (docs/decisions.md
+    item 28). The drag's head gradient and the buoyancy's gradient of :math:`n_f` are the raw sums
     :math:`\sum_j V_j (f_j - f_i)\nabla_i W_{ij}`, not the corrected gradient :math:`\hat\nabla` that
     Eqs. 77 and 79 print: the partial stress's divergence (Eq. 72) is not corrected either, and only raw
     sums on both sides balance the pore-pressure gradient at every spacing (item 68). The solid
