@@ -242,7 +242,7 @@ def run_rung(spacing, data, sph_scaling):
             run_errors, _, run_extra = _errors(name, problem, factors, result, _reference(key))
             for quantity in (f"pore pressure at T_v = 0.1, {label}", f"pore pressure, T_v >= 0.05, {label}"):
                 errors[UNDAMPED_PREFIX + quantity] = run_errors[quantity]
-            extra.update({f"{tag}_undamped_{key}": run_extra[key] for key in ("steps", "wall_time_s")})
+            extra.update({f"{tag}_undamped_{field}": run_extra[field] for field in ("steps", "wall_time_s")})
         for prefix in ("pore pressure, T_v >= 0.05", "degree of consolidation"):
             explicit_error = errors[f"{prefix}, {label}"]["Linf"]
             errors[f"implicit excess error, {prefix}, {label}"] = {
