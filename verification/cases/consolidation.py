@@ -112,6 +112,12 @@ def _stable_step(case, spacing, implicit=False):
     return COURANT_MARGIN * min(0.2 * smoothing / speed, fluid)
 
 
+def _reference_key(problem, largest):
+    """The hashable key of :func:`_reference`: the problem's fields and the largest time factor."""
+    return (problem.height, problem.young_modulus, problem.poisson_ratio, problem.porosity,
+            problem.fluid_bulk_modulus, problem.permeability, problem.load, problem.unit_weight, largest)
+
+
 @functools.lru_cache(maxsize=8)
 def _reference(key):
     """FEM (Richardson in time, 400 elements) at the time factors of ``key`` = (problem fields..., largest T_v)."""
@@ -224,9 +230,8 @@ def run_rung(spacing, data, sph_scaling):
         tag = name.replace("consolidation_", "")
         for mode in MODES:
             problem, factors, result = _run(name, data, spacing, sph_scaling, largest, mode == "implicit")
-            key = (problem.height, problem.young_modulus, problem.poisson_ratio, problem.porosity,
-                   problem.fluid_bulk_modulus, problem.permeability, problem.load, problem.unit_weight, largest)
-            run_errors, run_arrays, run_extra = _errors(name, problem, factors, result, _reference(key))
+            run_errors, run_arrays, run_extra = _errors(name, problem, factors, result,
+                                                        _reference(_reference_key(problem, largest)))
             prefix = "" if mode == "explicit" else "implicit "
             if mode == "implicit":
                 run_errors = {key: value for key, value in run_errors.items() if not key.startswith("FEM")}
@@ -237,9 +242,8 @@ def run_rung(spacing, data, sph_scaling):
         label = _label(name)
         if not slow:
             problem, factors, result = _run(name, data, spacing, sph_scaling, largest, True, damped_drainage=False)
-            key = (problem.height, problem.young_modulus, problem.poisson_ratio, problem.porosity,
-                   problem.fluid_bulk_modulus, problem.permeability, problem.load, problem.unit_weight, largest)
-            run_errors, _, run_extra = _errors(name, problem, factors, result, _reference(key))
+            run_errors, _, run_extra = _errors(name, problem, factors, result,
+                                               _reference(_reference_key(problem, largest)))
             for quantity in (f"pore pressure at T_v = 0.1, {label}", f"pore pressure, T_v >= 0.05, {label}"):
                 errors[UNDAMPED_PREFIX + quantity] = run_errors[quantity]
             extra.update({f"{tag}_undamped_{field}": run_extra[field] for field in ("steps", "wall_time_s")})
