@@ -12,7 +12,7 @@ with Sterpi's :math:`f_{c\infty} = f_{c0} \exp(-t^b i^c / a)`, t in hours,
 and :math:`|q| = k_{sat} i`. The eroded fines, in percent of the initial
 fines mass, are :math:`100 (1 - f_c (1 - \phi) / (f_{c0} (1 - \phi_0)))`.
 Integrated with scipy's DOP853 at rtol 1e-10. Every law is re-implemented
-here, independently of :mod:`sph.erosion`.
+here, independently of :mod:`sph.models.erosion`.
 """
 
 from dataclasses import dataclass

@@ -7,15 +7,15 @@ The user's entry points::
     result.times, result.positions(-1), result.field("concentration", -1)
     again = sph.open_result("runs/gauss")
 
-The compiled building blocks live in :mod:`sph.kernels`, :mod:`sph.neighbours`,
-:mod:`sph.operators`, :mod:`sph.integrate` and :mod:`sph.transport`.
+The compiled building blocks live in :mod:`sph.core.kernels`, :mod:`sph.core.neighbours`,
+:mod:`sph.core.operators`, :mod:`sph.core.integrate` and :mod:`sph.solvers.transport`.
 
 Conventions: SI units; z upwards; tension positive; the smoothing length is
 ``smoothing_length``, never ``h``, which the paper also uses for the pressure head.
 """
 
-from sph.case import Case, CaseError, available_cases, case_path, load_case
-from sph.results import Result, open_result
+from sph.io.case import Case, CaseError, available_cases, case_path, load_case
+from sph.io.results import Result, open_result
 from sph.simulation import SimulationError, run
 
 __version__ = "0.1.0"

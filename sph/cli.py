@@ -16,7 +16,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from sph.case import CaseError, available_cases, case_path, load_case
+from sph.io.case import CaseError, available_cases, case_path, load_case
 
 #: Exit code for bad input: invalid case file, existing result, bad option.
 EXIT_BAD_INPUT = 2
@@ -86,12 +86,12 @@ def resolve_case(text):
 
 def _command_run(arguments):
     """``sph run``: validate everything, then call :func:`sph.simulation.run`."""
-    from sph.results import check_output_directory
+    from sph.io.results import check_output_directory
 
     case = resolve_case(arguments.case)
     check_output_directory(arguments.out, overwrite=arguments.overwrite)
     if arguments.threads is not None:
-        from sph._jit import set_threads
+        from sph.core.jit import set_threads
 
         try:
             set_threads(arguments.threads)
@@ -130,7 +130,7 @@ def _command_cases(arguments):
 
 def _command_show(arguments):
     """``sph show``: status, times, fields and metadata of a saved result."""
-    from sph.results import RESULT_FILE, open_result
+    from sph.io.results import RESULT_FILE, open_result
 
     try:
         result = open_result(arguments.directory)

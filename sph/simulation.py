@@ -3,7 +3,7 @@
 The physics named in the case file picks a runner from :data:`RUNNERS`; each
 runner builds the particle set, calls the compiled time loop of its physics
 module and yields snapshots. Snapshots go to an in-memory
-:class:`~sph.results.Result` and, when ``out`` is given, to HDF5 and VTK as
+:class:`~sph.io.results.Result` and, when ``out`` is given, to HDF5 and VTK as
 they are produced, so a run that fails keeps its last good output.
 """
 
@@ -11,19 +11,19 @@ import time
 
 import numpy as np
 
-from sph.boundaries import FaceCondition
-from sph.constitutive import DruckerPrager
-from sph.coupled import CoupledColumn, Skeleton
-from sph.hydraulics import HydraulicModel
-from sph.implicit_head import ImplicitHead
-from sph.neighbours import cell_sort_order
-from sph.particles import apply_order, lattice
-from sph.results import Result, ResultWriter
-from sph.integrate import StabilityError
-from sph.seepage import SeepageColumn
-from sph.seepage_erosion import ErosionSettings, SeepageErosion
-from sph.simple_shear import SimpleShear
-from sph.transport import NonFiniteError, inflow_particles, iterate_advection
+from sph.core.boundaries import FaceCondition
+from sph.models.drucker_prager import DruckerPrager
+from sph.solvers.coupled import CoupledColumn, Skeleton
+from sph.models.hydraulics import HydraulicModel
+from sph.solvers.implicit_head import ImplicitHead
+from sph.core.neighbours import cell_sort_order
+from sph.core.particles import apply_order, lattice
+from sph.io.results import Result, ResultWriter
+from sph.core.integrate import StabilityError
+from sph.solvers.seepage import SeepageColumn
+from sph.solvers.seepage_erosion import ErosionSettings, SeepageErosion
+from sph.solvers.simple_shear import SimpleShear
+from sph.solvers.transport import NonFiniteError, inflow_particles, iterate_advection
 
 
 class SimulationError(RuntimeError):
@@ -87,7 +87,7 @@ def _initial_head(settings, vertical):
 
 
 def _seepage_column(case):
-    """The rigid soil box of the case's [seepage] section, with its ghosts (sph.seepage.SeepageColumn)."""
+    """The rigid soil box of the case's [seepage] section, with its ghosts (sph.solvers.seepage.SeepageColumn)."""
     settings = case.seepage
     model = HydraulicModel(
         settings.retention,
@@ -119,7 +119,7 @@ def _seepage_column(case):
 
 
 def _run_seepage(case, progress, summary):
-    """Eq. 80 on rigid soil with ghost boundaries (sph.seepage); writes the water balance into ``summary``."""
+    """Eq. 80 on rigid soil with ghost boundaries (sph.solvers.seepage); writes the water balance into ``summary``."""
     column, model = _seepage_column(case)
     vertical = case.domain.dimension - 1
     positions = column.positions[column.interior]
@@ -169,7 +169,7 @@ def _run_seepage(case, progress, summary):
 
 
 def erosion_settings(case):
-    """:class:`sph.seepage_erosion.ErosionSettings` from a validated case's [erosion] and [seepage] sections."""
+    """:class:`sph.solvers.seepage_erosion.ErosionSettings` from a validated case's [erosion] and [seepage] sections."""
     section = case.erosion
     return ErosionSettings(
         erosion_law=section.erosion_law,
@@ -201,7 +201,7 @@ EROSION_FIELDS = ("head", "total_head", "pressure", "saturation", "porosity", "f
 
 
 def _run_erosion(case, progress, summary):
-    """Seepage with erosion, deposition and fines transport (sph.seepage_erosion); audits in ``summary``."""
+    """Seepage with erosion, deposition and fines transport (sph.solvers.seepage_erosion); audits in ``summary``."""
     column, _ = _seepage_column(case)
     settings = erosion_settings(case)
     soil = SeepageErosion(column, settings, case.erosion.initial_fines, case.erosion.initial_concentration)
@@ -248,7 +248,7 @@ def _run_erosion(case, progress, summary):
 
 
 def soil_model(section):
-    """:class:`sph.constitutive.DruckerPrager` from a validated [soil] section."""
+    """:class:`sph.models.drucker_prager.DruckerPrager` from a validated [soil] section."""
     return DruckerPrager(
         young_modulus=section.young_modulus, poisson_ratio=section.poisson_ratio,
         peak_friction_angle=section.peak_friction_angle, residual_friction_angle=section.residual_friction_angle,
@@ -266,7 +266,7 @@ SHEAR_FIELDS = ("stress_xx", "stress_yy", "stress_zz", "stress_xy", "plastic_str
 
 
 def _run_simple_shear(case, progress, summary):
-    """The simple-shear test of Sec. 4.1 (sph.simple_shear); the free element's mean stresses go into ``summary``."""
+    """The simple-shear test of Sec. 4.1 (sph.solvers.simple_shear); the free element's mean stresses go into ``summary``."""
     soil, shear = case.soil, case.shear
     model = soil_model(soil)
     test = SimpleShear(model, case.domain.lower, case.domain.upper, shear.ring_width, case.domain.spacing,
@@ -343,7 +343,7 @@ def equilibrium_stress(case, model):
 
 
 def coupled_column(case):
-    """The :class:`sph.coupled.CoupledColumn` of a validated consolidation case, at its initial state."""
+    """The :class:`sph.solvers.coupled.CoupledColumn` of a validated consolidation case, at its initial state."""
     settings, coupled = case.seepage, case.consolidation
     model = HydraulicModel(settings.retention, settings.conductivity, settings.residual_saturation,
                            settings.saturated_saturation, settings.shape_a, settings.saturated_conductivity,
@@ -373,7 +373,7 @@ def coupled_column(case):
 
 
 def _run_consolidation(case, progress, summary):
-    """The skeleton (elastic, or Drucker-Prager with a [soil] section) coupled to the head (sph.coupled): stage 1
+    """The skeleton (elastic, or Drucker-Prager with a [soil] section) coupled to the head (sph.solvers.coupled): stage 1
     with seepage.boundaries, then drained_boundaries.
 
     ``summary`` gets the surface displacement (m, positive upward, extrapolated to the traction face) at every
@@ -414,7 +414,7 @@ def _consolidation_fields(dimension):
     return tuple(names)
 
 
-#: Fields of the coupled solver's erosion (sph.coupled.CoupledColumn.erosion_snapshot) besides the Darcy flux.
+#: Fields of the coupled solver's erosion (sph.solvers.coupled.CoupledColumn.erosion_snapshot) besides the Darcy flux.
 COUPLED_EROSION_FIELDS = ("fines_content", "concentration", "deposited_mass", "saturated_conductivity",
                           "erosion_rate", "deposition_rate", "hydraulic_gradient")
 
@@ -447,7 +447,7 @@ def field_names(case):
 
 
 def run(case, out=None, overwrite=False, progress=False):
-    """Run ``case`` (from :func:`sph.load_case`) and return a :class:`~sph.results.Result`.
+    """Run ``case`` (from :func:`sph.load_case`) and return a :class:`~sph.io.results.Result`.
 
     ``out``: directory for ``result.h5`` and ``vtk/`` (nothing written when None).
     ``progress``: show a progress bar on stderr.

@@ -1,8 +1,8 @@
 """Compile the coupled solver's time loops ahead of a run, one process per dimension.
 
 numba compiles a function at its first call and keeps the machine code in its on-disk cache
-(``cache=True``, :mod:`sph._jit`); later processes load it in a fraction of a second. The coupled step of
-:mod:`sph.coupled_step` is large: compiling it takes about two minutes per dimension on a 2-core machine
+(``cache=True``, :mod:`sph.core.jit`); later processes load it in a fraction of a second. The coupled step of
+:mod:`sph.solvers.coupled_step` is large: compiling it takes about two minutes per dimension on a 2-core machine
 (measured 2026-12-18 from a cold cache: 107-117 s for the 2D step, about as long for the 1D step).
 Processes that start from a cold cache at the same time each compile it again, as numba's cache has no
 lock: in the test suite, whose two pytest-xdist workers both ran coupled columns in 1D and 2D, each worker
@@ -30,13 +30,13 @@ DEFAULT_DIMENSIONS = (1, 2)
 
 
 def compile_dimension(dim):
-    """Run a few steps of a small coupled column of ``dim`` dimensions (1 or 2: :class:`sph.coupled.CoupledColumn`
+    """Run a few steps of a small coupled column of ``dim`` dimensions (1 or 2: :class:`sph.solvers.coupled.CoupledColumn`
     refuses 3D boxes) with erosion fields, in both head modes, so that every compiled loop of the coupled
     solver for ``dim`` is in numba's cache."""
-    from sph.boundaries import FaceCondition
-    from sph.coupled import CoupledColumn, Skeleton
-    from sph.hydraulics import HydraulicModel
-    from sph.seepage_erosion import ErosionSettings
+    from sph.core.boundaries import FaceCondition
+    from sph.solvers.coupled import CoupledColumn, Skeleton
+    from sph.models.hydraulics import HydraulicModel
+    from sph.solvers.seepage_erosion import ErosionSettings
 
     if dim not in (1, 2):
         raise ValueError(f"dim = {dim!r}: the coupled solver runs 1D and 2D boxes")

@@ -5,8 +5,8 @@ import os
 import numpy as np
 import pytest
 
-from sph.neighbours import build_neighbour_list, cell_sort_order
-from sph.particles import apply_order, lattice
+from sph.core.neighbours import build_neighbour_list, cell_sort_order
+from sph.core.particles import apply_order, lattice
 
 
 def make_set(dim, spacing, jitter=0.0, seed=0, ratio=1.3, upper=1.0):

@@ -4,8 +4,8 @@ import copy
 
 import pytest
 
-from sph.case import PHYSICS, Case, CaseError, available_cases, case_path, load_case
-from sph.units import to_si
+from sph.io.case import PHYSICS, Case, CaseError, available_cases, case_path, load_case
+from sph.io.units import to_si
 
 
 def minimal_case():

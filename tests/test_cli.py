@@ -7,9 +7,9 @@ import types
 import numpy as np
 import pytest
 
-from sph.case import case_path, load_case
+from sph.io.case import case_path, load_case
 from sph.cli import main
-from sph.results import ResultWriter, open_result
+from sph.io.results import ResultWriter, open_result
 
 BAD_CASE = """
 [case]
@@ -131,10 +131,10 @@ def test_run_overwrite_quiet_and_case_path(tmp_path, capsys, fake_simulation):
 
 
 def test_run_threads(tmp_path, monkeypatch, fake_simulation):
-    import sph._jit
+    import sph.core.jit
 
     requested = []
-    monkeypatch.setattr(sph._jit, "set_threads", lambda count: requested.append(count) or 1)
+    monkeypatch.setattr(sph.core.jit, "set_threads", lambda count: requested.append(count) or 1)
     assert main(["run", "advection_gaussian", "--out", str(tmp_path / "out"), "--threads", "2", "--quiet"]) == 0
     assert requested == [2]
 

@@ -1,4 +1,4 @@
-"""The suction/erosion-dependent Drucker-Prager model (sph.constitutive) and its case-file validation.
+"""The suction/erosion-dependent Drucker-Prager model (sph.models.drucker_prager) and its case-file validation.
 
 Parameters: Table 5's strength set of the simple-shear case files (spec-notes 3.2).
 """
@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import sph
-from sph.case import CaseError, load_case
-from sph.constitutive import (APEX, CONE, ELASTIC, UPDATE_BLOCK, DruckerPrager, material_point_simple_shear, strength,
+from sph.io.case import CaseError, load_case
+from sph.models.drucker_prager import (APEX, CONE, ELASTIC, UPDATE_BLOCK, DruckerPrager, material_point_simple_shear, strength,
                               update_stress, update_stresses, yield_value)
 
 

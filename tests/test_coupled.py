@@ -1,4 +1,4 @@
-"""The coupled flow-deformation solver (sph.coupled, sph.mechanics) and the consolidation case files.
+"""The coupled flow-deformation solver (sph.solvers.coupled, sph.models.mechanics) and the consolidation case files.
 
 Exact solutions used: the elastic update of a uniaxial strain (lambda + 2G) and of a rigid rotation
 (invariants kept); the undrained response of a loaded column, p_0 = q (K_f/phi) / (E_oed + K_f/phi)
@@ -13,13 +13,13 @@ import numpy as np
 import pytest
 
 import sph
-from sph.boundaries import FaceCondition
-from sph.coupled import CoupledColumn, Skeleton
-from sph.coupled_step import P_DAMPING_END, kinematic_support_split
-from sph.hydraulics import HydraulicModel
-from sph.mechanics import (artificial_stress_of, damping_coefficient, elastic_update, lame_constants,
+from sph.core.boundaries import FaceCondition
+from sph.solvers.coupled import CoupledColumn, Skeleton
+from sph.solvers.coupled_step import P_DAMPING_END, kinematic_support_split
+from sph.models.hydraulics import HydraulicModel
+from sph.models.mechanics import (artificial_stress_of, damping_coefficient, elastic_update, lame_constants,
                            pair_viscosity, plane_elastic_update)
-from sph.operators import renormalisation_matrices
+from sph.core.operators import renormalisation_matrices
 
 E, NU, RHO_S, PHI, LOAD = 2.0e7, 0.33, 2000.0, 0.36, 1.0e4
 
@@ -74,7 +74,7 @@ def test_elastic_update_rigid_rotation_keeps_invariants():
 
 @pytest.mark.parametrize("time_step", [1.0e-3, 0.3])
 def test_plane_elastic_update_equals_the_general_one(time_step):
-    # sph.coupled_step updates 1D and 2D stresses with the in-plane form: the same numbers to rounding for
+    # sph.solvers.coupled_step updates 1D and 2D stresses with the in-plane form: the same numbers to rounding for
     # random in-plane gradients and stresses (1e4 Pa): with dt = 1e-3 s and gradients of 1e-2 1/s the rotation
     # angles lie below 0.01 rad (the Taylor series), with dt = 0.3 s and 3 1/s up to about 1 rad (sine, cosine).
     rng = np.random.default_rng(5)
@@ -163,7 +163,7 @@ def test_two_dimensional_column_is_one_dimensional():
 @pytest.mark.parametrize("dimension", [1, 2])
 def test_step_renormalisations_equal_the_operator_module(dimension):
     # The step computes M^-1 over the full and over the kinematic support (traction ghosts left out) for every
-    # soil particle in its first pass; sph.operators computes both independently.
+    # soil particle in its first pass; sph.core.operators computes both independently.
     column = _column(0.025, 2.5e8, dimension=dimension)
     step = 0.9 * column.stable_time_step()
     positions, volumes = column.positions.copy(), column.volumes.copy()
@@ -187,7 +187,7 @@ def test_step_renormalisations_equal_the_operator_module(dimension):
 
 def test_kinematic_support_split_names_the_particles_next_to_a_traction_ghost():
     # The first pass runs one loop over the soil particles whose neighbours are all kinematic and one over the
-    # others (sph.coupled_step._rates_at): the split must be exact, or a particle next to the traction face
+    # others (sph.solvers.coupled_step._rates_at): the split must be exact, or a particle next to the traction face
     # would take its velocity gradient over the full support.
     column = _column(0.025, 2.5e8, dimension=2)
     interior, indices, counts = column.interior, column.neighbours.indices, column.neighbours.counts
@@ -199,7 +199,7 @@ def test_kinematic_support_split_names_the_particles_next_to_a_traction_ghost():
 
 
 def _cubic_spline_shape(q):
-    """W / alpha_d of Eq. 69 and (dW/dq) / q / alpha_d, written out here independently of sph.kernels."""
+    """W / alpha_d of Eq. 69 and (dW/dq) / q / alpha_d, written out here independently of sph.core.kernels."""
     value = np.where(q < 1.0, 2.0 / 3.0 - q**2 + 0.5 * q**3, np.where(q < 2.0, (2.0 - q) ** 3 / 6.0, 0.0))
     slope = np.where(q < 1.0, -2.0 + 1.5 * q, np.where(q < 2.0, -0.5 * (2.0 - q) ** 2 / np.maximum(q, 1e-300), 0.0))
     return value, slope
@@ -295,7 +295,7 @@ def test_run_through_the_public_api_records_the_settlement(tmp_path):
 
 def test_time_step_above_the_bound_is_refused():
     column = _column(0.05, 2.5e8)
-    with pytest.raises(sph.integrate.StabilityError, match="Eqs. 83-85"):
+    with pytest.raises(sph.core.integrate.StabilityError, match="Eqs. 83-85"):
         list(column.iterate(2.0 * column.stable_time_step(), [10]))
 
 
@@ -309,7 +309,7 @@ def test_a_state_that_blows_up_stops_the_run(field, value, error, message):
     # A head, stress or velocity that is not finite, or a porosity outside (0, 1), ends the run at the check
     # after the chunk of steps in which it appears (here steps 5 to 10), naming a soil particle and the step.
     # Soil particle 7 is spoilt after step 5. A NaN or inf spreads to its neighbours in the chunk; before
-    # sph.coupled_step._cut kept NaN, the cut of small heads and velocities turned it into zeros and the run
+    # sph.solvers.coupled_step._cut kept NaN, the cut of small heads and velocities turned it into zeros and the run
     # went on.
     column = _column(0.05, 2.5e8)
     step = 0.5 * column.stable_time_step()  # below the bound with the spoilt porosity too
@@ -322,7 +322,7 @@ def test_a_state_that_blows_up_stops_the_run(field, value, error, message):
 
 def test_no_subnormal_numbers_ahead_of_the_wave_front():
     # Ahead of the loading wave the explicit step carries a numerical precursor that falls by a constant
-    # factor per neighbour spacing; sph.coupled_step cuts velocities and heads below 1e-150 to zero so that
+    # factor per neighbour spacing; sph.solvers.coupled_step cuts velocities and heads below 1e-150 to zero so that
     # its values never become subnormal (whose arithmetic is up to a hundred times slower). A 1D column of
     # 2000 particles, 400 steps: the front has crossed about a tenth of it, the precursor all of it.
     column = _column(0.0005, 2.5e8)
@@ -340,7 +340,7 @@ def test_no_subnormal_numbers_ahead_of_the_wave_front():
 @pytest.mark.parametrize("dimension", [1, 2])
 @pytest.mark.parametrize("momentum", ["mixture", "solid"])
 def test_plain_and_general_momentum_passes_agree(momentum, dimension):
-    # sph.coupled_step runs the momentum pass in one of two forms: a loop without branches, compiled with the
+    # sph.solvers.coupled_step runs the momentum pass in one of two forms: a loop without branches, compiled with the
     # dimension and the momentum equation as constants, when there is no artificial stress and the damping
     # acts on the absolute velocity; a general loop otherwise. An artificial stress coefficient of 1e-200 sends
     # the second column through the general loop while its term stays some 1e-200 of the stress term. From

@@ -1,4 +1,4 @@
-"""Erosion fields in the coupled solver (sph.coupled_erosion).
+"""Erosion fields in the coupled solver (sph.solvers.coupled_erosion).
 
 Exact statements checked: deformation alone leaves the fines content at its initial value (the coarse-grain
 volume is an invariant of the skeleton's motion); a 2D strip with free-slip sides equals the 1D column; the
@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 
 import sph
-import sph.coupled_implicit as coupled_implicit
-from sph.boundaries import FaceCondition
-from sph.coupled import CoupledColumn, Skeleton
-from sph.hydraulics import HydraulicModel
-from sph.coupled_erosion import E_MIXTURE, E_REGULARISATION
-from sph.seepage_erosion import MIXTURE_BALANCES, ErosionSettings, VolumeFractionError
+import sph.solvers.coupled_implicit as coupled_implicit
+from sph.core.boundaries import FaceCondition
+from sph.solvers.coupled import CoupledColumn, Skeleton
+from sph.models.hydraulics import HydraulicModel
+from sph.solvers.coupled_erosion import E_MIXTURE, E_REGULARISATION
+from sph.solvers.seepage_erosion import MIXTURE_BALANCES, ErosionSettings, VolumeFractionError
 from verification.cases.coupled_erosion import _column, fines_volume, parameters
 
 DATA = parameters("ci")
@@ -208,7 +208,7 @@ def test_fast_seepage_settles_without_the_inertial_terms():
 def test_shepard_regularisation_of_the_concentration():
     """Eq. 91 every 50 steps: the run goes on and C stays in [0, 1]. Away from the inflow face the regularised
     C stays within 10 % of the plain one (measured: 6 % at 2.5 ms, dx = 10 mm); at the inflow face, whose ghosts
-    carry the clear water's C = 0 (as in sph.seepage_erosion), each average pulls C towards 0."""
+    carry the clear water's C = 0 (as in sph.solvers.seepage_erosion), each average pulls C towards 0."""
     plain = _column(DATA, 0.01, {})
     smoothed = _column(DATA, 0.01, {})
     smoothed.erosion.codes[E_REGULARISATION] = 50
@@ -243,13 +243,13 @@ def test_equilibrium_start_of_a_column_with_its_weight_and_a_water_table():
 
 def test_rigid_and_coupled_solvers_agree_on_a_nearly_rigid_column():
     """The column of the verification case ``coupled_erosion_column`` (the skeleton moves at most 6e-7 m) run
-    by the rigid-soil solver (sph.seepage_erosion, implicit head) and by the coupled one: the same equations,
+    by the rigid-soil solver (sph.solvers.seepage_erosion, implicit head) and by the coupled one: the same equations,
     two time loops. At 2 s and dx = 5 mm they differ by 4e-5 in C (measured), against the 4.6e-3 by which
     each differs from FiPy; the bound is a tenth of that FiPy difference. Until 2026-12-18 they differed by
     2.7e-3: the rigid solver's limited scheme extrapolated the inflow state from a ghost's own gradient
     (docs/decisions.md item 52), which the coupled solver, with no renormalisation at its ghosts, did not."""
-    from sph.seepage import SeepageColumn
-    from sph.seepage_erosion import SeepageErosion
+    from sph.solvers.seepage import SeepageColumn
+    from sph.solvers.seepage_erosion import SeepageErosion
     from verification.cases import coupled_erosion_column as case
 
     data = case.parameters("ci")

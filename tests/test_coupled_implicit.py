@@ -1,4 +1,4 @@
-"""The implicit head of the coupled solver (sph.coupled_implicit).
+"""The implicit head of the coupled solver (sph.solvers.coupled_implicit).
 
 Exact statements checked: the assembled velocity divergence D equals the compiled one of the explicit
 step to round-off (ghost parities folded), and so does the divergence with the kernel gradients computed
@@ -15,16 +15,16 @@ import copy
 import numpy as np
 import pytest
 
-import sph.coupled_implicit as coupled_implicit
+import sph.solvers.coupled_implicit as coupled_implicit
 from reference.biot_fem import ConsolidationProblem, terzaghi_pressure
-from sph.boundaries import FaceCondition
-from sph.coupled import CoupledColumn, Skeleton
-from sph.coupled_implicit import CoupledImplicitHead
-from sph.coupled_step import P_IMPLICIT_HEAD
-from sph.hydraulics import HydraulicModel
-from sph.integrate import StabilityError
-from sph.kernels import normalisation
-from sph.mechanics import velocity_gradient_at
+from sph.core.boundaries import FaceCondition
+from sph.solvers.coupled import CoupledColumn, Skeleton
+from sph.solvers.coupled_implicit import CoupledImplicitHead
+from sph.solvers.coupled_step import P_IMPLICIT_HEAD
+from sph.models.hydraulics import HydraulicModel
+from sph.core.integrate import StabilityError
+from sph.core.kernels import normalisation
+from sph.models.mechanics import velocity_gradient_at
 
 E, NU, RHO_S, PHI, LOAD, K_F, K = 2.0e7, 0.33, 2000.0, 0.36, 1.0e4, 2.5e8, 1.0e-4
 
@@ -77,7 +77,7 @@ def test_assembled_divergence_equals_the_compiled_one(dimension):
 @pytest.mark.parametrize("dimension", [1, 2])
 def test_divergence_from_the_pair_factors_equals_the_one_from_new_kernel_gradients(dimension):
     """The compiled divergence reuses the predictor's pair factors F_ij and M_k^-1 (the predictor does not
-    drift); computed again from the positions (sph.mechanics.velocity_gradient_at) it is the same."""
+    drift); computed again from the positions (sph.models.mechanics.velocity_gradient_at) it is the same."""
     column, step = _loaded("mixture", dimension)
     codes, values, signs = _predict(column, step)
     compiled = column.velocity_divergence(codes, values, signs, LOAD)

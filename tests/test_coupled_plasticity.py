@@ -1,5 +1,5 @@
 """The Drucker-Prager skeleton of the coupled solver, the traction face under finite strain, and the implicit
-head's storage floor (sph.coupled, sph.coupled_step, sph.coupled_implicit).
+head's storage floor (sph.solvers.coupled, sph.solvers.coupled_step, sph.solvers.coupled_implicit).
 
 Exact properties used: a column in static equilibrium carries the load of its traction face whatever its
 strain (sigma'_zz = -q with the head drained to zero); a stress returned by the corrector of Table 2 lies on
@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 import sph
-from sph.constitutive import RETURN_TOLERANCE, strength, yield_value
-from sph.coupled_implicit import STORAGE_RATIO_FLOOR
+from sph.models.drucker_prager import RETURN_TOLERANCE, strength, yield_value
+from sph.solvers.coupled_implicit import STORAGE_RATIO_FLOOR
 from sph.simulation import coupled_column
 
 LOAD = 5.0e4  # Pa, the shipped case's
@@ -168,9 +168,9 @@ def test_a_plane_column_with_free_slip_sides_yields_as_the_line_of_particles():
 
 def test_a_three_dimensional_box_is_refused_with_the_reason():
     # its momentum pass has no third component: a loaded 3D box used to stay at rest
-    from sph.boundaries import FaceCondition
-    from sph.coupled import CoupledColumn, Skeleton
-    from sph.hydraulics import HydraulicModel
+    from sph.core.boundaries import FaceCondition
+    from sph.solvers.coupled import CoupledColumn, Skeleton
+    from sph.models.hydraulics import HydraulicModel
 
     skeleton = Skeleton(2.0e7, 0.33, 2000.0, load=1.0e4, self_weight=False)
     model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, 1.0e-4)

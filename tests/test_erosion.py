@@ -1,4 +1,4 @@
-"""Erosion and deposition laws (sph.erosion) and the Sterpi ODE reference (reference.erosion_ode)."""
+"""Erosion and deposition laws (sph.models.erosion) and the Sterpi ODE reference (reference.erosion_ode)."""
 
 import numpy as np
 import pytest

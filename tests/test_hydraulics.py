@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from sph.hydraulics import HydraulicModel, kozeny_carman, modified_kozeny_carman
+from sph.models.hydraulics import HydraulicModel, kozeny_carman, modified_kozeny_carman
 
 MODELS = {
     "gardner": HydraulicModel("gardner", "gardner", 0.23, 1.0, 2.0, 1e-5),

@@ -1,4 +1,4 @@
-"""The implicit pressure-head integrator (sph.implicit_head).
+"""The implicit pressure-head integrator (sph.solvers.implicit_head).
 
 Exact references: the explicit SPH operator of Eq. 73 (the assembled matrix must reproduce it to
 round-off, with every ghost kind); the steady state of a saturated column between two head faces
@@ -12,12 +12,12 @@ import scipy.sparse as sparse
 import scipy.sparse.linalg as sparse_linalg
 
 import sph
-import sph.case
-import sph.implicit_head as implicit_head
-from sph.boundaries import FaceCondition
-from sph.hydraulics import HydraulicModel
-from sph.implicit_head import ImplicitHead
-from sph.seepage import SeepageColumn, _head_rates
+import sph.io.case
+import sph.solvers.implicit_head as implicit_head
+from sph.core.boundaries import FaceCondition
+from sph.models.hydraulics import HydraulicModel
+from sph.solvers.implicit_head import ImplicitHead
+from sph.solvers.seepage import SeepageColumn, head_rates
 
 GARDNER = HydraulicModel("gardner", "gardner", 0.23, 1.0, 2.0, 1.0 / 86400.0)
 
@@ -34,7 +34,7 @@ def test_operator_reproduces_the_explicit_laplacian(dimension):
     integrator = ImplicitHead(column, max_step=100.0)
     matrix, constant = integrator.operator(column.head)
     interior = column.interior
-    _head_rates(column.total_head, column.conductivity, column.storage, interior, column.positions, column.volumes,
+    head_rates(column.total_head, column.conductivity, column.storage, interior, column.positions, column.volumes,
                 column.neighbours.indices, column.neighbours.counts, column.smoothing_length, column.renormalisation,
                 column.rate)
     explicit = column.rate[interior] * column.storage[interior]
@@ -180,7 +180,7 @@ def test_auto_solver_choice(dimension, unknowns, expected):
 
 
 def test_case_file_names_the_solvers_of_the_module():
-    assert sph.case.LINEAR_SOLVERS == implicit_head.LINEAR_SOLVERS
+    assert sph.io.case.LINEAR_SOLVERS == implicit_head.LINEAR_SOLVERS
 
 
 @pytest.mark.parametrize("solver", ["gmres", "amg"])

@@ -1,4 +1,4 @@
-"""The growth of waves under the solid-acceleration terms of Eqs. 79-80 (sph.inertial_seepage).
+"""The growth of waves under the solid-acceleration terms of Eqs. 79-80 (sph.solvers.inertial_seepage).
 
 Checked: the dispersion relation's roots against the eigenvalues of the linear first-order system they come
 from (a second route to the same numbers); its short-wave limit against the closed form gamma_inf; that
@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 import sph
-from sph.coupled_step import P_INERTIAL
-from sph.inertial_seepage import (InertialSeepageWarning, resolved_growth_rate, short_wave_growth_rate,
+from sph.solvers.coupled_step import P_INERTIAL
+from sph.solvers.inertial_seepage import (InertialSeepageWarning, resolved_growth_rate, short_wave_growth_rate,
                                   wave_growth_rates)
 from verification.cases.coupled_erosion import _column, parameters
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from sph.integrate import advection_time_step, combined_time_step, fluid_time_step, solid_time_step
-from sph.particles import lattice
-from sph.transport import NonFiniteError, advect, inflow_particles
+from sph.core.integrate import advection_time_step, combined_time_step, fluid_time_step, solid_time_step
+from sph.core.particles import lattice
+from sph.solvers.transport import NonFiniteError, advect, inflow_particles
 
 
 def test_leap_frog_is_second_order_in_time():
@@ -59,7 +59,7 @@ def test_time_step_bounds():
 
 def test_leap_frog_with_positions_is_second_order_for_an_oscillator():
     """Kick with Eq. 81 and drift with Eq. 82 on x'' = -x: the staggered scheme is second order."""
-    from sph.integrate import advance_half_step, drift_positions
+    from sph.core.integrate import advance_half_step, drift_positions
 
     def final_error(step):
         position = np.array([[1.0]])

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from sph.kernels import gradient_factor, kernel, kernel_derivative, kernel_value
+from sph.core.kernels import gradient_factor, kernel, kernel_derivative, kernel_value
 
 
 @pytest.mark.parametrize("dim", [1, 2, 3])

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.distance import cdist
 
-from sph.neighbours import build_neighbour_list, cell_sort_order, needs_rebuild, rebuild_neighbour_list
+from sph.core.neighbours import build_neighbour_list, cell_sort_order, needs_rebuild, rebuild_neighbour_list
 
 
 def brute_force(positions, cutoff):

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from sph.phases import Densities, check_volume_fractions, volume_fractions
+from sph.models.phases import Densities, check_volume_fractions, volume_fractions
 
 
 def test_fractions_sum_to_one_and_match_eq_2(rng):

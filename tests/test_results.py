@@ -8,8 +8,8 @@ import meshio
 import numpy as np
 import pytest
 
-from sph.case import case_path, load_case
-from sph.results import Result, ResultData, ResultWriter, open_result
+from sph.io.case import case_path, load_case
+from sph.io.results import Result, ResultData, ResultWriter, open_result
 
 TIMES = (0.0, 0.5, 1.25)
 

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 import sph
-from sph.boundaries import FaceCondition, box_with_ghosts
-from sph.hydraulics import HydraulicModel
-from sph.seepage import SeepageColumn, StabilityError
+from sph.core.boundaries import FaceCondition, box_with_ghosts
+from sph.models.hydraulics import HydraulicModel
+from sph.solvers.seepage import SeepageColumn, StabilityError
 
 DAY = 86400.0
 GARDNER = HydraulicModel("gardner", "gardner", 0.23, 1.0, 2.0, 1.0 / DAY)
@@ -145,11 +145,11 @@ def test_flux_jump_solves_its_equation_in_closed_form(head_mirror, rise, flux):
     """
     from scipy.special import lambertw
 
-    from sph.seepage import _flux_jump
+    from sph.solvers.seepage import flux_jump
 
     shape_a, k_sat, distance = 2.0, 1.0e-5, 0.04
     model = HydraulicModel("gardner", "gardner", 0.0, 1.0, shape_a, k_sat)
-    jump = _flux_jump(head_mirror, rise, flux, distance, k_sat, *model.codes, model.parameters)
+    jump = flux_jump(head_mirror, rise, flux, distance, k_sat, *model.codes, model.parameters)
     scaled = abs(flux) * distance / (k_sat * np.exp(shape_a * (head_mirror - 0.5 * rise)))
     exact = 2.0 * lambertw(np.sign(flux) * shape_a * scaled / 2.0).real / shape_a
     if head_mirror + 0.5 * (exact - rise) >= 0.0:
@@ -160,8 +160,8 @@ def test_flux_jump_solves_its_equation_in_closed_form(head_mirror, rise, flux):
 def test_boundary_pairs_give_the_pair_terms_of_the_laplacian():
     """The stored soil-ghost weights times k_ig (H_g - H_i) equal the pair terms recomputed from the
     neighbour list in NumPy (Eq. 73 without the gradient correction), summed per face."""
-    from sph.kernels import gradient_shape, normalisation
-    from sph.seepage import _boundary_exchange
+    from sph.core.kernels import gradient_shape, normalisation
+    from sph.solvers.seepage import boundary_exchange
 
     column = SeepageColumn([0.0, 0.0], [0.1, 0.2], 0.02, 0.026, GARDNER, 0.4, 2e9,
                            {"bottom": FaceCondition("head", 0.0), "top": FaceCondition("flux", -1e-6)},
@@ -172,7 +172,7 @@ def test_boundary_pairs_give_the_pair_terms_of_the_laplacian():
     concentration = rng.uniform(0.0, 0.1, column.positions.shape[0])
     faces = column.face_volume.shape[0]
     face_flux, face_fines = np.zeros(faces), np.zeros(faces)
-    _boundary_exchange(total_head, conductivity, concentration, column.face_of_particle, column.boundary_pairs,
+    boundary_exchange(total_head, conductivity, concentration, column.face_of_particle, column.boundary_pairs,
                        column.boundary_weights, face_flux, face_fines)
     h = column.smoothing_length
     scale = normalisation(h, 2) / h**2
@@ -200,7 +200,7 @@ def test_outflow_beyond_what_the_soil_conducts_stops_the_run():
     test above); 1e-10 relative because near the largest outflow the root is ill-conditioned (the residual
     is flat there). A larger prescribed outflow has no ghost head: the jump is NaN, and a run stops (explicit
     or implicit head) naming the face."""
-    from sph.seepage import _flux_jump
+    from sph.solvers.seepage import flux_jump
 
     shape_a, k_sat, distance, head_mirror = 2.0, 1.0e-5, 0.04, -2.0
     model = HydraulicModel("gardner", "gardner", 0.0, 1.0, shape_a, k_sat)
@@ -208,16 +208,16 @@ def test_outflow_beyond_what_the_soil_conducts_stops_the_run():
     from scipy.special import lambertw
 
     for fraction in (0.5, 0.99, 0.9999):  # the doubling steps over the rising branch near the largest
-        jump = _flux_jump(head_mirror, 0.0, -fraction * largest, distance, k_sat, *model.codes, model.parameters)
+        jump = flux_jump(head_mirror, 0.0, -fraction * largest, distance, k_sat, *model.codes, model.parameters)
         scaled = fraction * largest * distance / (k_sat * np.exp(shape_a * head_mirror))
         assert jump == pytest.approx(2.0 * lambertw(-shape_a * scaled / 2.0).real / shape_a, rel=1e-10)
-    assert np.isnan(_flux_jump(head_mirror, 0.0, -1.01 * largest, distance, k_sat, *model.codes, model.parameters))
+    assert np.isnan(flux_jump(head_mirror, 0.0, -1.01 * largest, distance, k_sat, *model.codes, model.parameters))
     column = SeepageColumn([0.0], [1.0], 0.02, 0.026, model, 0.4, 2e9,
                            {"bottom": FaceCondition("head", 0.0), "top": FaceCondition("flux", -1.0e-3)},
                            lambda p: -2.0 - p[:, 0])
     with pytest.raises(FloatingPointError, match="face 'top' has no ghost head"):
         list(column.iterate(0.1, [100]))
-    from sph.implicit_head import ImplicitHead
+    from sph.solvers.implicit_head import ImplicitHead
 
     column = SeepageColumn([0.0], [1.0], 0.02, 0.026, model, 0.4, 2e9,
                            {"bottom": FaceCondition("head", 0.0), "top": FaceCondition("flux", -1.0e-3)},

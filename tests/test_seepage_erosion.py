@@ -1,4 +1,4 @@
-"""Seepage with erosion, deposition and fines transport (sph.seepage_erosion) and its case files.
+"""Seepage with erosion, deposition and fines transport (sph.solvers.seepage_erosion) and its case files.
 
 Physical checks on the Sec. 4.5 column at a coarse rung (dx = 0.24 m, K_f =
 2e7 Pa so that the explicit step is 0.016 s; 0.2 h of flooding, under a
@@ -12,8 +12,8 @@ import pytest
 
 import sph
 from reference.erosion_ode import SterpiTest, solve_sterpi
-from sph.case import CaseError, load_case
-from sph.seepage_erosion import ErosionSettings, SeepageErosion
+from sph.io.case import CaseError, load_case
+from sph.solvers.seepage_erosion import ErosionSettings, SeepageErosion
 from sph.simulation import SimulationError
 
 HOUR = 3600.0

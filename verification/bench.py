@@ -29,10 +29,10 @@ def _best_time(function, repeats):
 
 def run_benchmarks(sizes, threads, repeats=20):
     """Print the kernel timings for each particle count in ``sizes`` and thread count in ``threads``."""
-    from sph._jit import set_threads
-    from sph.neighbours import build_neighbour_list, cell_sort_order, rebuild_neighbour_list
-    from sph.operators import corrected_gradient, laplacian, renormalisation_matrices
-    from sph.particles import apply_order, lattice
+    from sph.core.jit import set_threads
+    from sph.core.neighbours import build_neighbour_list, cell_sort_order, rebuild_neighbour_list
+    from sph.core.operators import corrected_gradient, laplacian, renormalisation_matrices
+    from sph.core.particles import apply_order, lattice
 
     header = f"{'particles':>10} {'threads':>7} {'rebuild ms':>10} {'renorm ms':>10} {'gradient ms':>11} {'laplacian ms':>12} {'Mpairs/s grad':>13} {'B/particle':>10}"
     print(header)
@@ -75,9 +75,9 @@ def run_benchmarks(sizes, threads, repeats=20):
 
 
 def run_stress_benchmark(sizes, threads, repeats=20):
-    """Print the cost of the Drucker-Prager stress update (sph.constitutive) per particle per step."""
-    from sph._jit import set_threads
-    from sph.constitutive import DruckerPrager, update_stresses
+    """Print the cost of the Drucker-Prager stress update (sph.models.drucker_prager) per particle per step."""
+    from sph.core.jit import set_threads
+    from sph.models.drucker_prager import DruckerPrager, update_stresses
 
     model = DruckerPrager(2e6, 0.3, 35.0, 25.0, 1000.0, 0.0, suction_cohesion=500.0, suction_cohesion_rate=10.0,
                           softening_rate=2.0, dilatancy_decay=25.0, initial_dilatancy_angle=5.0, initial_fines=0.1)
@@ -123,10 +123,10 @@ def _coupled_box(size, fluid_bulk_modulus, stage_time, erosion=False):
     sides, fixed base, 10 kPa on the top ramped over 0.01 s, k = 1e-4 m/s, damping and artificial viscosity on;
     the top drained (h = 0) from ``stage_time`` (s) on. With ``erosion``, the erosion fields of
     :data:`BENCH_EROSION` (fines content 0.2)."""
-    from sph.boundaries import FaceCondition
-    from sph.coupled import CoupledColumn, Skeleton
-    from sph.hydraulics import HydraulicModel
-    from sph.seepage_erosion import ErosionSettings
+    from sph.core.boundaries import FaceCondition
+    from sph.solvers.coupled import CoupledColumn, Skeleton
+    from sph.models.hydraulics import HydraulicModel
+    from sph.solvers.seepage_erosion import ErosionSettings
 
     settings = ErosionSettings(**BENCH_EROSION) if erosion else None
     spacing = 1.0 / int(round(np.sqrt(size)))
@@ -140,14 +140,14 @@ def _coupled_box(size, fluid_bulk_modulus, stage_time, erosion=False):
 
 
 def run_coupled_benchmark(sizes, threads, repeats=5, steps=50, check_every=10):
-    """Print the cost of one coupled step of sph.coupled (head, stress, momentum) on 2D saturated boxes.
+    """Print the cost of one coupled step of sph.solvers.coupled (head, stress, momentum) on 2D saturated boxes.
 
     A square box of about ``size`` soil particles (plus ghosts), free-slip sides, fixed base, a loaded top,
     K_f = 2e8 Pa, k = 1e-4 m/s, damping and artificial viscosity on. Each timing runs ``steps`` steps through
     ``CoupledColumn.iterate``, as a simulation does: compiled chunks of ``check_every`` steps, each followed by
     the checks of the state and of the neighbour list, and one snapshot at the end (the neighbour list is
     built once, the soil moves far less than the skin). The step runs in two neighbour passes
-    (sph.coupled_step), in parallel above sph.coupled_step.PARALLEL_MINIMUM soil particles. (Until
+    (sph.solvers.coupled_step), in parallel above sph.solvers.coupled_step.PARALLEL_MINIMUM soil particles. (Until
     2026-12-16 a timing was 10 steps with one snapshot, which at 40k particles added about 0.2 ms per step:
     the snapshot copies the fields, about 2 ms.)
 
@@ -156,10 +156,10 @@ def run_coupled_benchmark(sizes, threads, repeats=5, steps=50, check_every=10):
     1e-6 m/s (fixed seed) added at every soil particle, as behind the front, where pairs approach and
     separate in no particular order. The second is the one to quote: a pair loop that branches on the
     data runs faster at rest than it ever does in a simulation. A third state, ``erosion``, is the moving
-    box with the erosion fields of :mod:`sph.coupled_erosion` (:data:`BENCH_EROSION`): the full coupled step
+    box with the erosion fields of :mod:`sph.solvers.coupled_erosion` (:data:`BENCH_EROSION`): the full coupled step
     of head, stress, momentum and erosion, with the erosion's memory in the bytes per particle.
     """
-    from sph._jit import set_threads
+    from sph.core.jit import set_threads
 
     header = (f"{'particles':>10} {'with ghosts':>11} {'state':>7} {'threads':>7} {'coupled step ms':>15} "
               f"{'particle-steps/s':>16} {'bytes/particle':>14}")
@@ -204,21 +204,21 @@ def run_coupled_pass_benchmark(sizes, threads, repeats=10, steps=50, check_every
     The ``erosion`` state of :func:`run_coupled_benchmark` (the moving box with the erosion fields), after
     ``steps`` steps. Timed, each the best of ``repeats`` on its own: the whole step (through ``iterate``, as
     there); the first pass over the particles whose kinematic support is their full support
-    (sph.coupled_step._PLAIN_RATES, a compiled copy of the step's inlined loop: pair factors, M^-1 twice,
-    velocity gradient, Laplacian and inertial term, the head rate) and over those next to a traction ghost (_NEAR_RATES); the erosion pass
-    (sph.coupled_erosion.erosion_step); the momentum pass (_PLAIN_MOMENTUM). "rest" is the step minus the
+    (sph.solvers.coupled_step.PLAIN_RATES, a compiled copy of the step's inlined loop: pair factors, M^-1 twice,
+    velocity gradient, Laplacian and inertial term, the head rate) and over those next to a traction ghost (NEAR_RATES); the erosion pass
+    (sph.solvers.coupled_erosion.erosion_step); the momentum pass (PLAIN_MOMENTUM). "rest" is the step minus the
     passes: ghost refreshes, the stress and state update, the carried stresses, the kick and drift, the
     checks after every ``check_every`` steps. The passes are timed on a copy of the box, whose erosion
     fields they advance by one step per call.
     """
     import copy
 
-    from sph._jit import set_threads
-    from sph.coupled_erosion import erosion_step
-    from sph.coupled_step import (_NEAR_RATES, _PLAIN_MOMENTUM, _PLAIN_RATES, P_CLOCK, P_GRAVITY, P_INERTIAL,
+    from sph.core.jit import set_threads
+    from sph.solvers.coupled_erosion import erosion_step
+    from sph.solvers.coupled_step import (NEAR_RATES, PLAIN_MOMENTUM, PLAIN_RATES, P_CLOCK, P_GRAVITY, P_INERTIAL,
                                   kinematic_support_split)
-    from sph.kernels import normalisation
-    from sph.mechanics import SOLID
+    from sph.core.kernels import normalisation
+    from sph.models.mechanics import SOLID
 
     names = ("step", "first pass", "near face", "erosion", "momentum", "rest")
     header = f"{'particles':>10} {'threads':>7} " + " ".join(f"{name:>10}" for name in names) + "   (ms)"
@@ -249,10 +249,10 @@ def run_coupled_pass_benchmark(sizes, threads, repeats=10, steps=50, check_every
             momentum_gradients = np.empty_like(box.gradients)
 
             def first_pass():
-                _PLAIN_RATES[2](plain_slots, *rates_arguments)
+                PLAIN_RATES[2](plain_slots, *rates_arguments)
 
             def near_face():
-                _NEAR_RATES[2](near_slots, *rates_arguments)
+                NEAR_RATES[2](near_slots, *rates_arguments)
 
             def erosion():
                 erosion_step(2)(box.parameters[P_CLOCK], time_step, False, inertial_factor, gravity, box.interior,
@@ -263,7 +263,7 @@ def run_coupled_pass_benchmark(sizes, threads, repeats=10, steps=50, check_every
                                 *box.erosion.arguments())
 
             def momentum():
-                _PLAIN_MOMENTUM[2](box.momentum == SOLID, box.interior, box.positions, box.velocity,
+                PLAIN_MOMENTUM[2](box.momentum == SOLID, box.interior, box.positions, box.velocity,
                                    box.acceleration, box.head, box.total_head, box.saturation, box.conductivity,
                                    box.porosity, box.volumes, box.is_kinematic, indices, counts, box.factors,
                                    box.carried, h, box.parameters, momentum_gradients)
@@ -284,7 +284,7 @@ def run_coupled_pass_benchmark(sizes, threads, repeats=10, steps=50, check_every
 
 def run_coupled_implicit_benchmark(sizes, repeats=3, steps=50, largest=40_000):
     """Print the cost of one step of the coupled solver with the explicit and with the implicit head
-    (sph.coupled_implicit), and the simulated time each advances per second of wall time, on 2D boxes.
+    (sph.solvers.coupled_implicit), and the simulated time each advances per second of wall time, on 2D boxes.
 
     The box of :func:`run_coupled_benchmark` at the paper's K_f = 2e9 Pa, on the default thread count; each
     mode at 0.9 of its own bound (Eqs. 83-85 explicit, Eq. 83 at the drained wave speed implicit). The
@@ -321,7 +321,7 @@ def run_coupled_implicit_benchmark(sizes, repeats=3, steps=50, largest=40_000):
 
 
 def run_implicit_solver_benchmark(sizes, repeats=3, steps=(10.0, 1.0e3, 1.0e5), factorised_limit=50_000):
-    """Print the cost of one linear solve of the implicit head's Picard iteration (sph.implicit_head) by each
+    """Print the cost of one linear solve of the implicit head's Picard iteration (sph.solvers.implicit_head) by each
     linear solver, on 2D unsaturated boxes of about ``size`` soil particles and for each step in ``steps``.
 
     The box: 1 m square, Gardner soil (k_sat = 1/86400 m/s), K_f = 2e9 Pa, head -0.8 z + 0.1 sin(7 x), base
@@ -335,10 +335,10 @@ def run_implicit_solver_benchmark(sizes, repeats=3, steps=(10.0, 1.0e3, 1.0e5), 
     import scipy.sparse as sparse
     import scipy.sparse.linalg as sparse_linalg
 
-    from sph.boundaries import FaceCondition
-    from sph.hydraulics import HydraulicModel
-    from sph.implicit_head import DIRECT_ORDERING, ImplicitHead, amg_solve, gmres_solve
-    from sph.seepage import SeepageColumn
+    from sph.core.boundaries import FaceCondition
+    from sph.models.hydraulics import HydraulicModel
+    from sph.solvers.implicit_head import DIRECT_ORDERING, ImplicitHead, amg_solve, gmres_solve
+    from sph.solvers.seepage import SeepageColumn
 
     solves = {"direct": lambda matrix, rhs: sparse_linalg.spsolve(matrix.tocsc(), rhs,
                                                                   permc_spec=DIRECT_ORDERING),

@@ -1,4 +1,4 @@
-"""One-dimensional consolidation (paper Sec. 4.2, Fig. 5): the coupled SPH column (sph.coupled) against
+"""One-dimensional consolidation (paper Sec. 4.2, Fig. 5): the coupled SPH column (sph.solvers.coupled) against
 Terzaghi's series and a scikit-fem Biot (u-p) solution (reference.biot_fem).
 
 Problem: the shipped case files sph/cases/consolidation_k4_mixture, _k4_solid, _k6_mixture and _k6_solid
@@ -24,7 +24,7 @@ series over 0.01 <= T_v <= 1 (issue: 0.02). The FEM is checked against the serie
 (issue: 0.5 % of the load). Tolerances: the issue's figures and 1.25 times the measured values.
 
 Every run is made twice: with the paper's explicit head, and with the implicit head of
-sph.coupled_implicit (head and its coupling to the velocity solved together each step, the step 0.9 of
+sph.solvers.coupled_implicit (head and its coupling to the velocity solved together each step, the step 0.9 of
 Eq. 83 at the drained wave speed sqrt(E_oed / rho)). The implicit run meets the same figures; its errors
 at T_v >= 0.05 and in U may exceed the explicit run's by at most 10 %, and its step count is compared
 with the explicit one (full: at most a tenth, the issue's figure; ci: 1.02 x the measured 0.2023).
@@ -56,7 +56,7 @@ SLOW_TIME_FACTOR = {"ci": 0.05, "full": 1.0}
 SLOW_SPACINGS = (0.04,)
 PROFILE_TIME_FACTORS = (0.005, 0.01, 0.05, 0.1, 0.2, 0.5)
 COURANT_MARGIN = 0.9
-#: Pressure-head modes each run is made in: the paper's explicit head and sph.coupled_implicit.
+#: Pressure-head modes each run is made in: the paper's explicit head and sph.solvers.coupled_implicit.
 MODES = ("explicit", "implicit")
 #: Runs with k = 1e-4 m/s made a third time: implicit head, the damping of Eq. 86 stopped at the end of stage 1
 #: (docs/decisions.md item 68). Eq. 86's mu_d = theta sqrt(E / rho_s) / h grows as 1/h, and on the slow
@@ -96,7 +96,7 @@ def _time_factors(largest):
 def _stable_step(case, spacing, implicit=False):
     """0.9 of Eq. 85 for the saturated column: Eq. 83 with the undrained P-wave speed, and Eq. 84.
 
-    implicit: 0.9 of Eq. 83 at the drained wave speed sqrt(E_oed / rho), the bound of sph.coupled_implicit.
+    implicit: 0.9 of Eq. 83 at the drained wave speed sqrt(E_oed / rho), the bound of sph.solvers.coupled_implicit.
     """
     seepage, skeleton = case["seepage"], case["consolidation"]
     nu, phi = skeleton["poisson_ratio"], seepage["porosity"]
@@ -318,7 +318,7 @@ def tables(rungs, spacings):
                              rung.errors[f"{prefix}degree of consolidation, {label}"]["Linf"],
                              rung.extra[f"{tag}_stage_1_pore_pressure_min"],
                              rung.extra[f"{tag}_stage_1_pore_pressure_max"], rung.extra[f"{tag}_undrained_pressure"]])
-    return [{"title": "Explicit (Eqs. 83-85 step) and implicit (sph.coupled_implicit, drained wave bound) head side by "
+    return [{"title": "Explicit (Eqs. 83-85 step) and implicit (sph.solvers.coupled_implicit, drained wave bound) head side by "
                       "side: time step, steps, wall time, errors against Terzaghi's series (Linf over the load; U "
                       "absolute), pore pressure at the end of stage 1",
              "columns": ["run", "mode", "dx (m)", "dt (s)", "steps", "wall time (s)", "stage 1 p vs p_0",
@@ -369,7 +369,7 @@ MEASURED = {
     ("FEM pore pressure, T_v >= 0.005", "consolidation_k6_solid"): (1.6210e-05, 1.6829e-05),
     ("pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.4321e-02, 5.8302e-02),
     ("pore pressure at T_v = 0.01", "consolidation_k6_solid"): (2.8263e-02, 3.0319e-02),
-    # the implicit head (sph.coupled_implicit), measured on 2026-12-18 after its storage rescaling (decisions
+    # the implicit head (sph.solvers.coupled_implicit), measured on 2026-12-18 after its storage rescaling (decisions
     # 47: the values of 2026-12-15 moved by at most 1.5 % at ci and 0.6 % at full, the stage 1 pore pressure)
     ("implicit stage 1 pore pressure", "consolidation_k4_mixture"): (6.4649e-05, 1.7431e-05),
     ("implicit stage 1 effective stress", "consolidation_k4_mixture"): (4.0990e-02, 5.3230e-03),

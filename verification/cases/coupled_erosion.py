@@ -1,5 +1,5 @@
 """Erosion in a deforming column under uniform seepage: the coupled solver with its erosion fields
-(sph.coupled_erosion), in both head modes, against the exact per-point ODE of Sterpi's test
+(sph.solvers.coupled_erosion), in both head modes, against the exact per-point ODE of Sterpi's test
 (reference.erosion_ode).
 
 Why: the erosion laws, the fines invariant and the head's erosion source are verified on rigid soil by
@@ -40,10 +40,10 @@ import time
 import numpy as np
 
 from reference.erosion_ode import SterpiTest, solve_sterpi
-from sph.boundaries import FaceCondition
-from sph.coupled import CoupledColumn, Skeleton
-from sph.hydraulics import HydraulicModel
-from sph.seepage_erosion import ErosionSettings
+from sph.core.boundaries import FaceCondition
+from sph.solvers.coupled import CoupledColumn, Skeleton
+from sph.models.hydraulics import HydraulicModel
+from sph.solvers.seepage_erosion import ErosionSettings
 from verification.registry import OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text, register
 
 LADDER = {"ci": [0.01, 0.005], "full": [0.01, 0.005, 0.0025]}
@@ -185,7 +185,7 @@ def tables(rungs, spacings):
             rows.append([spacing, mode, rung.extra[f"{mode}_time_step_s"], rung.extra[f"{mode}_steps"],
                          rung.extra[f"{mode}_wall_time_s"], rung.errors[f"{prefix}eroded fines"]["Linf"],
                          rung.extra[f"{mode}_largest_displacement_m"]])
-    return [{"title": "Explicit (Eqs. 83-85) and implicit (sph.coupled_implicit) head with erosion, side by side",
+    return [{"title": "Explicit (Eqs. 83-85) and implicit (sph.solvers.coupled_implicit) head with erosion, side by side",
              "columns": ["dx (m)", "mode", "dt (s)", "steps", "wall time (s)",
                          "eroded fines, largest difference (points)", "largest |u_z| (m)"],
              "rows": rows}]

@@ -1,5 +1,5 @@
 """Erosion, deposition and fines transport in a deforming column: the coupled solver with its erosion fields
-(sph.coupled_erosion, implicit head) against the rigid-soil finite-volume solution of FiPy
+(sph.solvers.coupled_erosion, implicit head) against the rigid-soil finite-volume solution of FiPy
 (reference.erosion_fv).
 
 Why: coupled_erosion checks the erosion laws inside the coupled step under uniform flow, where neither the
@@ -40,10 +40,10 @@ import time
 import numpy as np
 
 from reference.erosion_fv import ErosionColumnProblem, solve_erosion_column
-from sph.boundaries import FaceCondition
-from sph.coupled import CoupledColumn, Skeleton
-from sph.hydraulics import HydraulicModel
-from sph.seepage_erosion import ErosionSettings
+from sph.core.boundaries import FaceCondition
+from sph.solvers.coupled import CoupledColumn, Skeleton
+from sph.models.hydraulics import HydraulicModel
+from sph.solvers.seepage_erosion import ErosionSettings
 from verification.metrics import error_norms
 from verification.registry import OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text, register
 
@@ -179,7 +179,7 @@ def tables(rungs, spacings):
              rung.extra["factorisations"], rung.extra["largest_displacement_m"]]
             + [rung.errors[f"{name} at 4 s"]["Linf"] for name in FIELDS]
             for spacing, rung in zip(spacings, rungs)]
-    return [{"title": "Implicit head (sph.coupled_implicit) with erosion: step, steps, wall time, factorisations, "
+    return [{"title": "Implicit head (sph.solvers.coupled_implicit) with erosion: step, steps, wall time, factorisations, "
                       "how far the skeleton moved, and the Linf errors at 4 s",
              "columns": ["dx (m)", "dt (s)", "steps", "wall time (s)", "factorisations", "largest |u_z| (m)"]
                         + [f"{name} at 4 s" for name in FIELDS],

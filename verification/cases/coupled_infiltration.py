@@ -1,5 +1,5 @@
-"""Infiltration into an unsaturated, deforming column: the coupled solver (sph.coupled) in suction, with the
-explicit head of the paper and the implicit head of sph.coupled_implicit, against a rigid-soil Richards
+"""Infiltration into an unsaturated, deforming column: the coupled solver (sph.solvers.coupled) in suction, with the
+explicit head of the paper and the implicit head of sph.solvers.coupled_implicit, against a rigid-soil Richards
 solution (reference.richards_fem).
 
 Why: the consolidation cases are saturated, so S_r, C_r and k are constant there and neither head mode is
@@ -187,7 +187,7 @@ def tables(rungs, spacings):
                          rung.extra[f"{mode}_wall_time_s"]]
                         + [rung.errors[f"{prefix}head at {wanted:g} s"]["Linf"] for wanted in COMPARED_TIMES]
                         + [rung.extra[f"{mode}_largest_displacement_m"], rung.extra[f"{mode}_largest_porosity_change"]])
-    return [{"title": "Explicit (Eqs. 83-85) and implicit (sph.coupled_implicit) head side by side: step, steps, "
+    return [{"title": "Explicit (Eqs. 83-85) and implicit (sph.solvers.coupled_implicit) head side by side: step, steps, "
                       "wall time, Linf head error over the head range, and how far the skeleton moved",
              "columns": ["dx (m)", "mode", "dt (s)", "steps", "wall time (s)"]
                         + [f"{wanted:g} s" for wanted in COMPARED_TIMES]

@@ -1,5 +1,5 @@
 """One-dimensional transient seepage erosion with deposition (paper Sec. 4.5, Figs. 8-10, Table 4):
-SPH (sph.seepage_erosion) against a FiPy finite-volume solution of the same system (reference.erosion_fv).
+SPH (sph.solvers.seepage_erosion) against a FiPy finite-volume solution of the same system (reference.erosion_fv).
 
 Problem: the shipped case sph/cases/erosion_column_1d.toml. A 6 m column,
 hydrostatic with the water table at the base (h = -z, base held at h = 0),
@@ -98,7 +98,7 @@ def _stable_step(data, spacing):
     return STEP_FRACTION * bound
 
 
-#: Implicit mode (sph.seepage_erosion.SeepageErosion.iterate_implicit): first and largest step (s).
+#: Implicit mode (sph.solvers.seepage_erosion.SeepageErosion.iterate_implicit): first and largest step (s).
 IMPLICIT_FIRST_STEP = 1.0
 IMPLICIT_MAX_STEP = 10.0
 

@@ -7,7 +7,7 @@ velocity by Eq. 79 from the SPH gradient, boundaries included, then
 integrates Eqs. 19-20 with erosion law 1 and Sterpi's ultimate fines content
 fc_inf = fc0 exp(-t^b i^c / a) (t in hours; a = 4.02, b = 0.5, c = 2.64),
 lambda_e = 0.25 1/m, i_c = 0.18, k_sat = 0.36 m/h, fc0 = 0.2, phi0 = 0.34,
-dt = 1e-3 h, to 50 h, at every particle (sph.erosion.integrate_local_erosion).
+dt = 1e-3 h, to 50 h, at every particle (sph.models.erosion.integrate_local_erosion).
 Since the flow is uniform, the per-point ODE (reference.erosion_ode, DOP853
 at rtol 1e-10, its own implementation of the laws) is exact.
 
@@ -22,10 +22,10 @@ lattice, so no order is asserted.
 import numpy as np
 
 from reference.erosion_ode import SterpiTest, solve_sterpi
-from sph.boundaries import FaceCondition
-from sph.erosion import integrate_local_erosion
-from sph.hydraulics import HydraulicModel
-from sph.seepage import SeepageColumn
+from sph.core.boundaries import FaceCondition
+from sph.models.erosion import integrate_local_erosion
+from sph.models.hydraulics import HydraulicModel
+from sph.solvers.seepage import SeepageColumn
 from verification.registry import Comparison, RungOutput, VerificationCase, plain_text, register
 
 HOUR = 3600.0

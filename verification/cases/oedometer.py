@@ -1,5 +1,5 @@
-"""Drained one-dimensional compression of a Drucker-Prager skeleton in the coupled solver (sph.coupled with the
-model of sph.constitutive in its stress update), against a material point driven along the oedometric path
+"""Drained one-dimensional compression of a Drucker-Prager skeleton in the coupled solver (sph.solvers.coupled with the
+model of sph.models.drucker_prager in its stress update), against a material point driven along the oedometric path
 (reference.drucker_prager_point.oedometer: a fully implicit return of its own).
 
 Why: the simple-shear cases check the model on a block whose kinematics are prescribed and that has no pore

@@ -32,9 +32,9 @@ from reference.analytical import (
     manufactured_laplacian,
     manufactured_laplacian_scale,
 )
-from sph.neighbours import build_neighbour_list, cell_sort_order
-from sph.operators import corrected_gradient, laplacian, renormalisation_matrices
-from sph.particles import apply_order, lattice
+from sph.core.neighbours import build_neighbour_list, cell_sort_order
+from sph.core.operators import corrected_gradient, laplacian, renormalisation_matrices
+from sph.core.particles import apply_order, lattice
 from verification.metrics import error_norms
 from verification.registry import OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text, register
 

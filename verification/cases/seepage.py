@@ -7,7 +7,7 @@ h = -z, 0.1 m/day into the top, Gardner's functions (S_res = 0.23, S_sat = 1,
 g_a = 2 1/m, k_sat = 1 m/day), porosity 0.4, K_f = 2e9 Pa; the shipped case
 sph/cases/seepage_infiltration_1d.toml, run through sph.load_case and sph.run.
 SPH keeps the paper's dt = 1e-5 day on every rung. Each rung also runs the implicit head
-(sph.implicit_head: the same SPH operator as a sparse matrix, BDF2 in mixed form, Picard, steps up
+(sph.solvers.implicit_head: the same SPH operator as a sparse matrix, BDF2 in mixed form, Picard, steps up
 to 2e-3 day chosen on the iteration count), compared with the same FEM; the speed issue asks for its
 error within 10 % of the explicit one with at least 100 times fewer steps.
 
@@ -47,7 +47,7 @@ HISTORY_DAYS = tuple(np.round(np.linspace(0.0, 2.0, 41), 6))
 LADDER = {"ci": [0.1, 0.05, 0.025], "full": [0.04, 0.02, 0.01]}
 REFERENCE_STEPS = {"ci": (2e-3, 1e-3), "full": (1e-3, 5e-4)}  # day
 REFERENCE_ELEMENT = 0.01  # m
-IMPLICIT_MAX_STEP_DAY = 2.0e-3  # largest step of the implicit mode (sph.implicit_head), 200 explicit steps
+IMPLICIT_MAX_STEP_DAY = 2.0e-3  # largest step of the implicit mode (sph.solvers.implicit_head), 200 explicit steps
 
 
 def parameters(level):

@@ -18,7 +18,7 @@ conditions. Two things are measured at 0.1, 0.5, 1 and 2 days:
    measured; order asserted at least 1.5.
 
 Both are measured twice: with the explicit head (dt = 1e-5 day) and with the
-implicit head (sph.implicit_head, steps up to 2e-3 day), strip and column in
+implicit head (sph.solvers.implicit_head, steps up to 2e-3 day), strip and column in
 the same mode. The implicit strip and column take the same steps (the step
 control sees the same Picard counts), so the same two statements hold.
 """

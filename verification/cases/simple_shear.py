@@ -1,5 +1,5 @@
 """Simple shear of the suction/erosion-dependent Drucker-Prager model (paper Sec. 4.1, Fig. 4):
-SPH (sph.simple_shear with sph.constitutive, Table 2's semi-implicit return) and the single-element
+SPH (sph.solvers.simple_shear with sph.models.drucker_prager, Table 2's semi-implicit return) and the single-element
 semi-implicit update, against an independent material-point reference (reference.drucker_prager_point:
 fully implicit backward-Euler return solved by Newton iteration, its own implementation of Eqs. 51-62).
 
@@ -32,7 +32,7 @@ import numpy as np
 
 import sph
 from reference.drucker_prager_point import DruckerPragerParameters, simple_shear
-from sph.constitutive import material_point_simple_shear
+from sph.models.drucker_prager import material_point_simple_shear
 from sph.simulation import soil_model
 from verification.registry import Comparison, RungOutput, VerificationCase, measured_comparison, plain_text, register
 

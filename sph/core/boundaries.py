@@ -4,7 +4,7 @@ A regular lattice of cell-centred particles fills the box; every face gets
 ``layers = ceil((2 h + skin) / dx)`` layers of ghost particles outside it, so
 that every soil particle sees a full kernel support. A ghost is the image of
 an interior *mirror* particle reflected across each face it lies beyond, and
-carries a total head set from its mirror every step (``sph.seepage``):
+carries a total head set from its mirror every step (``sph.solvers.seepage``):
 
 * impervious face: ``H_g = H_m`` (zero normal gradient, no flow);
 * prescribed inflow flux ``q`` (m/s, positive into the soil): ``H_g = H_m +

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sph._jit import inlined, parallel, prange, serial
+from sph.core.jit import inlined, parallel, prange, serial
 
 _INITIAL_WIDTH = 32
 #: Cells per search radius: cells of edge cutoff/2 and a stencil of two cells

@@ -35,13 +35,13 @@ grows at the same rate (docs/decisions.md item 53). The full Biot equations, wit
 acceleration in both momentum balances, have a positive kinetic energy and do not grow.
 
 Not covered: the momentum equation of the solid (Eq. 77), whose drag changes the balance, and unsaturated
-soil (its storage dS_r/dh enters C_r; the check of :class:`sph.coupled.CoupledColumn` uses the saturated
+soil (its storage dS_r/dh enters C_r; the check of :class:`sph.solvers.coupled.CoupledColumn` uses the saturated
 storage).
 """
 
 import numpy as np
 
-from sph.integrate import GRAVITY
+from sph.core.integrate import GRAVITY
 
 
 class InertialSeepageWarning(RuntimeWarning):

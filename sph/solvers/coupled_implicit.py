@@ -1,4 +1,4 @@
-r"""Implicit pressure head for the deforming soil of :mod:`sph.coupled`: pressure and velocity coupled in one solve.
+r"""Implicit pressure head for the deforming soil of :mod:`sph.solvers.coupled`: pressure and velocity coupled in one solve.
 
 The explicit coupled step is bound twice: by Eq. 84 (head diffusion) and by the undrained P-wave speed
 :math:`\sqrt{(E_{oed} + S_r^2\gamma_f/C_r)/\rho}`, because the head answers each step's volume change with
@@ -6,7 +6,7 @@ the stiffness of the pore water (190 times the skeleton's in Sec. 4.2). Here bot
 only the skeleton's own stiffness, explicit, bounds the step (Eq. 83 at the drained wave speed
 :math:`\sqrt{E_{oed}/\rho}`). One step, from :math:`\mathbf{x}^k, \mathbf{v}^{k-1/2}, h^{k-1}`:
 
-1. predictor (:func:`sph.coupled_step.advance_in` with ``P_IMPLICIT_HEAD``): the stress, porosity and volume
+1. predictor (:func:`sph.solvers.coupled_step.advance_in` with ``P_IMPLICIT_HEAD``): the stress, porosity and volume
    from :math:`\mathbf{v}^{k-1/2}` as in the explicit step; the explicit part of Eq. 80,
    :math:`F_i = \nabla\cdot(k\nabla H^{k-1})_i + \text{inertial}_i`; the momentum (Eq. 34 or 77) with
    :math:`h^{k-1}` and the kick to :math:`\mathbf{v}^*`;
@@ -15,7 +15,7 @@ only the skeleton's own stiffness, explicit, bounds the step (Eq. 83 at the drai
 
    .. math:: \Big(\frac{C_r}{\Delta t} - A - \Delta t\, S_r D G\Big)\,\delta = F - S_r D\mathbf{v}^*,
 
-   A the Laplacian of Eq. 73 (:func:`sph.implicit_head._assemble`), D the velocity divergence of Eq. 71
+   A the Laplacian of Eq. 73 (:func:`sph.solvers.implicit_head.assemble_head_matrix`), D the velocity divergence of Eq. 71
    (the trace of the corrected velocity gradient over the kinematic support) and G the head's share of
    the momentum equation, :math:`-\partial\dot{\mathbf{v}}/\partial h`: the pressure part of the stress
    divergence of Eq. 72 and, for Eq. 77, the drag and buoyancy. D and G fold the ghosts into their
@@ -51,13 +51,13 @@ import numpy as np
 import scipy.sparse as sparse
 import scipy.sparse.linalg as sparse_linalg
 
-from sph._jit import serial
-from sph.boundaries import HEAD
-from sph.coupled_step import (C_DENSITY, C_MASS, P_CLOCK, P_FLUID_DENSITY, P_GRAVITY, implicit_correction,
+from sph.core.jit import serial
+from sph.core.boundaries import HEAD
+from sph.solvers.coupled_step import (C_DENSITY, C_MASS, P_CLOCK, P_FLUID_DENSITY, P_GRAVITY, implicit_correction,
                               implicit_right_hand_side, storage_ratio_floor)
-from sph.implicit_head import DIRECT_ORDERING, _assemble
-from sph.mechanics import SOLID
-from sph.operators import _apply, _separation
+from sph.solvers.implicit_head import DIRECT_ORDERING, assemble_head_matrix
+from sph.models.mechanics import SOLID
+from sph.core.operators import apply_matrix, separation
 
 
 #: The factorised matrix serves while every soil particle's storage C_r is at least this fraction of its C_r,f
@@ -118,7 +118,7 @@ def _assemble_coupling(momentum, interior, slot_of, mirror_of, ghost_scale, velo
         nx = ny = nz = 0.0
         for s in range(counts[i]):
             j = indices[i, s]
-            sx, sy, sz, r2 = _separation(positions, i, j, dim)
+            sx, sy, sz, r2 = separation(positions, i, j, dim)
             factor = factors[i, s]
             target = slot_of[j]
             scale = 1.0
@@ -126,7 +126,7 @@ def _assemble_coupling(momentum, interior, slot_of, mirror_of, ghost_scale, velo
                 target = mirror_of[j]
                 scale = ghost_scale[j]
             # D: sum_j V^k_j (v_j - v_i) . (M_k^-1 grad W)
-            lx, ly, lz = _apply(kinematic, i, dim, sx, sy, sz)
+            lx, ly, lz = apply_matrix(kinematic, i, dim, sx, sy, sz)
             w = kinematic_volumes[j] * factor
             if w != 0.0:
                 for a in range(dim):
@@ -158,7 +158,7 @@ def _assemble_coupling(momentum, interior, slot_of, mirror_of, ghost_scale, velo
                 written_g += 1
             if solid:
                 # drag: + drag_i sum_j V_j (k_ij / k_i) (h_j - h_i) F s, the raw sum as in the momentum pass
-                # (sph.coupled_step._momentum_at: not renormalised, like the stress divergence of Eq. 72)
+                # (sph.solvers.coupled_step._momentum_at: not renormalised, like the stress divergence of Eq. 72)
                 k_sum = conductivity[i] + conductivity[j]
                 ratio = 2.0 * conductivity[j] / k_sum if k_sum > 0.0 else 0.0
                 w = drag * volumes[j] * ratio * factor
@@ -189,7 +189,7 @@ def _assemble_coupling(momentum, interior, slot_of, mirror_of, ghost_scale, velo
 
 
 class CoupledImplicitHead:
-    """The implicit head of the module docstring for a :class:`sph.coupled.CoupledColumn` (SI units).
+    """The implicit head of the module docstring for a :class:`sph.solvers.coupled.CoupledColumn` (SI units).
 
     refresh_interval: steps between factorisations of the implicit matrix.
     """
@@ -229,7 +229,7 @@ class CoupledImplicitHead:
         columns = np.empty_like(rows)
         entries = np.empty(soil * (width + 1))
         constant = np.empty(soil)
-        written = _assemble(column.total_head, column.conductivity, slot_of, mirror_of, ghost_scale, interior,
+        written = assemble_head_matrix(column.total_head, column.conductivity, slot_of, mirror_of, ghost_scale, interior,
                             column.positions, column.volumes, column.neighbours.indices, column.neighbours.counts,
                             column.smoothing_length, column.full_renormalisation, rows, columns, entries, constant)
         laplacian = sparse.csr_matrix((entries[:written], (rows[:written], columns[:written])), shape=(soil, soil))
@@ -273,7 +273,7 @@ class CoupledImplicitHead:
         """Steps start .. start + count - 1 (predictor, solve, corrector), factorising when due.
 
         Up to DENSE_LIMIT soil particles the steps between factorisations run in compiled code with the
-        dense inverse (:func:`sph.coupled_step.advance_implicit_in`); above, each step solves with SuperLU.
+        dense inverse (:func:`sph.solvers.coupled_step.advance_implicit_in`); above, each step solves with SuperLU.
         """
         column = self.column
         step, end = start, start + count

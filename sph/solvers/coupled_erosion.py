@@ -1,8 +1,8 @@
-r"""Internal erosion, deposition and fines transport in the deforming soil of :mod:`sph.coupled`.
+r"""Internal erosion, deposition and fines transport in the deforming soil of :mod:`sph.solvers.coupled`.
 
-The rigid-soil equations of :mod:`sph.seepage_erosion`, written along the motion of the skeleton (paper
+The rigid-soil equations of :mod:`sph.solvers.seepage_erosion`, written along the motion of the skeleton (paper
 Secs. 2.3, 2.7; Eqs. 19, 20, 75, 76, 79, 80, 94). Per soil particle i, with the net exchange
-:math:`\hat n^{ex} = \hat n_e - \hat n_d` of the laws of :mod:`sph.erosion`:
+:math:`\hat n^{ex} = \hat n_e - \hat n_d` of the laws of :mod:`sph.models.erosion`:
 
 Porosity (Eq. 75 with its erosion term) and volume
     .. math:: \frac{d\phi_i}{dt} = (1 - \phi_i)\nabla\cdot\mathbf{v}_s + \hat n^{ex}_i, \qquad
@@ -11,13 +11,13 @@ Porosity (Eq. 75 with its erosion term) and volume
     so the solid volume :math:`V(1-\phi)` of a particle changes only by :math:`-V\hat n^{ex}` and the volume
     of its coarse grains :math:`V_c = V(1-\phi)(1-f_c)`, which neither erode nor deform, stays constant. The
     fines content is read from it, :math:`f_{c,i} = 1 - V_{c,i}/(V_i(1-\phi_i))`: the exact solution of Eq. 20
-    for the integrated porosity and volume (on rigid soil it is the invariant of :mod:`sph.seepage_erosion`).
+    for the integrated porosity and volume (on rigid soil it is the invariant of :mod:`sph.solvers.seepage_erosion`).
 
 Pressure head (Eq. 80 with the erosion source)
     .. math:: C_{r,i}\dot h_i = \nabla\cdot(k\nabla H)_i + \text{(inertial term)} - S_{r,i}\nabla\cdot\mathbf{v}_s
               + (\beta_i - S_{r,i})\,\hat n^{ex}_i,
 
-    :math:`\beta` as in :mod:`sph.seepage_erosion` (``mixture_balance``: 1 by default, the paper's
+    :math:`\beta` as in :mod:`sph.solvers.seepage_erosion` (``mixture_balance``: 1 by default, the paper's
     :math:`\rho_s/\rho_f` on request).
 
 Concentration (Eq. 76, the relative velocity :math:`\mathbf{v}_f - \mathbf{v}_s = \mathbf{q}/(S_r\phi)`)
@@ -26,7 +26,7 @@ Concentration (Eq. 76, the relative velocity :math:`\mathbf{v}_f - \mathbf{v}_s 
 
     along the skeleton's motion: written for the fines and the pore fluid, the terms in
     :math:`\nabla\cdot\mathbf{v}_s` of both balances cancel. The gradient by one of the schemes of
-    :mod:`sph.transport`; the Shepard regularisation of Eq. 91 every ``regularisation_interval`` steps.
+    :mod:`sph.solvers.transport`; the Shepard regularisation of Eq. 91 every ``regularisation_interval`` steps.
 
 Darcy flux (Eq. 79) :math:`\mathbf{q} = -k(\nabla H + \mathbf{a}_s/g)` by the corrected gradient with the harmonic
 mean of k (the acceleration term with ``inertial_seepage``), :math:`|\nabla H|` for the erosion gate; deposited
@@ -34,24 +34,24 @@ mass :math:`\dot m_{de} = \rho_s \hat n_d` (kg/m^3); k_sat from :math:`(\phi, C,
 held constant, with the porosity of the whole state (deformation and erosion).
 
 Time levels: the rates are those of the step's start (the head, the flux and the previous step's
-acceleration), applied with the step's other rates in the leap-frog of :mod:`sph.coupled_step` (first order
+acceleration), applied with the step's other rates in the leap-frog of :mod:`sph.solvers.coupled_step` (first order
 in time for these fields, as the head). Not modelled here: the fluidised fines in the mixture density of the
 momentum equation (the pore fluid counts as water), and the effect of the fines content on the skeleton's
-stiffness (the skeleton of :mod:`sph.coupled` is elastic).
+stiffness (the skeleton of :mod:`sph.solvers.coupled` is elastic).
 """
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from sph._jit import inlined, parallel, prange, serial
-from sph.erosion import (DEPOSITION_LAWS, EROSION_LAWS, ULTIMATE_FINES, deposition_rate, erosion_active,
+from sph.core.jit import inlined, parallel, prange, serial
+from sph.models.erosion import (DEPOSITION_LAWS, EROSION_LAWS, ULTIMATE_FINES, deposition_rate, erosion_active,
                          erosion_rate, ultimate_fines_content)
-from sph.hydraulics import PERMEABILITY_MODELS, saturated_conductivity_of
-from sph.neighbours import neighbour_at
-from sph.operators import _apply, _shepard_all
-from sph.seepage_erosion import MIXTURE_BALANCES, ErosionSettings
-from sph.transport import SCHEMES, _rates as _transport_rates
+from sph.models.hydraulics import PERMEABILITY_MODELS, saturated_conductivity_of
+from sph.core.neighbours import neighbour_at
+from sph.core.operators import apply_matrix, shepard_all
+from sph.solvers.seepage_erosion import MIXTURE_BALANCES, ErosionSettings
+from sph.solvers.transport import SCHEMES, transport_rates
 
 #: Rows of the packed per-particle erosion fields, (FIELD_COUNT, n).
 (F_CONCENTRATION, F_DEPOSIT, F_COARSE, F_EROSION, F_DEPOSITION, F_CONCENTRATION_RATE,
@@ -84,7 +84,7 @@ def fines_content_at(fields, i, volumes, porosity):
 
 @dataclass
 class ErosionState:
-    """The packed arrays of the erosion fields of a :class:`sph.coupled.CoupledColumn` (see the E_, R_, F_, V_
+    """The packed arrays of the erosion fields of a :class:`sph.solvers.coupled.CoupledColumn` (see the E_, R_, F_, V_
     constants); with ``codes[E_ACTIVE] == 0`` the arrays are empty and the step skips erosion."""
 
     codes: np.ndarray
@@ -101,7 +101,7 @@ class ErosionState:
         return bool(self.codes[E_ACTIVE])
 
     def arguments(self):
-        """The arrays in the order of :func:`sph.coupled_step.advance_in`'s erosion arguments."""
+        """The arrays in the order of :func:`sph.solvers.coupled_step.advance_in`'s erosion arguments."""
         return (self.codes, self.rate_parameters, self.ultimate_parameters, self.permeability_parameters,
                 self.fields, self.vectors, self.ghost_concentration, self.ghost_prescribed)
 
@@ -115,13 +115,13 @@ def no_erosion(dim):
 
 def erosion_state(settings, lattice, interior, volumes, porosity, saturated_conductivity, initial_fines,
                   initial_concentration, solid_density):
-    """The packed arrays for ``settings`` (an :class:`sph.seepage_erosion.ErosionSettings`), validated.
+    """The packed arrays for ``settings`` (an :class:`sph.solvers.seepage_erosion.ErosionSettings`), validated.
 
     ``initial_fines`` f_c0 and ``initial_concentration`` C_0 (-): scalars or one value per soil particle;
     ``solid_density`` rho_s (kg/m^3) of the skeleton, which must equal ``settings.solid_density``.
     """
     if not isinstance(settings, ErosionSettings):
-        raise TypeError(f"erosion = {settings!r}: give an sph.seepage_erosion.ErosionSettings")
+        raise TypeError(f"erosion = {settings!r}: give an sph.solvers.seepage_erosion.ErosionSettings")
     if settings.flow != "transient":
         raise ValueError(f"erosion.flow = {settings.flow!r}: the coupled solver integrates the head ('transient')")
     if settings.solid_density != solid_density:
@@ -213,8 +213,8 @@ def _erosion_rates_at(dim, slot, i, time, positions, volumes, porosity, total_he
         if dim > 2:
             gz += dh * sz
             cz += dc * sz
-    gx, gy, gz = _apply(renormalisation, i, dim, gx, gy, gz)
-    cx, cy, cz = _apply(renormalisation, i, dim, cx, cy, cz)
+    gx, gy, gz = apply_matrix(renormalisation, i, dim, gx, gy, gz)
+    cx, cy, cz = apply_matrix(renormalisation, i, dim, cx, cy, cz)
     # q = -k (grad H + a_s / g), the acceleration the previous step's (as in the momentum pass)
     inertial = inertial_factor * k_i / gravity
     qx = seepage_flux[slot, 0] - inertial * acceleration[i, 0]
@@ -249,7 +249,7 @@ def _erosion_rates_at(dim, slot, i, time, positions, volumes, porosity, total_he
 
 
 def _erosion_step_in(dim):
-    """:func:`erosion_step` compiled for ``dim`` dimensions (a constant, as in :mod:`sph.coupled_step`)."""
+    """:func:`erosion_step` compiled for ``dim`` dimensions (a constant, as in :mod:`sph.solvers.coupled_step`)."""
 
     @parallel
     def erosion_step(time, time_step, implicit, inertial_factor, gravity, interior, positions, volumes, porosity,
@@ -267,7 +267,7 @@ def _erosion_step_in(dim):
                               codes, rates, ultimate_parameters, fields, vectors, inertial_factor, acceleration,
                               gravity)
         if codes[E_SCHEME] != CENTRAL_SCHEME:
-            _transport_rates(codes[E_SCHEME], concentration, vectors[V_RELATIVE], is_ghost, positions, volumes,
+            transport_rates(codes[E_SCHEME], concentration, vectors[V_RELATIVE], is_ghost, positions, volumes,
                              indices, counts, smoothing_length, renormalisation, fields[F_CONCENTRATION_RATE])
         solid_density = rates[R_SOLID_DENSITY]
         water_density = rates[R_WATER_DENSITY]
@@ -295,23 +295,23 @@ def _erosion_step_in(dim):
 
 
 #: :func:`_erosion_step_in` for 1, 2 and 3 dimensions, indexed by the dimension (entry 0 unused).
-_EROSION_STEP = (None, _erosion_step_in(1), _erosion_step_in(2), _erosion_step_in(3))
+EROSION_STEP = (None, _erosion_step_in(1), _erosion_step_in(2), _erosion_step_in(3))
 
 
 def erosion_step(dim):
     """The erosion part of one coupled step for ``dim`` dimensions: ``erosion_step(dim)(time, ...)``.
 
-    Called by :mod:`sph.coupled_step` after its first pass, at ``time`` (s), the step's start, before the state
+    Called by :mod:`sph.solvers.coupled_step` after its first pass, at ``time`` (s), the step's start, before the state
     update. From the state of the step's start (ghosts refreshed; ``factors`` the pair factors F_ij and
     ``renormalisation`` the full-support M^-1 of this step's first pass, ``seepage_flux`` its -k grad H per
     soil particle, (n_soil, dim) m/s): the Darcy flux of Eq. 79, |grad H|,
     the exchange rates n_e and n_d (1/s), the relative velocity and the transport rate of C (the central
-    Eq. 90 in the same neighbour loop; the other schemes by :mod:`sph.transport`); then per soil particle the
+    Eq. 90 in the same neighbour loop; the other schemes by :mod:`sph.solvers.transport`); then per soil particle the
     erosion source of Eq. 80 into ``head_rate[slot]`` (divided by C_r unless ``implicit``, as the caller's
     rate is), and the porosity, concentration, deposited mass and k_sat advanced by ``time_step``. The
     deformation's part of the porosity follows in the caller's state update.
     """
-    return _EROSION_STEP[dim]
+    return EROSION_STEP[dim]
 
 
 @serial
@@ -322,7 +322,7 @@ def regularise_concentration(positions, volumes, indices, counts, smoothing_leng
     for g in range(ghosts.shape[0]):
         concentration[ghosts[g]] = ghost_concentration[g] if ghost_prescribed[g] else concentration[mirror[g]]
     smoothed = np.empty((concentration.shape[0], 1))
-    _shepard_all(concentration.reshape((-1, 1)), positions, volumes, indices, counts, smoothing_length, smoothed)
+    shepard_all(concentration.reshape((-1, 1)), positions, volumes, indices, counts, smoothing_length, smoothed)
     for slot in range(interior.shape[0]):
         concentration[interior[slot]] = smoothed[interior[slot], 0]
 

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sph._jit import inlined, parallel, prange, serial
+from sph.core.jit import inlined, parallel, prange, serial
 
 RETENTION_MODELS = {"gardner": 0, "van_genuchten": 1}
 CONDUCTIVITY_MODELS = {"gardner": 0, "mualem": 1}

@@ -1,21 +1,21 @@
 r"""Implicit integration of the pressure-head equation on rigid soil (Eq. 80 without solid terms).
 
-The explicit leap-frog of :mod:`sph.seepage` is bound by Eq. 84, :math:`\Delta t \propto \phi h^2 \gamma_f/(K_f k)`
+The explicit leap-frog of :mod:`sph.solvers.seepage` is bound by Eq. 84, :math:`\Delta t \propto \phi h^2 \gamma_f/(K_f k)`
 where the soil is saturated: 1e-8 h steps at the paper's K_f = 2e9 Pa. Here the same SPH operator is
 assembled as a sparse matrix and the equation is integrated in its mixed (mass-conservative) form,
 
 .. math:: \frac{d W_i}{dt} = \nabla\cdot(k\nabla H)_i, \qquad W(h) = \phi S_r(h)\,(1 + \gamma_f h/K_f),
 
-the stored water per unit volume of :meth:`sph.seepage.SeepageColumn.stored_water`, so that the change of
+the stored water per unit volume of :meth:`sph.solvers.seepage.SeepageColumn.stored_water`, so that the change of
 stored water is what the discrete fluxes deliver, not :math:`C_r\,dh` (which loses mass where
 :math:`C_r` changes over a step, Celia et al. 1990).
 
 Space: the corrected Laplacian of Eq. 73 is linear in H once the pairwise :math:`k_{ij}` are fixed,
 :math:`\nabla\cdot(k\nabla H)_i = \sum_j a_{ij}(H_j - H_i)` with
 :math:`a_{ij} = \frac{d}{K_i} V_j k_{ij}\,[F_{ij} - \hat\nabla_i W_{ij}\cdot\mathbf{m}_i]`,
-:math:`\mathbf{m}_i = \sum_j V_j \mathbf{x}_{ji} F_{ij}` (the same numbers as :func:`sph.operators._diffusion_at`,
+:math:`\mathbf{m}_i = \sum_j V_j \mathbf{x}_{ji} F_{ij}` (the same numbers as :func:`sph.core.operators.diffusion_at`,
 which a test checks to round-off). A ghost's head is affine in its mirror's, :math:`H_g = s_g H_m + t_g`
-(:mod:`sph.boundaries`: s = 1 for impervious and flux faces, -1 across a head face), so its column
+(:mod:`sph.core.boundaries`: s = 1 for impervious and flux faces, -1 across a head face), so its column
 folds into the mirror's and t_g into the right-hand side; the flux jump of a flux face is taken at the
 current iterate.
 
@@ -59,16 +59,16 @@ import numpy as np
 import scipy.sparse as sparse
 import scipy.sparse.linalg as sparse_linalg
 
-from sph._jit import serial
-from sph.boundaries import HEAD
-from sph.hydraulics import conductivity_of, saturation_of, saturation_slope_of, storage_of
-from sph.kernels import gradient_shape, normalisation
-from sph.operators import _apply, _separation
-from sph.seepage import _boundary_exchange, _update_ghosts
+from sph.core.jit import serial
+from sph.core.boundaries import HEAD
+from sph.models.hydraulics import conductivity_of, saturation_of, saturation_slope_of, storage_of
+from sph.core.kernels import gradient_shape, normalisation
+from sph.core.operators import apply_matrix, separation
+from sph.solvers.seepage import boundary_exchange, update_ghosts
 
 
 @serial
-def _assemble(total_head, conductivity, slot_of, mirror_of, ghost_scale, interior, positions, volumes, indices,
+def assemble_head_matrix(total_head, conductivity, slot_of, mirror_of, ghost_scale, interior, positions, volumes, indices,
               counts, smoothing_length, renormalisation, rows, columns, entries, constant):
     """COO entries of A (interior x interior) and the constant part b so that div(k grad H) = A H + b.
 
@@ -87,7 +87,7 @@ def _assemble(total_head, conductivity, slot_of, mirror_of, ghost_scale, interio
         mx = my = mz = 0.0
         for s in range(counts[i]):
             j = indices[i, s]
-            sx, sy, sz, r2 = _separation(positions, i, j, dim)
+            sx, sy, sz, r2 = separation(positions, i, j, dim)
             factor = scale * gradient_shape(np.sqrt(r2) * inverse_h)
             normaliser -= volumes[j] * r2 * factor
             w = volumes[j] * factor
@@ -105,11 +105,11 @@ def _assemble(total_head, conductivity, slot_of, mirror_of, ghost_scale, interio
         k_i = conductivity[i]
         for s in range(counts[i]):
             j = indices[i, s]
-            sx, sy, sz, r2 = _separation(positions, i, j, dim)
+            sx, sy, sz, r2 = separation(positions, i, j, dim)
             factor = scale * gradient_shape(np.sqrt(r2) * inverse_h)
             k_sum = k_i + conductivity[j]
             k_ij = 2.0 * k_i * conductivity[j] / k_sum if k_sum > 0.0 else 0.0
-            cx, cy, cz = _apply(renormalisation, i, dim, factor * sx, factor * sy, factor * sz)
+            cx, cy, cz = apply_matrix(renormalisation, i, dim, factor * sx, factor * sy, factor * sz)
             a = weight * volumes[j] * k_ij * (-factor - (cx * mx + cy * my + cz * mz))
             entries[diagonal] -= a
             target = slot_of[j]
@@ -163,7 +163,7 @@ LINEAR_SOLVERS = ("auto", "direct", "gmres", "amg")
 #: (measured with SuperLU's default ordering: 0.01 s either way at 900 unknowns, 0.04 against 0.02 s at 2500;
 #: with DIRECT_ORDERING 0.004 and 0.015 s, the multigrid's 0.015-0.017 s at 2500).
 AMG_MINIMUM_UNKNOWNS = 2000
-#: Column ordering of SuperLU for the direct solves here and in :mod:`sph.coupled_implicit`: minimum degree on
+#: Column ordering of SuperLU for the direct solves here and in :mod:`sph.solvers.coupled_implicit`: minimum degree on
 #: the structure of A^T + A. The SPH matrices are structurally symmetric (neighbour pairs are), which SuperLU's
 #: default (COLAMD, for A^T A) does not use. Measured on 2D boxes (decisions 49), one solve with its
 #: factorisation: Picard matrices of 2,500 / 10,000 / 40,000 unknowns 0.015 / 0.076 / 0.54 s against 0.034 /
@@ -240,7 +240,7 @@ def next_step(step, length, iterations, max_step):
 
 
 class ImplicitHead:
-    """Implicit, mass-conservative integrator of a :class:`sph.seepage.SeepageColumn` (module docstring).
+    """Implicit, mass-conservative integrator of a :class:`sph.solvers.seepage.SeepageColumn` (module docstring).
 
     ``tolerance``: Picard convergence on the head (m); ``max_iterations`` per step; ``max_step`` (s);
     ``linear_solver``: one of :data:`LINEAR_SOLVERS`.
@@ -291,7 +291,7 @@ class ImplicitHead:
                     column.saturated_conductivity, column.porosity, column.unit_weight, column.bulk_modulus,
                     column.total_head, column.conductivity, column.storage)
         lattice = column.lattice
-        _update_ghosts(column.total_head, column.conductivity, column.elevation, column.saturated_conductivity,
+        update_ghosts(column.total_head, column.conductivity, column.elevation, column.saturated_conductivity,
                        lattice.ghosts, lattice.mirror, lattice.codes, lattice.values, lattice.distances, retention,
                        conductivity_model, parameters)
 
@@ -299,7 +299,7 @@ class ImplicitHead:
         """(A, b) with div(k grad H) = A H_soil + b at ``head`` (full array, m); A sparse (1/s)."""
         column = self.column
         self._state(head)
-        written = _assemble(column.total_head, column.conductivity, self.slot_of, self.mirror_of, self.ghost_scale,
+        written = assemble_head_matrix(column.total_head, column.conductivity, self.slot_of, self.mirror_of, self.ghost_scale,
                             column.interior, column.positions, column.volumes, column.neighbours.indices,
                             column.neighbours.counts, column.smoothing_length, column.renormalisation, self.rows,
                             self.columns, self.entries, self.constant)
@@ -392,7 +392,7 @@ class ImplicitHead:
                 self.iterations.append(iterations)
                 # face exchange at the end of the step (the boundary terms of the implicit operator)
                 self._state(head)
-                _boundary_exchange(column.total_head, column.conductivity, no_fines, column.face_of_particle,
+                boundary_exchange(column.total_head, column.conductivity, no_fines, column.face_of_particle,
                                    column.boundary_pairs, column.boundary_weights, face_flux, face_fines)
                 column.face_volume += length * face_flux
                 step = next_step(step, length, iterations, self.max_step)

@@ -43,8 +43,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sph._jit import parallel, prange, serial
-from sph.mechanics import jaumann_rotation_into, rotated_into
+from sph.core.jit import parallel, prange, serial
+from sph.models.mechanics import jaumann_rotation_into, rotated_into
 
 #: Positions in the parameter vector of the compiled functions.
 (_YOUNG, _POISSON, _PHI_PEAK, _PHI_RES, _C_PEAK, _C_RES, _PHI_SUCTION, _C_SUCTION, _B_SUCTION, _ETA, _ALPHA,
@@ -230,7 +230,7 @@ def plastic_return(stress, plastic_strain, suction, fines_content, parameters):
     ``plastic_strain`` is the accumulated equivalent plastic strain (-) before the step, ``suction`` p_s (Pa;
     negative values count as zero), ``fines_content`` f_c (-). A trial state inside the yield surface is left
     as it is (ELASTIC); else it returns to the cone (CONE) or, past it, to the apex (APEX). Shared by
-    :func:`update_stress` and the coupled step (:mod:`sph.coupled_step`), which form the trial stress each in
+    :func:`update_stress` and the coupled step (:mod:`sph.solvers.coupled_step`), which form the trial stress each in
     its own way.
     """
     young, poisson = parameters[_YOUNG], parameters[_POISSON]

@@ -9,7 +9,7 @@ Elastic update with the Jaumann rate (Eq. 65 with :math:`\mathbf{D}^e`)
               \quad Q = \exp(W\Delta t),\ W = \tfrac12(L - L^T),
 
     :math:`L_{ab} = \partial v_a/\partial x_b`; the rotation exactly (Rodrigues), as in
-    :mod:`sph.constitutive`, whose Drucker-Prager update uses the same trial state, so the
+    :mod:`sph.models.drucker_prager`, whose Drucker-Prager update uses the same trial state, so the
     elastoplastic model drops in for :func:`elastic_update`.
 
 Stabilisation term C_ij of Eq. 77 (spec-notes item 10)
@@ -29,9 +29,9 @@ Viscous damping (Eq. 86)
 
 import numpy as np
 
-from sph._jit import inlined, serial
-from sph.kernels import value_shape
-from sph.operators import _apply, _raw_gradient_at
+from sph.core.jit import inlined, serial
+from sph.core.kernels import value_shape
+from sph.core.operators import apply_matrix, raw_gradient_at
 
 #: Momentum equations: the whole mixture (Eq. 34) and the solid mixture with drag and buoyancy (Eqs. 36, 77).
 MIXTURE, SOLID = 0, 1
@@ -205,9 +205,9 @@ def velocity_gradient_at(i, velocity, positions, volumes, indices, counts, smoot
         for b in range(3):
             out[a, b] = 0.0
     for a in range(dim):
-        gx, gy, gz = _raw_gradient_at(dim, i, velocity[:, a], positions, volumes, indices, counts, smoothing_length,
+        gx, gy, gz = raw_gradient_at(dim, i, velocity[:, a], positions, volumes, indices, counts, smoothing_length,
                                       scale)
-        cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
+        cx, cy, cz = apply_matrix(renormalisation, i, dim, gx, gy, gz)
         out[a, 0] = cx
         if dim > 1:
             out[a, 1] = cy

@@ -5,17 +5,17 @@ On rigid soil (no solid velocity, no erosion) Eq. 80 reduces to
 .. math::
     C_{r,i} \frac{dh_i}{dt} = \nabla\cdot(k \nabla H)_i, \qquad H = h + z,
 
-with the corrected Laplacian of :mod:`sph.operators` (Eq. 73) using the
+with the corrected Laplacian of :mod:`sph.core.operators` (Eq. 73) using the
 harmonic mean :math:`k_{ij} = 2 k_i k_j / (k_i + k_j)`, and
 :math:`C_r = S_r \phi \gamma_f / K_f + \phi\, dS_r/dh` from
-:mod:`sph.hydraulics`. The Darcy velocity is Eq. 79 without the solid
+:mod:`sph.models.hydraulics`. The Darcy velocity is Eq. 79 without the solid
 acceleration: :math:`\mathbf{q}_i = -\sum_j V_j k_{ij} (H_j - H_i) \hat\nabla_i W_{ij}`.
-Boundary conditions act through the ghost particles of :mod:`sph.boundaries`,
+Boundary conditions act through the ghost particles of :mod:`sph.core.boundaries`,
 whose total head is reset from their mirrors at every step.
 
-Time integration: the leap-frog of :mod:`sph.integrate`, the whole loop
+Time integration: the leap-frog of :mod:`sph.core.integrate`, the whole loop
 between output times compiled. Stability: Eq. 84 in the form
-:math:`\Delta t \le C^f \phi \max(dS_r/dh, \gamma_f/K_f) h_{sml}^2 / k` (:func:`sph.integrate.fluid_time_step`), with the particle's current
+:math:`\Delta t \le C^f \phi \max(dS_r/dh, \gamma_f/K_f) h_{sml}^2 / k` (:func:`sph.core.integrate.fluid_time_step`), with the particle's current
 :math:`k(h)`: Eq. 84 as printed uses :math:`k_{sat}` with the unsaturated
 storage, which is far more restrictive than the diffusivity
 :math:`k(h)/C_r` that governs stability (for Gardner's functions the two
@@ -28,13 +28,13 @@ accumulated every step.
 
 import numpy as np
 
-from sph._jit import inlined, parallel, prange, serial
-from sph.boundaries import FLUX, HEAD, box_with_ghosts
-from sph.hydraulics import conductivity_of, saturation_of, storage_of
-from sph.integrate import FLUID_COURANT, StabilityError, check_stable_step, fluid_time_step, run_plan  # noqa: F401
-from sph.kernels import gradient_shape, normalisation
-from sph.neighbours import build_neighbour_list, neighbour_at
-from sph.operators import _apply, _diffusion_at, _separation, renormalisation_matrices
+from sph.core.jit import inlined, parallel, prange, serial
+from sph.core.boundaries import FLUX, HEAD, box_with_ghosts
+from sph.models.hydraulics import conductivity_of, saturation_of, storage_of
+from sph.core.integrate import FLUID_COURANT, StabilityError, check_stable_step, fluid_time_step, run_plan  # noqa: F401
+from sph.core.kernels import gradient_shape, normalisation
+from sph.core.neighbours import build_neighbour_list, neighbour_at
+from sph.core.operators import apply_matrix, diffusion_at, separation, renormalisation_matrices
 
 GRAVITY = 9.81
 WATER_DENSITY = 1000.0
@@ -48,7 +48,7 @@ def _jump_residual(size, sign, head_mirror, rise, target, k_sat, retention, cond
 
 
 @serial
-def _flux_jump(head_mirror, rise, flux, distance, k_sat, retention, conductivity_model, parameters):
+def flux_jump(head_mirror, rise, flux, distance, k_sat, retention, conductivity_model, parameters):
     """Total-head jump J (m) from mirror to ghost with J * k(h_mid) = flux * distance.
 
     h_mid = h_m + (J - rise) / 2 is the pressure head halfway, ``rise`` the
@@ -154,12 +154,12 @@ def _flux_jump(head_mirror, rise, flux, distance, k_sat, retention, conductivity
 
 
 @serial
-def _update_ghosts(total_head, conductivity, elevation, saturated_conductivity, ghosts, mirror, codes, values,
+def update_ghosts(total_head, conductivity, elevation, saturated_conductivity, ghosts, mirror, codes, values,
                    distances, retention, conductivity_model, parameters):
     """Set the total head and conductivity of every ghost from its mirror.
 
     Flux faces: H_g = H_m + J with J k((h_m + h_g) / 2) = q d, the
-    conductivity halfway between mirror and ghost (see :func:`_flux_jump`;
+    conductivity halfway between mirror and ghost (see :func:`flux_jump`;
     taking k_m instead makes the imposed flux, and the whole solution, only
     first-order accurate where k varies along the normal). Every ghost then
     gets the conductivity of its own pressure head h_g = H_g - z_g, so that
@@ -180,7 +180,7 @@ def _update_ghosts(total_head, conductivity, elevation, saturated_conductivity, 
         for axis in range(dim):
             code = codes[g, axis]
             if code == FLUX:
-                value += _flux_jump(value - elevation[m], rise, values[g, axis], distances[g, axis], k_sat,
+                value += flux_jump(value - elevation[m], rise, values[g, axis], distances[g, axis], k_sat,
                                     retention, conductivity_model, parameters)
             elif code == HEAD:
                 value = 2.0 * values[g, axis] - value
@@ -194,7 +194,7 @@ def _update_ghosts(total_head, conductivity, elevation, saturated_conductivity, 
 
 
 @parallel
-def _hydraulic_state(head, elevation, interior, retention, conductivity_model, parameters, saturated_conductivity,
+def hydraulic_state(head, elevation, interior, retention, conductivity_model, parameters, saturated_conductivity,
                      porosity, unit_weight, bulk_modulus, total_head, conductivity, storage):
     for slot in prange(interior.shape[0]):
         i = interior[slot]
@@ -204,25 +204,25 @@ def _hydraulic_state(head, elevation, interior, retention, conductivity_model, p
 
 
 @parallel
-def _head_rates(total_head, conductivity, storage, interior, positions, volumes, indices, counts,
+def head_rates(total_head, conductivity, storage, interior, positions, volumes, indices, counts,
                 smoothing_length, renormalisation, rate):
     dim = positions.shape[1]
     scale = normalisation(smoothing_length, dim) / smoothing_length**2
-    # one loop per dimension, the dimension a constant in each (as in sph.operators' drivers)
+    # one loop per dimension, the dimension a constant in each (as in sph.core.operators' drivers)
     if dim == 1:
         for slot in prange(interior.shape[0]):
             i = interior[slot]
-            rate[i] = _diffusion_at(1, i, total_head, conductivity, positions, volumes, indices, counts,
+            rate[i] = diffusion_at(1, i, total_head, conductivity, positions, volumes, indices, counts,
                                     smoothing_length, scale, renormalisation) / storage[i]
     elif dim == 2:
         for slot in prange(interior.shape[0]):
             i = interior[slot]
-            rate[i] = _diffusion_at(2, i, total_head, conductivity, positions, volumes, indices, counts,
+            rate[i] = diffusion_at(2, i, total_head, conductivity, positions, volumes, indices, counts,
                                     smoothing_length, scale, renormalisation) / storage[i]
     else:
         for slot in prange(interior.shape[0]):
             i = interior[slot]
-            rate[i] = _diffusion_at(3, i, total_head, conductivity, positions, volumes, indices, counts,
+            rate[i] = diffusion_at(3, i, total_head, conductivity, positions, volumes, indices, counts,
                                     smoothing_length, scale, renormalisation) / storage[i]
 
 
@@ -233,7 +233,7 @@ def boundary_pairs(is_ghost, positions, volumes, indices, counts, smoothing_leng
     Returns ``pairs`` (n_pairs, 2) int64, (soil particle i, ghost g), and ``weights`` (n_pairs,):
     -d / K_i * V_i V_g F_ig (m^(dim-1); times k_ig (H_g - H_i) it is the pair's inflow), with F_ig the pair
     factor of the gradient and K_i = -1/2 sum_j V_j r_ij^2 F_ij the normaliser of Eq. 73 (as in
-    :func:`sph.operators._diffusion_at`). :func:`_boundary_exchange` multiplies them by k_ig (H_g - H_i).
+    :func:`sph.core.operators.diffusion_at`). :func:`boundary_exchange` multiplies them by k_ig (H_g - H_i).
     Computed once: recomputing the normaliser over every neighbour of each particle next to a ghost took
     76 us of a 140 us step of the 2D strip at dx = 0.025 m (480 particles, all next to ghosts).
     """
@@ -254,13 +254,13 @@ def boundary_pairs(is_ghost, positions, volumes, indices, counts, smoothing_leng
         normaliser = 0.0
         for s in range(counts[i]):
             j = indices[i, s]
-            sx, sy, sz, r2 = _separation(positions, i, j, dim)
+            sx, sy, sz, r2 = separation(positions, i, j, dim)
             normaliser -= volumes[j] * r2 * scale * gradient_shape(np.sqrt(r2) * inverse_h)
         weight = volumes[i] * dim / (0.5 * normaliser) if normaliser > 0.0 else 0.0
         for s in range(counts[i]):
             j = indices[i, s]
             if is_ghost[j]:
-                sx, sy, sz, r2 = _separation(positions, i, j, dim)
+                sx, sy, sz, r2 = separation(positions, i, j, dim)
                 pairs[count, 0] = i
                 pairs[count, 1] = j
                 weights[count] = -weight * volumes[j] * scale * gradient_shape(np.sqrt(r2) * inverse_h)
@@ -269,7 +269,7 @@ def boundary_pairs(is_ghost, positions, volumes, indices, counts, smoothing_leng
 
 
 @serial
-def _boundary_exchange(total_head, conductivity, concentration, face_of_particle, pairs, weights, face_flux,
+def boundary_exchange(total_head, conductivity, concentration, face_of_particle, pairs, weights, face_flux,
                        face_fines):
     """Volume rates (m^dim/s per unit of the missing dimensions) exchanged with each face's ghosts.
 
@@ -318,13 +318,13 @@ def _advance(half_step, whole_step, rate, total_head, conductivity, storage, ele
         for slot in range(interior.shape[0]):
             i = interior[slot]
             whole_step[i] = half_step[i] + 0.5 * time_step * rate[i]
-        _hydraulic_state(whole_step, elevation, interior, retention, conductivity_model, parameters,
+        hydraulic_state(whole_step, elevation, interior, retention, conductivity_model, parameters,
                          saturated_conductivity, porosity, unit_weight, bulk_modulus, total_head, conductivity, storage)
-        _update_ghosts(total_head, conductivity, elevation, saturated_conductivity, ghosts, mirror, codes, values,
+        update_ghosts(total_head, conductivity, elevation, saturated_conductivity, ghosts, mirror, codes, values,
                        distances, retention, conductivity_model, parameters)
-        _head_rates(total_head, conductivity, storage, interior, positions, volumes, indices, counts,
+        head_rates(total_head, conductivity, storage, interior, positions, volumes, indices, counts,
                     smoothing_length, renormalisation, rate)
-        _boundary_exchange(total_head, conductivity, no_fines, face_of_particle, pairs, weights, face_flux,
+        boundary_exchange(total_head, conductivity, no_fines, face_of_particle, pairs, weights, face_flux,
                            face_fines)
         for f in range(face_volume.shape[0]):
             face_volume[f] += time_step * face_flux[f]
@@ -344,14 +344,14 @@ def _darcy_velocity(total_head, conductivity, interior, positions, volumes, indi
         gx = gy = gz = 0.0
         for s in range(counts[i]):
             j = neighbour_at(indices, i, s)
-            sx, sy, sz, r2 = _separation(positions, i, j, dim)
+            sx, sy, sz, r2 = separation(positions, i, j, dim)
             k_sum = conductivity[i] + conductivity[j]
             k_ij = 2.0 * conductivity[i] * conductivity[j] / k_sum if k_sum > 0.0 else 0.0
             w = volumes[j] * k_ij * (total_head[j] - total_head[i]) * scale * gradient_shape(np.sqrt(r2) * inverse_h)
             gx += w * sx
             gy += w * sy
             gz += w * sz
-        cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
+        cx, cy, cz = apply_matrix(renormalisation, i, dim, gx, gy, gz)
         out[slot, 0] = -cx
         if dim > 1:
             out[slot, 1] = -cy
@@ -363,9 +363,9 @@ class SeepageColumn:
     """A rigid soil box with ghost boundaries, integrated by :meth:`iterate`.
 
     Parameters: ``lower``/``upper`` box corners (m), ``spacing`` dx (m),
-    ``smoothing_length`` (m), ``model`` a :class:`sph.hydraulics.HydraulicModel`,
+    ``smoothing_length`` (m), ``model`` a :class:`sph.models.hydraulics.HydraulicModel`,
     ``porosity`` (-), ``fluid_bulk_modulus`` K_f (Pa), ``conditions`` a dict
-    face -> :class:`sph.boundaries.FaceCondition`, ``initial_head`` a function
+    face -> :class:`sph.core.boundaries.FaceCondition`, ``initial_head`` a function
     of the positions ((n, dim) m) giving h (m); ``skin`` (m).
     """
 
@@ -415,11 +415,11 @@ class SeepageColumn:
 
     def _state(self, head):
         retention, conductivity_model = self._codes()
-        _hydraulic_state(head, self.elevation, self.interior, retention, conductivity_model, self.model.parameters,
+        hydraulic_state(head, self.elevation, self.interior, retention, conductivity_model, self.model.parameters,
                          self.saturated_conductivity, self.porosity, self.unit_weight, self.bulk_modulus,
                          self.total_head, self.conductivity, self.storage)
         lattice = self.lattice
-        _update_ghosts(self.total_head, self.conductivity, self.elevation, self.saturated_conductivity,
+        update_ghosts(self.total_head, self.conductivity, self.elevation, self.saturated_conductivity,
                        lattice.ghosts, lattice.mirror, lattice.codes, lattice.values, lattice.distances,
                        retention, conductivity_model, self.model.parameters)
 
@@ -430,7 +430,7 @@ class SeepageColumn:
                              self.unit_weight, self.bulk_modulus)
 
     def stable_time_step(self, head=None, courant=FLUID_COURANT):
-        """Eq. 84 (sph.integrate.fluid_time_step) with the soil particles' current conductivity (s)."""
+        """Eq. 84 (sph.core.integrate.fluid_time_step) with the soil particles' current conductivity (s)."""
         head = self.head if head is None else head
         self._state(head)
         i = self.interior
@@ -482,7 +482,7 @@ class SeepageColumn:
 
     def flux_face_diagnostic(self):
         """For each flux face whose ghost heads are not finite (an outflow larger than the soil next to the
-        face can conduct, see :func:`_flux_jump`), a clause naming it, to append to an error; else ''."""
+        face can conduct, see :func:`flux_jump`), a clause naming it, to append to an error; else ''."""
         clauses = ""
         lattice = self.lattice
         for axis in range(lattice.codes.shape[1]):
@@ -512,7 +512,7 @@ class SeepageColumn:
         lattice = self.lattice
         head = self.head
         self._state(head)
-        _head_rates(self.total_head, self.conductivity, self.storage, self.interior, self.positions, self.volumes,
+        head_rates(self.total_head, self.conductivity, self.storage, self.interior, self.positions, self.volumes,
                     self.neighbours.indices, self.neighbours.counts, self.smoothing_length, self.renormalisation,
                     self.rate)
         half_step = head + 0.5 * time_step * self.rate

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from sph._jit import inlined, parallel, prange, serial
+from sph.core.jit import inlined, parallel, prange, serial
 
 #: Support radius in units of the smoothing length.
 SUPPORT_RADIUS = 2.0

@@ -5,7 +5,7 @@ Equation (89) with no source, discretised by the corrected gradient (Eq. 90):
 .. math::
     \frac{dC_i}{dt} = -\mathbf{v}_i \cdot \sum_j V_j (C_j - C_i)\, \hat\nabla_i W_{ij},
 
-integrated by the leap-frog of :mod:`sph.integrate`, with the optional Shepard
+integrated by the leap-frog of :mod:`sph.core.integrate`, with the optional Shepard
 regularisation of Eq. 91 applied to the concentration every
 ``regularisation_interval`` steps (the paper uses 160). ``v`` is the velocity
 of the carrying fluid relative to the particles (for fines in the pores,
@@ -20,17 +20,17 @@ that the solution is finite.
 
 import numpy as np
 
-from sph._jit import inlined, parallel, prange, serial
-from sph.integrate import advance_half_step, predict_whole_step
-from sph.kernels import normalisation
-from sph.neighbours import build_neighbour_list, neighbour_at
-from sph.kernels import gradient_shape
-from sph.operators import (
-    _apply,
-    _gradient_all,
-    _raw_gradient_at,
-    _separation,
-    _shepard_all,
+from sph.core.jit import inlined, parallel, prange, serial
+from sph.core.integrate import advance_half_step, predict_whole_step
+from sph.core.kernels import normalisation
+from sph.core.neighbours import build_neighbour_list, neighbour_at
+from sph.core.kernels import gradient_shape
+from sph.core.operators import (
+    apply_matrix,
+    gradient_all,
+    raw_gradient_at,
+    separation,
+    shepard_all,
     renormalisation_matrices,
 )
 
@@ -60,9 +60,9 @@ def _advection_rates(
         if fixed[i]:
             rate[i] = 0.0
             continue
-        gx, gy, gz = _raw_gradient_at(dim, i, concentration, positions, volumes, indices, counts, smoothing_length,
+        gx, gy, gz = raw_gradient_at(dim, i, concentration, positions, volumes, indices, counts, smoothing_length,
                                       scale)
-        cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
+        cx, cy, cz = apply_matrix(renormalisation, i, dim, gx, gy, gz)
         vx, vy, vz = _padded(velocity, i, dim)
         rate[i] = -(vx * cx + vy * cy + vz * cz)
 
@@ -90,7 +90,7 @@ def _upwind_rates(
         gx = gy = gz = 0.0
         for slot in range(counts[i]):
             j = neighbour_at(indices, i, slot)
-            sx, sy, sz, r2 = _separation(positions, i, j, dim)
+            sx, sy, sz, r2 = separation(positions, i, j, dim)
             # s = x_i - x_j: upstream when s . v > 0
             if sx * vx + sy * vy + sz * vz <= 0.0:
                 continue
@@ -158,7 +158,7 @@ def _limited_rates(
         c_i = concentration[i]
         for slot in range(counts[i]):
             j = neighbour_at(indices, i, slot)
-            sx, sy, sz, r2 = _separation(positions, i, j, dim)  # s = x_i - x_j
+            sx, sy, sz, r2 = separation(positions, i, j, dim)  # s = x_i - x_j
             c_j = concentration[j]
             if sx * vx + sy * vy + sz * vz > 0.0:
                 if fixed[j]:
@@ -185,7 +185,7 @@ def _limited_rates(
             gx += weighted * sx
             gy += weighted * sy
             gz += weighted * sz
-        cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
+        cx, cy, cz = apply_matrix(renormalisation, i, dim, gx, gy, gz)
         rate[i] = -(vx * cx + vy * cy + vz * cz)
 
 
@@ -195,14 +195,14 @@ SCHEMES = {"central": 0, "upwind": 1, "limited": 2}
 
 
 @serial
-def _rates(scheme, concentration, velocity, fixed, positions, volumes, indices, counts, smoothing_length,
+def transport_rates(scheme, concentration, velocity, fixed, positions, volumes, indices, counts, smoothing_length,
            renormalisation, rate):
     if scheme == 1:
         _upwind_rates(concentration, velocity, fixed, positions, volumes, indices, counts, smoothing_length,
                       renormalisation, rate)
     elif scheme == 2:
         gradient = np.empty((positions.shape[0], positions.shape[1]))
-        _gradient_all(concentration, positions, volumes, indices, counts, smoothing_length, renormalisation, gradient)
+        gradient_all(concentration, positions, volumes, indices, counts, smoothing_length, renormalisation, gradient)
         _limited_rates(concentration, gradient, velocity, fixed, positions, volumes, indices, counts,
                        smoothing_length, renormalisation, rate)
     else:
@@ -218,13 +218,13 @@ def _advance(
     """Steps first_step+1 .. first_step+step_count; whole_step ends as C at the last step."""
     for step in range(first_step + 1, first_step + step_count + 1):
         predict_whole_step(half_step, rate, time_step, whole_step)
-        _rates(
+        transport_rates(
             scheme, whole_step, velocity, fixed, positions, volumes, indices, counts, smoothing_length,
             renormalisation, rate,
         )
         advance_half_step(half_step, rate, time_step)
         if regularisation_interval > 0 and step % regularisation_interval == 0:
-            _shepard_all(half_step.reshape((-1, 1)), positions, volumes, indices, counts, smoothing_length, scratch)
+            shepard_all(half_step.reshape((-1, 1)), positions, volumes, indices, counts, smoothing_length, scratch)
             for i in range(half_step.shape[0]):
                 if not fixed[i]:
                     half_step[i] = scratch[i, 0]
@@ -296,7 +296,7 @@ def iterate_advection(
     if fixed.shape != (count,):
         raise ValueError(f"fixed: expected shape ({count},), got {fixed.shape}")
     rate = np.empty(count)
-    _rates(scheme_code, concentration, velocity, fixed, positions, volumes, indices, counts, smoothing_length,
+    transport_rates(scheme_code, concentration, velocity, fixed, positions, volumes, indices, counts, smoothing_length,
            renormalisation, rate)
     half_step = concentration + 0.5 * time_step * rate
     whole_step = concentration.copy()

@@ -29,7 +29,7 @@ Stable time steps
 
 import numpy as np
 
-from sph._jit import parallel, prange
+from sph.core.jit import parallel, prange
 
 #: Courant numbers of the paper (Sec. 3.3).
 SOLID_COURANT = 0.2

@@ -3,7 +3,7 @@
 A case is a TOML file (or a dictionary of the same structure) with the
 sections ``[case]``, ``[domain]``, ``[time]`` and one section named after the
 physics, for example ``[advection]``. :func:`load_case` checks every value,
-converts quantities given with units (see :mod:`sph.units`) to SI, fills
+converts quantities given with units (see :mod:`sph.io.units`) to SI, fills
 defaults and returns an immutable :class:`Case`. Every problem found is
 reported at once in a single :class:`CaseError`, one line per problem in the
 form ``key.path = value: reason``.
@@ -23,7 +23,7 @@ from typing import Annotated, Optional
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationError, model_validator
 
-from sph.units import SI_UNITS, CaseError, convert
+from sph.io.units import SI_UNITS, CaseError, convert
 
 try:
     import tomllib
@@ -68,7 +68,7 @@ OPTIONAL_SECTIONS = {"consolidation": ("erosion", "soil")}
 #: Initial stress states of the [consolidation] section.
 INITIAL_STATES = ("uniform", "equilibrium")
 
-#: Law names of the erosion section (see :mod:`sph.erosion`, :mod:`sph.hydraulics`, :mod:`sph.seepage_erosion`).
+#: Law names of the erosion section (see :mod:`sph.models.erosion`, :mod:`sph.models.hydraulics`, :mod:`sph.solvers.seepage_erosion`).
 EROSION_LAWS = ("law1", "law2", "law3")
 DEPOSITION_LAWS = ("none", "law1", "law2", "law3")
 ULTIMATE_FINES = ("constant", "cividini_gioda", "sterpi")
@@ -76,13 +76,13 @@ PERMEABILITY_MODELS = ("constant", "kozeny_carman", "modified_kozeny_carman")
 MIXTURE_BALANCES = ("volume", "paper")
 TRANSPORT_SCHEMES = ("central", "upwind", "limited")
 
-#: Hydraulic model names (see :mod:`sph.hydraulics`) and boundary condition kinds (:mod:`sph.boundaries`).
+#: Hydraulic model names (see :mod:`sph.models.hydraulics`) and boundary condition kinds (:mod:`sph.core.boundaries`).
 RETENTION_MODELS = ("gardner", "van_genuchten")
 CONDUCTIVITY_MODELS = ("gardner", "mualem")
 CONDITION_KINDS = ("impervious", "flux", "head")
 MECHANICAL_KINDS = ("fixed", "slip", "traction")
 INTEGRATION_MODES = ("explicit", "implicit")
-#: Linear solvers of the implicit mode's Picard iterations (the names of sph.implicit_head.LINEAR_SOLVERS).
+#: Linear solvers of the implicit mode's Picard iterations (the names of sph.solvers.implicit_head.LINEAR_SOLVERS).
 LINEAR_SOLVERS = ("auto", "direct", "gmres", "amg")
 MOMENTUM_EQUATIONS = ("mixture", "solid")
 
@@ -90,7 +90,7 @@ MOMENTUM_EQUATIONS = ("mixture", "solid")
 PROFILES = ("gaussian", "top_hat")
 
 #: Directory of the case files shipped with the package.
-CASES_DIRECTORY = Path(__file__).resolve().parent / "cases"
+CASES_DIRECTORY = Path(__file__).resolve().parents[1] / "cases"
 
 _NAME_PATTERN = re.compile(r"[A-Za-z0-9_-]+")
 
@@ -102,7 +102,7 @@ _NAME_PATTERN = re.compile(r"[A-Za-z0-9_-]+")
 
 
 def _quantity(kind, minimum=None, maximum=None, include_minimum=True, include_maximum=True):
-    """Validator of one quantity of ``kind`` (see :mod:`sph.units`) within optional bounds."""
+    """Validator of one quantity of ``kind`` (see :mod:`sph.io.units`) within optional bounds."""
     suffix = "" if kind == "dimensionless" else f" ({SI_UNITS[kind]})"
     if minimum is None and maximum is None:
         requirement = ""
@@ -238,15 +238,15 @@ class TimeSettings(_Section):
     """Whether to show a progress bar."""
     integration: Annotated[str, _choice(INTEGRATION_MODES, "integration")] = "explicit"
     """Pressure head: "explicit" (the paper's leap-frog, bound by Eq. 84) or "implicit". Seepage and erosion
-    (sph.implicit_head): BDF2 in mixed form with Picard iterations, ``time_step`` the first step.
-    Consolidation (sph.coupled_implicit): the head and its coupling to the velocity implicit in every
+    (sph.solvers.implicit_head): BDF2 in mixed form with Picard iterations, ``time_step`` the first step.
+    Consolidation (sph.solvers.coupled_implicit): the head and its coupling to the velocity implicit in every
     step, the mechanics explicit; ``time_step`` is then bound by the drained wave speed only."""
     max_time_step: Optional[PositiveTime] = None
     """Largest step of the implicit mode (s); default 100 time_step. Seepage and erosion."""
     picard_tolerance: Annotated[float, _quantity("length", minimum=0.0, include_minimum=False)] = 1.0e-8
     """Convergence of the implicit mode's Picard iteration on the head (m)."""
     linear_solver: Annotated[str, _choice(LINEAR_SOLVERS, "linear_solver")] = "auto"
-    """Linear solver of each Picard iteration of the implicit mode, seepage and erosion (sph.implicit_head):
+    """Linear solver of each Picard iteration of the implicit mode, seepage and erosion (sph.solvers.implicit_head):
     "auto" (SuperLU in 1D and below 2000 soil particles, algebraic multigrid above), "direct" (SuperLU),
     "gmres" (incomplete-LU GMRES) or "amg" (multigrid-preconditioned GMRES)."""
 
@@ -368,10 +368,10 @@ Fraction = Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0)
 class Erosion(_Section):
     """The ``[erosion]`` section: internal erosion, deposition and fines transport.
 
-    Paper Secs. 2.7, 3.4.3, 4.4, 4.5; laws of Table 1 (:mod:`sph.erosion`),
-    Eqs. 19, 20, 75, 76, 80, 94 (:mod:`sph.seepage_erosion`). Used with
+    Paper Secs. 2.7, 3.4.3, 4.4, 4.5; laws of Table 1 (:mod:`sph.models.erosion`),
+    Eqs. 19, 20, 75, 76, 80, 94 (:mod:`sph.solvers.seepage_erosion`). Used with
     ``case.physics = "erosion"`` next to a ``[seepage]`` section (rigid soil), or with
-    ``case.physics = "consolidation"`` (the deforming soil of :mod:`sph.coupled_erosion`; ``flow`` must then
+    ``case.physics = "consolidation"`` (the deforming soil of :mod:`sph.solvers.coupled_erosion`; ``flow`` must then
     be "transient" and ``solid_density`` that of the skeleton).
     """
 
@@ -443,7 +443,7 @@ class Erosion(_Section):
         return self
 
     def ultimate_parameters(self):
-        """Parameter vector of :func:`sph.erosion.ultimate_fines_content` for this model."""
+        """Parameter vector of :func:`sph.models.erosion.ultimate_fines_content` for this model."""
         if self.ultimate_fines == "sterpi":
             return (self.initial_fines, *self.sterpi)
         if self.ultimate_fines == "cividini_gioda":
@@ -460,7 +460,7 @@ NonNegativeStress = Annotated[float, _quantity("pressure", minimum=0.0)]
 class Soil(_Section):
     """The ``[soil]`` section: the suction- and erosion-dependent Drucker-Prager model (Sec. 2.8, Eqs. 51-65).
 
-    Angles in degrees, stresses in Pa (or with units). See :mod:`sph.constitutive`.
+    Angles in degrees, stresses in Pa (or with units). See :mod:`sph.models.drucker_prager`.
     """
 
     young_modulus: Annotated[float, _quantity("pressure", minimum=0.0, include_minimum=False)]
@@ -540,7 +540,7 @@ class Consolidation(_Section):
     elastic, or the Drucker-Prager model of a ``[soil]`` section (Sec. 2.8) with the same E and nu.
 
     Stage 1 (until ``undrained_duration``) uses ``seepage.boundaries``; stage 2 uses
-    ``drained_boundaries``. See :mod:`sph.coupled`.
+    ``drained_boundaries``. See :mod:`sph.solvers.coupled`.
     """
 
     young_modulus: Annotated[float, _quantity("pressure", minimum=0.0, include_minimum=False)]
@@ -579,7 +579,7 @@ class Consolidation(_Section):
     inertial_seepage: Annotated[bool, BeforeValidator(_boolean)] = True
     """Keep the solid-acceleration terms of Eqs. 79-80. With them the equations let waves grow where
     M phi rho_w > K_f (rho_t - rho_w), M the constrained modulus (a stiff skeleton in a soft pore fluid;
-    sph.inertial_seepage, docs/decisions.md items 51 and 53; the run warns there): switch them off there."""
+    sph.solvers.inertial_seepage, docs/decisions.md items 51 and 53; the run warns there): switch them off there."""
     initial_stress: Stress = 0.0
     """Isotropic initial effective stress (Pa, tension positive), with ``initial_state = "uniform"``."""
     initial_state: Annotated[str, _choice(INITIAL_STATES, "initial state")] = "uniform"

@@ -1,6 +1,6 @@
-r"""The compiled time step of :mod:`sph.coupled`, in two neighbour passes per step.
+r"""The compiled time step of :mod:`sph.solvers.coupled`, in two neighbour passes per step.
 
-One leap-frog step (Eqs. 81-82) of the equations listed in :mod:`sph.coupled`:
+One leap-frog step (Eqs. 81-82) of the equations listed in :mod:`sph.solvers.coupled`:
 
 1. *rates*, per soil particle, from the positions and half-step velocities, in one loop over the
    neighbours: the pair factors :math:`F_{ij} = \alpha_d/h^2\,(dW/dq)/q` (so that
@@ -10,7 +10,7 @@ One leap-frog step (Eqs. 81-82) of the equations listed in :mod:`sph.coupled`:
    (Eq. 73) and the acceleration term of Eq. 80. Then, per particle, the Jaumann stress update, porosity
    (Eq. 75), volume and head (Eq. 80), the hydraulic state and the carried stresses
    :math:`\mathbf{T}/\rho^2` of the momentum pass; the ghosts are refreshed. With erosion on, a pass of its
-   own between the two (:mod:`sph.coupled_erosion`): Darcy flux, exchange rates, fines transport;
+   own between the two (:mod:`sph.solvers.coupled_erosion`): Darcy flux, exchange rates, fines transport;
 2. *momentum*, per soil particle: Eq. 34 or Eq. 77 with :math:`\mathbf{C}_{ij}`, drag, buoyancy and the
    damping of Eq. 86; then the kick and drift. Without artificial stress and with the damping on the absolute
    velocity the pair loop has no branch and is vectorised (:func:`_plain_momentum_in`); otherwise
@@ -28,16 +28,16 @@ h = 1.3 dx), the carried stresses eight float64 per particle.
 
 import numpy as np
 
-from sph._jit import inlined, parallel, prange, serial
-from sph.boundaries import HEAD
-from sph.constitutive import INITIAL_FINES_ENTRY, MODEL_PARAMETER_COUNT, plastic_return
-from sph.coupled_erosion import _EROSION_STEP, E_ACTIVE, E_REGULARISATION, fines_content_at, regularise_concentration
-from sph.hydraulics import conductivity_of, saturation_of, storage_of
-from sph.kernels import gradient_shape, normalisation, value_shape
-from sph.mechanics import (SOLID, artificial_stress_of, elastic_update, pair_viscosity, plane_elastic_update,
+from sph.core.jit import inlined, parallel, prange, serial
+from sph.core.boundaries import HEAD
+from sph.models.drucker_prager import INITIAL_FINES_ENTRY, MODEL_PARAMETER_COUNT, plastic_return
+from sph.solvers.coupled_erosion import EROSION_STEP, E_ACTIVE, E_REGULARISATION, fines_content_at, regularise_concentration
+from sph.models.hydraulics import conductivity_of, saturation_of, storage_of
+from sph.core.kernels import gradient_shape, normalisation, value_shape
+from sph.models.mechanics import (SOLID, artificial_stress_of, elastic_update, pair_viscosity, plane_elastic_update,
                            stress_ratio_power)
-from sph.neighbours import neighbour_at
-from sph.operators import _apply, _separation, store_inverse
+from sph.core.neighbours import neighbour_at
+from sph.core.operators import apply_matrix, separation, store_inverse
 
 #: Below this many soil particles a step runs on one thread (measured: parallel launches cost more than
 #: the work of a 1D column of a few hundred particles; see the benchmark in ``verification.bench``).
@@ -59,7 +59,7 @@ def _cut(value, negligible):
 
     The test is ``abs(value) < negligible``, false for a NaN. Its converse, ``abs(value) >= negligible``, is
     false for a NaN too, and took a NaN head or velocity to zero: a run that had blown up went on with
-    zeros and never reached the finiteness check of :meth:`sph.coupled.CoupledColumn.iterate`.
+    zeros and never reached the finiteness check of :meth:`sph.solvers.coupled.CoupledColumn.iterate`.
     """
     return 0.0 if abs(value) < negligible else value
 
@@ -76,7 +76,7 @@ ABSOLUTE_DAMPING, RELATIVE_DAMPING = 0, 1
 (P_LAMBDA, P_SHEAR, P_SOLID_DENSITY, P_FLUID_DENSITY, P_GRAVITY, P_BULK, P_DAMPING, P_LOAD, P_RAMP,
  P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, P_SOUND, P_STRESS_EPSILON, P_STRESS_EXPONENT, P_SPACING, P_BODY,
  P_ELEVATION, P_INERTIAL, P_DAMPING_FORM, P_DAMPING_END, P_IMPLICIT_HEAD, P_CLOCK, P_PLASTIC) = range(23)
-#: From here on, with ``P_PLASTIC`` set, the Drucker-Prager parameters (:attr:`sph.constitutive.DruckerPrager.vector`)
+#: From here on, with ``P_PLASTIC`` set, the Drucker-Prager parameters (:attr:`sph.models.drucker_prager.DruckerPrager.vector`)
 P_PLASTICITY = 23
 PARAMETER_COUNT = P_PLASTICITY + MODEL_PARAMETER_COUNT
 
@@ -160,7 +160,7 @@ def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivit
     kinematic support (traction ghosts have zero kinematic volume), and the raw sums of
     gradients[slot] (3, 3) <- L_i = M_k^-1-corrected sum_j V^k_j (v_j - v_i) (x) grad W (Eq. 71, kinematic
     support). The second, on the seepage, reads F_ij back: div(k grad H) by Eq. 73 as
-    :func:`sph.operators._diffusion_at`, and the inertial term sum_j V_j k_ij / g (a_j - a_i) . grad-hat W_ij of
+    :func:`sph.core.operators.diffusion_at`, and the inertial term sum_j V_j k_ij / g (a_j - a_i) . grad-hat W_ij of
     Eq. 80 (zero unless ``with_inertia``). Each sum is linear in M^-1, so M^-1 is applied once after the loops:
     sum_j c_j (a_j - a_i) . M^-1 s_ij = sum_ab M^-1_ab sum_j c_j (a_j - a_i)_a s_ij_b.
 
@@ -283,13 +283,13 @@ def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivit
     for a in range(3):
         for b in range(3):
             gradients[slot, a, b] = 0.0
-    _store_row(gradients, slot, 0, _apply(kinematic, i, dim, g00, g01, g02), dim)
+    _store_row(gradients, slot, 0, apply_matrix(kinematic, i, dim, g00, g01, g02), dim)
     if dim > 1:
-        _store_row(gradients, slot, 1, _apply(kinematic, i, dim, g10, g11, g12), dim)
+        _store_row(gradients, slot, 1, apply_matrix(kinematic, i, dim, g10, g11, g12), dim)
     if dim > 2:
-        _store_row(gradients, slot, 2, _apply(kinematic, i, dim, g20, g21, g22), dim)
+        _store_row(gradients, slot, 2, apply_matrix(kinematic, i, dim, g20, g21, g22), dim)
     # M^-1 sum_j V_j k_ij (H_j - H_i) grad W_ij, k grad H of Eq. 71 with the pair conductivities
-    cx, cy, cz = _apply(full, i, dim, dx, dy, dz)
+    cx, cy, cz = apply_matrix(full, i, dim, dx, dy, dz)
     flux[slot, 0] = -cx
     if dim > 1:
         flux[slot, 1] = -cy
@@ -361,7 +361,7 @@ def _plain_rates_in(dim):
 
 
 #: :func:`_plain_rates_in` for 1, 2 and 3 dimensions, indexed by the dimension (entry 0 unused).
-_PLAIN_RATES = (None, _plain_rates_in(1), _plain_rates_in(2), _plain_rates_in(3))
+PLAIN_RATES = (None, _plain_rates_in(1), _plain_rates_in(2), _plain_rates_in(3))
 
 
 def _near_rates_in(dim):
@@ -391,7 +391,7 @@ def _near_rates_in(dim):
 
 
 #: :func:`_near_rates_in` for 1, 2 and 3 dimensions, indexed by the dimension (entry 0 unused).
-_NEAR_RATES = (None, _near_rates_in(1), _near_rates_in(2), _near_rates_in(3))
+NEAR_RATES = (None, _near_rates_in(1), _near_rates_in(2), _near_rates_in(3))
 
 
 @serial
@@ -450,7 +450,7 @@ def _state_update_at(slot, i, time_step, implicit, momentum, stress, head, total
 @serial
 def _plastic_at(i, stress, head, volumes, porosity, erosion_active, erosion_fields, unit_weight, parameters,
                 plastic_strain):
-    """The Drucker-Prager corrector of :func:`sph.constitutive.plastic_return` on the elastic trial stress[i]
+    """The Drucker-Prager corrector of :func:`sph.models.drucker_prager.plastic_return` on the elastic trial stress[i]
     (Pa) of soil particle i, at the suction p_s = -gamma_f h (Pa, pore air at zero, Sec. 2.5) and the fines
     content of the particle (Eq. 2 from the coarse-grain volume with erosion; the model's f_c0 without, so
     the strength is the uneroded peak); ``plastic_strain[i]`` (-) accumulates."""
@@ -532,7 +532,7 @@ def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, 
     mean_y = weight_sum * velocity[i, 1] if dim > 1 else 0.0
     for pair in range(counts[i]):
         j = neighbour_at(indices, i, pair)
-        sx, sy, sz, r2 = _separation(positions, i, j, dim)
+        sx, sy, sz, r2 = separation(positions, i, j, dim)
         factor = factors[i, pair]
         mass_factor = carried[j, C_MASS] * factor
         viscous = 0.0
@@ -660,7 +660,7 @@ def _plain_momentum_in(dim):
 
 #: :func:`_plain_momentum_in` for 1 and 2 dimensions, indexed by the dimension; 3D always runs the general pass,
 #: which stands in entry 3 so that the 3D step compiles.
-_PLAIN_MOMENTUM = (None, _plain_momentum_in(1), _plain_momentum_in(2), _GENERAL_MOMENTUM[3])
+PLAIN_MOMENTUM = (None, _plain_momentum_in(1), _plain_momentum_in(2), _GENERAL_MOMENTUM[3])
 
 
 def _step_in(dim):
@@ -709,7 +709,7 @@ def _step_in(dim):
         # moments and rates from the positions and half-step velocities (Eq. 81); one loop over the particles
         # whose kinematic support is their full support, one over those next to a traction ghost, ``separate``
         # a constant in each (see _rates_at)
-        # (inlined here, as before _PLAIN_RATES existed: a call of it was 0.3 ms slower at 40k particles on one
+        # (inlined here, as before PLAIN_RATES existed: a call of it was 0.3 ms slower at 40k particles on one
         # thread, the mean of four runs in alternating processes, within this machine's noise; decisions 64)
         for k in prange(plain_slots.shape[0]):
             _head_rate_into(dim, plain_slots[k], interior, positions, velocity, acceleration, total_head,
@@ -718,13 +718,13 @@ def _step_in(dim):
                             implicit, with_inertia, gradients, head_rate, seepage_flux)
         # the particles next to a traction ghost, a layer along the loaded face (1 % of them in the 200 x 200
         # benchmark box, one in a 1D column), on one thread: a parallel loop costs more to start
-        _NEAR_RATES[dim](near_slots, interior, positions, velocity, acceleration, total_head, conductivity,
+        NEAR_RATES[dim](near_slots, interior, positions, velocity, acceleration, total_head, conductivity,
                          saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale, factors,
                          full_renormalisation, kinematic_renormalisation, gravity, inertial_factor, implicit,
                          gradients, head_rate, seepage_flux)
         if erosion_active:
-            # a pass of its own (sph.coupled_erosion), so that the vectorised passes stay as they are
-            _EROSION_STEP[dim](parameters[P_CLOCK] + step * time_step, time_step, implicit, inertial_factor, gravity,
+            # a pass of its own (sph.solvers.coupled_erosion), so that the vectorised passes stay as they are
+            EROSION_STEP[dim](parameters[P_CLOCK] + step * time_step, time_step, implicit, inertial_factor, gravity,
                                interior,
                                positions, volumes, porosity, total_head, conductivity, saturation, storage,
                                acceleration, saturated_conductivity, indices, counts, factors, smoothing_length,
@@ -770,7 +770,7 @@ def _step_in(dim):
         plain = (dim < 3 and parameters[P_STRESS_EPSILON] <= 0.0
                  and not (parameters[P_DAMPING] > 0.0 and parameters[P_DAMPING_FORM] == RELATIVE_DAMPING))
         if plain:
-            _PLAIN_MOMENTUM[dim](solid, interior, positions, velocity, acceleration, head, total_head, saturation,
+            PLAIN_MOMENTUM[dim](solid, interior, positions, velocity, acceleration, head, total_head, saturation,
                                  conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
                                  smoothing_length, parameters, gradients)
         else:
@@ -802,17 +802,17 @@ def advance_in(dim):
     """The compiled time loop for ``dim`` dimensions: ``advance_in(dim)(first_step, step_count, ...)``.
 
     Arguments of the returned function: first_step, step_count, time_step, then the state listed in
-    :meth:`sph.coupled.CoupledColumn._advance`; step_count steps of Eqs. 81-82, all arrays updated in place.
+    :meth:`sph.solvers.coupled.CoupledColumn._advance`; step_count steps of Eqs. 81-82, all arrays updated in place.
     ``factors`` has the shape of ``indices``; ``carried`` is (n, CARRIED_COUNT); ``gradients`` (n_soil, 3, 3)
     and ``head_rate`` (n_soil,) are scratch, ``seepage_flux`` (n_soil, dim) receives -k grad H (m/s);
     ``saturated_conductivity`` k_sat (m/s) per particle; ``chunks``: the number of blocks of the 3D stress
     update (each with its own scratch), a few per thread; then the arrays of
-    :meth:`sph.coupled_erosion.ErosionState.arguments` and ``is_ghost``: with erosion on, each step runs
-    :func:`sph.coupled_erosion.erosion_step` after the first pass (it reuses that pass's pair factors); last
+    :meth:`sph.solvers.coupled_erosion.ErosionState.arguments` and ``is_ghost``: with erosion on, each step runs
+    :func:`sph.solvers.coupled_erosion.erosion_step` after the first pass (it reuses that pass's pair factors); last
     ``plastic_strain`` (n,), the accumulated equivalent plastic strain (-), updated where
     ``parameters[P_PLASTIC]`` is set (the Drucker-Prager model's parameters from ``P_PLASTICITY`` on).
 
-    With ``parameters[P_IMPLICIT_HEAD]`` set (the predictor of :mod:`sph.coupled_implicit`), the head and the
+    With ``parameters[P_IMPLICIT_HEAD]`` set (the predictor of :mod:`sph.solvers.coupled_implicit`), the head and the
     hydraulic state stay as they are, ``head_rate`` receives the explicit part of Eq. 80's right-hand side,
     div(k grad H) + inertial term (1/s), and the step ends after the kick with the head of the step before
     (v* of the predictor): no drift.
@@ -872,11 +872,11 @@ def _divergence_at(dim, i, positions, velocity, kinematic_volumes, indices, coun
             g20 += w * dvz * sx
             g21 += w * dvz * sy
             g22 += w * dvz * sz
-    divergence = _apply(kinematic, i, dim, g00, g01, g02)[0]
+    divergence = apply_matrix(kinematic, i, dim, g00, g01, g02)[0]
     if dim > 1:
-        divergence += _apply(kinematic, i, dim, g10, g11, g12)[1]
+        divergence += apply_matrix(kinematic, i, dim, g10, g11, g12)[1]
     if dim > 2:
-        divergence += _apply(kinematic, i, dim, g20, g21, g22)[2]
+        divergence += apply_matrix(kinematic, i, dim, g20, g21, g22)[2]
     return divergence
 
 
@@ -922,7 +922,7 @@ def divergence_into(dim):
 @serial
 def implicit_right_hand_side(interior, head_rate, saturation, divergence, factorised_storage, storage, out):
     """out[slot] <- (F - S_r div v*) C_r,f / C_r: the right-hand side of the implicit head's solve with the rows
-    of the factorised matrix rescaled to the current storage (:mod:`sph.coupled_implicit`), 1/s."""
+    of the factorised matrix rescaled to the current storage (:mod:`sph.solvers.coupled_implicit`), 1/s."""
     for slot in range(interior.shape[0]):
         i = interior[slot]
         out[slot] = (head_rate[slot] - saturation[i] * divergence[slot]) * factorised_storage[slot] / storage[i]
@@ -942,7 +942,7 @@ def implicit_correction(interior, change, time_step, head, total_head, elevation
                         porosity, acceleration, velocity, positions, coupling_pointers, coupling_columns,
                         coupling_entries, retention, conductivity_model, hydraulic, saturated_conductivity,
                         unit_weight, bulk):
-    """The corrector of the implicit head (:mod:`sph.coupled_implicit`) for the head change ``change`` (m) per
+    """The corrector of the implicit head (:mod:`sph.solvers.coupled_implicit`) for the head change ``change`` (m) per
     soil slot: h += change and the hydraulic state; with G in CSR form (rows slot * dim + a),
     a -= G change, v -= dt G change, then the drift x += dt v. Each slot writes only its own particle."""
     dim = positions.shape[1]
@@ -1029,8 +1029,8 @@ def advance_implicit_in(dim):
     Arguments of the returned function: those of :func:`advance_in` (``parameters[P_IMPLICIT_HEAD]`` set),
     then the inverse of the implicit matrix (n_soil, n_soil), G in CSR form (n_soil dim rows), the storage
     C_r (1/m) of the soil particles when the matrix was factorised, the smallest ratio C_r / C_r,f the matrix
-    may serve (:data:`sph.coupled_implicit.STORAGE_RATIO_FLOOR`) and two (n_soil,) scratch arrays; up to
-    step_count steps of the implicit head of :mod:`sph.coupled_implicit`. Returns the step it stopped before:
+    may serve (:data:`sph.solvers.coupled_implicit.STORAGE_RATIO_FLOOR`) and two (n_soil,) scratch arrays; up to
+    step_count steps of the implicit head of :mod:`sph.solvers.coupled_implicit`. Returns the step it stopped before:
     first_step + step_count, or an earlier step whose start found the storage below the floor (the caller
     factorises again).
     """

@@ -1,10 +1,10 @@
 r"""SPH differential operators on a particle set (paper Sec. 3.1 and 3.4.2).
 
-All operators gather over the neighbour list of :mod:`sph.neighbours`; each
+All operators gather over the neighbour list of :mod:`sph.core.neighbours`; each
 particle writes only its own result, so the parallel drivers are race-free.
 Notation: :math:`\mathbf{x}_{ji} = \mathbf{x}_j - \mathbf{x}_i`,
 :math:`f_{ji} = f_j - f_i`, :math:`V_j` the particle volume (m^dim) and
-:math:`\nabla_i W_{ij}` the kernel gradient of :mod:`sph.kernels`.
+:math:`\nabla_i W_{ij}` the kernel gradient of :mod:`sph.core.kernels`.
 
 Renormalisation matrix and corrected gradient (Eq. 71)
     .. math::
@@ -46,9 +46,9 @@ Shepard regularisation (Eqs. 87, 88, 91)
 
 import numpy as np
 
-from sph._jit import inlined, parallel, prange
-from sph.kernels import gradient_shape, normalisation, value_shape
-from sph.neighbours import NeighbourList, neighbour_at
+from sph.core.jit import inlined, parallel, prange
+from sph.core.kernels import gradient_shape, normalisation, value_shape
+from sph.core.neighbours import NeighbourList, neighbour_at
 
 #: Relative size of det(M) below which the renormalisation is not applied.
 SINGULAR_DETERMINANT = 1.0e-8
@@ -61,7 +61,7 @@ SINGULAR_DETERMINANT = 1.0e-8
 
 
 @inlined
-def _separation(positions, i, j, dim):
+def separation(positions, i, j, dim):
     """Components of x_i - x_j, padded to three, and the squared distance (m^2)."""
     sx = positions[i, 0] - positions[j, 0]
     sy = positions[i, 1] - positions[j, 1] if dim > 1 else 0.0
@@ -70,7 +70,7 @@ def _separation(positions, i, j, dim):
 
 
 @inlined
-def _apply(matrix, i, dim, vx, vy, vz):
+def apply_matrix(matrix, i, dim, vx, vy, vz):
     """matrix[i] @ (vx, vy, vz) restricted to ``dim`` components."""
     if dim == 1:
         return matrix[i, 0, 0] * vx, 0.0, 0.0
@@ -90,12 +90,12 @@ def _apply(matrix, i, dim, vx, vy, vz):
 @inlined
 def _renormalisation_at(dim, i, positions, volumes, indices, counts, smoothing_length, scale, out):
     """Store M_i^-1 in out[i] (identity where M_i is singular); ``dim``, the dimension, a constant where the
-    caller can make it one (see :func:`_renormalisation_all`)."""
+    caller can make it one (see :func:`renormalisation_all`)."""
     inverse_h = 1.0 / smoothing_length
     m00 = m01 = m02 = m11 = m12 = m22 = 0.0
     for slot in range(counts[i]):
         j = neighbour_at(indices, i, slot)
-        sx, sy, sz, r2 = _separation(positions, i, j, dim)
+        sx, sy, sz, r2 = separation(positions, i, j, dim)
         # grad_i W = f (x_i - x_j) and x_ji = -(x_i - x_j): M^ab = -V f s^a s^b
         w = -volumes[j] * scale * gradient_shape(np.sqrt(r2) * inverse_h)
         m00 += w * sx * sx
@@ -146,14 +146,14 @@ def store_inverse(out, i, dim, m00, m01, m02, m11, m12, m22):
 
 
 @inlined
-def _raw_gradient_at(dim, i, field, positions, volumes, indices, counts, smoothing_length, scale):
+def raw_gradient_at(dim, i, field, positions, volumes, indices, counts, smoothing_length, scale):
     """sum_j V_j f_ji grad_i W_ij, three components (zero beyond ``dim``)."""
     inverse_h = 1.0 / smoothing_length
     gx = gy = gz = 0.0
     field_i = field[i]
     for slot in range(counts[i]):
         j = neighbour_at(indices, i, slot)
-        sx, sy, sz, r2 = _separation(positions, i, j, dim)
+        sx, sy, sz, r2 = separation(positions, i, j, dim)
         w = volumes[j] * (field[j] - field_i) * scale * gradient_shape(np.sqrt(r2) * inverse_h)
         gx += w * sx
         if dim > 1:
@@ -164,7 +164,7 @@ def _raw_gradient_at(dim, i, field, positions, volumes, indices, counts, smoothi
 
 
 @inlined
-def _diffusion_at(dim, i, field, conductivity, positions, volumes, indices, counts, smoothing_length, scale,
+def diffusion_at(dim, i, field, conductivity, positions, volumes, indices, counts, smoothing_length, scale,
                   renormalisation):
     """div(k grad f) at particle i by the corrected Laplacian (Eq. 73 with d/K_i)."""
     inverse_h = 1.0 / smoothing_length
@@ -176,7 +176,7 @@ def _diffusion_at(dim, i, field, conductivity, positions, volumes, indices, coun
     field_i = field[i]
     for slot in range(counts[i]):
         j = neighbour_at(indices, i, slot)
-        sx, sy, sz, r2 = _separation(positions, i, j, dim)
+        sx, sy, sz, r2 = separation(positions, i, j, dim)
         factor = scale * gradient_shape(np.sqrt(r2) * inverse_h)
         # x_ji . grad_i W / |x_ji|^2 = -factor
         k_j = conductivity[j]
@@ -197,7 +197,7 @@ def _diffusion_at(dim, i, field, conductivity, positions, volumes, indices, coun
             mz += w * sz
     if normaliser <= 0.0:
         return 0.0
-    cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
+    cx, cy, cz = apply_matrix(renormalisation, i, dim, gx, gy, gz)
     return dim * (pair_sum - (cx * mx + cy * my + cz * mz)) / (0.5 * normaliser)
 
 
@@ -215,8 +215,8 @@ def _diffusion_at(dim, i, field, conductivity, positions, volumes, indices, coun
 @inlined
 def _gradient_into(dim, i, field, positions, volumes, indices, counts, smoothing_length, scale, renormalisation,
                    out):
-    gx, gy, gz = _raw_gradient_at(dim, i, field, positions, volumes, indices, counts, smoothing_length, scale)
-    cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
+    gx, gy, gz = raw_gradient_at(dim, i, field, positions, volumes, indices, counts, smoothing_length, scale)
+    cx, cy, cz = apply_matrix(renormalisation, i, dim, gx, gy, gz)
     out[i, 0] = cx
     if dim > 1:
         out[i, 1] = cy
@@ -225,7 +225,7 @@ def _gradient_into(dim, i, field, positions, volumes, indices, counts, smoothing
 
 
 @parallel
-def _renormalisation_all(positions, volumes, indices, counts, smoothing_length, out):
+def renormalisation_all(positions, volumes, indices, counts, smoothing_length, out):
     dim = positions.shape[1]
     scale = normalisation(smoothing_length, dim) / smoothing_length**2
     if dim == 1:
@@ -240,7 +240,7 @@ def _renormalisation_all(positions, volumes, indices, counts, smoothing_length, 
 
 
 @parallel
-def _gradient_all(field, positions, volumes, indices, counts, smoothing_length, renormalisation, out):
+def gradient_all(field, positions, volumes, indices, counts, smoothing_length, renormalisation, out):
     dim = positions.shape[1]
     scale = normalisation(smoothing_length, dim) / smoothing_length**2
     if dim == 1:
@@ -258,25 +258,25 @@ def _gradient_all(field, positions, volumes, indices, counts, smoothing_length, 
 
 
 @parallel
-def _diffusion_all(field, conductivity, positions, volumes, indices, counts, smoothing_length, renormalisation, out):
+def diffusion_all(field, conductivity, positions, volumes, indices, counts, smoothing_length, renormalisation, out):
     dim = positions.shape[1]
     scale = normalisation(smoothing_length, dim) / smoothing_length**2
     if dim == 1:
         for i in prange(positions.shape[0]):
-            out[i] = _diffusion_at(1, i, field, conductivity, positions, volumes, indices, counts,
+            out[i] = diffusion_at(1, i, field, conductivity, positions, volumes, indices, counts,
                                    smoothing_length, scale, renormalisation)
     elif dim == 2:
         for i in prange(positions.shape[0]):
-            out[i] = _diffusion_at(2, i, field, conductivity, positions, volumes, indices, counts,
+            out[i] = diffusion_at(2, i, field, conductivity, positions, volumes, indices, counts,
                                    smoothing_length, scale, renormalisation)
     else:
         for i in prange(positions.shape[0]):
-            out[i] = _diffusion_at(3, i, field, conductivity, positions, volumes, indices, counts,
+            out[i] = diffusion_at(3, i, field, conductivity, positions, volumes, indices, counts,
                                    smoothing_length, scale, renormalisation)
 
 
 @parallel
-def _divergence_all(tensor, masses, densities, positions, indices, counts, smoothing_length, out):
+def divergence_all(tensor, masses, densities, positions, indices, counts, smoothing_length, out):
     dim = positions.shape[1]
     scale = normalisation(smoothing_length, dim) / smoothing_length**2
     inverse_h = 1.0 / smoothing_length
@@ -286,7 +286,7 @@ def _divergence_all(tensor, masses, densities, positions, indices, counts, smoot
             total = 0.0
             for slot in range(counts[i]):
                 j = neighbour_at(indices, i, slot)
-                sx, sy, sz, r2 = _separation(positions, i, j, dim)
+                sx, sy, sz, r2 = separation(positions, i, j, dim)
                 factor = masses[j] * scale * gradient_shape(np.sqrt(r2) * inverse_h)
                 inv_rho_j2 = 1.0 / (densities[j] * densities[j])
                 # sum over b of (sigma_i/rho_i^2 + sigma_j/rho_j^2)^ab * grad^b
@@ -300,7 +300,7 @@ def _divergence_all(tensor, masses, densities, positions, indices, counts, smoot
 
 
 @parallel
-def _shepard_all(values, positions, volumes, indices, counts, smoothing_length, out):
+def shepard_all(values, positions, volumes, indices, counts, smoothing_length, out):
     dim = positions.shape[1]
     components = values.shape[1]
     alpha = normalisation(smoothing_length, dim)
@@ -312,7 +312,7 @@ def _shepard_all(values, positions, volumes, indices, counts, smoothing_length, 
             out[i, c] = self_weight * values[i, c]
         for slot in range(counts[i]):
             j = neighbour_at(indices, i, slot)
-            sx, sy, sz, r2 = _separation(positions, i, j, dim)
+            sx, sy, sz, r2 = separation(positions, i, j, dim)
             weight = volumes[j] * alpha * value_shape(np.sqrt(r2) * inverse_h)
             denominator += weight
             for c in range(components):
@@ -352,7 +352,7 @@ def renormalisation_matrices(positions, volumes, neighbours, smoothing_length):
     positions, volumes = _check_set(positions, volumes, neighbours, smoothing_length)
     dim = positions.shape[1]
     out = np.empty((positions.shape[0], dim, dim))
-    _renormalisation_all(positions, volumes, neighbours.indices, neighbours.counts, float(smoothing_length), out)
+    renormalisation_all(positions, volumes, neighbours.indices, neighbours.counts, float(smoothing_length), out)
     return out
 
 
@@ -367,7 +367,7 @@ def corrected_gradient(field, positions, volumes, neighbours, smoothing_length, 
     if renormalisation is None:
         renormalisation = renormalisation_matrices(positions, volumes, neighbours, smoothing_length)
     out = np.empty_like(positions)
-    _gradient_all(
+    gradient_all(
         field, positions, volumes, neighbours.indices, neighbours.counts, float(smoothing_length), renormalisation, out
     )
     return out
@@ -389,7 +389,7 @@ def laplacian(field, positions, volumes, neighbours, smoothing_length, renormali
     if renormalisation is None:
         renormalisation = renormalisation_matrices(positions, volumes, neighbours, smoothing_length)
     out = np.empty(positions.shape[0])
-    _diffusion_all(
+    diffusion_all(
         field,
         conductivity,
         positions,
@@ -420,7 +420,7 @@ def symmetric_divergence(tensor, masses, densities, positions, neighbours, smoot
     if np.any(densities <= 0.0):
         raise ValueError("densities: must be positive")
     out = np.empty((count, dim))
-    _divergence_all(
+    divergence_all(
         tensor, masses, densities, positions, neighbours.indices, neighbours.counts, float(smoothing_length), out
     )
     return out
@@ -437,5 +437,5 @@ def shepard_filter(values, positions, volumes, neighbours, smoothing_length):
         raise ValueError(f"values: first axis must have length {positions.shape[0]}, got {values.shape}")
     flat = np.ascontiguousarray(values.reshape(values.shape[0], -1))
     out = np.empty_like(flat)
-    _shepard_all(flat, positions, volumes, neighbours.indices, neighbours.counts, float(smoothing_length), out)
+    shepard_all(flat, positions, volumes, neighbours.indices, neighbours.counts, float(smoothing_length), out)
     return out.reshape(values.shape)

@@ -8,7 +8,7 @@ A result directory holds::
 
 Layout of ``result.h5`` (SI units throughout):
 
-* attributes ``case_toml_json`` (JSON of :meth:`sph.case.Case.to_dict`),
+* attributes ``case_toml_json`` (JSON of :meth:`sph.io.case.Case.to_dict`),
   ``parameter_hash``, ``status`` ("running", then "completed" or
   "failed: <message>"), ``sph_version``, ``dimension``, ``field_names`` (JSON
   list), ``created`` (UTC, ISO 8601) and whatever the run adds when it
@@ -38,7 +38,7 @@ import h5py
 import meshio
 import numpy as np
 
-from sph.case import parameter_hash
+from sph.io.case import parameter_hash
 
 __all__ = [
     "RESULT_FILE",
@@ -108,7 +108,7 @@ class Result(ResultData):
     times : (k,) snapshot times (s).
     positions : (k, n, dim) array or list of k (n, dim) arrays, particle positions (m).
     fields : mapping name -> (k, n) array or list of k (n,) arrays.
-    case : the case as a plain dict (:meth:`sph.case.Case.to_dict`), or None.
+    case : the case as a plain dict (:meth:`sph.io.case.Case.to_dict`), or None.
     status : "completed", "running" or "failed: <message>".
     attrs : further metadata (e.g. ``wall_time_s``, ``steps``), or None.
 
@@ -226,7 +226,7 @@ class ResultWriter:
     Parameters
     ----------
     directory : str or Path; created if needed, with ``result.h5`` and ``vtk/`` inside.
-    case : :class:`sph.case.Case` (or its ``to_dict()`` dictionary).
+    case : :class:`sph.io.case.Case` (or its ``to_dict()`` dictionary).
     field_names : names of the per-particle fields each snapshot carries.
     dimension : number of space dimensions of the positions (1, 2 or 3).
     overwrite : replace an existing result in ``directory``; otherwise raise
@@ -490,7 +490,7 @@ def _case_dictionary(case):
         return case.to_dict()
     if isinstance(case, Mapping):
         return json.loads(json.dumps(dict(case)))
-    raise TypeError(f"case: expected an sph.case.Case or a dict, got {type(case).__name__}")
+    raise TypeError(f"case: expected an sph.io.case.Case or a dict, got {type(case).__name__}")
 
 
 def _sph_version():

@@ -22,7 +22,7 @@ Momentum, one of (``momentum = "mixture"`` or ``"solid"``)
     Eqs. 77 and 79 print: the partial stress's divergence (Eq. 72) is not corrected either, and only raw
     sums on both sides balance the pore-pressure gradient at every spacing (item 68). The solid
     acceleration inside Eq. 79 is the previous step's.
-    Both add the damping of Eq. 86 and the stabilisation :math:`\mathbf{C}_{ij}` of :mod:`sph.mechanics`.
+    Both add the damping of Eq. 86 and the stabilisation :math:`\mathbf{C}_{ij}` of :mod:`sph.models.mechanics`.
 
 Pressure head, Eq. 80
     .. math:: C_{r,i}\dot h_i = \nabla\cdot(k\nabla H)_i + \sum_j V_j \frac{k_{ij}}{g}
@@ -34,17 +34,17 @@ Pressure head, Eq. 80
 
 Skeleton
     Velocity gradient :math:`L_i = \sum_j V_j (\mathbf{v}_j - \mathbf{v}_i)\otimes\hat\nabla_i W_{ij}`
-    (Eq. 71), the elastic update with the Jaumann rate of :mod:`sph.mechanics` (with a Drucker-Prager
-    ``Skeleton.plasticity``, the trial stress of Table 2, returned by :func:`sph.constitutive.plastic_return`
+    (Eq. 71), the elastic update with the Jaumann rate of :mod:`sph.models.mechanics` (with a Drucker-Prager
+    ``Skeleton.plasticity``, the trial stress of Table 2, returned by :func:`sph.models.drucker_prager.plastic_return`
     at the particle's suction :math:`-\gamma_f h` and fines content; docs/decisions.md item 66), porosity by Eq. 75,
     :math:`\dot\phi = (1-\phi)\nabla\cdot\mathbf{v}_s`, and :math:`\dot V = V\nabla\cdot\mathbf{v}_s`,
     the porosity updated as :math:`1 - (1-\phi)V^n/V^{n+1}` so that deformation keeps the solid mass
     :math:`(1-\phi)\rho_s V` of each particle to round-off (docs/decisions.md item 50; only erosion changes it).
 
 Erosion (optional, ``erosion=``): porosity, fines content, fluidised fines and deposited mass of
-:mod:`sph.coupled_erosion`, in one more neighbour pass per step; k_sat per particle.
+:mod:`sph.solvers.coupled_erosion`, in one more neighbour pass per step; k_sat per particle.
 
-Boundaries: ghost particles, images of soil particles across the box faces (:mod:`sph.boundaries`)
+Boundaries: ghost particles, images of soil particles across the box faces (:mod:`sph.core.boundaries`)
     * ``fixed`` (no-slip): velocity odd (zero on the face), stress even;
     * ``slip`` (free-slip, roller): normal velocity odd, tangential even; shear stress odd, normal even;
     * ``traction``: the ghosts are reflected across the moving face, located half the current spacing of
@@ -71,25 +71,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sph._jit import serial, set_threads, thread_count
-from sph.boundaries import FACES, HEAD, IMPERVIOUS, FaceCondition, box_with_ghosts
-from sph.coupled_erosion import (F_CONCENTRATION, F_COARSE, F_DEPOSIT, F_DEPOSITION, F_EROSION, F_GRADIENT, V_FLUX,
+from sph.core.jit import serial, set_threads, thread_count
+from sph.core.boundaries import FACES, HEAD, IMPERVIOUS, FaceCondition, box_with_ghosts
+from sph.solvers.coupled_erosion import (F_CONCENTRATION, F_COARSE, F_DEPOSIT, F_DEPOSITION, F_EROSION, F_GRADIENT, V_FLUX,
                                  V_RELATIVE, erosion_state, first_fraction_problem, no_erosion)
-from sph.coupled_implicit import CoupledImplicitHead
-from sph.constitutive import DruckerPrager
-from sph.coupled_step import (ABSOLUTE_DAMPING, CARRIED_COUNT, MOVING_FACE, P_BODY, P_BULK, P_CLOCK, P_DAMPING,
+from sph.solvers.coupled_implicit import CoupledImplicitHead
+from sph.models.drucker_prager import DruckerPrager
+from sph.solvers.coupled_step import (ABSOLUTE_DAMPING, CARRIED_COUNT, MOVING_FACE, P_BODY, P_BULK, P_CLOCK, P_DAMPING,
                               P_DAMPING_END, P_DAMPING_FORM, P_ELEVATION, P_FLUID_DENSITY, P_GRAVITY,
                               P_IMPLICIT_HEAD, P_INERTIAL, P_LAMBDA, P_LOAD, P_PLASTIC, P_PLASTICITY, P_RAMP,
                               P_SHEAR, P_SOLID_DENSITY, P_SOUND, P_SPACING, P_STRESS_EPSILON, P_STRESS_EXPONENT,
                               P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, PARALLEL_MINIMUM, PARAMETER_COUNT, REFLECT,
                               RELATIVE_DAMPING, advance_in, divergence_into, advance_implicit_in)
-from sph.hydraulics import conductivity_of, saturation_of, storage_of
-from sph.inertial_seepage import InertialSeepageWarning, resolved_growth_rate, short_wave_growth_rate
-from sph.integrate import ADVECTION_COURANT, FLUID_COURANT, SOLID_COURANT, check_stable_step, fluid_time_step, run_plan
-from sph.mechanics import MOMENTUM_EQUATIONS, damping_coefficient, lame_constants
-from sph.neighbours import build_neighbour_list, max_displacement, rebuild_neighbour_list
-from sph.operators import _shepard_all
-from sph.seepage_erosion import VolumeFractionError
+from sph.models.hydraulics import conductivity_of, saturation_of, storage_of
+from sph.solvers.inertial_seepage import InertialSeepageWarning, resolved_growth_rate, short_wave_growth_rate
+from sph.core.integrate import ADVECTION_COURANT, FLUID_COURANT, SOLID_COURANT, check_stable_step, fluid_time_step, run_plan
+from sph.models.mechanics import MOMENTUM_EQUATIONS, damping_coefficient, lame_constants
+from sph.core.neighbours import build_neighbour_list, max_displacement, rebuild_neighbour_list
+from sph.core.operators import shepard_all
+from sph.solvers.seepage_erosion import VolumeFractionError
 
 #: Mechanical face conditions.
 FIXED, SLIP, TRACTION = 0, 1, 2
@@ -107,13 +107,13 @@ class Skeleton:
     (alpha, beta) and artificial stress (epsilon, exponent n) of C_ij; self_weight: gravity acts on the
     mixture and in H = h + z; inertial_seepage: the solid-acceleration terms of Eqs. 79-80 (they make the
     equations themselves grow where M phi rho_w > K_f (rho_t - rho_w), a stiff skeleton in a soft pore fluid:
-    :mod:`sph.inertial_seepage`, docs/decisions.md items 51 and 53; construction warns there); damping_form
+    :mod:`sph.solvers.inertial_seepage`, docs/decisions.md items 51 and 53; construction warns there); damping_form
     "absolute" (on v) or "relative" (on v minus its Shepard average); damping_duration (s): the damping
     acts until then (None: throughout), as the paper does for elastoplastic soil (Sec. 3.4.1). Eq. 86's
     mu_d = theta sqrt(E / rho_s) / h grows as 1/h: on a slow (quasi-static) motion its force rho mu_d v is a
     bias that grows at each finer spacing, so stop it once the transient it is there for has gone when the
     slow phase is what is measured (docs/decisions.md item 68);
-    plasticity: a :class:`sph.constitutive.DruckerPrager` with the same young_modulus and poisson_ratio, for the
+    plasticity: a :class:`sph.models.drucker_prager.DruckerPrager` with the same young_modulus and poisson_ratio, for the
     suction- and erosion-dependent Drucker-Prager skeleton of Sec. 2.8 (Table 2's corrector on the elastic
     trial stress of each step); None: elastic.
     """
@@ -138,7 +138,7 @@ class Skeleton:
     def __post_init__(self):
         if self.plasticity is not None:
             if not isinstance(self.plasticity, DruckerPrager):
-                raise TypeError(f"plasticity = {self.plasticity!r}: give an sph.constitutive.DruckerPrager or None")
+                raise TypeError(f"plasticity = {self.plasticity!r}: give an sph.models.drucker_prager.DruckerPrager or None")
             for name in ("young_modulus", "poisson_ratio"):
                 if getattr(self.plasticity, name) != getattr(self, name):
                     raise ValueError(f"plasticity.{name} = {getattr(self.plasticity, name)!r} differs from the "
@@ -169,7 +169,7 @@ def _ghost_rules(lattice, lower, upper, mechanical, hydraulic_sets, elevation_fa
 
     face_anchors (ghosts, dim, 2): for a ghost beyond a traction face along an axis, the soil particles of its
     mirror's lattice line next to that face (the outer one, then the one inside it), from which the moving face
-    is found (:func:`sph.coupled_step.refresh_ghosts`); -1 elsewhere.
+    is found (:func:`sph.solvers.coupled_step.refresh_ghosts`); -1 elsewhere.
     """
     positions = lattice.positions
     ghosts, mirror = lattice.ghosts, lattice.mirror
@@ -253,15 +253,15 @@ class CoupledColumn:
     """A soil box whose skeleton deforms with its pore pressure (module docstring), SI units.
 
     lower/upper: box corners (m); spacing dx (m); smoothing_length (m); skeleton: a :class:`Skeleton`;
-    model: a :class:`sph.hydraulics.HydraulicModel`; porosity (-); fluid_bulk_modulus K_f (Pa);
+    model: a :class:`sph.models.hydraulics.HydraulicModel`; porosity (-); fluid_bulk_modulus K_f (Pa);
     mechanical: face -> "fixed", "slip" or "traction" (faces not named are fixed);
-    undrained / drained: face -> :class:`sph.boundaries.FaceCondition` before and after ``stage_time``
+    undrained / drained: face -> :class:`sph.core.boundaries.FaceCondition` before and after ``stage_time``
     (s; faces not named are impervious); initial_head: function of positions (n, dim) -> h (m);
     initial_stress: isotropic effective stress (Pa, tension positive), or a function of the soil particles'
     positions (n, dim) -> effective stress (n, 3, 3) (Pa), for instance a state in equilibrium with a steady
     seepage; skin (m) of the neighbour list; stress_regularisation_interval (steps, 0 = never) of Eq. 87;
-    erosion: an :class:`sph.seepage_erosion.ErosionSettings` to erode, deposit and transport fines
-    (:mod:`sph.coupled_erosion`), with initial_fines f_c0 and initial_concentration C_0 (-, scalars or per
+    erosion: an :class:`sph.solvers.seepage_erosion.ErosionSettings` to erode, deposit and transport fines
+    (:mod:`sph.solvers.coupled_erosion`), with initial_fines f_c0 and initial_concentration C_0 (-, scalars or per
     soil particle); None: no erosion fields.
     """
 
@@ -279,7 +279,7 @@ class CoupledColumn:
         upper = np.asarray(upper, dtype=np.float64)
         dim = lower.size
         if dim not in (1, 2):
-            # the momentum pass (sph.coupled_step._momentum_at) carries the in-plane stresses only: a 3D box
+            # the momentum pass (sph.solvers.coupled_step._momentum_at) carries the in-plane stresses only: a 3D box
             # would run without the third momentum component (found 2026-12-18: a loaded 3D box stayed at rest)
             raise ValueError(f"lower = {lower.tolist()!r}: the coupled solver runs 1D and 2D boxes (its momentum "
                              f"pass has no third component yet), not {dim}D")
@@ -382,7 +382,7 @@ class CoupledColumn:
             self.erosion = erosion_state(erosion, lattice, self.interior, self.volumes, self.porosity,
                                          self.saturated_conductivity, initial_fines, initial_concentration,
                                          skeleton.solid_density)
-        #: the erosion settings (:class:`sph.seepage_erosion.ErosionSettings`), None without erosion
+        #: the erosion settings (:class:`sph.solvers.seepage_erosion.ErosionSettings`), None without erosion
         self.erosion_settings = erosion
         #: steps of the last call of :meth:`iterate`; the time since the column was built (s)
         self.step = 0
@@ -392,7 +392,7 @@ class CoupledColumn:
 
     def _warn_if_inertially_unstable(self, spacing, length):
         """InertialSeepageWarning where the saturated equations with the terms of Eqs. 79-80 let short waves
-        grow (:mod:`sph.inertial_seepage`: M phi rho_w > K_f (rho_t - rho_w))."""
+        grow (:mod:`sph.solvers.inertial_seepage`: M phi rho_w > K_f (rho_t - rho_w))."""
         porosity = float(np.mean(self.porosity[self.interior]))
         modulus = self.skeleton.constrained_modulus
         conductivity = float(self.model.saturated_conductivity)
@@ -414,7 +414,7 @@ class CoupledColumn:
         count = self.positions.shape[0]
         values = np.ascontiguousarray(self.stress.reshape(count, 9))
         smoothed = np.empty_like(values)
-        _shepard_all(values, self.positions, self.volumes, self.neighbours.indices, self.neighbours.counts,
+        shepard_all(values, self.positions, self.volumes, self.neighbours.indices, self.neighbours.counts,
                      self.smoothing_length, smoothed)
         self.stress[self.interior] = smoothed[self.interior].reshape(-1, 3, 3)
 
@@ -452,7 +452,7 @@ class CoupledColumn:
     def stable_time_step(self, implicit_head=False):
         """Eq. 85: min of Eq. 83 (undrained P-wave speed) and Eq. 84 at the current state (s).
 
-        With ``implicit_head`` (the fixed-stress split of :mod:`sph.coupled_implicit`) only Eq. 83 at the
+        With ``implicit_head`` (the fixed-stress split of :mod:`sph.solvers.coupled_implicit`) only Eq. 83 at the
         drained wave speed binds: the head is held fixed during the mechanical steps. With erosion, the fines'
         advection bound ADVECTION_COURANT h / max |q / (S_r phi)| too, from the relative velocity of the last
         step (none before the first step).
@@ -521,7 +521,7 @@ class CoupledColumn:
         return fields
 
     def fines_content(self):
-        """f_c (-) of the soil particles, from their constant coarse-grain volume (:mod:`sph.coupled_erosion`)."""
+        """f_c (-) of the soil particles, from their constant coarse-grain volume (:mod:`sph.solvers.coupled_erosion`)."""
         interior = self.interior
         coarse = self.erosion.fields[F_COARSE, interior]
         return 1.0 - coarse / (self.volumes[interior] * (1.0 - self.porosity[interior]))
@@ -564,7 +564,7 @@ class CoupledColumn:
         """Yield ``(step, snapshot)`` at each of ``output_steps`` (increasing ints).
 
         implicit_head False: the explicit head of Eq. 80 in every step (the paper's scheme), bound by Eqs.
-        83-85. True: the head and its coupling to the velocity implicit (:mod:`sph.coupled_implicit`), the
+        83-85. True: the head and its coupling to the velocity implicit (:mod:`sph.solvers.coupled_implicit`), the
         step bound by Eq. 83 at the drained wave speed; the implicit matrix is factorised every
         ``refresh_interval`` steps (``self.factorisations`` counts them).
 
@@ -683,9 +683,9 @@ class CoupledColumn:
         """``count`` compiled steps from step ``start`` under one set of hydraulic conditions.
 
         dense: (inverse, G pointers, G columns, G entries, storage at the factorisation, storage floor) of
-        :mod:`sph.coupled_implicit`: the implicit head steps with that matrix (``P_IMPLICIT_HEAD`` set) and the
-        step it stopped before is returned (see :func:`sph.coupled_step.advance_implicit_in`); None:
-        :func:`sph.coupled_step.advance_in`, and ``start + count`` is returned.
+        :mod:`sph.solvers.coupled_implicit`: the implicit head steps with that matrix (``P_IMPLICIT_HEAD`` set) and the
+        step it stopped before is returned (see :func:`sph.solvers.coupled_step.advance_implicit_in`); None:
+        :func:`sph.solvers.coupled_step.advance_in`, and ``start + count`` is returned.
         """
         retention, conductivity_model = self.model.codes
         if self.factors.shape != self.neighbours.indices.shape:

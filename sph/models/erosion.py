@@ -31,7 +31,7 @@ Net exchange (Eq. 50 corrected, spec-notes item 2)
 
 import numpy as np
 
-from sph._jit import inlined, serial
+from sph.core.jit import inlined, serial
 
 EROSION_LAWS = {"law1": 1, "law2": 2, "law3": 3}
 DEPOSITION_LAWS = {"none": 0, "law1": 1, "law2": 2, "law3": 3}
@@ -126,7 +126,7 @@ def _local_rates(time, porosity, fines, speed, gradient, saturation, erosion_law
 def _integrate_local(porosity, fines, speed, gradient, saturation, erosion_law, erosion_coefficient, ultimate_model,
                      ultimate_parameters, critical_gradient, saturation_threshold, time_step, output_steps,
                      porosity_out, fines_out):
-    """Leap-frog (sph.integrate's half-step predictor) of Eqs. 19-20 at every particle, flow held fixed."""
+    """Leap-frog (sph.core.integrate's half-step predictor) of Eqs. 19-20 at every particle, flow held fixed."""
     count = porosity.shape[0]
     half_porosity = np.empty(count)
     half_fines = np.empty(count)

@@ -21,15 +21,15 @@ Concentration (Eq. 76, :math:`\mathbf{v}_f - \mathbf{v}_s = \mathbf{q}/(S_r\phi)
         \frac{dC_i}{dt} = \frac{\hat n^{ex}_i (1 - \beta_i C_i)}{S_{r,i}\phi_i}
         - \frac{\mathbf{q}_i}{S_{r,i}\phi_i}\cdot\nabla C_i,
 
-    the gradient by one of the schemes of :mod:`sph.transport` (the
+    the gradient by one of the schemes of :mod:`sph.solvers.transport` (the
     paper's central Eq. 90, or the upwind or limited ones), with the Shepard
     regularisation of Eq. 91 every ``regularisation_interval`` steps.
 
 Deposited fines mass (kg/m^3) :math:`dm_{de}/dt = \rho_s \hat n_d`, and
 :math:`k_{sat}` from :math:`(\phi, C, m_{de})` by Eq. 94, Eq. 49 or held
-constant (:func:`sph.hydraulics.saturated_conductivity_of`).
+constant (:func:`sph.models.hydraulics.saturated_conductivity_of`).
 Exchange :math:`\hat n^{ex} = \hat n_e - \hat n_d` by the laws of
-:mod:`sph.erosion`, the erosion gated by :math:`|\nabla H| > i_c` and
+:mod:`sph.models.erosion`, the erosion gated by :math:`|\nabla H| > i_c` and
 :math:`S_r` above a threshold; :math:`|\mathbf{q}|` from Eq. 79 and
 :math:`|\nabla H|` from the corrected gradient (Eq. 71).
 
@@ -44,12 +44,12 @@ The mixture factor :math:`\beta` (``mixture_balance``)
     give when :math:`d\rho_f/dt` keeps its concentration part; water and fines
     volumes are then both conserved (``docs/decisions.md``).
 
-Boundary conditions: the hydraulic ghosts of :mod:`sph.boundaries`; the
+Boundary conditions: the hydraulic ghosts of :mod:`sph.core.boundaries`; the
 concentration of a ghost is the face's prescribed inflow concentration where
 the case gives one (clear water entering: 0) and its mirror's value
 otherwise (free outflow). Fines leaving through a face are counted with the
 upwind concentration of the ghost pair fluxes
-(:func:`sph.seepage._boundary_exchange`), for the solid-mass audit
+(:func:`sph.solvers.seepage.boundary_exchange`), for the solid-mass audit
 
 .. math::
     M_s = \rho_s \sum_i V_i \big[(1 - \phi_i) + C_i S_{r,i}\phi_i\big] + \text{fines out} - \text{fines in}.
@@ -64,8 +64,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sph._jit import parallel, prange, serial
-from sph.erosion import (
+from sph.core.jit import parallel, prange, serial
+from sph.models.erosion import (
     DEPOSITION_LAWS,
     EROSION_LAWS,
     ULTIMATE_FINES,
@@ -75,14 +75,14 @@ from sph.erosion import (
     law_code,
     ultimate_fines_content,
 )
-from sph.hydraulics import PERMEABILITY_MODELS, saturated_conductivity_of, saturation_of
-from sph.integrate import ADVECTION_COURANT, FLUID_COURANT, check_stable_step, fluid_time_step, run_plan
-from sph.implicit_head import ImplicitHead, next_step
-from sph.kernels import gradient_shape, normalisation
-from sph.neighbours import neighbour_at
-from sph.operators import _apply, _separation, _shepard_all
-from sph.seepage import _boundary_exchange, _head_rates, _hydraulic_state, _update_ghosts
-from sph.transport import SCHEMES, _rates as _transport_rates
+from sph.models.hydraulics import PERMEABILITY_MODELS, saturated_conductivity_of, saturation_of
+from sph.core.integrate import ADVECTION_COURANT, FLUID_COURANT, check_stable_step, fluid_time_step, run_plan
+from sph.solvers.implicit_head import ImplicitHead, next_step
+from sph.core.kernels import gradient_shape, normalisation
+from sph.core.neighbours import neighbour_at
+from sph.core.operators import apply_matrix, separation, shepard_all
+from sph.solvers.seepage import boundary_exchange, head_rates, hydraulic_state, update_ghosts
+from sph.solvers.transport import SCHEMES, transport_rates
 
 #: Rows of the packed field arrays.
 HEAD, POROSITY, CONCENTRATION, DEPOSIT = range(4)
@@ -115,7 +115,7 @@ class ErosionSettings:
 
     erosion_law "law1" | "law2" | "law3"; erosion_coefficient lambda_e (1/m);
     ultimate_model "constant" | "cividini_gioda" | "sterpi" with
-    ultimate_parameters as in :func:`sph.erosion.ultimate_fines_content`;
+    ultimate_parameters as in :func:`sph.models.erosion.ultimate_fines_content`;
     critical_gradient i_c (-); saturation_threshold (-) of the gate;
     deposition_law "none" | "law1" | "law2" | "law3" with deposition_coefficient
     lambda_d (1/m; s/m^2 for law 3); permeability "constant" | "kozeny_carman"
@@ -194,7 +194,7 @@ def _flow(total_head, conductivity, interior, positions, volumes, indices, count
         gx = gy = gz = 0.0
         for s in range(counts[i]):
             j = neighbour_at(indices, i, s)
-            sx, sy, sz, r2 = _separation(positions, i, j, dim)
+            sx, sy, sz, r2 = separation(positions, i, j, dim)
             k_sum = conductivity[i] + conductivity[j]
             k_ij = 2.0 * conductivity[i] * conductivity[j] / k_sum if k_sum > 0.0 else 0.0
             w = volumes[j] * (total_head[j] - total_head[i]) * scale * gradient_shape(np.sqrt(r2) * inverse_h)
@@ -204,13 +204,13 @@ def _flow(total_head, conductivity, interior, positions, volumes, indices, count
             qx += k_ij * w * sx
             qy += k_ij * w * sy
             qz += k_ij * w * sz
-        cx, cy, cz = _apply(renormalisation, i, dim, qx, qy, qz)
+        cx, cy, cz = apply_matrix(renormalisation, i, dim, qx, qy, qz)
         flux[i, 0] = -cx
         if dim > 1:
             flux[i, 1] = -cy
         if dim > 2:
             flux[i, 2] = -cz
-        cx, cy, cz = _apply(renormalisation, i, dim, gx, gy, gz)
+        cx, cy, cz = apply_matrix(renormalisation, i, dim, gx, gy, gz)
         gradient_norm[i] = np.sqrt(cx * cx + cy * cy + cz * cz)
 
 
@@ -237,9 +237,9 @@ def _all_rates(time, fields, rates, skeleton, saturated_conductivity, total_head
         i = interior[slot]
         saturated_conductivity[i] = saturated_conductivity_of(permeability_model, permeability_parameters,
                                                               porosity[i], concentration[i], fields[DEPOSIT, i])
-    _hydraulic_state(head, elevation, interior, retention, conductivity_model, hydraulic_parameters,
+    hydraulic_state(head, elevation, interior, retention, conductivity_model, hydraulic_parameters,
                      saturated_conductivity, porosity, unit_weight, bulk_modulus, total_head, conductivity, storage)
-    _update_ghosts(total_head, conductivity, elevation, saturated_conductivity, ghosts, mirror, codes, values,
+    update_ghosts(total_head, conductivity, elevation, saturated_conductivity, ghosts, mirror, codes, values,
                    distances, retention, conductivity_model, hydraulic_parameters)
     for g in range(ghosts.shape[0]):
         concentration[ghosts[g]] = ghost_concentration[g] if ghost_prescribed[g] else concentration[mirror[g]]
@@ -265,9 +265,9 @@ def _all_rates(time, fields, rates, skeleton, saturated_conductivity, total_head
         pore_water = sr * porosity[i]
         for axis in range(dim):
             velocity[i, axis] = flux[i, axis] / pore_water if pore_water > 0.0 else 0.0
-    _transport_rates(scheme, concentration, velocity, is_ghost, positions, volumes, indices, counts,
+    transport_rates(scheme, concentration, velocity, is_ghost, positions, volumes, indices, counts,
                      smoothing_length, renormalisation, rates[CONCENTRATION])
-    _head_rates(total_head, conductivity, storage, interior, positions, volumes, indices, counts, smoothing_length,
+    head_rates(total_head, conductivity, storage, interior, positions, volumes, indices, counts, smoothing_length,
                 renormalisation, rates[HEAD])
     for slot in range(interior.shape[0]):
         i = interior[slot]
@@ -315,7 +315,7 @@ def _advance(start_time, half_step, whole_step, rates, first_step, step_count, t
              ghosts, mirror, codes, values, distances, ghost_concentration, ghost_prescribed, elevation, positions, volumes,
              indices, counts, smoothing_length, renormalisation, retention, conductivity_model, hydraulic_parameters,
              unit_weight, bulk_modulus, law_codes, erosion_parameters, ultimate_parameters, permeability_parameters):
-    """Leap-frog steps first_step+1 .. first_step+step_count of all four fields (sph.integrate's predictor);
+    """Leap-frog steps first_step+1 .. first_step+step_count of all four fields (sph.core.integrate's predictor);
     step s is at the time start_time + s time_step (s).
 
     Returns (-1, -1, step) on success, or (code, slot, step) at the first
@@ -339,7 +339,7 @@ def _advance(start_time, half_step, whole_step, rates, first_step, step_count, t
         code, slot = _fraction_problem(whole_step, skeleton, saturation, interior)
         if code >= 0:
             return code, slot, step
-        _boundary_exchange(total_head, conductivity, whole_step[CONCENTRATION], face_of_particle, pairs, weights,
+        boundary_exchange(total_head, conductivity, whole_step[CONCENTRATION], face_of_particle, pairs, weights,
                            step_flux, step_fines)
         for f in range(face_volume.shape[0]):
             face_volume[f] += time_step * step_flux[f]
@@ -352,7 +352,7 @@ def _advance(start_time, half_step, whole_step, rates, first_step, step_count, t
             concentration = half_step[CONCENTRATION]
             for g in range(ghosts.shape[0]):
                 concentration[ghosts[g]] = ghost_concentration[g] if ghost_prescribed[g] else concentration[mirror[g]]
-            _shepard_all(concentration.reshape((-1, 1)), positions, volumes, indices, counts, smoothing_length,
+            shepard_all(concentration.reshape((-1, 1)), positions, volumes, indices, counts, smoothing_length,
                          scratch)
             for slot in range(interior.shape[0]):
                 i = interior[slot]
@@ -373,7 +373,7 @@ def _saturated_conductivities(fields, interior, permeability_model, permeability
 # front end
 # --------------------------------------------------------------------------
 class SeepageErosion:
-    """Seepage with erosion, deposition and fines transport on a rigid box (:class:`sph.seepage.SeepageColumn`).
+    """Seepage with erosion, deposition and fines transport on a rigid box (:class:`sph.solvers.seepage.SeepageColumn`).
 
     ``column`` gives the particles, ghosts, hydraulic model, initial head and
     porosity; ``settings`` an :class:`ErosionSettings`; ``initial_fines``
@@ -543,11 +543,11 @@ class SeepageErosion:
         Each step of length dt: the porosity, concentration and deposited mass advance by the rates of the
         current state (forward Euler; their time scales are hours); then the head solves the mixed form
         (W(h, phi_new) - W(h_old, phi_old)) / dt = div(k grad H) + beta n_ex at the new porosity and k_sat
-        (backward Euler with Picard iterations, :class:`sph.implicit_head.ImplicitHead`), which keeps the
+        (backward Euler with Picard iterations, :class:`sph.solvers.implicit_head.ImplicitHead`), which keeps the
         water balance of the explicit scheme (d(phi S_r)/dt = -div q + beta n_ex, Eqs. 41/80). The step
-        grows on the Picard count as in :mod:`sph.implicit_head`, up to ``max_step`` and the advection bound
+        grows on the Picard count as in :mod:`sph.solvers.implicit_head`, up to ``max_step`` and the advection bound
         of the fines. Volume fractions are checked after every step as in :meth:`iterate`.
-        ``linear_solver``: of the Picard iterations, one of :data:`sph.implicit_head.LINEAR_SOLVERS`.
+        ``linear_solver``: of the Picard iterations, one of :data:`sph.solvers.implicit_head.LINEAR_SOLVERS`.
         """
         column = self.column
         interior = column.interior
@@ -606,7 +606,7 @@ class SeepageErosion:
                         f"{name} = {value!r} at soil particle {slot} (z = {column.elevation[interior[slot]]:.6g} m) "
                         f"left [0, 1] at t = {now + length:.6g} s (implicit step {steps + 1})",
                         name, int(slot), float(value), int(steps + 1))
-                _boundary_exchange(column.total_head, column.conductivity, new[CONCENTRATION],
+                boundary_exchange(column.total_head, column.conductivity, new[CONCENTRATION],
                                    column.face_of_particle, column.boundary_pairs, column.boundary_weights,
                                    face_flux, face_fines)
                 column.face_volume += length * face_flux
@@ -619,7 +619,7 @@ class SeepageErosion:
                     for g in range(lattice.ghosts.size):
                         concentration[lattice.ghosts[g]] = (self.ghost_concentration[g] if self.ghost_prescribed[g]
                                                             else concentration[lattice.mirror[g]])
-                    _shepard_all(concentration.reshape((-1, 1)), column.positions, column.volumes,
+                    shepard_all(concentration.reshape((-1, 1)), column.positions, column.volumes,
                                  column.neighbours.indices, column.neighbours.counts, column.smoothing_length,
                                  self._scratch)
                     concentration[interior] = self._scratch[interior, 0]
@@ -634,7 +634,7 @@ class SeepageErosion:
         """Yield ``(step, snapshot)`` at each of ``output_steps``.
 
         Stops with :class:`VolumeFractionError` at the first step where a volume
-        fraction leaves [0, 1], with :class:`sph.integrate.StabilityError` when
+        fraction leaves [0, 1], with :class:`sph.core.integrate.StabilityError` when
         the step exceeds Eq. 84 or the advection bound at a check (every 1 %
         of the run), and with FloatingPointError when the head stops being finite.
 

@@ -8,7 +8,7 @@ equation (Eq. 34 without pore fluid or gravity),
 .. math:: \frac{d\mathbf{v}_i}{dt} = \frac{1}{\rho_i}(\nabla\cdot\boldsymbol\sigma)_i,
 
 with the symmetric divergence of Eq. 72. Every particle's stress follows the
-model of :mod:`sph.constitutive` (Table 2 with the Jaumann rate), driven by
+model of :mod:`sph.models.drucker_prager` (Table 2 with the Jaumann rate), driven by
 the velocity gradient :math:`L_i = \sum_j V_j (\mathbf{v}_j - \mathbf{v}_i)\otimes\hat\nabla_i W_{ij}`
 (the corrected gradient, Eq. 71, exact for the linear driven field on any
 support). Plane strain: :math:`L_{zz} = 0` and :math:`\sigma_{zz}` evolves.
@@ -26,13 +26,13 @@ engineering shear strain :math:`\gamma = \vartheta t`.
 
 import numpy as np
 
-from sph._jit import parallel, prange, serial
-from sph.constitutive import update_stresses
-from sph.integrate import SOLID_COURANT
-from sph.kernels import gradient_shape, normalisation
-from sph.neighbours import build_neighbour_list, max_displacement, neighbour_at, rebuild_neighbour_list
-from sph.mechanics import velocity_gradient_at
-from sph.operators import _divergence_all, _renormalisation_all, _separation
+from sph.core.jit import parallel, prange, serial
+from sph.models.drucker_prager import update_stresses
+from sph.core.integrate import SOLID_COURANT
+from sph.core.kernels import gradient_shape, normalisation
+from sph.core.neighbours import build_neighbour_list, max_displacement, neighbour_at, rebuild_neighbour_list
+from sph.models.mechanics import velocity_gradient_at
+from sph.core.operators import divergence_all, renormalisation_all, separation
 
 
 @parallel
@@ -61,7 +61,7 @@ def _artificial_viscosity(velocity, positions, masses, densities, indices, count
             continue
         for slot in range(counts[i]):
             j = neighbour_at(indices, i, slot)
-            sx, sy, sz, r2 = _separation(positions, i, j, dim)
+            sx, sy, sz, r2 = separation(positions, i, j, dim)
             approach = (velocity[i, 0] - velocity[j, 0]) * sx
             if dim > 1:
                 approach += (velocity[i, 1] - velocity[j, 1]) * sy
@@ -93,7 +93,7 @@ def _advance(step_count, time_step, positions, velocity, acceleration, driven, s
         for i in range(count):
             for a in range(dim):
                 positions[i, a] += time_step * velocity[i, a]
-        _renormalisation_all(positions, volumes, indices, counts, smoothing_length, renormalisation)
+        renormalisation_all(positions, volumes, indices, counts, smoothing_length, renormalisation)
         _velocity_gradients(velocity, positions, volumes, indices, counts, smoothing_length, renormalisation,
                             gradients)
         update_stresses(stresses, gradients, time_step, states, parameters, active, modes)
@@ -101,7 +101,7 @@ def _advance(step_count, time_step, positions, velocity, acceleration, driven, s
             for a in range(dim):
                 for b in range(dim):
                     in_plane[i, a, b] = stresses[i, a, b]
-        _divergence_all(in_plane, masses, densities, positions, indices, counts, smoothing_length, divergence)
+        divergence_all(in_plane, masses, densities, positions, indices, counts, smoothing_length, divergence)
         if viscosity > 0.0:
             _artificial_viscosity(velocity, positions, masses, densities, indices, counts, smoothing_length,
                                   viscosity, sound_speed, driven, divergence)
@@ -114,7 +114,7 @@ def _advance(step_count, time_step, positions, velocity, acceleration, driven, s
 
 
 class SimpleShear:
-    """Simple shear of a block of ``model`` soil (a :class:`sph.constitutive.DruckerPrager`), SI units.
+    """Simple shear of a block of ``model`` soil (a :class:`sph.models.drucker_prager.DruckerPrager`), SI units.
 
     lower, upper: corners of the block (m, 2D); ring_width: width of the
     driven ring (m, at least one kernel support); spacing dx (m);

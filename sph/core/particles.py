@@ -45,5 +45,5 @@ def lattice(lower, upper, spacing, jitter=0.0, seed=0):
 
 
 def apply_order(order, *arrays):
-    """Reorder every per-particle array by ``order`` (from :func:`sph.neighbours.cell_sort_order`)."""
+    """Reorder every per-particle array by ``order`` (from :func:`sph.core.neighbours.cell_sort_order`)."""
     return tuple(np.ascontiguousarray(a[order]) for a in arrays)
