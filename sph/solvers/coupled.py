@@ -82,7 +82,8 @@ from sph.solvers.coupled_step import (ABSOLUTE_DAMPING, CARRIED_COUNT, MOVING_FA
                               P_IMPLICIT_HEAD, P_INERTIAL, P_LAMBDA, P_LOAD, P_PLASTIC, P_PLASTICITY, P_RAMP,
                               P_SHEAR, P_SOLID_DENSITY, P_SOUND, P_SPACING, P_STRESS_EPSILON, P_STRESS_EXPONENT,
                               P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, PARALLEL_MINIMUM, PARAMETER_COUNT, REFLECT,
-                              RELATIVE_DAMPING, advance_in, divergence_into, advance_implicit_in)
+                              RELATIVE_DAMPING, GhostRules, ImplicitMatrices, StepFields, StepMaterial,
+                              StepPairs, StepScratch, advance_in, divergence_into, advance_implicit_in)
 from sph.models.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.solvers.inertial_seepage import InertialSeepageWarning, resolved_growth_rate, short_wave_growth_rate
 from sph.core.integrate import ADVECTION_COURANT, FLUID_COURANT, SOLID_COURANT, check_stable_step, fluid_time_step, run_plan
@@ -662,18 +663,12 @@ class CoupledColumn:
         With the pair factors and kinematic renormalisation of the last compiled step: call it after a
         predictor step of the implicit head, which does not move the particles.
         """
-        retention, conductivity_model = self.model.codes
         out = np.empty(self.interior.size)
         previous = set_threads(1) if self.interior.size < PARALLEL_MINIMUM else None
         try:
             divergence_into(self.positions.shape[1])(
-                self.interior, self.positions, self.velocity, self.acceleration, self.stress, self.head,
-                self.total_head, self.saturation, self.conductivity, self.porosity, self.volumes,
-                self.kinematic_volumes, self.is_kinematic, self.elevation, self.neighbours.indices,
-                self.neighbours.counts, self.factors, self.kinematic_renormalisation, self.lattice.ghosts,
-                self.lattice.mirror, self.position_mode, self.position_value, self.face_anchors, self.velocity_sign,
-                acceleration_sign, self.stress_sign, self.traction_axis, codes, values, load, self.parameters,
-                retention, conductivity_model, self.model.parameters, self.saturated_conductivity, out)
+                self._fields(), self._pairs(), self.kinematic_renormalisation,
+                self._ghost_rules(codes, values, acceleration_sign), self._material(), load, out)
         finally:
             if previous is not None:
                 set_threads(previous)
@@ -687,32 +682,47 @@ class CoupledColumn:
         step it stopped before is returned (see :func:`sph.solvers.coupled_step.advance_implicit_in`); None:
         :func:`sph.solvers.coupled_step.advance_in`, and ``start + count`` is returned.
         """
-        retention, conductivity_model = self.model.codes
         if self.factors.shape != self.neighbours.indices.shape:
             self.factors = np.zeros(self.neighbours.indices.shape)
-        arguments = (start, count, time_step, self.momentum, self.interior, self.positions, self.velocity,
-                     self.acceleration, self.stress, self.head, self.total_head, self.saturation, self.conductivity,
-                     self.storage, self.porosity, self.volumes, self.kinematic_volumes, self.is_kinematic,
-                     self.elevation, self.neighbours.indices, self.neighbours.counts,
-                     self.factors, self.carried, self.smoothing_length, self.full_renormalisation,
-                     self.kinematic_renormalisation, self.gradients, self.head_rate, self.seepage_flux,
-                     self.lattice.ghosts, self.lattice.mirror, self.position_mode, self.position_value,
-                     self.face_anchors, self.velocity_sign,
-                     acceleration_sign, self.stress_sign, self.traction_axis, codes, values, self.parameters,
-                     retention, conductivity_model, self.model.parameters, self.saturated_conductivity,
-                     max(1, min(self.interior.size, 4 * thread_count())), *self.erosion.arguments(),
-                     self.lattice.is_ghost, self.plastic_strain)
+        chunks = max(1, min(self.interior.size, 4 * thread_count()))
+        arguments = (start, count, time_step, self.momentum, self.smoothing_length, chunks, self._fields(),
+                     self._pairs(), self._scratch(), self._ghost_rules(codes, values, acceleration_sign),
+                     self._material(), self.erosion.arguments())
         dim = self.positions.shape[1]
         previous = set_threads(1) if self.interior.size < PARALLEL_MINIMUM else None
         try:
             if dense is None:
                 advance_in(dim)(*arguments)
                 return start + count
-            return advance_implicit_in(dim)(*arguments, *dense, np.empty(self.interior.size),
-                                            np.empty(self.interior.size))
+            matrices = ImplicitMatrices(*dense, np.empty(self.interior.size), np.empty(self.interior.size))
+            return advance_implicit_in(dim)(*arguments, matrices)
         finally:
             if previous is not None:
                 set_threads(previous)
+
+    # the compiled step's state as named groups (sph.solvers.coupled_step); each holds the arrays themselves,
+    # so that the step updates this column's fields in place
+    def _fields(self):
+        return StepFields(self.interior, self.positions, self.velocity, self.acceleration, self.stress, self.head,
+                          self.total_head, self.saturation, self.conductivity, self.storage, self.porosity,
+                          self.volumes, self.kinematic_volumes, self.is_kinematic, self.elevation,
+                          self.saturated_conductivity, self.lattice.is_ghost, self.plastic_strain)
+
+    def _pairs(self):
+        return StepPairs(self.neighbours.indices, self.neighbours.counts, self.factors)
+
+    def _scratch(self):
+        return StepScratch(self.carried, self.full_renormalisation, self.kinematic_renormalisation, self.gradients,
+                           self.head_rate, self.seepage_flux)
+
+    def _ghost_rules(self, codes, values, acceleration_sign):
+        return GhostRules(self.lattice.ghosts, self.lattice.mirror, self.position_mode, self.position_value,
+                          self.face_anchors, self.velocity_sign, acceleration_sign, self.stress_sign,
+                          self.traction_axis, codes, values)
+
+    def _material(self):
+        retention, conductivity_model = self.model.codes
+        return StepMaterial(self.parameters, retention, conductivity_model, self.model.parameters)
 
 
 #: Results of :func:`_first_unsound`.

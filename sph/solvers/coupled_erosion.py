@@ -40,6 +40,7 @@ momentum equation (the pore fluid counts as water), and the effect of the fines 
 stiffness (the skeleton of :mod:`sph.solvers.coupled` is elastic).
 """
 
+from collections import namedtuple
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,6 +83,14 @@ def fines_content_at(fields, i, volumes, porosity):
     return 1.0 - fields[F_COARSE, i] / (volumes[i] * (1.0 - porosity[i]))
 
 
+#: The erosion arrays as the compiled step takes them (:meth:`ErosionState.arguments`): codes (the E_ rows),
+#: rate_parameters (R_), ultimate_parameters, permeability_parameters, fields (F_ rows, n), vectors (V_ rows,
+#: n, dim), ghost_concentration and ghost_prescribed (one per ghost).
+ErosionArrays = namedtuple("ErosionArrays", [
+    "codes", "rate_parameters", "ultimate_parameters", "permeability_parameters", "fields", "vectors",
+    "ghost_concentration", "ghost_prescribed"])
+
+
 @dataclass
 class ErosionState:
     """The packed arrays of the erosion fields of a :class:`sph.solvers.coupled.CoupledColumn` (see the E_, R_, F_, V_
@@ -101,8 +110,8 @@ class ErosionState:
         return bool(self.codes[E_ACTIVE])
 
     def arguments(self):
-        """The arrays in the order of :func:`sph.solvers.coupled_step.advance_in`'s erosion arguments."""
-        return (self.codes, self.rate_parameters, self.ultimate_parameters, self.permeability_parameters,
+        """The arrays as :class:`ErosionArrays`, for :func:`sph.solvers.coupled_step.advance_in`."""
+        return ErosionArrays(self.codes, self.rate_parameters, self.ultimate_parameters, self.permeability_parameters,
                 self.fields, self.vectors, self.ghost_concentration, self.ghost_prescribed)
 
 

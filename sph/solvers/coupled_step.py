@@ -26,6 +26,8 @@ Memory: the pair factors add one float64 per stored neighbour slot (about 260 B 
 h = 1.3 dx), the carried stresses eight float64 per particle.
 """
 
+from collections import namedtuple
+
 import numpy as np
 
 from sph.core.jit import inlined, parallel, prange, serial
@@ -84,14 +86,64 @@ PARAMETER_COUNT = P_PLASTICITY + MODEL_PARAMETER_COUNT
 (C_XX, C_YY, C_XY, C_DENSITY, C_RXX, C_RYY, C_RXY, C_MASS) = range(8)
 CARRIED_COUNT = 8
 
+# The state of the compiled step, in named groups (namedtuples of arrays: numba types them field by field,
+# reads a field by its name at compile time and caches functions that take them). Rows are particles
+# (soil and ghosts, index i) unless said otherwise; SI units.
+
+#: Per-particle fields. interior: the soil particles' indices (n_soil,); positions, velocity (m/s),
+#: acceleration (m/s^2): (n, dim); stress: effective stress (n, 3, 3) (Pa, tension positive); head,
+#: total_head (m); saturation (-), conductivity k (m/s), storage C_r (1/m), porosity (-), volumes (m^3),
+#: kinematic_volumes (m^3, zero at traction ghosts), is_kinematic (bool), elevation (m),
+#: saturated_conductivity k_sat (m/s), is_ghost (bool), plastic_strain (-).
+StepFields = namedtuple("StepFields", [
+    "interior", "positions", "velocity", "acceleration", "stress", "head", "total_head", "saturation",
+    "conductivity", "storage", "porosity", "volumes", "kinematic_volumes", "is_kinematic", "elevation",
+    "saturated_conductivity", "is_ghost", "plastic_strain"])
+
+#: The neighbour list (indices, counts of :class:`sph.core.neighbours.NeighbourList`) and the pair factors
+#: F_ij (1/m^(dim+2)) of the first pass, of the shape of ``indices``.
+StepPairs = namedtuple("StepPairs", ["indices", "counts", "factors"])
+
+#: Work arrays the passes hand to each other: carried (n, CARRIED_COUNT), the renormalisations M^-1 over
+#: the full and the kinematic support (n, dim, dim), gradients (n_soil, 3, 3), head_rate (n_soil,) (1/s),
+#: seepage_flux -k grad H (n_soil, dim) (m/s).
+StepScratch = namedtuple("StepScratch", [
+    "carried", "full_renormalisation", "kinematic_renormalisation", "gradients", "head_rate", "seepage_flux"])
+
+#: How each ghost follows its mirror (one row per ghost): ghosts, mirror (indices), position_mode,
+#: position_value (m), anchors, the signs of velocity, acceleration and stress, traction_axis (-1: none),
+#: the hydraulic codes and values of the faces (m for a head, m/s for a flux).
+GhostRules = namedtuple("GhostRules", [
+    "ghosts", "mirror", "position_mode", "position_value", "anchors", "velocity_sign", "acceleration_sign",
+    "stress_sign", "traction_axis", "codes", "values"])
+
+#: The material: parameters (the P_ rows above), the retention and conductivity model codes and the
+#: hydraulic model's parameter vector (:class:`sph.models.hydraulics.HydraulicModel`).
+StepMaterial = namedtuple("StepMaterial", ["parameters", "retention", "conductivity_model", "hydraulic"])
+
+#: The dense implicit head of :mod:`sph.solvers.coupled_implicit`: the inverse of its matrix (n_soil, n_soil),
+#: the coupling G in CSR form (n_soil dim rows), the storage C_r (1/m) at the factorisation, the smallest ratio
+#: C_r / C_r,f the inverse may serve, and two (n_soil,) work arrays.
+ImplicitMatrices = namedtuple("ImplicitMatrices", [
+    "inverse", "coupling_pointers", "coupling_columns", "coupling_entries", "factorised_storage",
+    "storage_floor", "divergence", "change"])
+
 
 @serial
-def refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity, porosity,
-                   volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
-                   position_value, anchors, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes,
-                   values, load, unit_weight, elevation_factor, retention, conductivity_model, hydraulic,
-                   saturated_conductivity):
-    """Set every ghost from its mirror: position, kinematics, head, hydraulic state and effective stress."""
+def refresh_ghosts(fields, rules, material, load):
+    """Set every ghost from its mirror (:class:`GhostRules`): position, kinematics, head, hydraulic state and
+    effective stress; ``load`` q (Pa) on the traction faces."""
+    positions, velocity, acceleration, stress = fields.positions, fields.velocity, fields.acceleration, fields.stress
+    head, total_head, saturation, conductivity = fields.head, fields.total_head, fields.saturation, fields.conductivity
+    porosity, volumes, kinematic_volumes = fields.porosity, fields.volumes, fields.kinematic_volumes
+    is_kinematic, elevation, saturated_conductivity = fields.is_kinematic, fields.elevation, fields.saturated_conductivity
+    ghosts, mirror, position_mode, position_value, anchors = (rules.ghosts, rules.mirror, rules.position_mode,
+                                                              rules.position_value, rules.anchors)
+    velocity_sign, acceleration_sign, stress_sign = rules.velocity_sign, rules.acceleration_sign, rules.stress_sign
+    traction_axis, codes, values = rules.traction_axis, rules.codes, rules.values
+    parameters, retention, conductivity_model, hydraulic = material
+    unit_weight = parameters[P_FLUID_DENSITY] * parameters[P_GRAVITY]
+    elevation_factor = parameters[P_ELEVATION]
     dim = positions.shape[1]
     for g in range(ghosts.shape[0]):
         p = ghosts[g]
@@ -674,14 +726,17 @@ def _step_in(dim):
     """
 
     @parallel
-    def one_step(step, time_step, momentum, interior, positions, velocity, acceleration, stress, head,
-                 total_head, saturation, conductivity, storage, porosity, volumes, kinematic_volumes, is_kinematic,
-                 elevation, indices, counts, plain_slots, near_slots, factors, carried, smoothing_length,
-                 full_renormalisation, kinematic_renormalisation, gradients, head_rate, seepage_flux, ghosts, mirror,
-                 position_mode, position_value, anchors, velocity_sign, acceleration_sign, stress_sign, traction_axis,
-                 codes, values, parameters, retention, conductivity_model, hydraulic, saturated_conductivity, chunks,
-                 erosion_codes, erosion_rates, ultimate_parameters, permeability_parameters, erosion_fields,
-                 erosion_vectors, ghost_concentration, ghost_prescribed, is_ghost, plastic_strain):
+    def one_step(step, time_step, momentum, smoothing_length, chunks, plain_slots, near_slots, fields, pairs,
+                 scratch, rules, material, erosion):
+        (interior, positions, velocity, acceleration, stress, head, total_head, saturation, conductivity, storage,
+         porosity, volumes, kinematic_volumes, is_kinematic, elevation, saturated_conductivity, is_ghost,
+         plastic_strain) = fields
+        indices, counts, factors = pairs
+        carried, full_renormalisation, kinematic_renormalisation, gradients, head_rate, seepage_flux = scratch
+        ghosts, mirror = rules.ghosts, rules.mirror
+        parameters, retention, conductivity_model, hydraulic = material
+        (erosion_codes, erosion_rates, ultimate_parameters, permeability_parameters, erosion_fields,
+         erosion_vectors, ghost_concentration, ghost_prescribed) = erosion
         soil_count = interior.shape[0]
         scale = normalisation(smoothing_length, dim) / smoothing_length**2
         inverse_h = 1.0 / smoothing_length
@@ -693,7 +748,6 @@ def _step_in(dim):
         shear = parameters[P_SHEAR]
         load_full = parameters[P_LOAD]
         ramp = parameters[P_RAMP]
-        elevation_factor = parameters[P_ELEVATION]
         inertial_factor = parameters[P_INERTIAL]
         with_inertia = inertial_factor != 0.0
         implicit = parameters[P_IMPLICIT_HEAD] != 0.0
@@ -701,11 +755,7 @@ def _step_in(dim):
         erosion_active = erosion_codes[E_ACTIVE] != 0
         now = parameters[P_CLOCK] + (step + 1) * time_step
         load = load_full if ramp <= 0.0 or now >= ramp else load_full * now / ramp
-        refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
-                       porosity, volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
-                       position_value, anchors, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes,
-                       values, load, unit_weight, elevation_factor, retention, conductivity_model, hydraulic,
-                       saturated_conductivity)
+        refresh_ghosts(fields, rules, material, load)
         # moments and rates from the positions and half-step velocities (Eq. 81); one loop over the particles
         # whose kinematic support is their full support, one over those next to a traction ghost, ``separate``
         # a constant in each (see _rates_at)
@@ -757,11 +807,7 @@ def _step_in(dim):
                                      kinematic_volumes, elevation, gradients, head_rate, parameters, retention,
                                      conductivity_model, hydraulic, saturated_conductivity, unit_weight, bulk, dim,
                                      carried)
-        refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
-                       porosity, volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
-                       position_value, anchors, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes,
-                       values, load, unit_weight, elevation_factor, retention, conductivity_model, hydraulic,
-                       saturated_conductivity)
+        refresh_ghosts(fields, rules, material, load)
         for g in prange(ghosts.shape[0]):
             _carried_at(ghosts[g], momentum, stress, head, saturation, porosity, volumes, parameters, dim, carried)
         # the acceleration into gradients[slot, 0], free again. Vectorised copies for the plain momentum
@@ -828,15 +874,14 @@ def _checked_dimension(dim):
 
 def _advance_in(dim):
     @serial
-    def advance(first_step, step_count, time_step, momentum, interior, positions, velocity, acceleration, stress,
-                head, total_head, saturation, conductivity, storage, porosity, volumes, kinematic_volumes,
-                is_kinematic, elevation, indices, counts, *state):
+    def advance(first_step, step_count, time_step, momentum, smoothing_length, chunks, fields, pairs, scratch,
+                rules, material, erosion):
         # the neighbour list is fixed within a call
-        plain_slots, near_slots = kinematic_support_split(interior, is_kinematic, indices, counts)
+        plain_slots, near_slots = kinematic_support_split(fields.interior, fields.is_kinematic, pairs.indices,
+                                                          pairs.counts)
         for step in range(first_step, first_step + step_count):
-            _STEP[dim](step, time_step, momentum, interior, positions, velocity, acceleration, stress, head,
-                       total_head, saturation, conductivity, storage, porosity, volumes, kinematic_volumes,
-                       is_kinematic, elevation, indices, counts, plain_slots, near_slots, *state)
+            _STEP[dim](step, time_step, momentum, smoothing_length, chunks, plain_slots, near_slots, fields, pairs,
+                       scratch, rules, material, erosion)
 
     return advance
 
@@ -884,17 +929,11 @@ def _divergence_in(dim):
     """:func:`divergence_into` compiled for ``dim`` dimensions (a constant, as in :func:`_step_in`)."""
 
     @parallel
-    def divergence_into(interior, positions, velocity, acceleration, stress, head, total_head, saturation,
-                        conductivity, porosity, volumes, kinematic_volumes, is_kinematic, elevation, indices, counts,
-                        factors, kinematic_renormalisation, ghosts, mirror, position_mode, position_value, anchors,
-                        velocity_sign, acceleration_sign, stress_sign, traction_axis, codes, values, load, parameters,
-                        retention, conductivity_model, hydraulic, saturated_conductivity, out):
-        gravity = parameters[P_GRAVITY]
-        refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, saturation, conductivity,
-                       porosity, volumes, kinematic_volumes, is_kinematic, elevation, ghosts, mirror, position_mode,
-                       position_value, anchors, velocity_sign, acceleration_sign, stress_sign, traction_axis, codes,
-                       values, load, parameters[P_FLUID_DENSITY] * gravity, parameters[P_ELEVATION], retention,
-                       conductivity_model, hydraulic, saturated_conductivity)
+    def divergence_into(fields, pairs, kinematic_renormalisation, rules, material, load, out):
+        refresh_ghosts(fields, rules, material, load)
+        interior, positions, velocity, kinematic_volumes = (fields.interior, fields.positions, fields.velocity,
+                                                            fields.kinematic_volumes)
+        indices, counts, factors = pairs
         for slot in prange(interior.shape[0]):
             out[slot] = _divergence_at(dim, interior[slot], positions, velocity, kinematic_volumes, indices, counts,
                                        factors, kinematic_renormalisation)
@@ -966,44 +1005,33 @@ def implicit_correction(interior, change, time_step, head, total_head, elevation
 
 def _advance_implicit_in(dim):
     @serial
-    def advance_implicit(first_step, step_count, time_step, momentum, interior, positions, velocity, acceleration,
-                         stress, head, total_head, saturation, conductivity, storage, porosity, volumes,
-                         kinematic_volumes, is_kinematic, elevation, indices, counts, factors, carried,
-                         smoothing_length, full_renormalisation, kinematic_renormalisation, gradients, head_rate,
-                         seepage_flux, ghosts, mirror, position_mode, position_value, anchors, velocity_sign,
-                         acceleration_sign, stress_sign, traction_axis, codes, values, parameters, retention,
-                         conductivity_model, hydraulic, saturated_conductivity, chunks, erosion_codes, erosion_rates,
-                         ultimate_parameters, permeability_parameters, erosion_fields, erosion_vectors,
-                         ghost_concentration, ghost_prescribed, is_ghost, plastic_strain, inverse, coupling_pointers,
-                         coupling_columns, coupling_entries, factorised_storage, storage_floor, divergence, change):
+    def advance_implicit(first_step, step_count, time_step, momentum, smoothing_length, chunks, fields, pairs,
+                         scratch, rules, material, erosion, dense):
+        interior, positions, velocity, acceleration = (fields.interior, fields.positions, fields.velocity,
+                                                       fields.acceleration)
+        head, total_head, elevation, saturation = fields.head, fields.total_head, fields.elevation, fields.saturation
+        conductivity, storage, porosity = fields.conductivity, fields.storage, fields.porosity
+        saturated_conductivity = fields.saturated_conductivity
+        head_rate = scratch.head_rate
+        parameters, retention, conductivity_model, hydraulic = material
+        (inverse, coupling_pointers, coupling_columns, coupling_entries, factorised_storage, storage_floor,
+         divergence, change) = dense
         soil_count = interior.shape[0]
         gravity = parameters[P_GRAVITY]
         unit_weight = parameters[P_FLUID_DENSITY] * gravity
         bulk = parameters[P_BULK]
         load_full = parameters[P_LOAD]
         ramp = parameters[P_RAMP]
-        plain_slots, near_slots = kinematic_support_split(interior, is_kinematic, indices, counts)
+        plain_slots, near_slots = kinematic_support_split(interior, fields.is_kinematic, pairs.indices,
+                                                          pairs.counts)
         for step in range(first_step, first_step + step_count):
             if storage_ratio_floor(interior, storage, factorised_storage) < storage_floor:
                 return step
-            _STEP[dim](step, time_step, momentum, interior, positions, velocity, acceleration, stress, head,
-                       total_head, saturation, conductivity, storage, porosity, volumes, kinematic_volumes,
-                       is_kinematic, elevation, indices, counts, plain_slots, near_slots, factors, carried,
-                       smoothing_length, full_renormalisation, kinematic_renormalisation, gradients, head_rate,
-                       seepage_flux, ghosts, mirror, position_mode, position_value, anchors, velocity_sign,
-                       acceleration_sign,
-                       stress_sign, traction_axis, codes, values, parameters, retention, conductivity_model,
-                       hydraulic, saturated_conductivity, chunks, erosion_codes, erosion_rates, ultimate_parameters,
-                       permeability_parameters, erosion_fields, erosion_vectors, ghost_concentration,
-                       ghost_prescribed, is_ghost, plastic_strain)
+            _STEP[dim](step, time_step, momentum, smoothing_length, chunks, plain_slots, near_slots, fields, pairs,
+                       scratch, rules, material, erosion)
             now = parameters[P_CLOCK] + (step + 1) * time_step
             load = load_full if ramp <= 0.0 or now >= ramp else load_full * now / ramp
-            _DIVERGENCE[dim](interior, positions, velocity, acceleration, stress, head, total_head, saturation,
-                             conductivity, porosity, volumes, kinematic_volumes, is_kinematic, elevation, indices,
-                             counts, factors, kinematic_renormalisation, ghosts, mirror, position_mode,
-                             position_value, anchors, velocity_sign, acceleration_sign, stress_sign, traction_axis,
-                             codes, values, load, parameters, retention, conductivity_model, hydraulic,
-                             saturated_conductivity, divergence)
+            _DIVERGENCE[dim](fields, pairs, scratch.kinematic_renormalisation, rules, material, load, divergence)
             implicit_right_hand_side(interior, head_rate, saturation, divergence, factorised_storage, storage,
                                      divergence)
             for row in range(soil_count):
