@@ -59,11 +59,12 @@ Boundaries: ghost particles, images of soil particles across the box faces (:mod
 
 Time integration: Eqs. 81-82 (symplectic leap-frog): from the velocities of the half step, the
 rates of stress, head, porosity and volume; then the accelerations from the updated stress and head;
-velocity kick and position drift. The whole loop between output times is compiled and serial
-(the columns of the verification are 25-1000 particles, where parallel launches cost more than they
-save). Stable step (Eq. 85): Eq. 83 with the undrained P-wave speed
-:math:`\sqrt{(E_{oed} + \max S_r^2\gamma_f/C_r)/\rho}` (the skeleton's :math:`\sqrt{E/\rho_s}` of the paper
-ignores the pore fluid's stiffness, 190 times larger here) and Eq. 84.
+velocity kick and position drift. The loop between two checks runs in compiled code
+(:mod:`sph.solvers.coupled_step`), its loops over particles in parallel (``prange``); below
+:data:`sph.solvers.coupled_step.PARALLEL_MINIMUM` soil particles it runs on one thread. Stable step
+(Eq. 85): Eq. 83 with the undrained P-wave speed :math:`\sqrt{(E_{oed} + \max S_r^2\gamma_f/C_r)/\rho}`
+(the skeleton's :math:`\sqrt{E/\rho_s}` of the paper ignores the pore fluid's stiffness, 190 times larger
+here) and Eq. 84.
 """
 
 import warnings
@@ -280,7 +281,7 @@ class CoupledColumn:
         dim = lower.size
         if dim not in (1, 2):
             # the momentum pass (sph.solvers.coupled_step._momentum_at) carries the in-plane stresses only: a 3D box
-            # would run without the third momentum component (found 2026-12-18: a loaded 3D box stayed at rest)
+            # would run without the third momentum component (docs/decisions.md item 67)
             raise ValueError(f"lower = {lower.tolist()!r}: the coupled solver runs 1D and 2D boxes (its momentum "
                              f"pass has no third component yet), not {dim}D")
         names = [name for pair in FACES[dim] for name in pair]
@@ -574,8 +575,7 @@ class CoupledColumn:
         ``output_steps`` count from this call's start, and so do the yielded steps and ``self.step``. The clock,
         ``self.time`` (s), goes on from the call before: the load ramp, the stage switch, the end of the
         damping and the erosion laws see the time since the column was built, so a simulation may run in
-        several calls, with a different ``time_step`` in each. (Until 2026-12-18 each call restarted the
-        clock, so a second call ramped the load up from zero again.)
+        several calls, with a different ``time_step`` in each.
         """
         time_step = float(time_step)
         implicit = bool(implicit_head)
@@ -724,8 +724,7 @@ def _first_unsound(interior, head, stress, velocity, porosity):
     """(problem, slot) of the first soil particle whose head, stress or velocity is not finite
     (NOT_FINITE) or whose porosity lies outside (0, 1) (POROSITY_OUTSIDE); (SOUND, -1) if none.
 
-    One pass without copies: the NumPy form (fancy indexing, then isfinite) took 1.3 ms at 40k particles in
-    2D, and it runs after every chunk of steps.
+    One compiled pass without copies, as it runs after every chunk of steps (see docs/performance.md).
     """
     for slot in range(interior.shape[0]):
         i = interior[slot]

@@ -39,16 +39,15 @@ from sph.models.mechanics import (SOLID, artificial_stress_of, elastic_update, p
 from sph.core.neighbours import neighbour_at
 from sph.core.operators import apply_matrix, separation, store_inverse
 
-#: Below this many soil particles a step runs on one thread (measured: parallel launches cost more than
-#: the work of a 1D column of a few hundred particles; see the benchmark in ``verification.bench``).
+#: Below this many soil particles a step runs on one thread: parallel launches cost more than the work of a
+#: 1D column of a few hundred particles (``python -m verification bench`` times the step per thread count).
 PARALLEL_MINIMUM = 4000
 
 #: Velocity components (m/s) and pressure heads (m) of smaller magnitude are set to zero where they are
 #: updated. Ahead of a wave or seepage front the explicit scheme carries a numerical precursor whose
 #: amplitude falls by a constant factor per neighbour spacing; without the cut its values reach subnormal
-#: numbers, whose arithmetic is up to a hundred times slower (measured on the benchmark column after 200
-#: steps: 14,000 of 160,000 velocities subnormal, the step on two threads 141 ms against 53 ms on one).
-#: 1e-150 keeps squares and products of these fields normal.
+#: numbers, whose arithmetic is up to a hundred times slower (decisions 39). 1e-150 keeps squares and
+#: products of these fields normal.
 NEGLIGIBLE_SPEED = 1.0e-150
 NEGLIGIBLE_HEAD = 1.0e-150
 
@@ -58,8 +57,8 @@ def _cut(value, negligible):
     """value, or zero where its magnitude is below ``negligible``; a NaN stays NaN.
 
     The test is ``abs(value) < negligible``, false for a NaN. Its converse, ``abs(value) >= negligible``, is
-    false for a NaN too, and took a NaN head or velocity to zero: a run that had blown up went on with
-    zeros and never reached the finiteness check of :meth:`sph.solvers.coupled.CoupledColumn.iterate`.
+    false for a NaN too and would take a NaN head or velocity to zero, so that a run that had blown up went
+    on with zeros past the finiteness check of :meth:`sph.solvers.coupled.CoupledColumn.iterate`.
     """
     return 0.0 if abs(value) < negligible else value
 
@@ -104,9 +103,9 @@ def refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, 
                 positions[p, a] = 2.0 * position_value[g, a] - positions[m, a]
             else:
                 # a traction face moves with the soil: reflect about it, half the current spacing of the two
-                # soil layers next to it beyond the outer one (a fixed offset from the mirror left the ghost
-                # layer at the initial spacing, so that a uniformly strained column lost the symmetry of its
-                # support there and carried 94 % of the load at 2 % strain; docs/decisions.md item 65)
+                # soil layers next to it beyond the outer one (a fixed offset from the mirror would keep the ghost
+                # layer at the initial spacing, and a strained column's support would lose its symmetry there;
+                # docs/decisions.md item 65)
                 outer = positions[anchors[g, a, 0], a]
                 face = outer + 0.5 * (outer - positions[anchors[g, a, 1], a])
                 positions[p, a] = 2.0 * face - positions[m, a]
@@ -167,24 +166,21 @@ def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivit
     ``separate``: the kinematic support differs from the full one (a traction ghost among the neighbours).
     Without it the kinematic sums are the full ones and are not summed a second time.
 
-    Why two loops and the ``separate`` copies (decisions 56): one loop kept 19 sums in 2D (31 with the z sums
-    of zeros, now left out), more than the 16 vector registers, so part of them lived on the stack; two
-    loops keep 9 and 7, and load the neighbours' positions and volumes a second time, from the first level
-    of cache. At 40k particles, one thread, the pass took 6.9 against 8.1 ms. A branch on ``separate``
-    inside the loop over particles kept numba from vectorising either copy of the neighbour loop
-    (10.2 ms), so the caller runs one loop over particles per copy: the plain ones in the step, the ones next
-    to a traction ghost in :func:`_near_rates_in` (with the inertial switch a variable there, decisions 62).
+    Two loops, so that the sums of each (9 and 7 in 2D) fit in the 16 vector registers; the second loads the
+    neighbours' positions and volumes again, from the first level of cache (decisions 56). A branch on
+    ``separate`` inside the loop over particles keeps numba from vectorising the neighbour loop, so the caller
+    runs one loop over particles per copy: the plain ones in the step, the ones next to a traction ghost in
+    :func:`_near_rates_in` (with the inertial switch a variable there, decisions 62).
 
     The gradient is written through (``gradients``, ``slot``), not a view ``gradients[slot]``: a view
-    argument kept numba from vectorising the neighbour loop (measured: 8.2 against 5.1 ms at 40k particles,
-    one thread).
+    argument keeps numba from vectorising the neighbour loop.
     """
     m00 = m01 = m02 = m11 = m12 = m22 = 0.0  # M over the full support
     n00 = n01 = n02 = n11 = n12 = n22 = 0.0  # M over the kinematic support
     g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
     mx = my = mz = 0.0
     # particle i's values are read once, before the loop: read inside it, next to the store of the factors,
-    # they kept the loop from being vectorised (measured: 9.3 against 5.2 ms at 40k particles, one thread)
+    # they keep the loop from being vectorised
     xi, yi, zi = _row(positions, i, dim)
     vxi, vyi, vzi = _row(velocity, i, dim)
     for pair in range(counts[i]):
@@ -496,9 +492,8 @@ def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, 
     ``solid``: Eq. 77 (drag and buoyancy) instead of Eq. 34. ``plain``: no artificial stress and the damping on
     the absolute velocity, which leaves the pair loop without a branch, so numba vectorises it. With
     ``plain`` and ``solid`` constants (as in :func:`_step_in`) the pass takes the same time whatever the
-    velocities (measured at 40k particles, one thread, mixture: 3.2 ms against 3.1 ms for the branched loop
-    at rest and 8.5 ms with random velocities). Otherwise (:func:`_general_momentum_in`) the artificial
-    stress, the relative damping and the viscosity are computed only where they are switched on.
+    velocities, where a branched loop slows down as they turn random. Otherwise (:func:`_general_momentum_in`)
+    the artificial stress, the relative damping and the viscosity are computed only where they are switched on.
     (``gradients``, ``slot``) rather than a view, as in :func:`_rates_at`.
     """
     inverse_h = 1.0 / smoothing_length
@@ -543,7 +538,7 @@ def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, 
             viscous = pair_viscosity(vx, vy, sx, sy, r2, smoothing_length, sound, 0.5 * (density_i + density_j),
                                      alpha, beta)
         # components of (T_i / rho_i^2 + T_j / rho_j^2 - Pi I + f^n (R_i + R_j)) . grad W, T the carried stress;
-        # the R terms only with the artificial stress on (skipping their loads: the pass 3.5 against 4.2 ms at 40k)
+        # the R terms only with the artificial stress on (their loads skipped without it)
         txx = txx_i + carried[j, C_XX] - viscous
         tyy = tyy_i + carried[j, C_YY] - viscous if dim > 1 else 0.0
         txy = txy_i + carried[j, C_XY] if dim > 1 else 0.0
@@ -670,7 +665,7 @@ def _step_in(dim):
     dimension to the pair kernels as a constant: their unused components drop out and the pair loops are
     vectorised (decisions 38 to 40, 42). The inertial switch and, for the plain momentum pass, the momentum
     equation are passed as constants too. One function for every dimension, with the dimension read from
-    the arrays, compiled all three copies of each pass in every run (about three minutes on a cold cache).
+    the arrays, would compile all three copies of each pass in every run (decisions 42).
     """
 
     @parallel
@@ -709,8 +704,7 @@ def _step_in(dim):
         # moments and rates from the positions and half-step velocities (Eq. 81); one loop over the particles
         # whose kinematic support is their full support, one over those next to a traction ghost, ``separate``
         # a constant in each (see _rates_at)
-        # (inlined here, as before PLAIN_RATES existed: a call of it was 0.3 ms slower at 40k particles on one
-        # thread, the mean of four runs in alternating processes, within this machine's noise; decisions 64)
+        # (inlined here rather than a call of PLAIN_RATES, which is not faster; decisions 64)
         for k in prange(plain_slots.shape[0]):
             _head_rate_into(dim, plain_slots[k], interior, positions, velocity, acceleration, total_head,
                             conductivity, saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h,
@@ -912,9 +906,8 @@ def divergence_into(dim):
 
     The ghosts are refreshed first. ``factors`` and ``kinematic_renormalisation`` are those of the last step
     of :func:`advance_in` (the pair factors F_ij and M_k^-1 of its first pass); they hold because the
-    predictor of the implicit head does not drift. (Until 2026-12-18 the kernel gradients were computed
-    again here, per velocity component, with the dimension read from the arrays: 5.4 ms a step at 40k soil
-    particles on two threads, decisions 61.)
+    predictor of the implicit head does not drift, so the kernel gradients are not computed again here
+    (decisions 61).
     """
     return _DIVERGENCE[_checked_dimension(dim)]
 
