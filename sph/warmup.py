@@ -3,11 +3,9 @@
 numba compiles a function at its first call and keeps the machine code in its on-disk cache
 (``cache=True``, :mod:`sph.core.jit`); later processes load it in a fraction of a second. The coupled step of
 :mod:`sph.solvers.coupled_step` is large: compiling it takes about two minutes per dimension on a 2-core machine
-(measured 2026-12-18 from a cold cache: 107-117 s for the 2D step, about as long for the 1D step).
-Processes that start from a cold cache at the same time each compile it again, as numba's cache has no
-lock: in the test suite, whose two pytest-xdist workers both ran coupled columns in 1D and 2D, each worker
-compiled both steps, about 220 s of work done twice. The jobs of a parameter sweep started together on a
-fresh machine do the same.
+(decisions 59). Processes that start from a cold cache at the same time each compile it again, as numba's
+cache has no lock: the workers of a parallel test run, or the jobs of a parameter sweep started together on
+a fresh machine.
 
 :func:`warm_up` compiles the coupled time loops once, the dimensions in parallel processes, and returns when
 they are in the cache; started on a warm cache it takes a few seconds (the processes load the cached code).
@@ -64,7 +62,7 @@ def warm_up(dims=DEFAULT_DIMENSIONS, timeout=1800.0):
     """Compile the coupled solver for each of ``dims``, one child process per dimension, all at once.
 
     Returns {dim: wall time (s)} of each child. Raises RuntimeError with the child's error output if one
-    fails, and ValueError for a dimension other than 1, 2 or 3 (before any process starts).
+    fails, and ValueError for a dimension other than 1 or 2 (before any process starts).
     """
     dims = tuple(int(dim) for dim in dims)
     bad = [dim for dim in dims if dim not in (1, 2)]

@@ -8,15 +8,12 @@ kernel for one particle or pair, or a loop that must stay in order),
 ``cache=True`` keeps compiled machine code on disk next to the sources, so the
 roughly two seconds of compilation per kernel set is paid once per machine.
 Fast-math is on, with every flag but two: the loops are sums of products whose
-order is not fixed anyway (``reassoc``, ``contract``), and it gave about 1.4
-times on the gradient loop on this hardware (see ``architecture.md``). Left out
-are ``nnan`` and ``ninf``, under which the compiler may assume that no value is
-NaN or infinite. With them, ``np.isfinite`` in a compiled loop was folded to
-true (a check that never fails), and a NaN could pass a comparison as a number.
-Without them a NaN or an inf reaches the checks of the time loops. The cost is
-within the noise of this machine: the coupled step at 40k particles, one thread,
-timed in turns with either set, took 14.1 against 13.8 ms and 16.8 against
-17.3 ms (decisions 41).
+order is not fixed anyway (``reassoc``, ``contract``), which lets the compiler
+reorder and vectorise them. Left out are ``nnan`` and ``ninf``, under which the
+compiler may assume that no value is NaN or infinite: with them, ``np.isfinite``
+in a compiled loop folds to true (a check that never fails), and a NaN can pass
+a comparison as a number. Without them a NaN or an inf reaches the checks of the
+time loops, at a cost within the noise of the timings (decisions 41).
 """
 
 import numba
@@ -40,8 +37,8 @@ def inlined(function):
     """Compile ``function`` as a serial kernel that numba inlines into every compiled caller.
 
     For the small per-particle and per-pair kernels of the hot loops: a call that is not inlined passes
-    each array argument as a reference-counted structure, which measured about 40 ns per call with ten
-    arrays (the moments pass of the coupled step, 40k particles: 4.0 ms called against 2.3 ms inlined).
+    each array argument as a reference-counted structure, which costs more than these kernels' arithmetic
+    (decisions 38).
     """
     return numba.njit(inline="always", **JIT_OPTIONS)(function)
 

@@ -65,11 +65,9 @@ def neighbour_at(indices, i, slot):
 
     numba indexes an array with a signed integer through a test for a negative (wrap-around) index, one
     test and a few integer operations per load of a neighbour's field; in a pair loop that loads eight
-    fields these took more instructions than the arithmetic (158 against 243 instructions per four pairs in
-    the first pass of the coupled step, 2D). An unsigned index has no such test. The coupled step at 40k
-    particles, timed in turns with the signed index: 13.3 against 14.6 ms on one thread, 7.1 against
-    8.9 ms on two (decisions 43). Mixed with a signed integer in arithmetic, numba gives a float: use the
-    result to index arrays, not to compute.
+    fields these take more instructions than the arithmetic. An unsigned index has no such test
+    (decisions 43). Mixed with a signed integer in arithmetic, numba gives a float: use the result to index
+    arrays, not to compute.
     """
     return np.uint64(indices[i, slot])
 

@@ -208,8 +208,7 @@ def diffusion_at(dim, i, field, conductivity, positions, volumes, indices, count
 
 # Each driver branches once on the dimension and runs a loop over particles per dimension, in which the
 # kernel sees the dimension as a constant: its unused components drop out and the neighbour loop is
-# vectorised (corrected gradient, 40k particles of the kernel bench, one thread: 2.4 against 8.9 ms with
-# the dimension read inside the kernel; decisions 60).
+# vectorised (decisions 60).
 
 
 @inlined

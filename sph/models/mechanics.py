@@ -127,9 +127,8 @@ def plane_elastic_update(stress, i, gradients, slot, time_step, lame_lambda, she
     For 1D and 2D (plane strain): L has no z row or column and sigma no xz or yz component, so Q is a
     rotation about z, Q = [[c, -s], [s, c]] with c = cos a and s = sin a for the angle a = W_10 dt
     (from the same Taylor series below 0.01 rad), and sigma_zz changes only by lambda tr(d epsilon). The same
-    numbers as :func:`elastic_update` to rounding, in about a quarter of its time (measured at 40k
-    particles, two threads: 0.14 against 0.49 ms), without scratch; takes (array, index) rather than views,
-    as the pair kernels do.
+    numbers as :func:`elastic_update` to rounding, in a fraction of its time (decisions 41), without scratch;
+    takes (array, index) rather than views, as the pair kernels do.
     """
     l00 = gradients[slot, 0, 0]
     l01 = gradients[slot, 0, 1]
@@ -179,8 +178,7 @@ def pair_viscosity(vx, vy, sx, sy, r2, smoothing_length, sound_speed, mean_densi
 
     Zero for pairs that move apart. Without a branch: the approach rate v_ij . x_ij is clipped at zero, so
     mu_ij and Pi_ij vanish for those pairs. A branch on its sign is taken at random in a flow with noisy
-    velocities, and the mispredictions cost more than the arithmetic saved (measured on the momentum pass of
-    the coupled step, 40k particles, one thread, random velocities: 4.8 against 8.5 ms with the branch).
+    velocities, and the mispredictions cost more than the arithmetic saved (decisions 40).
     """
     approach = min(vx * sx + vy * sy, 0.0)
     mu = smoothing_length * approach / (r2 + 0.01 * smoothing_length * smoothing_length)

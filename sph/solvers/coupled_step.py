@@ -492,8 +492,9 @@ def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, 
     ``solid``: Eq. 77 (drag and buoyancy) instead of Eq. 34. ``plain``: no artificial stress and the damping on
     the absolute velocity, which leaves the pair loop without a branch, so numba vectorises it. With
     ``plain`` and ``solid`` constants (as in :func:`_step_in`) the pass takes the same time whatever the
-    velocities, where a branched loop slows down as they turn random. Otherwise (:func:`_general_momentum_in`)
-    the artificial stress, the relative damping and the viscosity are computed only where they are switched on.
+    velocities, where a branched loop slows down as they turn random (decisions 40). Otherwise
+    (:func:`_general_momentum_in`) the artificial stress, the relative damping and the viscosity are computed
+    only where they are switched on.
     (``gradients``, ``slot``) rather than a view, as in :func:`_rates_at`.
     """
     inverse_h = 1.0 / smoothing_length
