@@ -33,18 +33,17 @@ M_f^{-1}\,[(C_{r,f}/C_r)\,(F - S_r D\mathbf{v}^*)]`, whose storage term :math:`C
 current one. The other terms of the matrix carry only the increments and stay lagged (a lagged Jacobian:
 the soil moves little between factorisations; its error is of the order of the strain since the
 factorisation times the head change); Sec. 4.2 at dx = 0.01 m gives the same errors to three digits with 20,
-1000 and 5000 steps between factorisations. Without the rescaling the storage itself was lagged, which the
-saturated columns do not feel (C_r changes only with the porosity there) but a wetting front does: C_r
-changes by a factor of 2.6 as it passes, and the verification case ``coupled_infiltration`` had 5 times the
-explicit head's error (docs/decisions.md item 47). The coefficients C_r, k and S_r of F and of the rescaling
-are those of the step's start (linearly implicit): exact for the saturated columns, first order in time
-where the soil is unsaturated. The coupling is then unconditionally stable in the model problem of a single
+1000 and 5000 steps between factorisations. The rescaling keeps the storage itself from lagging, which
+the saturated columns would not feel (C_r changes only with the porosity there) but a wetting front does:
+C_r changes by a factor of 2.6 as it passes (docs/decisions.md item 47). The coefficients C_r, k and S_r
+of F and of the rescaling are those of the step's start (linearly implicit): exact for the saturated
+columns, first order in time where the soil is unsaturated. The coupling is then unconditionally stable in the model problem of a single
 mode (the pore water's stiffness is treated like backward Euler) and the scheme is first order in time, as
 the explicit one.
 
-The single-pass fixed-stress split (head first with the strain of the step before, then the mechanics)
-was tried first and is unstable with an inertial skeleton at any step size: its stabilisation term turns
-the head into a second-order recurrence that the delayed coupling amplifies (docs/decisions.md).
+A single-pass fixed-stress split (head first with the strain of the step before, then the mechanics) is
+unstable with an inertial skeleton at any step size: its stabilisation term turns the head into a
+second-order recurrence that the delayed coupling amplifies (docs/decisions.md item 35).
 """
 
 import numpy as np
@@ -65,15 +64,14 @@ from sph.core.operators import apply_matrix, separation
 #: C_r / C_r,f (module docstring): in the limit of an incompressible pore fluid the head then corrects the
 #: velocity divergence by C_r,f / C_r times too much, so that it changes sign and grows below a ratio of 1/2
 #: (an amplification 1 - C_r,f / C_r). At 2/3 the divergence left is at most half of it, the other sign.
-#: Found on a drained Drucker-Prager column whose head oscillated about zero after loading: the Gardner curve's
-#: storage jumps from phi gamma_f / K_f = 2e-6 to about phi g_a = 0.39 1/m as h turns negative; a matrix
-#: factorised at a negative head served the next steps at a positive one with C_r / C_r,f = 5e-6 and the
-#: run blew up within 7 steps (docs/decisions.md item 65). Rises of the storage (a wetting front) weaken
-#: nothing and keep the matrix.
+#: The storage falls by orders of magnitude where the head turns positive: the Gardner curve's jumps from
+#: about phi g_a to phi gamma_f / K_f at h = 0, so a head oscillating about zero after loading needs the
+#: floor (docs/decisions.md item 65). Rises of the storage (a wetting front) weaken nothing and keep the
+#: matrix.
 STORAGE_RATIO_FLOOR = 2.0 / 3.0
 
 #: Up to this many soil particles the implicit matrix is inverted densely and the steps between
-#: factorisations run in compiled code (an inverse of 400 x 400 takes about 10 ms here).
+#: factorisations run in compiled code (the dense inverse is cheap at this size).
 DENSE_LIMIT = 400
 
 

@@ -33,21 +33,10 @@ with an incomplete LU factorisation; ``"amg"``, GMRES preconditioned with one V-
 algebraic multigrid (pyamg; classical AMG for the corrected SPH Laplacian, which is not symmetric, so
 multigrid preconditions a Krylov method rather than solving alone). Either Krylov solve falls back to the
 direct one when it does not converge. ``"auto"``, the default, takes the direct solve in 1D and below
-:data:`AMG_MINIMUM_UNKNOWNS` soil particles, multigrid above. Measured on 2D boxes (decisions 44, 46), one
-Picard matrix with a random right-hand side, at steps of 10, 1e3 and 1e5 s:
-
-========  =============  ===================  ==================================
-unknowns  SuperLU        ILU + GMRES          AMG setup + GMRES
-========  =============  ===================  ==================================
-2 500     0.034 s        0.025-0.038 s        0.015-0.017 s
-10 000    0.30-0.35 s    0.22-0.36 s          0.05-0.07 s
-40 000    1.9-2.0 s      0.9-2.6 s            0.16-0.19 s
-160 000   (not run)      (not run)            0.59-0.66 s
-========  =============  ===================  ==================================
-
-The incomplete LU loses its hold as the storage term that makes the matrix diagonally dominant fades
-with the step (13 to 235 iterations at 40k unknowns); the multigrid count (6 to 8) does not depend on
-the step or the size (``python -m verification bench`` prints the table).
+:data:`AMG_MINIMUM_UNKNOWNS` soil particles, multigrid above: on 2D boxes the multigrid solve is the fastest
+of the three from a few thousand unknowns on, and its iteration count depends neither on the step nor on
+the size, while the incomplete LU loses its hold as the storage term that makes the matrix diagonally
+dominant fades with the step (decisions 44, 46; ``python -m verification bench`` times the three).
 
 Step control: on the iteration count. A step that converges in at most 5 iterations lets the next grow
 by 1.25 (up to ``max_step``); one that needs more than 10 is followed by a step 0.7 times as long; one
@@ -159,18 +148,15 @@ GROWTH, SHRINKAGE, FEW_ITERATIONS, MANY_ITERATIONS = 1.25, 0.7, 5, 10
 
 #: Linear solvers of the Picard iteration (module docstring); "auto" chooses between "direct" and "amg".
 LINEAR_SOLVERS = ("auto", "direct", "gmres", "amg")
-#: "auto" takes the multigrid solve from this many soil particles in 2D and 3D: below it SuperLU is as fast
-#: (measured with SuperLU's default ordering: 0.01 s either way at 900 unknowns, 0.04 against 0.02 s at 2500;
-#: with DIRECT_ORDERING 0.004 and 0.015 s, the multigrid's 0.015-0.017 s at 2500).
+#: "auto" takes the multigrid solve from this many soil particles in 2D and 3D: below it SuperLU with
+#: DIRECT_ORDERING is as fast (decisions 46, 49).
 AMG_MINIMUM_UNKNOWNS = 2000
 #: Column ordering of SuperLU for the direct solves here and in :mod:`sph.solvers.coupled_implicit`: minimum degree on
 #: the structure of A^T + A. The SPH matrices are structurally symmetric (neighbour pairs are), which SuperLU's
-#: default (COLAMD, for A^T A) does not use. Measured on 2D boxes (decisions 49), one solve with its
-#: factorisation: Picard matrices of 2,500 / 10,000 / 40,000 unknowns 0.015 / 0.076 / 0.54 s against 0.034 /
-#: 0.28 / 1.8 s; the coupled matrix of 40,000 soil particles factorised in 3.4 s against 16.9 s, fill 30 M
-#: against 45 M, each solve 36 against 84 ms. Results equal to round-off (residuals 1e-15 both ways).
+#: default (COLAMD, for A^T A) does not use: the factorisation is several times faster with less fill, the
+#: results the same to round-off (decisions 49).
 DIRECT_ORDERING = "MMD_AT_PLUS_A"
-#: Settings of the GMRES solve: the incomplete LU's drop tolerance and fill factor (measured, decisions 44),
+#: Settings of the GMRES solve: the incomplete LU's drop tolerance and fill factor (decisions 44),
 #: the relative residual reached (far below the Picard tolerance: the iteration converges as with the
 #: direct solve), the restart length and the iteration budget.
 ILU_DROP_TOLERANCE, ILU_FILL_FACTOR = 1.0e-2, 3.0
@@ -200,8 +186,8 @@ def amg_solve(matrix, right_hand_side):
     does not converge (same budget and residual as :func:`gmres_solve`).
 
     ``matrix``: scipy sparse matrix. The multigrid hierarchy is built for this matrix only (its setup costs
-    about one GMRES solve: 0.08 s at 40k unknowns). pyamg is imported here, not with the module: it takes
-    about half a second, which a run with the direct solve should not pay.
+    about one GMRES solve). pyamg is imported here, not with the module, so that a run with the direct solve
+    does not pay for its import.
     """
     import pyamg
 

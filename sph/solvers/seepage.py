@@ -66,9 +66,9 @@ def flux_jump(head_mirror, rise, flux, distance, k_sat, retention, conductivity_
     stays put twice has its residual halved), which converges
     superlinearly; it stops when the residual is below 1e-14 of |q d| or the
     bracket below 1e-13 of J. A fixed-point iteration on k oscillates where
-    the soil is dry and k changes by orders of magnitude over one spacing.
-    Plain bisection needed about 45 evaluations of k per ghost and step, most
-    of the time of a 2D strip with a flux face (decisions 42).
+    the soil is dry and k changes by orders of magnitude over one spacing,
+    and plain bisection takes more than twice as many evaluations of k
+    (decisions 42).
     """
     target = flux * distance
     if target == 0.0:
@@ -234,8 +234,8 @@ def boundary_pairs(is_ghost, positions, volumes, indices, counts, smoothing_leng
     -d / K_i * V_i V_g F_ig (m^(dim-1); times k_ig (H_g - H_i) it is the pair's inflow), with F_ig the pair
     factor of the gradient and K_i = -1/2 sum_j V_j r_ij^2 F_ij the normaliser of Eq. 73 (as in
     :func:`sph.core.operators.diffusion_at`). :func:`boundary_exchange` multiplies them by k_ig (H_g - H_i).
-    Computed once: recomputing the normaliser over every neighbour of each particle next to a ghost took
-    76 us of a 140 us step of the 2D strip at dx = 0.025 m (480 particles, all next to ghosts).
+    Computed once: recomputing the normaliser over every neighbour of each particle next to a ghost would
+    take about half of each step of a box whose particles are all next to ghosts (decisions 42).
     """
     dim = positions.shape[1]
     scale = normalisation(smoothing_length, dim) / smoothing_length**2

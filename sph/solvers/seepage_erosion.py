@@ -640,7 +640,7 @@ class SeepageErosion:
 
         ``output_steps`` and the yielded steps count from this call's start; the clock, ``time`` (s), goes on
         from the call before (the time-dependent law of Sterpi sees the time since the start), and each call
-        starts the leap-frog from the current fields. (Until 2026-12-18 each call restarted the clock.)
+        starts the leap-frog from the current fields.
         """
         column = self.column
         lattice = column.lattice
