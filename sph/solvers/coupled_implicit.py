@@ -37,9 +37,9 @@ factorisation times the head change); Sec. 4.2 at dx = 0.01 m gives the same err
 the saturated columns would not feel (C_r changes only with the porosity there) but a wetting front does:
 C_r changes by a factor of 2.6 as it passes (docs/decisions.md item 47). The coefficients C_r, k and S_r
 of F and of the rescaling are those of the step's start (linearly implicit): exact for the saturated
-columns, first order in time where the soil is unsaturated. The coupling is then unconditionally stable in the model problem of a single
-mode (the pore water's stiffness is treated like backward Euler) and the scheme is first order in time, as
-the explicit one.
+columns, first order in time where the soil is unsaturated. The coupling is then unconditionally stable in
+the model problem of a single mode (the pore water's stiffness is treated like backward Euler) and the
+scheme is first order in time, as the explicit one.
 
 A single-pass fixed-stress split (head first with the strain of the step before, then the mechanics) is
 unstable with an inertial skeleton at any step size: its stabilisation term turns the head into a
