@@ -29,12 +29,12 @@ Strength (the paper's Eqs. 51-58; p_s the suction, fc the fines content)
 
     B_s is dimensionless (it multiplies p_s / p_atm in Eq. 54); p_atm = 101 kPa as in
     the paper. Only the effective parts soften and erode; the suction parts do not.
-    The cap phi_cap (default 89 deg) bounds Eq. 53, which grows without limit
-    (spec-notes item 2.7); where phi_s0 = 0 it is inactive. Negative suction (positive
+    The cap phi_cap (default 89 deg) bounds Eq. 53, which grows without limit;
+    where phi_s0 = 0 it is inactive. Negative suction (positive
     pore pressure) is taken as zero suction: the saturated strength.
 
 Yield function and plastic potential (Eqs. 59-61, plane-strain Mohr-Coulomb match,
-with the k_c typo of Eq. 60 corrected, spec-notes item 2.1)
+with the k_c typo of Eq. 60 corrected, see docs/errata.md)
     .. math::
 
         f &= \alpha_\varphi I_1 + \sqrt{J_2} - k_c, \qquad
@@ -139,7 +139,7 @@ def _finite(value):
 class DruckerPragerParameters:
     """Parameters of the suction/erosion-dependent Drucker-Prager model (Eqs. 51-62).
 
-    Defaults: the Sec. 4.1 simple-shear set of this project (spec-notes 3.2), i.e. the
+    Defaults: the Sec. 4.1 simple-shear set of this project, i.e. the
     strength set of Table 5 with B_s = 10 instead of Table 5's 200. Reason: Eq. 54
     with B_s = 200 gives c_s = c_s0 (1 - exp(-200 p_s / 101 kPa)), already 86 % of
     c_s0 at 1 kPa and 100.000 % at 10 and 20 kPa, so those suctions would not differ;

@@ -65,7 +65,7 @@ def fluid_time_step(
     ``porosity`` (-), ``conductivity`` (m/s), ``saturation_slope`` dSr/dh
     (1/m) are scalars or per-particle arrays. Where dSr/dh vanishes
     (saturated) the saturated bound with ``fluid_bulk_modulus`` (Pa) applies
-    (spec-notes item 9); the unsaturated bound uses the storage the slope gives.
+    (C_r = phi gamma_f / K_f at S_r = 1); the unsaturated bound uses the storage the slope gives.
 
     The paper writes k_sat. Pass the particles' current k(h) instead: the
     diffusivity k(h)/C_r governs stability, and with k_sat the unsaturated

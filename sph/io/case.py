@@ -398,9 +398,9 @@ class Erosion(_Section):
     cividini_slope: Optional[Annotated[float, _quantity("dimensionless", minimum=0.0)]] = None
     """alpha_er (-) of the "cividini_gioda" model."""
     critical_gradient: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
-    """i_c (-): no erosion where |grad H| <= i_c (spec-notes item 3)."""
+    """i_c (-): no erosion where |grad H| <= i_c (assumption (b) of Sec. 2.1)."""
     saturation_threshold: Fraction = 0.0
-    """No erosion where S_r is below this (-) (spec-notes item 3)."""
+    """No erosion where S_r is below this (-) (assumption (b) of Sec. 2.1)."""
     deposition_law: Annotated[str, _choice(DEPOSITION_LAWS, "deposition law")] = "none"
     """Table 1: "none", "law1" lambda_d C |q|, "law2" lambda_d (1 - phi) C |q|, "law3" lambda_d (1 - phi) C |q|^2."""
     deposition_coefficient: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
@@ -500,7 +500,7 @@ class Soil(_Section):
     atmospheric_pressure: Annotated[float, _quantity("pressure", minimum=0.0, include_minimum=False)] = 101.0e3
     """p_atm (Pa)."""
     friction_cap: Angle = 89.0
-    """Largest total friction angle (degrees): Eq. 53 grows without bound (spec-notes item 7)."""
+    """Largest total friction angle (degrees): Eq. 53 grows without bound, so this package caps the total."""
 
     @model_validator(mode="after")
     def _residual_below_peak(self):
@@ -532,7 +532,7 @@ class Shear(_Section):
     erosion_degree: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0)] = 0.0
     """Degree of erosion (-): the fines content is f_c0 (1 - degree)."""
     artificial_viscosity: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.1
-    """Monaghan's coefficient alpha of the viscous part of C_ij in Eq. 77 (spec-notes item 10); 0 for none."""
+    """Monaghan's coefficient alpha of the viscous part of C_ij in Eq. 77 (default 0.1); 0 for none."""
 
 
 class Consolidation(_Section):

@@ -11,10 +11,11 @@ Strength
     Suction (Eqs. 53-54), :math:`\hat p_s = \max(p_s, 0)`: :math:`\varphi_s = \varphi_{s0}\hat p_s/p_{atm}`,
     :math:`c_s = c_{s0}[1 - e^{-B_s \hat p_s/p_{atm}}]`.
     Totals (Eqs. 51-52): :math:`\varphi = \min(\varphi' + \varphi_s, \varphi_{cap})` (Eq. 53 grows without
-    bound, spec-notes item 7), :math:`c = c' + c_s`. Only the effective parts soften and erode.
+    bound; the cap, 89 degrees by default, is this package's), :math:`c = c' + c_s`. Only the effective
+    parts soften and erode.
     Dilatancy (Eq. 62): :math:`\psi = \psi_0 e^{-\alpha\varepsilon^{eq}_p}`.
 
-Yield and potential (Eqs. 59-61, plane strain, spec-notes item 1 for :math:`k_c`)
+Yield and potential (Eqs. 59-61, plane strain; :math:`k_c` of Eq. 60 corrected, see docs/errata.md)
     :math:`y = \sqrt{J_2} + \alpha_\varphi I_1 - k_c`, :math:`\alpha_\varphi = \tan\varphi/\sqrt{9 + 12\tan^2\varphi}`,
     :math:`k_c = 3c/\sqrt{9 + 12\tan^2\varphi}`; :math:`g = \alpha_\psi I_1 + \sqrt{J_2}`, so
     :math:`\partial g/\partial\sigma = \alpha_\psi I + s/(2\sqrt{J_2})` and

@@ -1,7 +1,7 @@
 r"""Erosion and deposition laws (paper Sec. 2.7, Table 1, Eqs. 19, 20, 50).
 
 Rates are volume fractions per second; :math:`|\mathbf{q}|` is the Darcy
-speed (m/s), so :math:`\lambda_e, \lambda_d` are in 1/m (spec-notes item 4),
+speed (m/s), so :math:`\lambda_e, \lambda_d` are in 1/m,
 except deposition law 3, whose :math:`\lambda_d` is in s/m^2.
 
 Erosion :math:`\hat n_e \ge 0`
@@ -10,7 +10,7 @@ Erosion :math:`\hat n_e \ge 0`
     3. :math:`\lambda_e f_c |\mathbf{q}|` (Khalil et al.);
     zero where :math:`f_c \le f_{c\infty}`, where :math:`|\nabla H| \le i_c` or
     where :math:`S_r` is below a threshold: the gate of assumption (b) of
-    Sec. 2.1, which Table 1 omits (spec-notes item 3).
+    Sec. 2.1, which Table 1 omits.
 
 Deposition :math:`\hat n_d \ge 0`
     1. :math:`\lambda_d C |\mathbf{q}|`; 2. :math:`\lambda_d (1 - \phi) C |\mathbf{q}|`;
@@ -19,9 +19,9 @@ Deposition :math:`\hat n_d \ge 0`
 Ultimate fines content :math:`f_{c\infty}`
     constant; Cividini & Gioda: :math:`f_{c0} - (f_{c0} - f^*_{c\infty}) |q|/q^*` for
     :math:`|q| \le q^*`, :math:`f^*_{c\infty} - \alpha_{er} \log(|q|/q^*)` above (kept >= 0);
-    Sterpi: :math:`f_{c0} \exp(-t^b i^c / a)` with t in hours (spec-notes item 4).
+    Sterpi: :math:`f_{c0} \exp(-t^b i^c / a)` with t in hours (converted from s) and i = |grad H|.
 
-Net exchange (Eq. 50 corrected, spec-notes item 2)
+Net exchange (Eq. 50 with the sign of deposition corrected)
     :math:`\hat n^{ex} = \hat n_e - \hat n_d`: erosion raises the porosity
     (Eq. 19: :math:`\dot\phi = \hat n^{ex}` on rigid soil) and lowers the fines
     content (Eq. 20: :math:`\dot f_c = (f_c - 1)\hat n^{ex}/(1 - \phi)`);

@@ -12,7 +12,7 @@ Elastic update with the Jaumann rate (Eq. 65 with :math:`\mathbf{D}^e`)
     :mod:`sph.models.drucker_prager`, whose Drucker-Prager update uses the same trial state, so the
     elastoplastic model drops in for :func:`elastic_update`.
 
-Stabilisation term C_ij of Eq. 77 (spec-notes item 10)
+Stabilisation term C_ij of Eq. 77 (see docs/errata.md)
     Artificial viscosity (Monaghan; Bui et al. 2008):
     :math:`\Pi_{ij} = (-\alpha\, c\, \mu_{ij} + \beta \mu_{ij}^2)/\bar\rho_{ij}` for approaching pairs,
     :math:`\mu_{ij} = h\,\mathbf{v}_{ij}\cdot\mathbf{x}_{ij}/(r_{ij}^2 + 0.01 h^2)`, zero otherwise.

@@ -16,7 +16,7 @@ Porosity (Eq. 75) and fines content (Eq. 20)
     Eq. 20, :math:`\dot f_c = (f_c - 1)\hat n^{ex}/(1 - \phi)`, for the
     integrated porosity, so the skeleton is conserved to round-off.
 
-Concentration (Eq. 76, :math:`\mathbf{v}_f - \mathbf{v}_s = \mathbf{q}/(S_r\phi)`, spec-notes item 8)
+Concentration (Eq. 76, :math:`\mathbf{v}_f - \mathbf{v}_s = \mathbf{q}/(S_r\phi)`, Darcy flux over water content)
     .. math::
         \frac{dC_i}{dt} = \frac{\hat n^{ex}_i (1 - \beta_i C_i)}{S_{r,i}\phi_i}
         - \frac{\mathbf{q}_i}{S_{r,i}\phi_i}\cdot\nabla C_i,

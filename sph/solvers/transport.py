@@ -9,7 +9,7 @@ integrated by the leap-frog of :mod:`sph.core.integrate`, with the optional Shep
 regularisation of Eq. 91 applied to the concentration every
 ``regularisation_interval`` steps (the paper uses 160). ``v`` is the velocity
 of the carrying fluid relative to the particles (for fines in the pores,
-:math:`\mathbf{v}_f - \mathbf{v}_s = \mathbf{q}/(S_r \phi)`, spec-notes item 8);
+:math:`\mathbf{v}_f - \mathbf{v}_s = \mathbf{q}/(S_r \phi)`, the Darcy flux over the water content);
 the particles themselves do not move here, so the neighbour list and the
 renormalisation matrices are built once.
 
