@@ -37,7 +37,8 @@ Time levels: the rates are those of the step's start (the head, the flux and the
 acceleration), applied with the step's other rates in the leap-frog of :mod:`sph.solvers.coupled_step` (first order
 in time for these fields, as the head). Not modelled here: the fluidised fines in the mixture density of the
 momentum equation (the pore fluid counts as water), and the effect of the fines content on the skeleton's
-stiffness (the skeleton of :mod:`sph.solvers.coupled` is elastic).
+stiffness (E and nu stay constant; with a Drucker-Prager skeleton the fines content lowers its strength,
+Eqs. 57-58).
 """
 
 from dataclasses import dataclass

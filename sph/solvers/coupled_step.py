@@ -2,19 +2,20 @@ r"""The compiled time step of :mod:`sph.solvers.coupled`, in two neighbour passe
 
 One leap-frog step (Eqs. 81-82) of the equations listed in :mod:`sph.solvers.coupled`:
 
-1. *rates*, per soil particle, from the positions and half-step velocities, in one loop over the
-   neighbours: the pair factors :math:`F_{ij} = \alpha_d/h^2\,(dW/dq)/q` (so that
+1. *rates*, per soil particle, from the positions and half-step velocities, in two loops over the
+   neighbours (:func:`_rates_at`): the pair factors :math:`F_{ij} = \alpha_d/h^2\,(dW/dq)/q` (so that
    :math:`\nabla_i W_{ij} = F_{ij}(\mathbf{x}_i - \mathbf{x}_j)`), stored for the momentum pass; the
    renormalisation matrices :math:`M_i^{-1}` of Eq. 71 over the full support and over the kinematic support
    (traction ghosts left out); the velocity gradient (Eq. 71), the Laplacian :math:`\nabla\cdot(k\nabla H)`
-   (Eq. 73) and the acceleration term of Eq. 80. Then, per particle, the Jaumann stress update, porosity
+   (Eq. 73) and the acceleration term of Eq. 80. Then, per particle, the Jaumann stress update (with a
+   Drucker-Prager skeleton the trial stress of its corrector, :func:`_plastic_at`), porosity
    (Eq. 75), volume and head (Eq. 80), the hydraulic state and the carried stresses
    :math:`\mathbf{T}/\rho^2` of the momentum pass; the ghosts are refreshed. With erosion on, a pass of its
    own between the two (:mod:`sph.solvers.coupled_erosion`): Darcy flux, exchange rates, fines transport;
 2. *momentum*, per soil particle: Eq. 34 or Eq. 77 with :math:`\mathbf{C}_{ij}`, drag, buoyancy and the
-   damping of Eq. 86; then the kick and drift. Without artificial stress and with the damping on the absolute
-   velocity the pair loop has no branch and is vectorised (:func:`_plain_momentum_in`); otherwise
-   :func:`_general_momentum_in` runs it.
+   damping of Eq. 86; then the kick and drift. In 1D and 2D, without artificial stress and with the damping on
+   the absolute velocity, the pair loop has no branch and is vectorised (:func:`_plain_momentum_in`);
+   otherwise :func:`_general_momentum_in` runs it.
 
 Sums over a particle's neighbours are accumulated raw and the renormalisation applied once at the end
 (:math:`\sum_j c_j \hat\nabla_i W_{ij} = M_i^{-1}\sum_j c_j\nabla_i W_{ij}`). Each particle writes only its

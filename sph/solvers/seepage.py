@@ -13,8 +13,8 @@ acceleration: :math:`\mathbf{q}_i = -\sum_j V_j k_{ij} (H_j - H_i) \hat\nabla_i 
 Boundary conditions act through the ghost particles of :mod:`sph.core.boundaries`,
 whose total head is reset from their mirrors at every step.
 
-Time integration: the leap-frog of :mod:`sph.core.integrate`, the whole loop
-between output times compiled. Stability: Eq. 84 in the form
+Time integration: the leap-frog of :mod:`sph.core.integrate`, the loop
+between two checks (every 1 % of the run by default) compiled. Stability: Eq. 84 in the form
 :math:`\Delta t \le C^f \phi \max(dS_r/dh, \gamma_f/K_f) h_{sml}^2 / k` (:func:`sph.core.integrate.fluid_time_step`), with the particle's current
 :math:`k(h)`: Eq. 84 as printed uses :math:`k_{sat}` with the unsaturated
 storage, which is far more restrictive than the diffusivity

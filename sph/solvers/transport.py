@@ -13,9 +13,9 @@ of the carrying fluid relative to the particles (for fines in the pores,
 the particles themselves do not move here, so the neighbour list and the
 renormalisation matrices are built once.
 
-Between output times the time loop runs entirely in compiled code
-(:func:`_advance`); Python only stores snapshots, reports progress and checks
-that the solution is finite.
+The time loop runs in compiled code (:func:`_advance`) in chunks of 1 % of
+the run; between chunks Python checks that the solution is finite and reports
+progress, and at the output steps it yields the snapshots.
 """
 
 import numpy as np
@@ -264,8 +264,9 @@ def iterate_advection(
         corrected gradient's one-sided closure at an inflow boundary amplifies
         the upstream-running short waves of a discontinuous profile without
         bound (measured: a top hat grows to C = 50 at dx = 0.01 m).
-    scheme : "central" (the paper's Eq. 90) or "upwind" (the gradient renormalised over the
-        upstream half of the support: monotone, no regularisation needed, first order).
+    scheme : "central" (the paper's Eq. 90), "upwind" (the gradient renormalised over the
+        upstream half of the support: monotone, no regularisation needed, first order) or
+        "limited" (pairwise MUSCL with minmod: second order where smooth, no wiggles).
     progress : optional callable ``progress(step, last_step)`` called at each snapshot
         and at least every 1 % of the run.
 
