@@ -101,8 +101,8 @@ Discretisation
       solution. The sweeps converge linearly (the lagged k of Picard); the
       iterate fed to the next sweep is Anderson-accelerated (depth 3, on
       (H, phi, C, m_de, n_ex) scaled by their tolerances), and the first
-      iterate of a step is the linear extrapolation of the last two steps:
-      about 8 sweeps a step on the paper column at dt = 10 s (10 with neither).
+      iterate of a step is the linear extrapolation of the last two steps;
+      both save sweeps.
     * Advection: "upwind" (first order) or "van_leer": face value
       C_f = C_U + psi (C_D - C_U)/2, psi = 2a/(a + b) if ab > 0 else 0,
       a = C_U - C_UU, b = C_D - C_U (van Leer's limiter), U/D the upwind and
@@ -132,9 +132,9 @@ Discretisation
       above. The fines that cross the faces are tallied from these very
       terms.
     * Linear solves: FiPy's scipy ``LinearLUSolver`` (SuperLU), refined to a
-      1e-14 relative residual. FiPy's assembly dominates the cost: about 6 ms
-      for the head equation and 6 ms for the fines equation per sweep, nearly
-      independent of the cell count up to a few hundred cells.
+      1e-14 relative residual. FiPy's assembly, not the solve, dominates the
+      cost of a sweep, nearly independent of the cell count up to a few
+      hundred cells.
     * Time steps: a geometric ramp, dt_k = min(first_time_step growth^k,
       time_step), each step shortened to land exactly on every output time;
       ``time_refinement`` r splits every step of that schedule into r equal

@@ -147,9 +147,8 @@ def run_coupled_benchmark(sizes, threads, repeats=5, steps=50, check_every=10):
     ``CoupledColumn.iterate``, as a simulation does: compiled chunks of ``check_every`` steps, each followed by
     the checks of the state and of the neighbour list, and one snapshot at the end (the neighbour list is
     built once, the soil moves far less than the skin). The step runs in two neighbour passes
-    (sph.solvers.coupled_step), in parallel above sph.solvers.coupled_step.PARALLEL_MINIMUM soil particles. (Until
-    2026-12-16 a timing was 10 steps with one snapshot, which at 40k particles added about 0.2 ms per step:
-    the snapshot copies the fields, about 2 ms.)
+    (sph.solvers.coupled_step), in parallel above sph.solvers.coupled_step.PARALLEL_MINIMUM soil particles. The
+    one snapshot (a copy of the fields) is spread over ``steps`` steps, enough that it barely adds to a step.
 
     Each size is timed in two states: ``at rest``, a few steps after the load is applied, when the soil
     below the loading front has not moved yet; and ``moving``, the same box with a random velocity of
@@ -329,8 +328,8 @@ def run_implicit_solver_benchmark(sizes, repeats=3, steps=(10.0, 1.0e3, 1.0e5), 
     (alpha = 1), the right-hand side random (fixed seed). Each solve is timed from the matrix to the
     solution, the incomplete LU or the multigrid hierarchy built anew as in the iteration. Printed: the best
     time (s) and, for the Krylov solves, the relative residual reached (the target is 1e-10). The direct
-    and incomplete-LU solves are left out above ``factorised_limit`` unknowns (about 2 s each at 40k; the
-    multigrid solve about 0.6 s at 160k).
+    and incomplete-LU solves are left out above ``factorised_limit`` unknowns, where each takes far longer
+    than the multigrid solve (decisions 46).
     """
     import scipy.sparse as sparse
     import scipy.sparse.linalg as sparse_linalg

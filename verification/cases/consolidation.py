@@ -49,8 +49,8 @@ RUNS = ("consolidation_k4_mixture", "consolidation_k4_solid", "consolidation_k6_
 LADDER = {"ci": [0.04, 0.02], "full": [0.04, 0.02, 0.01]}
 FLUID_BULK_MODULUS = {"ci": 2.5e8, "full": 2.0e9}
 #: Largest time factor of the k = 1e-6 m/s runs per level (their cost is the wave bound: see the docstring).
-#: (ci: 0.05 since 2026-12-20, 0.1 before: the k = 1e-6 m/s runs took 170 of the case's 267 s at ci, twice in
-#: the test suite, whose CI run had reached 19.8 min of its 20 on a slow machine)
+#: 0.05 at ci keeps these runs, made twice in the test suite, within the CI's time budget; the largest errors
+#: fall at T_v <= 0.05.
 SLOW_TIME_FACTOR = {"ci": 0.05, "full": 1.0}
 #: Spacings at which the k = 1e-6 m/s runs are made.
 SLOW_SPACINGS = (0.04,)
@@ -335,11 +335,9 @@ ISSUE_SOURCE = {"stage 1 pore pressure": "issue figure: within 2 % (of p_0 here;
                 "FEM pore pressure, T_v >= 0.005": "issue figure: 0.5 % of the load"}
 WHERE = {"ci": "K_f = 2.5e8 Pa, dx = 0.02 m (k = 1e-6: 0.04 m, T_v <= 0.05)",
          "full": "K_f = 2e9 Pa, dx = 0.01 m (k = 1e-6: 0.04 m)"}
-#: Measured (quantity prefix, run) -> (ci, full): the finest rung for k = 1e-4, 0.04 m for 1e-6. Re-measured at
-#: both levels on 2026-12-18 after the traction face was fixed (docs/decisions.md item 65): the mixture's errors
-#: fell (U at full 1.71e-3 -> 8.5e-4), the solid form's rose (U at full 8.9e-4 -> 1.67e-3). The solid form's
-#: re-measured at both levels on 2026-12-20 after its drag and buoyancy gradients became raw sums (item 68):
-#: p at T_v >= 0.05 at full 5.73e-3 -> 2.06e-3, U 1.67e-3 -> 8.3e-4 (the mixture's values are unchanged).
+#: Measured (quantity prefix, run) -> (ci, full): the finest rung for k = 1e-4, 0.04 m for 1e-6; the mixture's
+#: on 2026-12-18, with the traction face of docs/decisions.md item 65, the solid form's on 2026-12-20, with the
+#: raw-sum drag and buoyancy of item 68.
 MEASURED = {
     ("stage 1 pore pressure", "consolidation_k4_mixture"): (1.2856e-04, 2.9551e-05),
     ("stage 1 effective stress", "consolidation_k4_mixture"): (4.1053e-02, 5.3352e-03),
@@ -369,8 +367,8 @@ MEASURED = {
     ("FEM pore pressure, T_v >= 0.005", "consolidation_k6_solid"): (1.6210e-05, 1.6829e-05),
     ("pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.4321e-02, 5.8302e-02),
     ("pore pressure at T_v = 0.01", "consolidation_k6_solid"): (2.8263e-02, 3.0319e-02),
-    # the implicit head (sph.solvers.coupled_implicit), measured on 2026-12-18 after its storage rescaling (decisions
-    # 47: the values of 2026-12-15 moved by at most 1.5 % at ci and 0.6 % at full, the stage 1 pore pressure)
+    # the implicit head (sph.solvers.coupled_implicit), measured on 2026-12-18 with its storage rescaling (decisions
+    # 47)
     ("implicit stage 1 pore pressure", "consolidation_k4_mixture"): (6.4649e-05, 1.7431e-05),
     ("implicit stage 1 effective stress", "consolidation_k4_mixture"): (4.0990e-02, 5.3230e-03),
     ("implicit pore pressure, T_v >= 0.05", "consolidation_k4_mixture"): (1.1838e-03, 2.4967e-03),

@@ -14,8 +14,7 @@ the top face held at h = 0.1 m, the base at 0; the top carries the weight of the
 0.1 m), so the effective stress is compressive everywhere. The column starts in equilibrium with that flow
 (h linear, sigma'_zz = gamma_w (h - 0.1 m)); started from zero stress, its consolidation transient (the
 undrained pore pressure of the first compression) raises the hydraulic gradient next to the faces for a
-while, and the column had eroded 0.5 percentage points more than the ODE after 1 ms (measured
-2026-12-18 at K_f = 2e9 Pa, dx = 0.005 m). Clear water enters at the top (C = 0 there).
+while, and the column would erode visibly more than the ODE. Clear water enters at the top (C = 0 there).
 
 Erosion law 1 with Sterpi's ultimate fines content fc_inf = fc0 exp(-t^b i^c / a), t in hours, b = 0.5,
 c = 2.64 (Sec. 4.4), but a = 1e-3 and lambda_e = 1e5 1/m instead of 4.02 and 0.25: the same ODE on a time

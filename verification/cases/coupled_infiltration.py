@@ -30,10 +30,9 @@ difference must fall at first order with dx (measured at fixed dx = 0.02 m: halv
 run's excess error over the explicit one grows on the ladder (0.8 %, 1.8 %, 4.6 %, 11.5 % at 0.2 s from
 dx = 0.04 to 0.005 m); it is reported, not compared. Wrong input: k_sat 5 % high on the SPH side.
 
-Finding (2026-12-18): before the implicit head rescaled its lagged matrix to the current storage, its error
-here was 1.1e-2 at dx = 0.04 m and 9.0e-3 at 0.02 m (explicit: 8.3e-3 and 1.7e-3): the factorised matrix,
-reused for 1000 steps, carried the storage C_r of its factorisation, which changes by a factor of up to 2.6
-at a particle as the wetting front passes (docs/decisions.md item 47).
+The case checks the implicit head's rescaling of its factorised matrix to the current storage: the matrix is
+reused for 1000 steps, and C_r changes by a factor of up to 2.6 at a particle as the wetting front passes
+(docs/decisions.md item 47).
 """
 
 import copy
