@@ -724,7 +724,8 @@ def _first_unsound(interior, head, stress, velocity, porosity):
     """(problem, slot) of the first soil particle whose head, stress or velocity is not finite
     (NOT_FINITE) or whose porosity lies outside (0, 1) (POROSITY_OUTSIDE); (SOUND, -1) if none.
 
-    One compiled pass without copies, as it runs after every chunk of steps (see docs/performance.md).
+    One compiled pass without the copies of a NumPy form (fancy indexing, then isfinite): it runs after every
+    chunk of steps.
     """
     for slot in range(interior.shape[0]):
         i = interior[slot]
