@@ -186,7 +186,7 @@ def _erosion_rates_at(dim, slot, i, time, positions, volumes, porosity, total_he
     the loop (Eq. 71, full support).
 
     The flux's -k grad H part is the first pass's (``seepage_flux[slot]``, the same sum with the same k_ij):
-    summed here a second time it took one more load, a division and three sums per pair.
+    summed here a second time it would take one more load, a division and three sums per pair.
     """
     head_i = total_head[i]
     k_i = conductivity[i]

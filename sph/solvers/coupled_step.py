@@ -366,8 +366,8 @@ def _near_rates_in(dim):
 
     A function of its own, not inlined into the step, with one copy of :func:`_rates_at` whose inertial switch
     is a variable: these particles are a layer along the loaded face (1 % of the 200 x 200 benchmark box),
-    whose loop need not be vectorised, and the two inlined copies it replaces made the step's compilation
-    longer (decisions 62).
+    whose loop need not be vectorised, and two inlined copies would make the step's compilation longer
+    (decisions 62).
     """
 
     @serial
