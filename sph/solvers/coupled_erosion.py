@@ -37,7 +37,8 @@ Time levels: the rates are those of the step's start (the head, the flux and the
 acceleration), applied with the step's other rates in the leap-frog of :mod:`sph.solvers.coupled_step` (first order
 in time for these fields, as the head). Not modelled here: the fluidised fines in the mixture density of the
 momentum equation (the pore fluid counts as water), and the effect of the fines content on the skeleton's
-stiffness (the skeleton of :mod:`sph.solvers.coupled` is elastic).
+stiffness (E and nu stay constant; with a Drucker-Prager skeleton the fines content lowers its strength,
+Eqs. 57-58).
 """
 
 from collections import namedtuple
@@ -194,7 +195,7 @@ def _erosion_rates_at(dim, slot, i, time, positions, volumes, porosity, total_he
     the loop (Eq. 71, full support).
 
     The flux's -k grad H part is the first pass's (``seepage_flux[slot]``, the same sum with the same k_ij):
-    summed here a second time it took one more load, a division and three sums per pair.
+    summed here a second time it would take one more load, a division and three sums per pair.
     """
     head_i = total_head[i]
     k_i = conductivity[i]

@@ -16,7 +16,7 @@ Porosity (Eq. 75) and fines content (Eq. 20)
     Eq. 20, :math:`\dot f_c = (f_c - 1)\hat n^{ex}/(1 - \phi)`, for the
     integrated porosity, so the skeleton is conserved to round-off.
 
-Concentration (Eq. 76, :math:`\mathbf{v}_f - \mathbf{v}_s = \mathbf{q}/(S_r\phi)`, spec-notes item 8)
+Concentration (Eq. 76, :math:`\mathbf{v}_f - \mathbf{v}_s = \mathbf{q}/(S_r\phi)`, Darcy flux over water content)
     .. math::
         \frac{dC_i}{dt} = \frac{\hat n^{ex}_i (1 - \beta_i C_i)}{S_{r,i}\phi_i}
         - \frac{\mathbf{q}_i}{S_{r,i}\phi_i}\cdot\nabla C_i,
@@ -640,7 +640,7 @@ class SeepageErosion:
 
         ``output_steps`` and the yielded steps count from this call's start; the clock, ``time`` (s), goes on
         from the call before (the time-dependent law of Sterpi sees the time since the start), and each call
-        starts the leap-frog from the current fields. (Until 2026-12-18 each call restarted the clock.)
+        starts the leap-frog from the current fields.
         """
         column = self.column
         lattice = column.lattice
