@@ -77,7 +77,7 @@ def test_references_and_report_need_only_the_verification_extra():
     imported = third_party_imports("reference", "verification")
     undeclared = {name: sorted(files) for name, files in imported.items()
                   if name not in dependencies | extras["verification"]}
-    assert not undeclared, f"imported by reference/ or verification/ but in neither dependencies nor [verification]: {undeclared}"
+    assert not undeclared, f"imported by reference/ or verification/, declared nowhere: {undeclared}"
     unused = sorted(extras["verification"] - set(imported))
     assert not unused, f"in the verification extra but imported by neither reference/ nor verification/: {unused}"
 
@@ -92,17 +92,23 @@ def test_the_test_extra_includes_the_verification_extra():
     assert not undeclared, f"imported by tests/ but not installed by [test]: {undeclared}"
 
 
+#: Run in a fresh interpreter: import sph and every submodule, then report which of argv's modules are loaded.
+IMPORT_EVERYTHING = """
+import json, pkgutil, sys
+import sph
+names = [module.name for module in pkgutil.walk_packages(sph.__path__, "sph.")]
+for name in names:
+    __import__(name)
+loaded = sorted(name for name in sys.argv[1:] if name in sys.modules)
+print(json.dumps({"sph": sph.__file__, "modules": len(names), "loaded": loaded}))
+"""
+
+
 def test_importing_the_solver_loads_no_verification_package():
-    code = (
-        "import json, pkgutil, sys\n"
-        "import sph\n"
-        "names = [m.name for m in pkgutil.walk_packages(sph.__path__, 'sph.')]\n"
-        "for name in names:\n"
-        "    __import__(name)\n"
-        f"print(json.dumps({{'modules': len(names), 'loaded': sorted(m for m in {VERIFICATION_ONLY!r} if m in sys.modules)}}))\n"
-    )
-    completed = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=600)
+    completed = subprocess.run([sys.executable, "-c", IMPORT_EVERYTHING, *VERIFICATION_ONLY], capture_output=True,
+                               text=True, cwd=ROOT, timeout=600)
     assert completed.returncode == 0, completed.stderr
     report = json.loads(completed.stdout.strip().splitlines()[-1])
+    assert Path(report["sph"]).is_relative_to(ROOT / "sph"), report  # this checkout's sph
     assert report["modules"] > 20, report  # the walk found the submodules
     assert report["loaded"] == [], f"importing sph and its submodules loaded {report['loaded']}"

@@ -19,11 +19,11 @@ import numbers
 import re
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated, Optional, get_args, get_origin
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationError, model_validator
 
-from sph.io.units import SI_UNITS, CaseError, convert
+from sph.io.units import KINDS, SI_UNITS, CaseError, convert
 
 try:
     import tomllib
@@ -49,6 +49,7 @@ __all__ = [
     "case_path",
     "load_case",
     "parameter_hash",
+    "unit_kinds",
 ]
 
 #: Physics a case may ask for; each has a section of the same name.
@@ -73,6 +74,8 @@ EROSION_LAWS = ("law1", "law2", "law3")
 DEPOSITION_LAWS = ("none", "law1", "law2", "law3")
 ULTIMATE_FINES = ("constant", "cividini_gioda", "sterpi")
 PERMEABILITY_MODELS = ("constant", "kozeny_carman", "modified_kozeny_carman")
+#: Kind of quantity of the deposition coefficient lambda_d under each deposition law (Table 1).
+DEPOSITION_KINDS = {"none": "1/length", "law1": "1/length", "law2": "1/length", "law3": "time/area"}
 MIXTURE_BALANCES = ("volume", "paper")
 TRANSPORT_SCHEMES = ("central", "upwind", "limited")
 
@@ -101,30 +104,89 @@ _NAME_PATTERN = re.compile(r"[A-Za-z0-9_-]+")
 # --------------------------------------------------------------------------
 
 
-def _quantity(kind, minimum=None, maximum=None, include_minimum=True, include_maximum=True):
-    """Validator of one quantity of ``kind`` (see :mod:`sph.io.units`) within optional bounds."""
-    suffix = "" if kind == "dimensionless" else f" ({SI_UNITS[kind]})"
+def _requirement(minimum, maximum, include_minimum, include_maximum):
+    """Words of a range requirement, e.g. "must be positive", "must lie in [0, 1)"; '' for no bounds."""
     if minimum is None and maximum is None:
-        requirement = ""
-    elif minimum == 0.0 and maximum is None and not include_minimum:
-        requirement = "must be positive"
-    elif maximum is None:
-        requirement = f"must be {'>=' if include_minimum else '>'} {minimum:g}"
-    elif minimum is None:
-        requirement = f"must be {'<=' if include_maximum else '<'} {maximum:g}"
-    else:
-        left, right = "[" if include_minimum else "(", "]" if include_maximum else ")"
-        requirement = f"must lie in {left}{minimum:g}, {maximum:g}{right}"
+        return ""
+    if minimum == 0.0 and maximum is None and not include_minimum:
+        return "must be positive"
+    if maximum is None:
+        return f"must be {'>=' if include_minimum else '>'} {minimum:g}"
+    if minimum is None:
+        return f"must be {'<=' if include_maximum else '<'} {maximum:g}"
+    left, right = "[" if include_minimum else "(", "]" if include_maximum else ")"
+    return f"must lie in {left}{minimum:g}, {maximum:g}{right}"
+
+
+def _bounded(value, kind, minimum, maximum, include_minimum, include_maximum):
+    """``value`` of ``kind`` converted to SI and checked against the bounds (ValueError with the reason)."""
+    number = convert(value, kind)
+    too_low = minimum is not None and (number < minimum if include_minimum else number <= minimum)
+    too_high = maximum is not None and (number > maximum if include_maximum else number >= maximum)
+    if too_low or too_high:
+        suffix = "" if kind == "dimensionless" else f" ({SI_UNITS[kind]})"
+        raise ValueError(_requirement(minimum, maximum, include_minimum, include_maximum) + suffix)
+    return number
+
+
+def _quantity(kind, minimum=None, maximum=None, include_minimum=True, include_maximum=True):
+    """Validator of one quantity of ``kind`` (see :mod:`sph.io.units`) within optional bounds.
+
+    The kind is kept as the validator's ``kind`` attribute (see :func:`unit_kinds`)."""
+    if kind not in KINDS:
+        raise ValueError(f"unknown kind of quantity {kind!r}")
 
     def validate(value):
-        number = convert(value, kind)
-        too_low = minimum is not None and (number < minimum if include_minimum else number <= minimum)
-        too_high = maximum is not None and (number > maximum if include_maximum else number >= maximum)
-        if too_low or too_high:
-            raise ValueError(requirement + suffix)
-        return number
+        return _bounded(value, kind, minimum, maximum, include_minimum, include_maximum)
 
+    validate.kind = kind
     return BeforeValidator(validate)
+
+
+def _quantity_by(selector, kinds, minimum=None):
+    """Validator of a quantity whose kind depends on the value of the earlier field ``selector`` of the same
+    section: ``kinds`` maps each value of it to a kind. ``kind`` is then that mapping (see :func:`unit_kinds`)."""
+    if not set(kinds.values()) <= set(KINDS):
+        raise ValueError(f"unknown kind of quantity in {kinds!r}")
+
+    def validate(value, info):
+        choice = info.data.get(selector)
+        if choice in kinds:
+            try:
+                return _bounded(value, kinds[choice], minimum, None, True, True)
+            except ValueError as error:
+                raise ValueError(f"with {selector} = {choice!r}, {error}") from None
+        # The selector is itself invalid (and reported): accept the value in any of its kinds.
+        reasons = []
+        for kind in dict.fromkeys(kinds.values()):
+            try:
+                return _bounded(value, kind, minimum, None, True, True)
+            except ValueError as error:
+                reasons.append(str(error))
+        raise ValueError(reasons[0])
+
+    validate.kind = dict(kinds)
+    return BeforeValidator(validate)
+
+
+def unit_kinds(model):
+    """Declared kind of quantity of each field of a section model that holds quantities: field name -> kind
+    (for a list, a table or an optional value, the kind of its entries; for a field whose kind depends on
+    another field, a dict value of that field -> kind). Fields holding no quantity are left out."""
+
+    def kinds_in(annotation, metadata=()):
+        found = [item.func.kind for item in metadata
+                 if isinstance(item, BeforeValidator) and hasattr(item.func, "kind")]
+        for argument in get_args(annotation):
+            found += kinds_in(argument, get_args(argument)[1:] if get_origin(argument) is Annotated else ())
+        return found
+
+    declared = {}
+    for name, field in model.model_fields.items():
+        found = kinds_in(field.annotation, field.metadata)
+        if found:
+            declared[name] = found[0]
+    return declared
 
 
 def _integer(minimum=None, choices=None):
@@ -334,9 +396,9 @@ class Seepage(_Section):
     """Porosity phi (-), in (0, 1)."""
     fluid_bulk_modulus: Annotated[float, _quantity("pressure", minimum=0.0, include_minimum=False)] = 2.0e9
     """Bulk modulus of the pore fluid K_f (Pa)."""
-    fluid_density: Annotated[float, _quantity("dimensionless", minimum=0.0, include_minimum=False)] = 1000.0
+    fluid_density: Annotated[float, _quantity("density", minimum=0.0, include_minimum=False)] = 1000.0
     """Density of the pore fluid (kg/m^3)."""
-    gravity: Annotated[float, _quantity("dimensionless", minimum=0.0, include_minimum=False)] = 9.81
+    gravity: Annotated[float, _quantity("acceleration", minimum=0.0, include_minimum=False)] = 9.81
     """Gravitational acceleration g (m/s^2), acting along -z (the last axis)."""
     retention: Annotated[str, _choice(RETENTION_MODELS, "retention model")]
     """Retention curve: "gardner" (Eq. 92) or "van_genuchten" (Eq. 47)."""
@@ -348,7 +410,7 @@ class Seepage(_Section):
     """S_res (-), below saturated_saturation."""
     saturated_saturation: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0, include_minimum=False)] = 1.0
     """S_sat (-), in (0, 1]."""
-    shape_a: Annotated[float, _quantity("dimensionless", minimum=0.0, include_minimum=False)]
+    shape_a: Annotated[float, _quantity("1/length", minimum=0.0, include_minimum=False)]
     """g_a (1/m) of Eqs. 47 and 92."""
     shape_n: Annotated[float, _quantity("dimensionless", minimum=1.0, include_minimum=False)] = 2.0
     """g_n (-) of Eq. 47, > 1 (van Genuchten only)."""
@@ -379,11 +441,11 @@ class Erosion(_Section):
     """Initial fines content f_c0 = V_se / V_s (-), in [0, 1)."""
     initial_concentration: Fraction = 0.0
     """Initial concentration of fluidised fines C_0 (-)."""
-    solid_density: Annotated[float, _quantity("dimensionless", minimum=0.0, include_minimum=False)] = 2650.0
+    solid_density: Annotated[float, _quantity("density", minimum=0.0, include_minimum=False)] = 2650.0
     """Intrinsic density of the grains rho_s (kg/m^3), the same for skeleton and fines."""
     erosion_law: Annotated[str, _choice(EROSION_LAWS, "erosion law")] = "law1"
     """Table 1: "law1" lambda_e (fc - fc_inf)|q|, "law2" lambda_e (1 - phi)(fc - fc_inf)|q|, "law3" lambda_e fc |q|."""
-    erosion_coefficient: Annotated[float, _quantity("dimensionless", minimum=0.0)]
+    erosion_coefficient: Annotated[float, _quantity("1/length", minimum=0.0)]
     """lambda_e (1/m)."""
     ultimate_fines: Annotated[str, _choice(ULTIMATE_FINES, "ultimate fines model")] = "constant"
     """Ultimate fines content f_c_inf: "constant", "cividini_gioda" or "sterpi"."""
@@ -403,13 +465,13 @@ class Erosion(_Section):
     """No erosion where S_r is below this (-) (spec-notes item 3)."""
     deposition_law: Annotated[str, _choice(DEPOSITION_LAWS, "deposition law")] = "none"
     """Table 1: "none", "law1" lambda_d C |q|, "law2" lambda_d (1 - phi) C |q|, "law3" lambda_d (1 - phi) C |q|^2."""
-    deposition_coefficient: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
-    """lambda_d (1/m; s/m^2 for law3)."""
+    deposition_coefficient: Annotated[float, _quantity_by("deposition_law", DEPOSITION_KINDS, minimum=0.0)] = 0.0
+    """lambda_d (1/m; s/m^2 for law3, whose rate is lambda_d (1 - phi) C |q|^2)."""
     permeability: Annotated[str, _choice(PERMEABILITY_MODELS, "permeability model")] = "constant"
     """k_sat against the state: "constant", "kozeny_carman" (Eq. 49) or "modified_kozeny_carman" (Eq. 94)."""
     permeability_exponent: Annotated[float, _quantity("dimensionless", minimum=0.0, include_minimum=False)] = 3.0
     """n_r (-) of Eq. 94."""
-    clogging_coefficient: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
+    clogging_coefficient: Annotated[float, _quantity("1/density", minimum=0.0)] = 0.0
     """k_r (m^3/kg) of Eq. 94: f_r = 1 - k_r m_de."""
     residual_permeability: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
     """k_a (-) of Eq. 94."""
@@ -421,7 +483,8 @@ class Erosion(_Section):
     regularisation_interval: Annotated[int, _integer(minimum=0)] = 0
     """Steps between Shepard regularisations of C (Eq. 91); 0 for none."""
     inflow_concentration: dict[str, Fraction] = {}
-    """Face name -> concentration of the water entering there (0 for clear water); other faces let C out freely."""
+    """Face name -> concentration C (-) of the water entering there (0 for clear water); other faces let C out
+    freely."""
     flow: Annotated[str, _choice(("transient", "steady"), "flow")] = "transient"
     """"transient" (the head follows Eq. 80) or "steady": the head is held at its initial profile, which must be
     the steady solution (a saturated specimen with constant k_sat, Sterpi's test); needs permeability "constant"."""
@@ -451,8 +514,8 @@ class Erosion(_Section):
         return (self.ultimate_fines_content,)
 
 
-Angle = Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=90.0, include_minimum=False,
-                                   include_maximum=False)]
+Angle = Annotated[float, _quantity("angle", minimum=0.0, maximum=90.0, include_minimum=False, include_maximum=False)]
+NonNegativeAngle = Annotated[float, _quantity("angle", minimum=0.0, maximum=90.0, include_maximum=False)]
 Stress = Annotated[float, _quantity("pressure")]
 NonNegativeStress = Annotated[float, _quantity("pressure", minimum=0.0)]
 
@@ -468,7 +531,7 @@ class Soil(_Section):
     poisson_ratio: Annotated[float, _quantity("dimensionless", minimum=-1.0, maximum=0.5, include_minimum=False,
                                               include_maximum=False)]
     """nu (-), in (-1, 0.5)."""
-    density: Optional[Annotated[float, _quantity("dimensionless", minimum=0.0, include_minimum=False)]] = None
+    density: Optional[Annotated[float, _quantity("density", minimum=0.0, include_minimum=False)]] = None
     """Density of the soil (kg/m^3); simple_shear needs it, consolidation takes its densities from
     consolidation.solid_density and the porosity."""
     peak_friction_angle: Angle
@@ -479,8 +542,7 @@ class Soil(_Section):
     """c'_pk0 (Pa)."""
     residual_cohesion: NonNegativeStress = 0.0
     """c'_res (Pa), at most the peak."""
-    suction_friction_angle: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=90.0,
-                                                       include_maximum=False)] = 0.0
+    suction_friction_angle: NonNegativeAngle = 0.0
     """phi_s0 (degrees) of Eq. 53."""
     suction_cohesion: NonNegativeStress = 0.0
     """c_s0 (Pa) of Eq. 54."""
@@ -490,8 +552,7 @@ class Soil(_Section):
     """eta (-) of Eqs. 55-56."""
     dilatancy_decay: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
     """alpha (-) of Eq. 62."""
-    initial_dilatancy_angle: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=90.0,
-                                                        include_maximum=False)] = 0.0
+    initial_dilatancy_angle: NonNegativeAngle = 0.0
     """psi_0 (degrees)."""
     initial_fines: Fraction = 0.0
     """f_c0 (-) of Eqs. 57-58."""
@@ -521,7 +582,7 @@ class Soil(_Section):
 class Shear(_Section):
     """The ``[shear]`` section: the simple-shear test of Sec. 4.1 (Fig. 4a) on the domain's box (2D)."""
 
-    shear_rate: Annotated[float, _quantity("dimensionless", minimum=0.0, include_minimum=False)]
+    shear_rate: Annotated[float, _quantity("1/time", minimum=0.0, include_minimum=False)]
     """theta (1/s): the ring is driven with v_x = theta (y - y_centre), v_y = 0."""
     ring_width: PositiveLength
     """Width of the driven ring (m), at least one kernel support (2 h)."""
@@ -532,7 +593,7 @@ class Shear(_Section):
     erosion_degree: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0)] = 0.0
     """Degree of erosion (-): the fines content is f_c0 (1 - degree)."""
     artificial_viscosity: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.1
-    """Monaghan's coefficient alpha of the viscous part of C_ij in Eq. 77 (spec-notes item 10); 0 for none."""
+    """Monaghan's coefficient alpha (-) of the viscous part of C_ij in Eq. 77 (spec-notes item 10); 0 for none."""
 
 
 class Consolidation(_Section):
@@ -548,7 +609,7 @@ class Consolidation(_Section):
     poisson_ratio: Annotated[float, _quantity("dimensionless", minimum=-1.0, maximum=0.5, include_minimum=False,
                                               include_maximum=False)]
     """nu (-), in (-1, 0.5)."""
-    solid_density: Annotated[float, _quantity("dimensionless", minimum=0.0, include_minimum=False)]
+    solid_density: Annotated[float, _quantity("density", minimum=0.0, include_minimum=False)]
     """Density of the grains rho_s (kg/m^3)."""
     momentum: Annotated[str, _choice(MOMENTUM_EQUATIONS, "momentum equation")] = "mixture"
     """"mixture" (Eq. 34) or "solid" (Eq. 36, discretised as Eq. 77)."""
