@@ -34,7 +34,7 @@ Strength (the paper's Eqs. 51-58; p_s the suction, fc the fines content)
     pore pressure) is taken as zero suction: the saturated strength.
 
 Yield function and plastic potential (Eqs. 59-61, plane-strain Mohr-Coulomb match,
-with the k_c typo of Eq. 60 corrected, see docs/errata.md)
+with the k_c typo of Eq. 60 corrected, docs/errata.md E12)
     .. math::
 
         f &= \alpha_\varphi I_1 + \sqrt{J_2} - k_c, \qquad

@@ -179,7 +179,7 @@ MIXTURE_BALANCES = ("volume", "paper")
 TOP_KINDS = ("head", "flux")
 BOTTOM_KINDS = ("head", "impervious")
 ADVECTION_SCHEMES = ("upwind", "van_leer")
-GATE_MARGIN = 1e-9  # relative round-off margin of the critical-gradient gate (decisions.md item 18)
+GATE_MARGIN = 1e-9  # relative round-off margin of the critical-gradient gate (docs/decisions.md D8)
 
 
 # --------------------------------------------------------------------------

@@ -3,7 +3,7 @@
 numba compiles a function at its first call and keeps the machine code in its on-disk cache
 (``cache=True``, :mod:`sph.core.jit`); later processes load it in a fraction of a second. The coupled step of
 :mod:`sph.solvers.coupled_step` is large: compiling it takes about two minutes per dimension on a 2-core machine
-(decisions 59). Processes that start from a cold cache at the same time each compile it again, as numba's
+(docs/decisions.md D49). Processes that start from a cold cache at the same time each compile it again, as numba's
 cache has no lock: the workers of a parallel test run, or the jobs of a parameter sweep started together on
 a fresh machine.
 

@@ -42,7 +42,7 @@ _WARM_UP_TIMES = pytest.StashKey[dict]()
 def pytest_configure(config):
     # The controller compiles the coupled solver's 1D and 2D time loops once, in two processes, before the
     # workers start: from a cold cache each worker compiled both itself (about 110 s each, the same work
-    # twice; decisions 59). On a warm cache this takes a few seconds.
+    # twice; docs/decisions.md D49). On a warm cache this takes a few seconds.
     if _distributed(config) and not config.getoption("--no-warm-up"):
         from sph.warmup import warm_up
 
@@ -54,7 +54,7 @@ def pytest_configure(config):
     # Under pytest-xdist (``-n auto`` in pyproject.toml: two workers on the two-core machine) each worker
     # keeps numba's parallel loops on one thread: two workers with two threads each put four busy threads
     # on two cores, and the idle threads' spin-waits took the CPU time the other worker needed (measured:
-    # the suite ran longer with two workers than with one; decisions 45).
+    # the suite ran longer with two workers than with one; docs/decisions.md D48).
     if os.environ.get("PYTEST_XDIST_WORKER"):
         import numba
 

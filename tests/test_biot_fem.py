@@ -23,7 +23,7 @@ def _pressure_error(solution, factors):
 
 
 def test_series_checks():
-    # the values spec-notes lists for the series
+    # the classical values of the series, docs/decisions.md D15
     assert terzaghi_degree(0.19673) == pytest.approx(0.5, abs=1e-4)
     assert terzaghi_degree(0.84809) == pytest.approx(0.9, abs=1e-4)
     assert terzaghi_pressure(0.5, 0.1) == pytest.approx(0.73565, abs=1e-4)

@@ -1,6 +1,6 @@
 """The suction/erosion-dependent Drucker-Prager model (sph.models.drucker_prager) and its case-file validation.
 
-Parameters: Table 5's strength set of the simple-shear case files (spec-notes 3.2).
+Parameters: Table 5's strength set of the simple-shear case files (docs/errata.md E17).
 """
 
 import numpy as np

@@ -399,7 +399,7 @@ def test_a_column_in_equilibrium_with_a_pore_pressure_gradient_stays_at_rest(mom
     and phi grad p through the drag; with the drag's gradient renormalised by M^-1, as Eqs. 77 and 79 print,
     phi eps grad p was left over: an acceleration of 0.062 m/s^2 per metre of head over a metre, which held
     the consolidation column's pore pressure 0.4 % of the load off Terzaghi's series at every spacing
-    (docs/decisions.md item 68). Both forms must now stay at rest to round-off.
+    (docs/findings.md F26). Both forms must now stay at rest to round-off.
     """
     skeleton = Skeleton(E, NU, RHO_S, momentum=momentum, load=LOAD, ramp_duration=0.0, damping=0.02,
                         viscosity_alpha=0.1, self_weight=False)

@@ -51,7 +51,7 @@ def test_deformation_alone_keeps_the_fines_content():
 
 def test_strip_with_slip_sides_is_uniform_and_follows_the_column():
     """The 2D strip is x-independent to round-off; it differs from the 1D column by the difference of the 1D
-    and 2D kernels' discretisation errors (as the seepage strip, docs/decisions.md item 14), far below the
+    and 2D kernels' discretisation errors (as the seepage strip, docs/findings.md F12), far below the
     erosion itself."""
     data = dict(DATA)
     column = _column(data, 0.01, {})
@@ -114,7 +114,7 @@ def test_dense_and_sparse_implicit_paths_agree_with_erosion(monkeypatch):
 
 def test_head_source_of_the_mixture_balance():
     """Saturated soil: the erosion source (beta - S_r) n_ex of the head is 0 with the volume balance and
-    (rho_s / rho_w - 1) n_ex = 1.65 n_ex with the paper's (Eqs. 41, 80; decisions 19). In a stiff pore fluid the
+    (rho_s / rho_w - 1) n_ex = 1.65 n_ex with the paper's (Eqs. 41, 80; docs/errata.md E6). In a stiff pore fluid the
     paper's source raises the head by centimetres in three steps, where the volume balance moves it by 1e-11 m
     (the porosity's change of C_r and of the density); run on, the paper's column blows up and the run stops."""
     rises = {}
@@ -194,7 +194,7 @@ def test_no_erosion_fields_without_erosion():
 
 
 def test_fast_seepage_settles_without_the_inertial_terms():
-    """The advice of docs/decisions.md item 51: at k = 1e-2 m/s, K_f = 2e7 Pa, dx = 5 mm the column with
+    """The advice of docs/findings.md F5: at k = 1e-2 m/s, K_f = 2e7 Pa, dx = 5 mm the column with
     steady seepage is not finite after 0.02 s with the terms of Eqs. 79-80 on; with them off it stays at its
     equilibrium (measured: velocities 1e-17 m/s after 0.1 s)."""
     data = dict(DATA, saturated_conductivity=1.0e-2, fluid_bulk_modulus=2.0e7, erosion_coefficient=0.0)
@@ -247,7 +247,7 @@ def test_rigid_and_coupled_solvers_agree_on_a_nearly_rigid_column():
     two time loops. At 2 s and dx = 5 mm they differ by 4e-5 in C (measured), against the 4.6e-3 by which
     each differs from FiPy; the bound is a tenth of that FiPy difference. Until 2026-12-18 they differed by
     2.7e-3: the rigid solver's limited scheme extrapolated the inflow state from a ghost's own gradient
-    (docs/decisions.md item 52), which the coupled solver, with no renormalisation at its ghosts, did not."""
+    (docs/findings.md F21), which the coupled solver, with no renormalisation at its ghosts, did not."""
     from sph.solvers.seepage import SeepageColumn
     from sph.solvers.seepage_erosion import SeepageErosion
     from verification.cases import coupled_erosion_column as case

@@ -10,7 +10,7 @@ from sph.models import erosion
 
 
 def test_signs_of_the_exchange():
-    """Erosion alone raises phi and lowers fc; deposition alone does the opposite (spec-notes item 2)."""
+    """Erosion alone raises phi and lowers fc; deposition alone does the opposite (docs/errata.md E7)."""
     phi, fc = 0.36, 0.2
     n_e = erosion.erosion_rate(1, 0.4, phi, fc, 0.0, 1e-5)
     n_d = erosion.deposition_rate(1, 0.2, phi, 0.05, 1e-5)

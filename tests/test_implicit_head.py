@@ -134,7 +134,7 @@ def test_krylov_solver_gives_the_direct_solvers_run(solver):
 def test_amg_solve_of_a_large_picard_matrix():
     # 2D, 4900 unknowns, one Picard matrix of a long step (1e5 s, where the storage term no longer makes the
     # matrix diagonally dominant and the incomplete LU needs hundreds of iterations): the multigrid solve
-    # meets its relative residual of 1e-10 (measured 7-8 iterations up to 160k unknowns, decisions 46)
+    # meets its relative residual of 1e-10 (measured 7-8 iterations up to 160k unknowns, docs/performance.md P11)
     conditions = {"bottom": FaceCondition("head", 0.0), "top": FaceCondition("flux", 2.0e-6)}
     column = SeepageColumn([0.0, 0.0], [1.0, 1.0], 1.0 / 70, 1.3 / 70, GARDNER, 0.4, 2.0e9, conditions,
                            lambda p: -0.8 * p[:, -1] + 0.1 * np.sin(7 * p[:, 0]))
@@ -154,7 +154,7 @@ def test_amg_solve_of_a_large_picard_matrix():
 def test_direct_ordering_gives_the_default_solution_with_less_fill():
     # the ordering for A^T + A (DIRECT_ORDERING) against SuperLU's default COLAMD, 2D Picard matrix of 1600
     # unknowns: the same solution to round-off, and less fill (here 176k against 191k entries; the speed is in
-    # decisions 49 and `python -m verification bench`)
+    # docs/performance.md P12 and `python -m verification bench`)
     conditions = {"bottom": FaceCondition("head", 0.0), "top": FaceCondition("flux", 2.0e-6)}
     column = SeepageColumn([0.0, 0.0], [1.0, 1.0], 1.0 / 40, 1.3 / 40, GARDNER, 0.4, 2.0e9, conditions,
                            lambda p: -0.8 * p[:, -1] + 0.1 * np.sin(7 * p[:, 0]))

@@ -64,7 +64,7 @@ def test_some_wave_grows_exactly_when_the_short_wave_rate_is_positive():
 
 
 def _inertial_column(young_modulus):
-    """The steady-seepage column of docs/decisions.md item 51 (k = 1e-2 m/s, K_f = 2e7 Pa, dx = 5 mm) with the
+    """The steady-seepage column of docs/findings.md F5 (k = 1e-2 m/s, K_f = 2e7 Pa, dx = 5 mm) with the
     terms on, and the InertialSeepageWarnings its construction gave."""
     data = dict(parameters("ci"), saturated_conductivity=1.0e-2, fluid_bulk_modulus=2.0e7, erosion_coefficient=0.0,
                 young_modulus=young_modulus)
@@ -93,7 +93,7 @@ def test_column_on_the_unstable_side_is_warned_about_and_grows():
 def test_column_on_the_stable_side_is_not_warned_about_and_settles():
     """E = 3e7 Pa: M phi rho_w = 1.4e10 < 2.2e10. Measured: 2e-10 m/s after 0.05 s and falling (2.5e-5 m/s
     at 5 ms, the start-up). The bounded column's drained faces add a growth of their own (16 1/s in a
-    finite-difference solution of the linear equations, docs/decisions.md item 53), which the damping of 330
+    finite-difference solution of the linear equations, docs/findings.md F5), which the damping of 330
     1/s exceeds."""
     column, caught = _inertial_column(3.0e7)
     assert caught == []

@@ -21,7 +21,7 @@ def test_densities_of_a_saturated_sand():
     assert partial["fluid"] == pytest.approx(0.36 * 1000.0)
     assert partial["total"] == pytest.approx(0.64 * 2656.0 + 360.0)
     erodible, fluidised = densities.fines_masses(0.36, 0.2, 0.0, 1.0)
-    assert erodible == pytest.approx(340.0, rel=1e-3)  # Table 4's m_e0 (spec-notes item 5)
+    assert erodible == pytest.approx(340.0, rel=1e-3)  # Table 4's m_e0 (docs/errata.md E11)
     assert fluidised == 0.0
     assert densities.fluid(0.1) == pytest.approx(0.9 * 1000 + 0.1 * 2656)
 

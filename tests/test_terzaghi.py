@@ -1,4 +1,4 @@
-"""Terzaghi's series against the classical values quoted in spec-notes section 4."""
+"""Terzaghi's series against the classical values of docs/decisions.md D15."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""sph.warmup: the coupled solver compiled ahead of a run (decisions 59)."""
+"""sph.warmup: the coupled solver compiled ahead of a run (docs/decisions.md D49)."""
 
 import pytest
 

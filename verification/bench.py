@@ -329,7 +329,7 @@ def run_implicit_solver_benchmark(sizes, repeats=3, steps=(10.0, 1.0e3, 1.0e5), 
     solution, the incomplete LU or the multigrid hierarchy built anew as in the iteration. Printed: the best
     time (s) and, for the Krylov solves, the relative residual reached (the target is 1e-10). The direct
     and incomplete-LU solves are left out above ``factorised_limit`` unknowns, where each takes far longer
-    than the multigrid solve (decisions 46).
+    than the multigrid solve (docs/performance.md P11).
     """
     import scipy.sparse as sparse
     import scipy.sparse.linalg as sparse_linalg

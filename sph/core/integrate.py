@@ -70,7 +70,7 @@ def fluid_time_step(
     The paper writes k_sat. Pass the particles' current k(h) instead: the
     diffusivity k(h)/C_r governs stability, and with k_sat the unsaturated
     bound is e^{g_a |h|} times too small for Gardner's functions
-    (``docs/decisions.md`` item 12). At saturation the two agree.
+    (``docs/errata.md`` E5). At saturation the two agree.
     """
     porosity = np.asarray(porosity, dtype=np.float64)
     conductivity = np.asarray(conductivity, dtype=np.float64)

@@ -13,7 +13,7 @@ reorder and vectorise them. Left out are ``nnan`` and ``ninf``, under which the
 compiler may assume that no value is NaN or infinite: with them, ``np.isfinite``
 in a compiled loop folds to true (a check that never fails), and a NaN can pass
 a comparison as a number. Without them a NaN or an inf reaches the checks of the
-time loops, at a cost within the noise of the timings (decisions 41).
+time loops, at a cost within the noise of the timings (docs/decisions.md D40).
 """
 
 import numba
@@ -38,7 +38,7 @@ def inlined(function):
 
     For the small per-particle and per-pair kernels of the hot loops: a call that is not inlined passes
     each array argument as a reference-counted structure, which costs more than these kernels' arithmetic
-    (decisions 38).
+    (docs/decisions.md D35).
     """
     return numba.njit(inline="always", **JIT_OPTIONS)(function)
 

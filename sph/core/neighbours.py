@@ -66,7 +66,7 @@ def neighbour_at(indices, i, slot):
     numba indexes an array with a signed integer through a test for a negative (wrap-around) index, one
     test and a few integer operations per load of a neighbour's field; in a pair loop that loads eight
     fields these take more instructions than the arithmetic. An unsigned index has no such test
-    (decisions 43). Mixed with a signed integer in arithmetic, numba gives a float: use the result to index
+    (docs/decisions.md D45). Mixed with a signed integer in arithmetic, numba gives a float: use the result to index
     arrays, not to compute.
     """
     return np.uint64(indices[i, slot])

@@ -100,7 +100,7 @@ def _renormalisation_at(dim, i, positions, volumes, indices, counts, smoothing_l
         w = -volumes[j] * scale * gradient_shape(np.sqrt(r2) * inverse_h)
         m00 += w * sx * sx
         # the components beyond ``dim`` behind tests on it: products with sz = 0 are not folded away under
-        # fast-math without nnan, and their sums cost time (decisions 56 and 60)
+        # fast-math without nnan, and their sums cost time (docs/decisions.md D36)
         if dim > 1:
             m01 += w * sx * sy
             m11 += w * sy * sy
@@ -208,7 +208,7 @@ def diffusion_at(dim, i, field, conductivity, positions, volumes, indices, count
 
 # Each driver branches once on the dimension and runs a loop over particles per dimension, in which the
 # kernel sees the dimension as a constant: its unused components drop out and the neighbour loop is
-# vectorised (decisions 60).
+# vectorised (docs/decisions.md D36).
 
 
 @inlined

@@ -477,7 +477,7 @@ class Erosion(_Section):
     """k_a (-) of Eq. 94."""
     mixture_balance: Annotated[str, _choice(MIXTURE_BALANCES, "mixture balance")] = "volume"
     """"volume" (beta = 1, water and fines volumes conserved) or "paper" (beta = rho_s / rho_f as printed in
-    Eqs. 76 and 80, which creates pore water as fines erode); see ``docs/decisions.md``."""
+    Eqs. 76 and 80, which creates pore water as fines erode); see ``docs/errata.md`` E6."""
     scheme: Annotated[str, _choice(TRANSPORT_SCHEMES, "transport scheme")] = "central"
     """Transport of C: "central" (the paper's Eq. 90), "upwind" or "limited" (see the advection section)."""
     regularisation_interval: Annotated[int, _integer(minimum=0)] = 0
@@ -640,7 +640,7 @@ class Consolidation(_Section):
     inertial_seepage: Annotated[bool, BeforeValidator(_boolean)] = True
     """Keep the solid-acceleration terms of Eqs. 79-80. With them the equations let waves grow where
     M phi rho_w > K_f (rho_t - rho_w), M the constrained modulus (a stiff skeleton in a soft pore fluid;
-    sph.solvers.inertial_seepage, docs/decisions.md items 51 and 53; the run warns there): switch them off there."""
+    sph.solvers.inertial_seepage, docs/errata.md E21, docs/findings.md F5; the run warns there): switch them off there."""
     initial_stress: Stress = 0.0
     """Isotropic initial effective stress (Pa, tension positive), with ``initial_state = "uniform"``."""
     initial_state: Annotated[str, _choice(INITIAL_STATES, "initial state")] = "uniform"

@@ -15,7 +15,7 @@ Strength
     parts soften and erode.
     Dilatancy (Eq. 62): :math:`\psi = \psi_0 e^{-\alpha\varepsilon^{eq}_p}`.
 
-Yield and potential (Eqs. 59-61, plane strain; :math:`k_c` of Eq. 60 corrected, see docs/errata.md)
+Yield and potential (Eqs. 59-61, plane strain; :math:`k_c` of Eq. 60 corrected, docs/errata.md E12)
     :math:`y = \sqrt{J_2} + \alpha_\varphi I_1 - k_c`, :math:`\alpha_\varphi = \tan\varphi/\sqrt{9 + 12\tan^2\varphi}`,
     :math:`k_c = 3c/\sqrt{9 + 12\tan^2\varphi}`; :math:`g = \alpha_\psi I_1 + \sqrt{J_2}`, so
     :math:`\partial g/\partial\sigma = \alpha_\psi I + s/(2\sqrt{J_2})` and

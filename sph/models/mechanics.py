@@ -12,7 +12,7 @@ Elastic update with the Jaumann rate (Eq. 65 with :math:`\mathbf{D}^e`)
     :mod:`sph.models.drucker_prager`, whose Drucker-Prager update uses the same trial state, so the
     elastoplastic model drops in for :func:`elastic_update`.
 
-Stabilisation term C_ij of Eq. 77 (see docs/errata.md)
+Stabilisation term C_ij of Eq. 77 (docs/errata.md E24)
     Artificial viscosity (Monaghan; Bui et al. 2008):
     :math:`\Pi_{ij} = (-\alpha\, c\, \mu_{ij} + \beta \mu_{ij}^2)/\bar\rho_{ij}` for approaching pairs,
     :math:`\mu_{ij} = h\,\mathbf{v}_{ij}\cdot\mathbf{x}_{ij}/(r_{ij}^2 + 0.01 h^2)`, zero otherwise.
@@ -127,7 +127,7 @@ def plane_elastic_update(stress, i, gradients, slot, time_step, lame_lambda, she
     For 1D and 2D (plane strain): L has no z row or column and sigma no xz or yz component, so Q is a
     rotation about z, Q = [[c, -s], [s, c]] with c = cos a and s = sin a for the angle a = W_10 dt
     (from the same Taylor series below 0.01 rad), and sigma_zz changes only by lambda tr(d epsilon). The same
-    numbers as :func:`elastic_update` to rounding, in a fraction of its time (decisions 41), without scratch;
+    numbers as :func:`elastic_update` to rounding, in a fraction of its time (docs/decisions.md D42), without scratch;
     takes (array, index) rather than views, as the pair kernels do.
     """
     l00 = gradients[slot, 0, 0]
@@ -178,7 +178,7 @@ def pair_viscosity(vx, vy, sx, sy, r2, smoothing_length, sound_speed, mean_densi
 
     Zero for pairs that move apart. Without a branch: the approach rate v_ij . x_ij is clipped at zero, so
     mu_ij and Pi_ij vanish for those pairs. A branch on its sign is taken at random in a flow with noisy
-    velocities, and the mispredictions cost more than the arithmetic saved (decisions 40).
+    velocities, and the mispredictions cost more than the arithmetic saved (docs/decisions.md D39).
     """
     approach = min(vx * sx + vy * sy, 0.0)
     mu = smoothing_length * approach / (r2 + 0.01 * smoothing_length * smoothing_length)

@@ -16,11 +16,11 @@ Momentum, one of (``momentum = "mixture"`` or ``"solid"``)
     :math:`\frac{\bar\rho_f g}{\bar\rho_s k} \mathbf{q}_f`, :math:`\bar\rho_f = \phi S_r \rho_f`, and the
     buoyancy :math:`-\frac{p_i}{\bar\rho_{s,i}}\sum_j V_j (n_{f,j} - n_{f,i})\nabla_i W_{ij}`,
     :math:`n_f = \phi S_r`. The paper prints :math:`\bar m_{sj}` in that last sum, which has the wrong
-    dimensions (kg instead of m^3) for a gradient of :math:`n_f`; it is :math:`V_j` here (docs/decisions.md
-    item 28). The drag's head gradient and the buoyancy's gradient of :math:`n_f` are the raw sums
+    dimensions (kg instead of m^3) for a gradient of :math:`n_f`; it is :math:`V_j` here (docs/errata.md
+    E18). The drag's head gradient and the buoyancy's gradient of :math:`n_f` are the raw sums
     :math:`\sum_j V_j (f_j - f_i)\nabla_i W_{ij}`, not the corrected gradient :math:`\hat\nabla` that
     Eqs. 77 and 79 print: the partial stress's divergence (Eq. 72) is not corrected either, and only raw
-    sums on both sides balance the pore-pressure gradient at every spacing (item 68). The solid
+    sums on both sides balance the pore-pressure gradient at every spacing (docs/decisions.md D31). The solid
     acceleration inside Eq. 79 is the previous step's.
     Both add the damping of Eq. 86 and the stabilisation :math:`\mathbf{C}_{ij}` of :mod:`sph.models.mechanics`.
 
@@ -36,10 +36,10 @@ Skeleton
     Velocity gradient :math:`L_i = \sum_j V_j (\mathbf{v}_j - \mathbf{v}_i)\otimes\hat\nabla_i W_{ij}`
     (Eq. 71), the elastic update with the Jaumann rate of :mod:`sph.models.mechanics` (with a Drucker-Prager
     ``Skeleton.plasticity``, the trial stress of Table 2, returned by :func:`sph.models.drucker_prager.plastic_return`
-    at the particle's suction :math:`-\gamma_f h` and fines content; docs/decisions.md item 66), porosity by Eq. 75,
+    at the particle's suction :math:`-\gamma_f h` and fines content; docs/decisions.md D28), porosity by Eq. 75,
     :math:`\dot\phi = (1-\phi)\nabla\cdot\mathbf{v}_s`, and :math:`\dot V = V\nabla\cdot\mathbf{v}_s`,
     the porosity updated as :math:`1 - (1-\phi)V^n/V^{n+1}` so that deformation keeps the solid mass
-    :math:`(1-\phi)\rho_s V` of each particle to round-off (docs/decisions.md item 50; only erosion changes it).
+    :math:`(1-\phi)\rho_s V` of each particle to round-off (docs/decisions.md D26; only erosion changes it).
 
 Erosion (optional, ``erosion=``): porosity, fines content, fluidised fines and deposited mass of
 :mod:`sph.solvers.coupled_erosion`, in one more neighbour pass per step; k_sat per particle.
@@ -48,12 +48,12 @@ Boundaries: ghost particles, images of soil particles across the box faces (:mod
     * ``fixed`` (no-slip): velocity odd (zero on the face), stress even;
     * ``slip`` (free-slip, roller): normal velocity odd, tangential even; shear stress odd, normal even;
     * ``traction``: the ghosts are reflected across the moving face, located half the current spacing of
-      the two soil layers next to it beyond the outer one (docs/decisions.md item 65: ghosts that kept their
+      the two soil layers next to it beyond the outer one (docs/findings.md F23: ghosts that kept their
       initial offset from the mirror left a strained column short of its load), and carry the total
       normal stress :math:`-q(t)` of the applied load, the shear stress odd; they are left
       out of the velocity gradient (the corrected gradient of Eq. 71 is consistent on the truncated
       support), so the load acts through the stress divergence of Eq. 72 rather than as a force on the
-      top layer (docs/decisions.md item 29). The load ramps linearly from 0 to q over ``ramp_duration``.
+      top layer (docs/decisions.md D18). The load ramps linearly from 0 to q over ``ramp_duration``.
     * hydraulic: ``impervious`` (head even) or ``head`` (:math:`H_g = 2H_D - H_m`), switched at the end
       of the undrained stage (``stage_time``) from the first set of conditions to the second.
 
@@ -109,12 +109,12 @@ class Skeleton:
     (alpha, beta) and artificial stress (epsilon, exponent n) of C_ij; self_weight: gravity acts on the
     mixture and in H = h + z; inertial_seepage: the solid-acceleration terms of Eqs. 79-80 (they make the
     equations themselves grow where M phi rho_w > K_f (rho_t - rho_w), a stiff skeleton in a soft pore fluid:
-    :mod:`sph.solvers.inertial_seepage`, docs/decisions.md items 51 and 53; construction warns there); damping_form
+    :mod:`sph.solvers.inertial_seepage`, docs/errata.md E21, docs/findings.md F5; construction warns there); damping_form
     "absolute" (on v) or "relative" (on v minus its Shepard average); damping_duration (s): the damping
     acts until then (None: throughout), as the paper does for elastoplastic soil (Sec. 3.4.1). Eq. 86's
     mu_d = theta sqrt(E / rho_s) / h grows as 1/h: on a slow (quasi-static) motion its force rho mu_d v is a
     bias that grows at each finer spacing, so stop it once the transient it is there for has gone when the
-    slow phase is what is measured (docs/decisions.md item 68);
+    slow phase is what is measured (docs/findings.md F3);
     plasticity: a :class:`sph.models.drucker_prager.DruckerPrager` with the same young_modulus and poisson_ratio, for the
     suction- and erosion-dependent Drucker-Prager skeleton of Sec. 2.8 (Table 2's corrector on the elastic
     trial stress of each step); None: elastic.
@@ -282,7 +282,7 @@ class CoupledColumn:
         dim = lower.size
         if dim not in (1, 2):
             # the momentum pass (sph.solvers.coupled_step._momentum_at) carries the in-plane stresses only: a 3D box
-            # would run without the third momentum component (docs/decisions.md item 67)
+            # would run without the third momentum component (docs/decisions.md D29)
             raise ValueError(f"lower = {lower.tolist()!r}: the coupled solver runs 1D and 2D boxes (its momentum "
                              f"pass has no third component yet), not {dim}D")
         names = [name for pair in FACES[dim] for name in pair]

@@ -35,7 +35,7 @@ the soil moves little between factorisations; its error is of the order of the s
 factorisation times the head change); Sec. 4.2 at dx = 0.01 m gives the same errors to three digits with 20,
 1000 and 5000 steps between factorisations. The rescaling keeps the storage itself from lagging, which
 the saturated columns would not feel (C_r changes only with the porosity there) but a wetting front does:
-C_r changes by a factor of 2.6 as it passes (docs/decisions.md item 47). The coefficients C_r, k and S_r
+C_r changes by a factor of 2.6 as it passes (docs/findings.md F20). The coefficients C_r, k and S_r
 of F and of the rescaling are those of the step's start (linearly implicit): exact for the saturated
 columns, first order in time where the soil is unsaturated. The coupling is then unconditionally stable in
 the model problem of a single mode (the pore water's stiffness is treated like backward Euler) and the
@@ -43,7 +43,7 @@ scheme is first order in time, as the explicit one.
 
 A single-pass fixed-stress split (head first with the strain of the step before, then the mechanics) is
 unstable with an inertial skeleton at any step size: its stabilisation term turns the head into a
-second-order recurrence that the delayed coupling amplifies (docs/decisions.md item 35).
+second-order recurrence that the delayed coupling amplifies (docs/findings.md F16).
 """
 
 import numpy as np
@@ -66,7 +66,7 @@ from sph.core.operators import apply_matrix, separation
 #: (an amplification 1 - C_r,f / C_r). At 2/3 the divergence left is at most half of it, the other sign.
 #: The storage falls by orders of magnitude where the head turns positive: the Gardner curve's jumps from
 #: about phi g_a to phi gamma_f / K_f at h = 0, so a head oscillating about zero after loading needs the
-#: floor (docs/decisions.md item 65). Rises of the storage (a wetting front) weaken nothing and keep the
+#: floor (docs/findings.md F24). Rises of the storage (a wetting front) weaken nothing and keep the
 #: matrix.
 STORAGE_RATIO_FLOOR = 2.0 / 3.0
 

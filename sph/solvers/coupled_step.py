@@ -49,7 +49,7 @@ PARALLEL_MINIMUM = 4000
 #: Velocity components (m/s) and pressure heads (m) of smaller magnitude are set to zero where they are
 #: updated. Ahead of a wave or seepage front the explicit scheme carries a numerical precursor whose
 #: amplitude falls by a constant factor per neighbour spacing; without the cut its values reach subnormal
-#: numbers, whose arithmetic is up to a hundred times slower (decisions 39). 1e-150 keeps squares and
+#: numbers, whose arithmetic is up to a hundred times slower (docs/decisions.md D38). 1e-150 keeps squares and
 #: products of these fields normal.
 NEGLIGIBLE_SPEED = 1.0e-150
 NEGLIGIBLE_HEAD = 1.0e-150
@@ -158,7 +158,7 @@ def refresh_ghosts(fields, rules, material, load):
                 # a traction face moves with the soil: reflect about it, half the current spacing of the two
                 # soil layers next to it beyond the outer one (a fixed offset from the mirror would keep the ghost
                 # layer at the initial spacing, and a strained column's support would lose its symmetry there;
-                # docs/decisions.md item 65)
+                # docs/findings.md F23)
                 outer = positions[anchors[g, a, 0], a]
                 face = outer + 0.5 * (outer - positions[anchors[g, a, 1], a])
                 positions[p, a] = 2.0 * face - positions[m, a]
@@ -220,10 +220,10 @@ def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivit
     Without it the kinematic sums are the full ones and are not summed a second time.
 
     Two loops, so that the sums of each (9 and 7 in 2D) fit in the 16 vector registers; the second loads the
-    neighbours' positions and volumes again, from the first level of cache (decisions 56). A branch on
+    neighbours' positions and volumes again, from the first level of cache (docs/decisions.md D50). A branch on
     ``separate`` inside the loop over particles keeps numba from vectorising the neighbour loop, so the caller
     runs one loop over particles per copy: the plain ones in the step, the ones next to a traction ghost in
-    :func:`_near_rates_in` (with the inertial switch a variable there, decisions 62).
+    :func:`_near_rates_in` (with the inertial switch a variable there, docs/decisions.md D53).
 
     The gradient is written through (``gradients``, ``slot``), not a view ``gradients[slot]``: a view
     argument keeps numba from vectorising the neighbour loop.
@@ -419,7 +419,7 @@ def _near_rates_in(dim):
     A function of its own, not inlined into the step, with one copy of :func:`_rates_at` whose inertial switch
     is a variable: these particles are a layer along the loaded face (1 % of the 200 x 200 benchmark box),
     whose loop need not be vectorised, and two inlined copies would make the step's compilation longer
-    (decisions 62).
+    (docs/decisions.md D53).
     """
 
     @serial
@@ -545,7 +545,7 @@ def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, 
     ``solid``: Eq. 77 (drag and buoyancy) instead of Eq. 34. ``plain``: no artificial stress and the damping on
     the absolute velocity, which leaves the pair loop without a branch, so numba vectorises it. With
     ``plain`` and ``solid`` constants (as in :func:`_step_in`) the pass takes the same time whatever the
-    velocities, where a branched loop slows down as they turn random (decisions 40). Otherwise
+    velocities, where a branched loop slows down as they turn random (docs/decisions.md D39). Otherwise
     (:func:`_general_momentum_in`) the artificial stress, the relative damping and the viscosity are computed
     only where they are switched on.
     (``gradients``, ``slot``) rather than a view, as in :func:`_rates_at`.
@@ -639,7 +639,7 @@ def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, 
         # factor M = 1 + eps (eps = 2.2 % in 1D, 1.1 % in 2D at h = 1.3 dx), which cancels in the equilibrium
         # div sigma' = grad p. Split between a raw (1 - phi) grad p and a renormalised phi grad p, a fraction
         # phi eps of the pore-pressure gradient was left unbalanced at every spacing: the consolidation
-        # column's pore pressure stayed 0.4 % of the load off Terzaghi's series (docs/decisions.md item 68)
+        # column's pore pressure stayed 0.4 % of the load off Terzaghi's series (docs/findings.md F26)
         drag = fluid_i * fluid_density * gravity / density_i
         buoyancy = fluid_density * gravity * head[i] / density_i
         gradients[slot, 0, 0] += drag * (-gx - acceleration[i, 0] / gravity) - buoyancy * nx
@@ -665,7 +665,7 @@ def _general_momentum_in(dim):
     dimensions (a constant of the compiled code; see :func:`_step_in`).
 
     The switches are variables here: the pair loop branches on them and is not vectorised. It is a function
-    of its own so that these copies cannot change how the plain ones of the step are compiled (decisions 39).
+    of its own so that these copies cannot change how the plain ones of the step are compiled (docs/decisions.md D39).
     """
 
     @parallel
@@ -688,7 +688,7 @@ def _plain_momentum_in(dim):
     """Pass 2 of the step without artificial stress and with the damping on the absolute velocity, in 1D and
     2D, for ``dim`` dimensions: one vectorised copy of :func:`_momentum_at` per momentum equation, ``solid`` a
     constant in each. A function of its own rather than inlined into the step: the same machine code, and
-    the step's compilation shorter (decisions 62)."""
+    the step's compilation shorter (docs/decisions.md D53)."""
 
     @parallel
     def plain_momentum(solid, interior, positions, velocity, acceleration, head, total_head, saturation,
@@ -717,9 +717,9 @@ def _step_in(dim):
 
     ``dim`` is a constant of the closure, so numba compiles only the code of that dimension and passes the
     dimension to the pair kernels as a constant: their unused components drop out and the pair loops are
-    vectorised (decisions 38 to 40, 42). The inertial switch and, for the plain momentum pass, the momentum
+    vectorised (docs/decisions.md D36). The inertial switch and, for the plain momentum pass, the momentum
     equation are passed as constants too. One function for every dimension, with the dimension read from
-    the arrays, would compile all three copies of each pass in every run (decisions 42).
+    the arrays, would compile all three copies of each pass in every run (docs/performance.md P18).
     """
 
     @parallel
@@ -756,7 +756,7 @@ def _step_in(dim):
         # moments and rates from the positions and half-step velocities (Eq. 81); one loop over the particles
         # whose kinematic support is their full support, one over those next to a traction ghost, ``separate``
         # a constant in each (see _rates_at)
-        # (inlined here rather than a call of PLAIN_RATES, which is not faster; decisions 64)
+        # (inlined here rather than a call of PLAIN_RATES, which is not faster; docs/performance.md P4)
         for k in prange(plain_slots.shape[0]):
             _head_rate_into(dim, plain_slots[k], interior, positions, velocity, acceleration, total_head,
                             conductivity, saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h,
@@ -948,7 +948,7 @@ def divergence_into(dim):
     The ghosts are refreshed first. ``factors`` and ``kinematic_renormalisation`` are those of the last step
     of :func:`advance_in` (the pair factors F_ij and M_k^-1 of its first pass); they hold because the
     predictor of the implicit head does not drift, so the kernel gradients are not computed again here
-    (decisions 61).
+    (docs/decisions.md D52).
     """
     return _DIVERGENCE[_checked_dimension(dim)]
 

@@ -36,7 +36,7 @@ direct one when it does not converge. ``"auto"``, the default, takes the direct 
 :data:`AMG_MINIMUM_UNKNOWNS` soil particles, multigrid above: on 2D boxes the multigrid solve is the fastest
 of the three from a few thousand unknowns on, and its iteration count depends neither on the step nor on
 the size, while the incomplete LU loses its hold as the storage term that makes the matrix diagonally
-dominant fades with the step (decisions 44, 46; ``python -m verification bench`` times the three).
+dominant fades with the step (docs/decisions.md D46; ``python -m verification bench`` times the three).
 
 Step control: on the iteration count. A step that converges in at most 5 iterations lets the next grow
 by 1.25 (up to ``max_step``); one that needs more than 10 is followed by a step 0.7 times as long; one
@@ -149,14 +149,14 @@ GROWTH, SHRINKAGE, FEW_ITERATIONS, MANY_ITERATIONS = 1.25, 0.7, 5, 10
 #: Linear solvers of the Picard iteration (module docstring); "auto" chooses between "direct" and "amg".
 LINEAR_SOLVERS = ("auto", "direct", "gmres", "amg")
 #: "auto" takes the multigrid solve from this many soil particles in 2D and 3D: below it SuperLU with
-#: DIRECT_ORDERING is as fast (decisions 46, 49).
+#: DIRECT_ORDERING is as fast (docs/performance.md P12).
 AMG_MINIMUM_UNKNOWNS = 2000
 #: Column ordering of SuperLU for the direct solves here and in :mod:`sph.solvers.coupled_implicit`: minimum degree on
 #: the structure of A^T + A. The SPH matrices are structurally symmetric (neighbour pairs are), which SuperLU's
 #: default (COLAMD, for A^T A) does not use: the factorisation is several times faster with less fill, the
-#: results the same to round-off (decisions 49).
+#: results the same to round-off (docs/decisions.md D47).
 DIRECT_ORDERING = "MMD_AT_PLUS_A"
-#: Settings of the GMRES solve: the incomplete LU's drop tolerance and fill factor (decisions 44),
+#: Settings of the GMRES solve: the incomplete LU's drop tolerance and fill factor (docs/decisions.md D46),
 #: the relative residual reached (far below the Picard tolerance: the iteration converges as with the
 #: direct solve), the restart length and the iteration budget.
 ILU_DROP_TOLERANCE, ILU_FILL_FACTOR = 1.0e-2, 3.0

@@ -31,7 +31,7 @@ positive exactly when :math:`M\phi\rho_w > K_f(\rho_t - \rho_w)`: a stiff skelet
 The growth rate of shorter waves rises towards :math:`\gamma_\infty`; how short the waves of a particle set
 can be is set by its spacing, so finer sets and larger k (which drain shorter waves) show it first. This is
 a property of the equations, not of SPH: a finite-difference solution of the same system in a drained column
-grows at the same rate (docs/decisions.md item 53). The full Biot equations, with the fluid's relative
+grows at the same rate (docs/findings.md F5). The full Biot equations, with the fluid's relative
 acceleration in both momentum balances, have a positive kinetic energy and do not grow.
 
 Not covered: the momentum equation of the solid (Eq. 77), whose drag changes the balance, and unsaturated

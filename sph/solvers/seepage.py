@@ -68,7 +68,7 @@ def flux_jump(head_mirror, rise, flux, distance, k_sat, retention, conductivity_
     bracket below 1e-13 of J. A fixed-point iteration on k oscillates where
     the soil is dry and k changes by orders of magnitude over one spacing,
     and plain bisection takes more than twice as many evaluations of k
-    (decisions 42).
+    (docs/decisions.md D43).
     """
     target = flux * distance
     if target == 0.0:
@@ -235,7 +235,7 @@ def boundary_pairs(is_ghost, positions, volumes, indices, counts, smoothing_leng
     factor of the gradient and K_i = -1/2 sum_j V_j r_ij^2 F_ij the normaliser of Eq. 73 (as in
     :func:`sph.core.operators.diffusion_at`). :func:`boundary_exchange` multiplies them by k_ig (H_g - H_i).
     Computed once: recomputing the normaliser over every neighbour of each particle next to a ghost would
-    take about half of each step of a box whose particles are all next to ghosts (decisions 42).
+    take about half of each step of a box whose particles are all next to ghosts (docs/decisions.md D44).
     """
     dim = positions.shape[1]
     scale = normalisation(smoothing_length, dim) / smoothing_length**2

@@ -42,7 +42,7 @@ The mixture factor :math:`\beta` (``mixture_balance``)
     :math:`(\rho_s/\rho_f - 1)\hat n^{ex}` (1.66 times the eroded volume at
     C = 0). ``"volume"`` (the default): :math:`\beta = 1`, what Eqs. 16 and 17
     give when :math:`d\rho_f/dt` keeps its concentration part; water and fines
-    volumes are then both conserved (``docs/decisions.md``).
+    volumes are then both conserved (``docs/errata.md`` E6).
 
 Boundary conditions: the hydraulic ghosts of :mod:`sph.core.boundaries`; the
 concentration of a ghost is the face's prescribed inflow concentration where

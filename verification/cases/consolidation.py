@@ -31,7 +31,7 @@ with the explicit one (full: at most a tenth, the issue's figure; ci: 1.02 x the
 
 The k = 1e-4 m/s columns run a third time, implicit with the damping of Eq. 86 stopped at the end of stage 1,
 for the order of the scheme itself: the damping's mu_d grows as 1/h and biases the slow settlement, so that
-the damped runs' error stops converging below dx = 0.02 m (docs/decisions.md item 68); undamped, the error at
+the damped runs' error stops converging below dx = 0.02 m (docs/findings.md F3); undamped, the error at
 T_v = 0.1 falls at second order.
 """
 
@@ -59,10 +59,10 @@ COURANT_MARGIN = 0.9
 #: Pressure-head modes each run is made in: the paper's explicit head and sph.solvers.coupled_implicit.
 MODES = ("explicit", "implicit")
 #: Runs with k = 1e-4 m/s made a third time: implicit head, the damping of Eq. 86 stopped at the end of stage 1
-#: (docs/decisions.md item 68). Eq. 86's mu_d = theta sqrt(E / rho_s) / h grows as 1/h, and on the slow
+#: (docs/decisions.md D32). Eq. 86's mu_d = theta sqrt(E / rho_s) / h grows as 1/h, and on the slow
 #: consolidation motion its body force rho mu_d v biases the pore pressure by about 0.1 % of the load at
 #: dx = 0.01 m and twice that at 0.005 m, so that with it the error stops converging below dx = 0.02 m (the
-#: finding of item 33). Without it the implicit runs converge at second order (L2 at T_v = 0.1, K_f = 2e9 Pa,
+#: finding of docs/findings.md F3). Without it the implicit runs converge at second order (L2 at T_v = 0.1, K_f = 2e9 Pa,
 #: dx = 0.04 to 0.005 m: 2.4e-3, 6.0e-4, 1.3e-4, 9.4e-6 of the load, mixture). The explicit runs cannot drop
 #: it: the fast (undrained) wave that the drainage starts then rings on (1.2 % of the load at T_v >= 0.05 at
 #: the ci level), where the implicit head damps it by itself. The comparisons and the figures of the issue
@@ -336,8 +336,8 @@ ISSUE_SOURCE = {"stage 1 pore pressure": "issue figure: within 2 % (of p_0 here;
 WHERE = {"ci": "K_f = 2.5e8 Pa, dx = 0.02 m (k = 1e-6: 0.04 m, T_v <= 0.05)",
          "full": "K_f = 2e9 Pa, dx = 0.01 m (k = 1e-6: 0.04 m)"}
 #: Measured (quantity prefix, run) -> (ci, full): the finest rung for k = 1e-4, 0.04 m for 1e-6; the mixture's
-#: on 2026-12-18, with the traction face of docs/decisions.md item 65, the solid form's on 2026-12-20, with the
-#: raw-sum drag and buoyancy of item 68.
+#: on 2026-12-18, with the traction face of docs/decisions.md D18, the solid form's on 2026-12-20, with the
+#: raw-sum drag and buoyancy of docs/decisions.md D31.
 MEASURED = {
     ("stage 1 pore pressure", "consolidation_k4_mixture"): (1.2856e-04, 2.9551e-05),
     ("stage 1 effective stress", "consolidation_k4_mixture"): (4.1053e-02, 5.3352e-03),
@@ -367,8 +367,8 @@ MEASURED = {
     ("FEM pore pressure, T_v >= 0.005", "consolidation_k6_solid"): (1.6210e-05, 1.6829e-05),
     ("pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.4321e-02, 5.8302e-02),
     ("pore pressure at T_v = 0.01", "consolidation_k6_solid"): (2.8263e-02, 3.0319e-02),
-    # the implicit head (sph.solvers.coupled_implicit), measured on 2026-12-18 with its storage rescaling (decisions
-    # 47)
+    # the implicit head (sph.solvers.coupled_implicit), measured on 2026-12-18 with its storage rescaling (docs/decisions.md
+    # D23)
     ("implicit stage 1 pore pressure", "consolidation_k4_mixture"): (6.4649e-05, 1.7431e-05),
     ("implicit stage 1 effective stress", "consolidation_k4_mixture"): (4.0990e-02, 5.3230e-03),
     ("implicit pore pressure, T_v >= 0.05", "consolidation_k4_mixture"): (1.1838e-03, 2.4967e-03),
@@ -456,18 +456,18 @@ CONSOLIDATION = register(
         orders=tuple(
             OrderCheck(f"{head}pore pressure at T_v = 0.1, k = 1e-4 m/s, {momentum}", "L2", expected=1.0, minimum=0.5,
                        reason="first order expected (the kinematics at the loaded face use a one-sided support; the "
-                              "drainage starts with a jump); margin 0.5. Measured on 2026-12-20 (docs/decisions.md "
-                              "item 68): at ci 2.24 and 2.28 (mixture, explicit and implicit), 2.33 and 2.32 (solid; "
+                              "drainage starts with a jump); margin 0.5. Measured on 2026-12-20 (docs/findings.md "
+                              "F3): at ci 2.24 and 2.28 (mixture, explicit and implicit), 2.33 and 2.32 (solid; "
                               "0.54 before its drag and buoyancy gradients became raw sums); at full 0.36 and 0.39 "
                               "(mixture: the error rises from dx = 0.02 to 0.01 m), 0.68 and 0.71 (solid). The "
                               "damping of Eq. 86, whose mu_d grows as 1/h, biases the slow settlement more at each "
                               "finer spacing: the full level fails the mixture's checks, a finding of the paper's "
-                              "scheme (items 33, 68); the undamped implicit runs below converge at second order")
+                              "scheme (docs/findings.md F3); the undamped implicit runs below converge at second order")
             for momentum in ("mixture", "solid") for head in ("", "implicit "))
         + tuple(
             OrderCheck(f"{UNDAMPED_PREFIX}pore pressure at T_v = 0.1, k = 1e-4 m/s, {momentum}", "L2", expected=2.0,
                        minimum=1.5,
-                       reason="second order measured without the damping in stage 2 (docs/decisions.md item 68): "
+                       reason="second order measured without the damping in stage 2 (docs/decisions.md D32): "
                               "K_f = 2e9 Pa, dx = 0.04/0.02/0.01/0.005 m, 1.98/2.27/3.7 (mixture) and "
                               "1.87/2.08/3.6 (solid) per halving, fitted over the full ladder 2.13 and 1.98; ci 2.07 "
                               "and 1.95; margin 0.5. Before the drag and buoyancy "

@@ -62,7 +62,7 @@ def parameters(level):
 
 
 def _column(data, spacing, scaling, inertial_seepage=False):
-    """The column at ``spacing`` (m); ``inertial_seepage`` for the tests of docs/decisions.md items 51 and 53."""
+    """The column at ``spacing`` (m); ``inertial_seepage`` for the tests of docs/findings.md F5."""
     height = data["height"]
     top_head = data["gradient"] * height
     unit_weight = data["fluid_density"] * data["gravity"]

@@ -15,7 +15,7 @@ Eq. 94 with n_r = 3, k_r = 0.005 m^3/kg, k_a = 0.5; mixture balance "volume"; th
 The skeleton (E = 1e7 Pa, nu = 0.3, rho_s = 2650 kg/m^3, mixture momentum, damping 0.02, artificial viscosity
 0.1) starts in equilibrium with the flow, its load and its weight (K0 laterally); it moves at most 6e-7 m
 (recorded per rung), so the rigid-soil reference holds to that order. The inertial terms of Eqs. 79-80 are off: the reference has none,
-and at this k they are near the instability of docs/decisions.md item 51.
+and at this k they are near the instability of docs/findings.md F5.
 
 Only the implicit head runs: the explicit step (Eq. 84 at k = 2e-3 m/s, K_f = 2e8 Pa) would be 3.5e-8 s at
 dx = 5 mm, 1.1e8 steps to 4 s. The explicit head's erosion coupling is compared in coupled_erosion.

@@ -32,7 +32,7 @@ dx = 0.04 to 0.005 m); it is reported, not compared. Wrong input: k_sat 5 % high
 
 The case checks the implicit head's rescaling of its factorised matrix to the current storage: the matrix is
 reused for 1000 steps, and C_r changes by a factor of up to 2.6 at a particle as the wetting front passes
-(docs/decisions.md item 47).
+(docs/findings.md F20).
 """
 
 import copy

@@ -25,7 +25,7 @@ corrector in the SPH update agrees with it to 1e-8 along this path at strain ste
 
 Compared, per run, at the end of the hold, over the soil particles: the axial effective stress against the
 load it must carry (-q + S_r gamma_f h at the drained head, Eq. 11), over q: this checks how the traction
-face carries the load (it catches the fault of docs/decisions.md item 65); and, at each particle's own axial
+face carries the load (it catches the fault of docs/findings.md F23); and, at each particle's own axial
 stress, the lateral stress against the reference over q, the accumulated plastic strain over the
 reference's at the end, and the axial strain ln(V/V0) over the reference's at the end; the settlement of the
 surface against the reference's H (exp(eps) - 1). All Linf. Tolerances 1.25 times the values measured at
