@@ -409,7 +409,7 @@ class CoupledColumn:
             f"{self.bulk_modulus * (1.0 - porosity) * (self.skeleton.solid_density - self.fluid_density):.3g}): "
             f"{rate:.3g} 1/s at a wavelength of {wavelength:.3g} m, against a damping of "
             f"{self._damping:.3g} 1/s. Set inertial_seepage = false, or a stiffer pore fluid "
-            f"(docs/decisions.md item 53).", InertialSeepageWarning, stacklevel=3)
+            f"(docs/decisions.md D24, docs/findings.md F5).", InertialSeepageWarning, stacklevel=3)
 
     def regularise_stress(self):
         """Eq. 87 on the soil particles' effective stress: the Shepard average over each support."""
