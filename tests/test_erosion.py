@@ -6,7 +6,7 @@ from scipy.integrate import solve_ivp
 from scipy.special import lambertw
 
 from reference.erosion_ode import HOUR, SterpiTest, solve_sterpi
-from sph import erosion
+from sph.models import erosion
 
 
 def test_signs_of_the_exchange():

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sph.core.jit import inlined
+
 #: Face names per dimension, (low side, high side) for each axis in order.
 FACES = {
     1: (("bottom", "top"),),
@@ -138,3 +140,69 @@ def box_with_ghosts(lower, upper, spacing, smoothing_length, skin, conditions):
         positions, volumes, is_ghost, ghosts, mirror, codes, values, distances, tuple(names), face_of_ghost, face_area
     )
 
+
+
+@inlined
+def head_face_ghost(face_total_head, total_head):
+    """The ghost rule of a prescribed-head face: H_g = 2 H_D - H (m), ``face_total_head`` H_D the total head
+    on the face (m, pressure head plus the face point's elevation, as in ``GhostLattice.values``) and
+    ``total_head`` H the mirror's (or, beyond two faces, the value reflected across the other): the head
+    halfway between them, on the face, is H_D to second order."""
+    return 2.0 * face_total_head - total_head
+
+
+def affine_ghost_maps(count, interior, ghosts, mirror, codes):
+    """The ghost head rules of the implicit heads, affine in the mirror's: H_g = s_g H_m + t_g.
+
+    Beyond impervious and flux faces s_g = 1, beyond each head face the sign flips
+    (:func:`head_face_ghost`), so s_g = (-1)^(number of head faces the ghost lies beyond). ``count`` the
+    number of particles, ``interior`` the indices of the soil particles, ``ghosts``, ``mirror`` and
+    ``codes`` (ghosts, dim) as in :class:`GhostLattice` (or a stage's codes). Returns ``(slot_of, mirror_of,
+    ghost_scale)``, each (count,): the soil slot of each particle (-1 for a ghost), the soil slot of each
+    ghost's mirror (-1 for a soil particle) and s (1 for a soil particle). Raises ValueError where a ghost
+    mirrors another ghost.
+    """
+    slot_of = np.full(count, -1, dtype=np.int64)
+    slot_of[interior] = np.arange(interior.size)
+    if np.any(slot_of[mirror] < 0):
+        raise ValueError("a ghost mirrors another ghost: the implicit head needs soil-particle mirrors")
+    mirror_of = np.full(count, -1, dtype=np.int64)
+    mirror_of[ghosts] = slot_of[mirror]
+    ghost_scale = np.ones(count)
+    ghost_scale[ghosts] = (-1.0) ** np.sum(codes == HEAD, axis=1)
+    return slot_of, mirror_of, ghost_scale
+
+
+def inflow_ghosts(lattice, interior, inflow_concentration, key="inflow_concentration"):
+    """The ghosts that take a prescribed concentration, from the faces of ``inflow_concentration``.
+
+    ``lattice`` a :class:`GhostLattice`, ``interior`` the indices of its soil particles,
+    ``inflow_concentration`` a dict face name -> C (-) of the water entering there; ``key`` names the
+    setting in the error raised for a face the box does not have. A ghost beyond such a face on any axis
+    takes its value (the last face named wins where a ghost lies beyond two). Returns ``(prescribed,
+    concentration)``, (ghosts,) bool and (ghosts,) float in the order of ``lattice.ghosts``, for
+    :func:`refresh_ghost_concentration`.
+    """
+    prescribed = np.zeros(lattice.ghosts.size, dtype=np.bool_)
+    concentration = np.zeros(lattice.ghosts.size)
+    unknown = sorted(set(inflow_concentration) - set(lattice.face_names))
+    if unknown:
+        raise ValueError(f"{key} faces {unknown}: this box has {', '.join(lattice.face_names)}")
+    for name, value in inflow_concentration.items():
+        axis, side = divmod(lattice.face_names.index(name), 2)
+        coordinate = lattice.positions[lattice.ghosts, axis]
+        bounds = lattice.positions[interior, axis]
+        beyond = coordinate > bounds.max() if side else coordinate < bounds.min()
+        prescribed |= beyond
+        concentration[beyond] = value
+    return prescribed, concentration
+
+
+@inlined
+def refresh_ghost_concentration(concentration, ghosts, mirror, ghost_concentration, ghost_prescribed):
+    """The ghost rule of the fines concentration: C_g = C_face where the face prescribes an inflow
+    concentration (``ghost_prescribed[g]``, value ``ghost_concentration[g]``, -), else C_g = C_m of the
+    ghost's mirror (free outflow, zero normal gradient). Writes ``concentration`` (n,) at ``ghosts`` in place;
+    the arrays of the ghosts from :func:`inflow_ghosts`."""
+    for g in range(ghosts.shape[0]):
+        concentration[ghosts[g]] = ghost_concentration[g] if ghost_prescribed[g] else concentration[mirror[g]]

@@ -164,6 +164,28 @@ def raw_gradient_at(dim, i, field, positions, volumes, indices, counts, smoothin
 
 
 @inlined
+def harmonic_mean(k_i, k_j):
+    r"""Pair conductivity of Eqs. 73 and 80: the harmonic mean k_ij = 2 k_i k_j / (k_i + k_j), 0 where both vanish.
+
+    In the units of ``k_i`` and ``k_j`` (m/s for hydraulic conductivities). Evaluated as
+    ``2.0 * k_i * k_j / (k_i + k_j)``, left to right, in every pass that needs it.
+    """
+    k_sum = k_i + k_j
+    return 2.0 * k_i * k_j / k_sum if k_sum > 0.0 else 0.0
+
+
+@inlined
+def harmonic_ratio(k_i, k_j):
+    r"""k_ij / k_i = 2 k_j / (k_i + k_j) (-) of the harmonic mean of :func:`harmonic_mean`, 0 where both vanish.
+
+    The drag of the momentum balance carries k_ij / k_i (Eq. 79 divided by k_i); evaluated as
+    ``2.0 * k_j / (k_i + k_j)``.
+    """
+    k_sum = k_i + k_j
+    return 2.0 * k_j / k_sum if k_sum > 0.0 else 0.0
+
+
+@inlined
 def diffusion_at(dim, i, field, conductivity, positions, volumes, indices, counts, smoothing_length, scale,
                   renormalisation):
     """div(k grad f) at particle i by the corrected Laplacian (Eq. 73 with d/K_i)."""
@@ -179,9 +201,7 @@ def diffusion_at(dim, i, field, conductivity, positions, volumes, indices, count
         sx, sy, sz, r2 = separation(positions, i, j, dim)
         factor = scale * gradient_shape(np.sqrt(r2) * inverse_h)
         # x_ji . grad_i W / |x_ji|^2 = -factor
-        k_j = conductivity[j]
-        k_sum = k_i + k_j
-        k_ij = 2.0 * k_i * k_j / k_sum if k_sum > 0.0 else 0.0
+        k_ij = harmonic_mean(k_i, conductivity[j])
         weighted = volumes[j] * k_ij * (field[j] - field_i) * factor
         pair_sum -= weighted
         # first moment sum_j V_j x_ji F_ij, with x_ji = -s and F_ij = -factor

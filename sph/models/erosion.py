@@ -94,6 +94,57 @@ def erosion_active(gradient, saturation, critical_gradient, saturation_threshold
 
 
 @inlined
+def gated_erosion_rate(time, porosity, fines_content, darcy_speed, gradient, saturation, erosion_law,
+                       erosion_coefficient, ultimate_model, ultimate_parameters, critical_gradient,
+                       saturation_threshold):
+    r"""The erosion rate :math:`\hat n_e` (1/s) at a particle: :func:`erosion_rate` of law ``erosion_law``
+    with :math:`f_{c\infty}` of :func:`ultimate_fines_content`, where the gate :func:`erosion_active` is open
+    (:math:`|\nabla H| > i_c`, :math:`S_r` at or above the threshold), else 0 (Table 1, Sec. 2.1 (b)).
+
+    ``time`` (s), ``porosity``, ``fines_content``, ``saturation`` (-), ``darcy_speed`` :math:`|\mathbf{q}|`
+    (m/s), ``gradient`` :math:`|\nabla H|` (-); ``erosion_coefficient`` :math:`\lambda_e` (1/m),
+    ``critical_gradient`` :math:`i_c` (-).
+    """
+    if not erosion_active(gradient, saturation, critical_gradient, saturation_threshold):
+        return 0.0
+    ultimate = ultimate_fines_content(ultimate_model, ultimate_parameters, darcy_speed, gradient, time)
+    return erosion_rate(erosion_law, erosion_coefficient, porosity, fines_content, ultimate, darcy_speed)
+
+
+@inlined
+def exchange_rates(time, porosity, fines_content, concentration, darcy_speed, gradient, saturation, erosion_law,
+                   erosion_coefficient, ultimate_model, ultimate_parameters, critical_gradient, saturation_threshold,
+                   deposition_law, deposition_coefficient):
+    r"""The exchange rates :math:`(\hat n_e, \hat n_d)` (1/s) at a particle, whose net
+    :math:`\hat n^{ex} = \hat n_e - \hat n_d` drives Eqs. 19, 20, 75, 76 and 80: the gated erosion of
+    :func:`gated_erosion_rate` and the deposition of :func:`deposition_rate` (law ``deposition_law``,
+    ``deposition_coefficient`` :math:`\lambda_d` in 1/m, s/m^2 for law 3) at the concentration C (-).
+    The other arguments as in :func:`gated_erosion_rate`.
+    """
+    eroded = gated_erosion_rate(time, porosity, fines_content, darcy_speed, gradient, saturation, erosion_law,
+                                erosion_coefficient, ultimate_model, ultimate_parameters, critical_gradient,
+                                saturation_threshold)
+    deposited = deposition_rate(deposition_law, deposition_coefficient, porosity, concentration, darcy_speed)
+    return eroded, deposited
+
+
+@inlined
+def exchange_sources(net, concentration, beta, saturation, porosity):
+    r"""The sources of the net exchange :math:`\hat n^{ex}` (``net``, 1/s) in the pore-fluid balances:
+
+    * head, Eq. 80: :math:`(\beta - S_r)\,\hat n^{ex}` (1/s; divided by :math:`C_r` it is a rate of h in m/s);
+    * concentration, Eq. 76: :math:`\hat n^{ex} (1 - \beta C) / (S_r \phi)` (1/s), 0 where :math:`S_r\phi = 0`.
+
+    ``beta`` the mixture factor of :func:`sph.models.phases.mixture_factor`; C, :math:`S_r`, :math:`\phi` (-).
+    Evaluated as ``(beta - saturation) * net`` and ``net * (1.0 - beta * concentration) / (saturation * porosity)``.
+    """
+    head_source = (beta - saturation) * net
+    pore_water = saturation * porosity
+    concentration_source = net * (1.0 - beta * concentration) / pore_water if pore_water > 0.0 else 0.0
+    return head_source, concentration_source
+
+
+@inlined
 def porosity_rate(exchange):
     """Eq. 19 on rigid soil: d phi / dt = n_ex (1/s)."""
     return exchange
@@ -115,10 +166,8 @@ def law_code(table, name, key):
 @serial
 def _local_rates(time, porosity, fines, speed, gradient, saturation, erosion_law, erosion_coefficient, ultimate_model,
                  ultimate_parameters, critical_gradient, saturation_threshold):
-    if not erosion_active(gradient, saturation, critical_gradient, saturation_threshold):
-        return 0.0, 0.0
-    ultimate = ultimate_fines_content(ultimate_model, ultimate_parameters, speed, gradient, time)
-    exchange = erosion_rate(erosion_law, erosion_coefficient, porosity, fines, ultimate, speed)
+    exchange = gated_erosion_rate(time, porosity, fines, speed, gradient, saturation, erosion_law, erosion_coefficient,
+                                  ultimate_model, ultimate_parameters, critical_gradient, saturation_threshold)
     return porosity_rate(exchange), fines_content_rate(exchange, porosity, fines)
 
 

@@ -22,7 +22,44 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sph.core.jit import inlined
+
 PHASES = ("solid_skeleton", "erodible_fines", "water", "fluidised_fines", "air")
+
+
+@inlined
+def fines_content(skeleton_volume, volume, porosity):
+    r"""Eq. 2 solved for the fines content: :math:`f_c = 1 - V_{ss} / (V (1 - \phi))` (-).
+
+    ``skeleton_volume`` :math:`V_{ss}` the volume of the coarse grains (which neither erode nor deform) in
+    the volume ``volume`` :math:`V` (both m^dim, or volume fractions with ``volume = 1.0``), ``porosity``
+    :math:`\phi` (-). Evaluated as ``1.0 - skeleton_volume / (volume * (1.0 - porosity))``. Compiled and
+    inlined into the solvers' loops; ``fines_content.py_func`` takes numpy arrays.
+    """
+    return 1.0 - skeleton_volume / (volume * (1.0 - porosity))
+
+
+@inlined
+def fluid_density(concentration, water_density, solid_density):
+    r"""Eq. 4: intrinsic density of the fluid mixture, :math:`\rho_f = (1 - C)\rho_w + C\rho_s` (kg/m^3).
+
+    Evaluated as ``(1.0 - concentration) * water_density + concentration * solid_density``;
+    ``fluid_density.py_func`` takes numpy arrays.
+    """
+    return (1.0 - concentration) * water_density + concentration * solid_density
+
+
+@inlined
+def mixture_factor(paper, concentration, water_density, solid_density):
+    r"""The mixture factor :math:`\beta` (-) of the erosion sources of Eqs. 41, 46, 76 and 80.
+
+    ``paper`` true: :math:`\beta = \rho_s / \rho_f`, as printed (:math:`\rho_f` of Eq. 4,
+    :func:`fluid_density`); false: :math:`\beta = 1`, the volume balance of Eqs. 16-17 (the default
+    ``mixture_balance = "volume"`` of :class:`sph.solvers.seepage_erosion.ErosionSettings`). Densities in kg/m^3.
+    """
+    if paper:
+        return solid_density / fluid_density(concentration, water_density, solid_density)
+    return 1.0
 
 
 def volume_fractions(porosity, fines_content, concentration, saturation):
@@ -68,7 +105,7 @@ class Densities:
     def fluid(self, concentration):
         """Eq. 4: intrinsic density of the fluid mixture, (1 - C) rho_w + C rho_s."""
         concentration = np.asarray(concentration, dtype=np.float64)
-        return (1.0 - concentration) * self.water + concentration * self.solid
+        return fluid_density.py_func(concentration, self.water, self.solid)
 
     def partial(self, porosity, fines_content, concentration, saturation):
         """Eqs. 3-5: dict with solid, fluid, air and total partial densities (kg/m^3)."""
