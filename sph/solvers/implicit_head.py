@@ -60,10 +60,10 @@ import scipy.sparse as sparse
 import scipy.sparse.linalg as sparse_linalg
 
 from sph.core.jit import serial
-from sph.core.boundaries import HEAD
+from sph.core.boundaries import affine_ghost_maps
 from sph.models.hydraulics import conductivity_of, saturation_of, saturation_slope_of, storage_of
 from sph.core.kernels import gradient_shape, normalisation
-from sph.core.operators import apply_matrix, separation
+from sph.core.operators import apply_matrix, harmonic_mean, separation
 from sph.solvers.seepage import boundary_exchange, update_ghosts
 
 
@@ -107,8 +107,7 @@ def assemble_head_matrix(total_head, conductivity, slot_of, mirror_of, ghost_sca
             j = indices[i, s]
             sx, sy, sz, r2 = separation(positions, i, j, dim)
             factor = scale * gradient_shape(np.sqrt(r2) * inverse_h)
-            k_sum = k_i + conductivity[j]
-            k_ij = 2.0 * k_i * conductivity[j] / k_sum if k_sum > 0.0 else 0.0
+            k_ij = harmonic_mean(k_i, conductivity[j])
             cx, cy, cz = apply_matrix(renormalisation, i, dim, factor * sx, factor * sy, factor * sz)
             a = weight * volumes[j] * k_ij * (-factor - (cx * mx + cy * my + cz * mz))
             entries[diagonal] -= a
@@ -266,13 +265,8 @@ class ImplicitHead:
         lattice = column.lattice
         count = column.positions.shape[0]
         interior = column.interior
-        self.slot_of = np.full(count, -1, dtype=np.int64)
-        self.slot_of[interior] = np.arange(interior.size)
-        self.mirror_of = np.full(count, -1, dtype=np.int64)
-        self.mirror_of[lattice.ghosts] = self.slot_of[lattice.mirror]
-        self.ghost_scale = np.ones(count)
-        flips = np.sum(lattice.codes == HEAD, axis=1)
-        self.ghost_scale[lattice.ghosts] = np.where(flips % 2 == 1, -1.0, 1.0)
+        self.slot_of, self.mirror_of, self.ghost_scale = affine_ghost_maps(count, interior, lattice.ghosts,
+                                                                           lattice.mirror, lattice.codes)
         capacity = int(interior.size + column.neighbours.counts[interior].sum())
         self.rows = np.zeros(capacity, dtype=np.int64)
         self.columns = np.zeros(capacity, dtype=np.int64)

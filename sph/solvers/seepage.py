@@ -29,12 +29,12 @@ accumulated every step.
 import numpy as np
 
 from sph.core.jit import inlined, parallel, prange, serial
-from sph.core.boundaries import FLUX, HEAD, box_with_ghosts
+from sph.core.boundaries import FLUX, HEAD, box_with_ghosts, head_face_ghost
 from sph.models.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.core.integrate import FLUID_COURANT, StabilityError, check_stable_step, fluid_time_step, run_plan  # noqa: F401
 from sph.core.kernels import gradient_shape, normalisation
 from sph.core.neighbours import build_neighbour_list, neighbour_at
-from sph.core.operators import apply_matrix, diffusion_at, separation, renormalisation_matrices
+from sph.core.operators import apply_matrix, diffusion_at, harmonic_mean, separation, renormalisation_matrices
 
 GRAVITY = 9.81
 WATER_DENSITY = 1000.0
@@ -183,7 +183,7 @@ def update_ghosts(total_head, conductivity, elevation, saturated_conductivity, g
                 value += flux_jump(value - elevation[m], rise, values[g, axis], distances[g, axis], k_sat,
                                     retention, conductivity_model, parameters)
             elif code == HEAD:
-                value = 2.0 * values[g, axis] - value
+                value = head_face_ghost(values[g, axis], value)
                 # the face touches free water: its ghosts are no drier than the face itself
                 face_head = values[g, axis] - 0.5 * (elevation[p] + elevation[m])
                 if face_head > floor_head:
@@ -287,8 +287,7 @@ def boundary_exchange(total_head, conductivity, concentration, face_of_particle,
     for p in range(pairs.shape[0]):
         i = pairs[p, 0]
         j = pairs[p, 1]
-        k_sum = conductivity[i] + conductivity[j]
-        k_ij = 2.0 * conductivity[i] * conductivity[j] / k_sum if k_sum > 0.0 else 0.0
+        k_ij = harmonic_mean(conductivity[i], conductivity[j])
         inflow = weights[p] * k_ij * (total_head[j] - total_head[i])
         face_flux[face_of_particle[j]] += inflow
         face_fines[face_of_particle[j]] += inflow * (concentration[j] if inflow > 0.0 else concentration[i])
@@ -334,29 +333,40 @@ def _advance(half_step, whole_step, rate, total_head, conductivity, storage, ele
 
 
 @parallel
-def _darcy_velocity(total_head, conductivity, interior, positions, volumes, indices, counts, smoothing_length,
-                    renormalisation, out):
+def darcy_flux_all(total_head, conductivity, interior, positions, volumes, indices, counts, smoothing_length,
+                   renormalisation, flux, gradient_norm):
+    """Eq. 79 on rigid soil, q_i = -M_i^-1 sum_j k_ij V_j (H_j - H_i) grad_i W_ij (m/s), into flux[i], and
+    |grad H|_i = |M_i^-1 sum_j V_j (H_j - H_i) grad_i W_ij| (-, the corrected gradient of Eq. 71) into
+    gradient_norm[i], at the soil particles i = interior[slot]; k_ij the harmonic mean
+    (:func:`sph.core.operators.harmonic_mean`). Per pair the gradient's weight w = V_j (H_j - H_i) F_ij is
+    summed, and k_ij w for the flux. The one Darcy flux of the rigid solvers: the erosion's and
+    :meth:`SeepageColumn.darcy_velocity`'s."""
     dim = positions.shape[1]
     scale = normalisation(smoothing_length, dim) / smoothing_length**2
     inverse_h = 1.0 / smoothing_length
     for slot in prange(interior.shape[0]):
         i = interior[slot]
+        qx = qy = qz = 0.0
         gx = gy = gz = 0.0
         for s in range(counts[i]):
             j = neighbour_at(indices, i, s)
             sx, sy, sz, r2 = separation(positions, i, j, dim)
-            k_sum = conductivity[i] + conductivity[j]
-            k_ij = 2.0 * conductivity[i] * conductivity[j] / k_sum if k_sum > 0.0 else 0.0
-            w = volumes[j] * k_ij * (total_head[j] - total_head[i]) * scale * gradient_shape(np.sqrt(r2) * inverse_h)
+            k_ij = harmonic_mean(conductivity[i], conductivity[j])
+            w = volumes[j] * (total_head[j] - total_head[i]) * scale * gradient_shape(np.sqrt(r2) * inverse_h)
             gx += w * sx
             gy += w * sy
             gz += w * sz
-        cx, cy, cz = apply_matrix(renormalisation, i, dim, gx, gy, gz)
-        out[slot, 0] = -cx
+            qx += k_ij * w * sx
+            qy += k_ij * w * sy
+            qz += k_ij * w * sz
+        cx, cy, cz = apply_matrix(renormalisation, i, dim, qx, qy, qz)
+        flux[i, 0] = -cx
         if dim > 1:
-            out[slot, 1] = -cy
+            flux[i, 1] = -cy
         if dim > 2:
-            out[slot, 2] = -cz
+            flux[i, 2] = -cz
+        cx, cy, cz = apply_matrix(renormalisation, i, dim, gx, gy, gz)
+        gradient_norm[i] = np.sqrt(cx * cx + cy * cy + cz * cz)
 
 
 class SeepageColumn:
@@ -440,11 +450,12 @@ class SeepageColumn:
     def darcy_velocity(self, head):
         """Eq. 79 on rigid soil at the soil particles: (n_soil, dim) array (m/s)."""
         self._state(head)
-        out = np.zeros((self.interior.size, self.positions.shape[1]))
-        _darcy_velocity(self.total_head, self.conductivity, self.interior, self.positions, self.volumes,
-                        self.neighbours.indices, self.neighbours.counts, self.smoothing_length,
-                        self.renormalisation, out)
-        return out
+        count, dim = self.positions.shape
+        flux = np.zeros((count, dim))
+        darcy_flux_all(self.total_head, self.conductivity, self.interior, self.positions, self.volumes,
+                       self.neighbours.indices, self.neighbours.counts, self.smoothing_length,
+                       self.renormalisation, flux, np.zeros(count))
+        return flux[self.interior]
 
     def flux_face_mask(self):
         """(faces,) bool: the faces with a prescribed flux."""

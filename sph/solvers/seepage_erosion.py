@@ -64,30 +64,23 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sph.core.jit import parallel, prange, serial
-from sph.models.erosion import (
-    DEPOSITION_LAWS,
-    EROSION_LAWS,
-    ULTIMATE_FINES,
-    deposition_rate,
-    erosion_active,
-    erosion_rate,
-    law_code,
-    ultimate_fines_content,
-)
+from sph.core.jit import serial
+from sph.core.boundaries import inflow_ghosts, refresh_ghost_concentration
+from sph.models.erosion import DEPOSITION_LAWS, EROSION_LAWS, ULTIMATE_FINES, exchange_rates, exchange_sources, law_code
+from sph.models.phases import fines_content, fluid_density, mixture_factor
 from sph.models.hydraulics import PERMEABILITY_MODELS, saturated_conductivity_of, saturation_of
 from sph.core.integrate import ADVECTION_COURANT, FLUID_COURANT, check_stable_step, fluid_time_step, run_plan
 from sph.solvers.implicit_head import ImplicitHead, next_step
-from sph.core.kernels import gradient_shape, normalisation
-from sph.core.neighbours import neighbour_at
-from sph.core.operators import apply_matrix, separation, shepard_all
-from sph.solvers.seepage import boundary_exchange, head_rates, hydraulic_state, update_ghosts
+from sph.core.operators import shepard_all
+from sph.solvers.seepage import boundary_exchange, darcy_flux_all, head_rates, hydraulic_state, update_ghosts
 from sph.solvers.transport import SCHEMES, transport_rates
 
 #: Rows of the packed field arrays.
 HEAD, POROSITY, CONCENTRATION, DEPOSIT = range(4)
 FIELD_NAMES = ("head", "porosity", "concentration", "deposited_mass")
 MIXTURE_BALANCES = {"volume": 0, "paper": 1}
+#: The code of the paper's mixture balance, a compiled constant.
+PAPER_BALANCE = MIXTURE_BALANCES["paper"]
 #: "transient": the head follows Eq. 80. "steady": the head is held at its initial profile, which must then
 #: be the steady solution (a saturated rigid specimen with constant k_sat, as in Sterpi's test, Sec. 4.4);
 #: the explicit bound of Eq. 84 does not apply, only the advection bound.
@@ -181,39 +174,6 @@ class ErosionSettings:
 # --------------------------------------------------------------------------
 # compiled kernels
 # --------------------------------------------------------------------------
-@parallel
-def _flow(total_head, conductivity, interior, positions, volumes, indices, counts, smoothing_length,
-          renormalisation, flux, gradient_norm):
-    """Eq. 79 Darcy flux q_i (m/s) and |grad H|_i (corrected gradient, Eq. 71) at the soil particles."""
-    dim = positions.shape[1]
-    scale = normalisation(smoothing_length, dim) / smoothing_length**2
-    inverse_h = 1.0 / smoothing_length
-    for slot in prange(interior.shape[0]):
-        i = interior[slot]
-        qx = qy = qz = 0.0
-        gx = gy = gz = 0.0
-        for s in range(counts[i]):
-            j = neighbour_at(indices, i, s)
-            sx, sy, sz, r2 = separation(positions, i, j, dim)
-            k_sum = conductivity[i] + conductivity[j]
-            k_ij = 2.0 * conductivity[i] * conductivity[j] / k_sum if k_sum > 0.0 else 0.0
-            w = volumes[j] * (total_head[j] - total_head[i]) * scale * gradient_shape(np.sqrt(r2) * inverse_h)
-            gx += w * sx
-            gy += w * sy
-            gz += w * sz
-            qx += k_ij * w * sx
-            qy += k_ij * w * sy
-            qz += k_ij * w * sz
-        cx, cy, cz = apply_matrix(renormalisation, i, dim, qx, qy, qz)
-        flux[i, 0] = -cx
-        if dim > 1:
-            flux[i, 1] = -cy
-        if dim > 2:
-            flux[i, 2] = -cz
-        cx, cy, cz = apply_matrix(renormalisation, i, dim, gx, gy, gz)
-        gradient_norm[i] = np.sqrt(cx * cx + cy * cy + cz * cz)
-
-
 @serial
 def _all_rates(time, fields, rates, skeleton, saturated_conductivity, total_head, conductivity, storage, saturation,
                flux, gradient_norm, velocity, exchange, interior, is_ghost, ghosts, mirror, codes, values, distances,
@@ -241,10 +201,9 @@ def _all_rates(time, fields, rates, skeleton, saturated_conductivity, total_head
                      saturated_conductivity, porosity, unit_weight, bulk_modulus, total_head, conductivity, storage)
     update_ghosts(total_head, conductivity, elevation, saturated_conductivity, ghosts, mirror, codes, values,
                    distances, retention, conductivity_model, hydraulic_parameters)
-    for g in range(ghosts.shape[0]):
-        concentration[ghosts[g]] = ghost_concentration[g] if ghost_prescribed[g] else concentration[mirror[g]]
-    _flow(total_head, conductivity, interior, positions, volumes, indices, counts, smoothing_length,
-          renormalisation, flux, gradient_norm)
+    refresh_ghost_concentration(concentration, ghosts, mirror, ghost_concentration, ghost_prescribed)
+    darcy_flux_all(total_head, conductivity, interior, positions, volumes, indices, counts, smoothing_length,
+                   renormalisation, flux, gradient_norm)
     dim = positions.shape[1]
     for slot in range(interior.shape[0]):
         i = interior[slot]
@@ -254,12 +213,10 @@ def _all_rates(time, fields, rates, skeleton, saturated_conductivity, total_head
         for axis in range(dim):
             speed += flux[i, axis] ** 2
         speed = np.sqrt(speed)
-        fines = 1.0 - skeleton[i] / (1.0 - porosity[i])
-        eroded = 0.0
-        if erosion_active(gradient_norm[i], sr, critical_gradient, threshold):
-            ultimate = ultimate_fines_content(ultimate_model, ultimate_parameters, speed, gradient_norm[i], time)
-            eroded = erosion_rate(erosion_law, erosion_coefficient, porosity[i], fines, ultimate, speed)
-        deposited = deposition_rate(deposition_law, deposition_coefficient, porosity[i], concentration[i], speed)
+        fines = fines_content(skeleton[i], 1.0, porosity[i])
+        eroded, deposited = exchange_rates(time, porosity[i], fines, concentration[i], speed, gradient_norm[i], sr,
+                                           erosion_law, erosion_coefficient, ultimate_model, ultimate_parameters,
+                                           critical_gradient, threshold, deposition_law, deposition_coefficient)
         exchange[0, i] = eroded
         exchange[1, i] = deposited
         pore_water = sr * porosity[i]
@@ -273,17 +230,14 @@ def _all_rates(time, fields, rates, skeleton, saturated_conductivity, total_head
         i = interior[slot]
         net = exchange[0, i] - exchange[1, i]
         c = concentration[i]
-        beta = 1.0
-        if mixture == 1:
-            beta = solid_density / ((1.0 - c) * water_density + c * solid_density)
+        beta = mixture_factor(mixture == PAPER_BALANCE, c, water_density, solid_density)
+        head_source, concentration_source = exchange_sources(net, c, beta, saturation[i], porosity[i])
         if steady:
             rates[HEAD, i] = 0.0
         else:
-            rates[HEAD, i] += (beta - saturation[i]) * net / storage[i]
+            rates[HEAD, i] += head_source / storage[i]
         rates[POROSITY, i] = net
-        pore_water = saturation[i] * porosity[i]
-        if pore_water > 0.0:
-            rates[CONCENTRATION, i] += net * (1.0 - beta * c) / pore_water
+        rates[CONCENTRATION, i] += concentration_source
         rates[DEPOSIT, i] = solid_density * exchange[1, i]
 
 
@@ -297,7 +251,7 @@ def _fraction_problem(fields, skeleton, saturation, interior):
         phi = fields[POROSITY, i]
         if not (0.0 < phi < 1.0):
             return 0, slot
-        fines = 1.0 - skeleton[i] / (1.0 - phi)
+        fines = fines_content(skeleton[i], 1.0, phi)
         if not (low <= fines <= high):
             return 1, slot
         c = fields[CONCENTRATION, i]
@@ -350,8 +304,7 @@ def _advance(start_time, half_step, whole_step, rates, first_step, step_count, t
                 half_step[row, i] += time_step * rates[row, i]
         if regularisation_interval > 0 and step % regularisation_interval == 0:
             concentration = half_step[CONCENTRATION]
-            for g in range(ghosts.shape[0]):
-                concentration[ghosts[g]] = ghost_concentration[g] if ghost_prescribed[g] else concentration[mirror[g]]
+            refresh_ghost_concentration(concentration, ghosts, mirror, ghost_concentration, ghost_prescribed)
             shepard_all(concentration.reshape((-1, 1)), positions, volumes, indices, counts, smoothing_length,
                          scratch)
             for slot in range(interior.shape[0]):
@@ -409,20 +362,8 @@ class SeepageErosion:
         self.velocity = np.zeros((count, dim))
         self.exchange = np.zeros((2, count))
         self.face_fines = np.zeros(len(lattice.face_names))
-        self.ghost_prescribed = np.zeros(lattice.ghosts.size, dtype=np.bool_)
-        self.ghost_concentration = np.zeros(lattice.ghosts.size)
-        unknown = sorted(set(settings.inflow_concentration) - set(lattice.face_names))
-        if unknown:
-            raise ValueError(f"inflow_concentration faces {unknown}: this box has {', '.join(lattice.face_names)}")
-        for name, value in settings.inflow_concentration.items():
-            # a ghost beyond this face on any axis takes the prescribed value
-            face = lattice.face_names.index(name)
-            axis, side = divmod(face, 2)
-            coordinate = lattice.positions[lattice.ghosts, axis]
-            bounds = lattice.positions[interior, axis]
-            beyond = coordinate > bounds.max() if side else coordinate < bounds.min()
-            self.ghost_prescribed |= beyond
-            self.ghost_concentration[beyond] = value
+        self.ghost_prescribed, self.ghost_concentration = inflow_ghosts(lattice, interior,
+                                                                        settings.inflow_concentration)
         hydraulic = column.model
         k_sat0 = hydraulic.saturated_conductivity
         self._permeability_parameters = np.array([
@@ -511,7 +452,7 @@ class SeepageErosion:
             "pressure": column.unit_weight * fields[HEAD, i],
             "saturation": self.saturation[i].copy(),
             "porosity": porosity,
-            "fines_content": 1.0 - self.skeleton[i] / (1.0 - porosity),
+            "fines_content": fines_content.py_func(self.skeleton[i], 1.0, porosity),
             "concentration": fields[CONCENTRATION, i].copy(),
             "deposited_mass": fields[DEPOSIT, i].copy(),
             "conductivity": column.conductivity[i].copy(),
@@ -580,9 +521,8 @@ class SeepageErosion:
                 net = self.exchange[0, interior] - self.exchange[1, interior]
                 beta = np.ones(interior.size)
                 if mixture_paper:
-                    c = old[CONCENTRATION, interior]
-                    beta = self.settings.solid_density / ((1.0 - c) * self.settings.water_density
-                                                          + c * self.settings.solid_density)
+                    beta = self.settings.solid_density / fluid_density.py_func(
+                        old[CONCENTRATION, interior], self.settings.water_density, self.settings.solid_density)
                 column.porosity = new[POROSITY]
                 _saturated_conductivities(new, interior, self._law_codes[3], self._permeability_parameters,
                                           column.saturated_conductivity)
@@ -616,9 +556,8 @@ class SeepageErosion:
                 steps += 1
                 if interval > 0 and steps % interval == 0:
                     concentration = new[CONCENTRATION]
-                    for g in range(lattice.ghosts.size):
-                        concentration[lattice.ghosts[g]] = (self.ghost_concentration[g] if self.ghost_prescribed[g]
-                                                            else concentration[lattice.mirror[g]])
+                    refresh_ghost_concentration(concentration, lattice.ghosts, lattice.mirror,
+                                                self.ghost_concentration, self.ghost_prescribed)
                     shepard_all(concentration.reshape((-1, 1)), column.positions, column.volumes,
                                  column.neighbours.indices, column.neighbours.counts, column.smoothing_length,
                                  self._scratch)
