@@ -84,6 +84,7 @@ from sph.solvers.coupled_step import (ABSOLUTE_DAMPING, CARRIED_COUNT, MOVING_FA
                               P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, PARALLEL_MINIMUM, PARAMETER_COUNT, REFLECT,
                               RELATIVE_DAMPING, advance_in, divergence_into, advance_implicit_in)
 from sph.models.hydraulics import conductivity_of, saturation_of, storage_of
+from sph.models.phases import fines_content
 from sph.solvers.inertial_seepage import InertialSeepageWarning, resolved_growth_rate, short_wave_growth_rate
 from sph.core.integrate import ADVECTION_COURANT, FLUID_COURANT, SOLID_COURANT, check_stable_step, fluid_time_step, run_plan
 from sph.models.mechanics import MOMENTUM_EQUATIONS, damping_coefficient, lame_constants
@@ -524,7 +525,7 @@ class CoupledColumn:
         """f_c (-) of the soil particles, from their constant coarse-grain volume (:mod:`sph.solvers.coupled_erosion`)."""
         interior = self.interior
         coarse = self.erosion.fields[F_COARSE, interior]
-        return 1.0 - coarse / (self.volumes[interior] * (1.0 - self.porosity[interior]))
+        return fines_content.py_func(coarse, self.volumes[interior], self.porosity[interior])
 
     def erosion_snapshot(self):
         """The erosion fields of the soil particles (SI): fines content, concentration, deposited mass (kg/m^3),

@@ -45,8 +45,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from sph.core.jit import inlined, parallel, prange, serial
-from sph.models.erosion import (DEPOSITION_LAWS, EROSION_LAWS, ULTIMATE_FINES, deposition_rate, erosion_active,
-                         erosion_rate, ultimate_fines_content)
+from sph.core.boundaries import inflow_ghosts, refresh_ghost_concentration
+from sph.models.erosion import DEPOSITION_LAWS, EROSION_LAWS, ULTIMATE_FINES, exchange_rates, exchange_sources
+from sph.models.phases import fines_content, mixture_factor
 from sph.models.hydraulics import PERMEABILITY_MODELS, saturated_conductivity_of
 from sph.core.neighbours import neighbour_at
 from sph.core.operators import apply_matrix, shepard_all
@@ -79,7 +80,7 @@ FRACTION_TOLERANCE = 1.0e-12
 def fines_content_at(fields, i, volumes, porosity):
     """f_c (-) of particle i from its coarse-grain volume, which neither deformation nor erosion changes:
     f_c = 1 - V_c / (V (1 - phi)) (Eq. 2)."""
-    return 1.0 - fields[F_COARSE, i] / (volumes[i] * (1.0 - porosity[i]))
+    return fines_content(fields[F_COARSE, i], volumes[i], porosity[i])
 
 
 @dataclass
@@ -145,18 +146,8 @@ def erosion_state(settings, lattice, interior, volumes, porosity, saturated_cond
     fields = np.zeros((FIELD_COUNT, count))
     fields[F_CONCENTRATION, interior] = concentration
     fields[F_COARSE, interior] = volumes[interior] * (1.0 - phi) * (1.0 - fines)
-    ghost_prescribed = np.zeros(lattice.ghosts.size, dtype=np.bool_)
-    ghost_concentration = np.zeros(lattice.ghosts.size)
-    unknown = sorted(set(settings.inflow_concentration) - set(lattice.face_names))
-    if unknown:
-        raise ValueError(f"erosion.inflow_concentration faces {unknown}: this box has {', '.join(lattice.face_names)}")
-    for name, value in settings.inflow_concentration.items():
-        axis, side = divmod(lattice.face_names.index(name), 2)
-        coordinate = lattice.positions[lattice.ghosts, axis]
-        bounds = lattice.positions[interior, axis]
-        beyond = coordinate > bounds.max() if side else coordinate < bounds.min()
-        ghost_prescribed |= beyond
-        ghost_concentration[beyond] = value
+    ghost_prescribed, ghost_concentration = inflow_ghosts(lattice, interior, settings.inflow_concentration,
+                                                          "erosion.inflow_concentration")
     codes = np.zeros(CODE_COUNT, dtype=np.int64)
     codes[E_ACTIVE] = 1
     codes[E_EROSION_LAW] = EROSION_LAWS[settings.erosion_law]
@@ -231,13 +222,12 @@ def _erosion_rates_at(dim, slot, i, time, positions, volumes, porosity, total_he
     phi = porosity[i]
     sr = saturation[i]
     fines = fines_content_at(fields, i, volumes, porosity)
-    eroded = 0.0
-    if erosion_active(gradient, sr, rates[R_CRITICAL_GRADIENT], rates[R_SATURATION_THRESHOLD]):
-        ultimate = ultimate_fines_content(codes[E_ULTIMATE], ultimate_parameters, speed, gradient, time)
-        eroded = erosion_rate(codes[E_EROSION_LAW], rates[R_EROSION_COEFFICIENT], phi, fines, ultimate, speed)
+    eroded, deposited = exchange_rates(time, phi, fines, c_i, speed, gradient, sr, codes[E_EROSION_LAW],
+                                       rates[R_EROSION_COEFFICIENT], codes[E_ULTIMATE], ultimate_parameters,
+                                       rates[R_CRITICAL_GRADIENT], rates[R_SATURATION_THRESHOLD],
+                                       codes[E_DEPOSITION_LAW], rates[R_DEPOSITION_COEFFICIENT])
     fields[F_EROSION, i] = eroded
-    fields[F_DEPOSITION, i] = deposition_rate(codes[E_DEPOSITION_LAW], rates[R_DEPOSITION_COEFFICIENT], phi, c_i,
-                                              speed)
+    fields[F_DEPOSITION, i] = deposited
     pore_water = sr * phi
     inverse = 1.0 / pore_water if pore_water > 0.0 else 0.0
     vectors[V_RELATIVE, i, 0] = qx * inverse
@@ -259,8 +249,7 @@ def _erosion_step_in(dim):
                      ghost_concentration, ghost_prescribed):
         soil_count = interior.shape[0]
         concentration = fields[F_CONCENTRATION]
-        for g in range(ghosts.shape[0]):
-            concentration[ghosts[g]] = ghost_concentration[g] if ghost_prescribed[g] else concentration[mirror[g]]
+        refresh_ghost_concentration(concentration, ghosts, mirror, ghost_concentration, ghost_prescribed)
         for slot in prange(soil_count):
             _erosion_rates_at(dim, slot, interior[slot], time, positions, volumes, porosity, total_head,
                               conductivity, saturation, indices, counts, factors, renormalisation, seepage_flux,
@@ -277,13 +266,10 @@ def _erosion_step_in(dim):
             i = interior[slot]
             net = fields[F_EROSION, i] - fields[F_DEPOSITION, i]
             c = concentration[i]
-            beta = solid_density / ((1.0 - c) * water_density + c * solid_density) if paper_balance else 1.0
-            source = (beta - saturation[i]) * net
+            beta = mixture_factor(paper_balance, c, water_density, solid_density)
+            source, concentration_source = exchange_sources(net, c, beta, saturation[i], porosity[i])
             head_rate[slot] += source if implicit else source / storage[i]
-            pore_water = saturation[i] * porosity[i]
-            rate = fields[F_CONCENTRATION_RATE, i]
-            if pore_water > 0.0:
-                rate += net * (1.0 - beta * c) / pore_water
+            rate = fields[F_CONCENTRATION_RATE, i] + concentration_source
             concentration[i] = c + time_step * rate
             fields[F_DEPOSIT, i] += time_step * solid_density * fields[F_DEPOSITION, i]
             porosity[i] += time_step * net
@@ -319,8 +305,7 @@ def regularise_concentration(positions, volumes, indices, counts, smoothing_leng
                              fields, ghost_concentration, ghost_prescribed):
     """Eq. 91 on the soil particles' concentration: the Shepard average over each support, ghosts set first."""
     concentration = fields[F_CONCENTRATION]
-    for g in range(ghosts.shape[0]):
-        concentration[ghosts[g]] = ghost_concentration[g] if ghost_prescribed[g] else concentration[mirror[g]]
+    refresh_ghost_concentration(concentration, ghosts, mirror, ghost_concentration, ghost_prescribed)
     smoothed = np.empty((concentration.shape[0], 1))
     shepard_all(concentration.reshape((-1, 1)), positions, volumes, indices, counts, smoothing_length, smoothed)
     for slot in range(interior.shape[0]):

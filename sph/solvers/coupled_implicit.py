@@ -52,12 +52,12 @@ import scipy.sparse as sparse
 import scipy.sparse.linalg as sparse_linalg
 
 from sph.core.jit import serial
-from sph.core.boundaries import HEAD
+from sph.core.boundaries import affine_ghost_maps
 from sph.solvers.coupled_step import (C_DENSITY, C_MASS, P_CLOCK, P_FLUID_DENSITY, P_GRAVITY, implicit_correction,
                               implicit_right_hand_side, storage_ratio_floor)
 from sph.solvers.implicit_head import DIRECT_ORDERING, assemble_head_matrix
 from sph.models.mechanics import SOLID
-from sph.core.operators import apply_matrix, separation
+from sph.core.operators import apply_matrix, harmonic_ratio, separation
 
 
 #: The factorised matrix serves while every soil particle's storage C_r is at least this fraction of its C_r,f
@@ -79,17 +79,8 @@ DENSE_LIMIT = 400
 
 def ghost_maps(column, codes):
     """(slot_of, mirror_of, ghost_scale) of the soil slots and the affine ghost heads H_g = s H_m + t."""
-    count = column.positions.shape[0]
-    slot_of = np.full(count, -1, dtype=np.int64)
-    slot_of[column.interior] = np.arange(column.interior.size)
-    ghosts, mirror = column.lattice.ghosts, column.lattice.mirror
-    if np.any(slot_of[mirror] < 0):
-        raise ValueError("a ghost mirrors another ghost: the implicit head needs soil-particle mirrors")
-    mirror_of = np.full(count, -1, dtype=np.int64)
-    mirror_of[ghosts] = slot_of[mirror]
-    ghost_scale = np.ones(count)
-    ghost_scale[ghosts] = (-1.0) ** np.sum(codes == HEAD, axis=1)
-    return slot_of, mirror_of, ghost_scale
+    return affine_ghost_maps(column.positions.shape[0], column.interior, column.lattice.ghosts,
+                             column.lattice.mirror, codes)
 
 
 @serial
@@ -159,8 +150,7 @@ def _assemble_coupling(momentum, interior, slot_of, mirror_of, ghost_scale, velo
             if solid:
                 # drag: + drag_i sum_j V_j (k_ij / k_i) (h_j - h_i) F s, the raw sum as in the momentum pass
                 # (sph.solvers.coupled_step._momentum_at: not renormalised, like the stress divergence of Eq. 72)
-                k_sum = conductivity[i] + conductivity[j]
-                ratio = 2.0 * conductivity[j] / k_sum if k_sum > 0.0 else 0.0
+                ratio = harmonic_ratio(conductivity[i], conductivity[j])
                 w = drag * volumes[j] * ratio * factor
                 for a in range(dim):
                     component = sx if a == 0 else (sy if a == 1 else sz)

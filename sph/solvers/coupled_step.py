@@ -29,7 +29,7 @@ h = 1.3 dx), the carried stresses eight float64 per particle.
 import numpy as np
 
 from sph.core.jit import inlined, parallel, prange, serial
-from sph.core.boundaries import HEAD
+from sph.core.boundaries import HEAD, head_face_ghost
 from sph.models.drucker_prager import INITIAL_FINES_ENTRY, MODEL_PARAMETER_COUNT, plastic_return
 from sph.solvers.coupled_erosion import EROSION_STEP, E_ACTIVE, E_REGULARISATION, fines_content_at, regularise_concentration
 from sph.models.hydraulics import conductivity_of, saturation_of, storage_of
@@ -37,7 +37,7 @@ from sph.core.kernels import gradient_shape, normalisation, value_shape
 from sph.models.mechanics import (SOLID, artificial_stress_of, elastic_update, pair_viscosity, plane_elastic_update,
                            stress_ratio_power)
 from sph.core.neighbours import neighbour_at
-from sph.core.operators import apply_matrix, separation, store_inverse
+from sph.core.operators import apply_matrix, harmonic_mean, harmonic_ratio, separation, store_inverse
 
 #: Below this many soil particles a step runs on one thread (measured: parallel launches cost more than
 #: the work of a 1D column of a few hundred particles; see the benchmark in ``verification.bench``).
@@ -116,7 +116,7 @@ def refresh_ghosts(positions, velocity, acceleration, stress, head, total_head, 
         value = total_head[m]
         for a in range(dim):
             if codes[g, a] == HEAD:
-                value = 2.0 * values[g, a] - value
+                value = head_face_ghost(values[g, a], value)
         total_head[p] = value
         head[p] = value - elevation[p]
         saturation[p] = saturation_of(head[p], retention, hydraulic)
@@ -249,9 +249,7 @@ def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivit
         sx = xi - positions[j, 0]
         sy = yi - positions[j, 1] if dim > 1 else 0.0
         sz = zi - positions[j, 2] if dim > 2 else 0.0
-        k_j = conductivity[j]
-        k_sum = k_i + k_j
-        k_ij = 2.0 * k_i * k_j / k_sum if k_sum > 0.0 else 0.0
+        k_ij = harmonic_mean(k_i, conductivity[j])
         # Laplacian of Eq. 73: x_ji . grad_i W / |x_ji|^2 = -F
         c = volumes[j] * factors[i, pair] * k_ij
         weighted = c * (total_head[j] - head_i)
@@ -560,8 +558,7 @@ def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, 
             fy += mass_factor * (txy * sx + tyy * sy)
         if solid:
             w = volumes[j] * factor
-            k_sum = k_i + conductivity[j]
-            ratio = 2.0 * conductivity[j] / k_sum if k_sum > 0.0 else 0.0  # k_ij / k_i
+            ratio = harmonic_ratio(k_i, conductivity[j])  # k_ij / k_i
             head_term = ratio * (total_head[j] - head_i) * w
             fluid_term = (porosity[j] * saturation[j] - fluid_i) * w
             gx += head_term * sx
