@@ -61,7 +61,7 @@ import scipy.sparse.linalg as sparse_linalg
 
 from sph.core.jit import serial
 from sph.core.boundaries import affine_ghost_maps
-from sph.models.hydraulics import conductivity_of, saturation_of, saturation_slope_of, storage_of
+from sph.models.hydraulics import conductivity_of, pore_water_compression, saturation_of, saturation_slope_of, storage_of
 from sph.core.kernels import gradient_shape, normalisation
 from sph.core.operators import apply_matrix, harmonic_mean, separation
 from sph.solvers.seepage import boundary_exchange, update_ghosts
@@ -146,7 +146,7 @@ def _water(head, interior, porosity, retention, parameters, unit_weight, bulk_mo
         i = interior[slot]
         h = head[i]
         saturation = saturation_of(h, retention, parameters)
-        compression = 1.0 + unit_weight * h / bulk_modulus
+        compression = pore_water_compression(h, unit_weight, bulk_modulus)
         water[slot] = porosity[i] * saturation * compression
         capacity[slot] = porosity[i] * (saturation_slope_of(h, retention, parameters) * compression
                                         + saturation * unit_weight / bulk_modulus)

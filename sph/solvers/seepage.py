@@ -30,7 +30,7 @@ import numpy as np
 
 from sph.core.jit import inlined, parallel, prange, serial
 from sph.core.boundaries import FLUX, HEAD, box_with_ghosts, head_face_ghost
-from sph.models.hydraulics import conductivity_of, saturation_of, storage_of
+from sph.models.hydraulics import conductivity_of, pore_water_compression, saturation_of, storage_of
 from sph.core.integrate import FLUID_COURANT, StabilityError, check_stable_step, fluid_time_step, run_plan  # noqa: F401
 from sph.core.kernels import gradient_shape, normalisation
 from sph.core.neighbours import build_neighbour_list, neighbour_at
@@ -298,9 +298,8 @@ def _stored_water(head, interior, volumes, porosity, retention, parameters, unit
     total = 0.0
     for slot in range(interior.shape[0]):
         i = interior[slot]
-        total += volumes[i] * porosity[i] * saturation_of(head[i], retention, parameters) * (
-            1.0 + unit_weight * head[i] / bulk_modulus
-        )
+        total += volumes[i] * porosity[i] * saturation_of(head[i], retention, parameters) * pore_water_compression(
+            head[i], unit_weight, bulk_modulus)
     return total
 
 

@@ -68,7 +68,7 @@ from sph.core.jit import serial
 from sph.core.boundaries import inflow_ghosts, refresh_ghost_concentration
 from sph.models.erosion import DEPOSITION_LAWS, EROSION_LAWS, ULTIMATE_FINES, exchange_rates, exchange_sources, law_code
 from sph.models.phases import fines_content, fluid_density, mixture_factor
-from sph.models.hydraulics import PERMEABILITY_MODELS, saturated_conductivity_of, saturation_of
+from sph.models.hydraulics import PERMEABILITY_MODELS, pore_water_compression, saturated_conductivity_of, saturation_of
 from sph.core.integrate import ADVECTION_COURANT, FLUID_COURANT, check_stable_step, fluid_time_step, run_plan
 from sph.solvers.implicit_head import ImplicitHead, next_step
 from sph.core.operators import shepard_all
@@ -193,10 +193,7 @@ def _all_rates(time, fields, rates, skeleton, saturated_conductivity, total_head
     head = fields[HEAD]
     porosity = fields[POROSITY]
     concentration = fields[CONCENTRATION]
-    for slot in range(interior.shape[0]):
-        i = interior[slot]
-        saturated_conductivity[i] = saturated_conductivity_of(permeability_model, permeability_parameters,
-                                                              porosity[i], concentration[i], fields[DEPOSIT, i])
+    _saturated_conductivities(fields, interior, permeability_model, permeability_parameters, saturated_conductivity)
     hydraulic_state(head, elevation, interior, retention, conductivity_model, hydraulic_parameters,
                      saturated_conductivity, porosity, unit_weight, bulk_modulus, total_head, conductivity, storage)
     update_ghosts(total_head, conductivity, elevation, saturated_conductivity, ghosts, mirror, codes, values,
@@ -416,7 +413,7 @@ class SeepageErosion:
         fields = self.fields if fields is None else fields
         column = self.column
         i = column.interior
-        compression = 1.0 + column.unit_weight * fields[HEAD, i] / column.bulk_modulus
+        compression = pore_water_compression.py_func(fields[HEAD, i], column.unit_weight, column.bulk_modulus)
         return float(np.sum(column.volumes[i] * fields[POROSITY, i] * self.saturation[i] * compression))
 
     def eroded_volume(self, fields=None):
