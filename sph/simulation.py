@@ -12,14 +12,14 @@ import time
 import numpy as np
 
 from sph.core.boundaries import FaceCondition
-from sph.models.drucker_prager import DruckerPrager
-from sph.solvers.coupled import CoupledColumn, Skeleton
-from sph.models.hydraulics import HydraulicModel
-from sph.solvers.implicit_head import ImplicitHead
+from sph.core.integrate import StabilityError
 from sph.core.neighbours import cell_sort_order
 from sph.core.particles import apply_order, lattice
 from sph.io.results import Result, ResultWriter
-from sph.core.integrate import StabilityError
+from sph.models.drucker_prager import DruckerPrager
+from sph.models.hydraulics import HydraulicModel
+from sph.solvers.coupled import CoupledColumn, Skeleton
+from sph.solvers.implicit_head import ImplicitHead
 from sph.solvers.seepage import SeepageColumn
 from sph.solvers.seepage_erosion import ErosionSettings, SeepageErosion
 from sph.solvers.simple_shear import SimpleShear
@@ -174,16 +174,16 @@ def erosion_settings(case):
     return ErosionSettings(
         erosion_law=section.erosion_law,
         erosion_coefficient=section.erosion_coefficient,
-        ultimate_model=section.ultimate_fines,
+        ultimate_fines=section.ultimate_fines,
         ultimate_parameters=tuple(section.ultimate_parameters()),
         critical_gradient=section.critical_gradient,
         saturation_threshold=section.saturation_threshold,
         deposition_law=section.deposition_law,
         deposition_coefficient=section.deposition_coefficient,
         permeability=section.permeability,
-        exponent=section.permeability_exponent,
+        permeability_exponent=section.permeability_exponent,
         clogging_coefficient=section.clogging_coefficient,
-        residual_ratio=section.residual_permeability,
+        residual_permeability=section.residual_permeability,
         solid_density=section.solid_density,
         water_density=case.seepage.fluid_density,
         mixture_balance=section.mixture_balance,

@@ -32,8 +32,8 @@ def compile_dimension(dim):
     refuses 3D boxes) with erosion fields, in both head modes, so that every compiled loop of the coupled
     solver for ``dim`` is in numba's cache."""
     from sph.core.boundaries import FaceCondition
-    from sph.solvers.coupled import CoupledColumn, Skeleton
     from sph.models.hydraulics import HydraulicModel
+    from sph.solvers.coupled import CoupledColumn, Skeleton
     from sph.solvers.seepage_erosion import ErosionSettings
 
     if dim not in (1, 2):

@@ -7,8 +7,8 @@ import types
 import numpy as np
 import pytest
 
-from sph.io.case import case_path, load_case
 from sph.cli import main
+from sph.io.case import case_path, load_case
 from sph.io.results import ResultWriter, open_result
 
 BAD_CASE = """

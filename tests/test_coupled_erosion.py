@@ -16,8 +16,8 @@ import pytest
 import sph
 import sph.solvers.coupled_implicit as coupled_implicit
 from sph.core.boundaries import FaceCondition
-from sph.solvers.coupled import CoupledColumn, Skeleton
 from sph.models.hydraulics import HydraulicModel
+from sph.solvers.coupled import CoupledColumn, Skeleton
 from sph.solvers.coupled_erosion import E_MIXTURE, E_REGULARISATION
 from sph.solvers.seepage_erosion import MIXTURE_BALANCES, ErosionSettings, VolumeFractionError
 from verification.cases.coupled_erosion import _column, fines_volume, parameters

@@ -18,13 +18,13 @@ import pytest
 import sph.solvers.coupled_implicit as coupled_implicit
 from reference.biot_fem import ConsolidationProblem, terzaghi_pressure
 from sph.core.boundaries import FaceCondition
+from sph.core.integrate import StabilityError
+from sph.core.kernels import normalisation
+from sph.models.hydraulics import HydraulicModel
+from sph.models.mechanics import velocity_gradient_at
 from sph.solvers.coupled import CoupledColumn, Skeleton
 from sph.solvers.coupled_implicit import CoupledImplicitHead
 from sph.solvers.coupled_step import P_IMPLICIT_HEAD
-from sph.models.hydraulics import HydraulicModel
-from sph.core.integrate import StabilityError
-from sph.core.kernels import normalisation
-from sph.models.mechanics import velocity_gradient_at
 
 E, NU, RHO_S, PHI, LOAD, K_F, K = 2.0e7, 0.33, 2000.0, 0.36, 1.0e4, 2.5e8, 1.0e-4
 

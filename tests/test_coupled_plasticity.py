@@ -16,8 +16,8 @@ import pytest
 
 import sph
 from sph.models.drucker_prager import RETURN_TOLERANCE, strength, yield_value
-from sph.solvers.coupled_implicit import STORAGE_RATIO_FLOOR
 from sph.simulation import coupled_column
+from sph.solvers.coupled_implicit import STORAGE_RATIO_FLOOR
 
 LOAD = 5.0e4  # Pa, the shipped case's
 
@@ -169,8 +169,8 @@ def test_a_plane_column_with_free_slip_sides_yields_as_the_line_of_particles():
 def test_a_three_dimensional_box_is_refused_with_the_reason():
     # its momentum pass has no third component: a loaded 3D box used to stay at rest
     from sph.core.boundaries import FaceCondition
-    from sph.solvers.coupled import CoupledColumn, Skeleton
     from sph.models.hydraulics import HydraulicModel
+    from sph.solvers.coupled import CoupledColumn, Skeleton
 
     skeleton = Skeleton(2.0e7, 0.33, 2000.0, load=1.0e4, self_weight=False)
     model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, 1.0e-4)

@@ -92,7 +92,7 @@ def test_local_integration_matches_the_ode_and_stops_outside_zero_one():
     steps = np.arange(0, 20001, 5000)
     porosity, fines = erosion.integrate_local_erosion(
         np.full(3, 0.34), np.full(3, 0.2), speed, np.full(3, 0.55), np.ones(3), erosion_law="law1",
-        erosion_coefficient=0.25, ultimate_model="sterpi", ultimate_parameters=[0.2, 4.02, 0.5, 2.64],
+        erosion_coefficient=0.25, ultimate_fines="sterpi", ultimate_parameters=[0.2, 4.02, 0.5, 2.64],
         critical_gradient=0.18, saturation_threshold=0.999, time_step=3.6, output_steps=steps)
     reference_porosity, reference_fines, _ = solve_sterpi(test, steps * 3.6)
     assert np.allclose(porosity[:, 0], reference_porosity, atol=1e-9)
@@ -100,5 +100,5 @@ def test_local_integration_matches_the_ode_and_stops_outside_zero_one():
     with pytest.raises(FloatingPointError, match="volume fraction left"):
         erosion.integrate_local_erosion(
             np.full(1, 0.34), np.full(1, 0.2), np.full(1, 1.0), np.full(1, 0.55), np.ones(1), erosion_law="law3",
-            erosion_coefficient=1e3, ultimate_model="constant", ultimate_parameters=[0.0], critical_gradient=0.18,
+            erosion_coefficient=1e3, ultimate_fines="constant", ultimate_parameters=[0.0], critical_gradient=0.18,
             saturation_threshold=0.999, time_step=10.0, output_steps=[0, 10])

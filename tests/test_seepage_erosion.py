@@ -13,8 +13,8 @@ import pytest
 import sph
 from reference.erosion_ode import SterpiTest, solve_sterpi
 from sph.io.case import CaseError, load_case
-from sph.solvers.seepage_erosion import ErosionSettings, SeepageErosion
 from sph.simulation import SimulationError
+from sph.solvers.seepage_erosion import ErosionSettings, SeepageErosion
 
 HOUR = 3600.0
 

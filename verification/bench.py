@@ -112,9 +112,9 @@ def run_stress_benchmark(sizes, threads, repeats=20):
 
 #: Erosion settings of the benchmark's "erosion" state: every law evaluated at every particle (the gate open,
 #: i_c = 0), deposition, Eq. 94 for k_sat and the central transport scheme of the paper.
-BENCH_EROSION = {"erosion_law": "law1", "erosion_coefficient": 1.0, "ultimate_model": "constant",
+BENCH_EROSION = {"erosion_law": "law1", "erosion_coefficient": 1.0, "ultimate_fines": "constant",
                  "ultimate_parameters": (0.05,), "deposition_law": "law1", "deposition_coefficient": 0.1,
-                 "permeability": "modified_kozeny_carman", "clogging_coefficient": 1e-3, "residual_ratio": 0.5,
+                 "permeability": "modified_kozeny_carman", "clogging_coefficient": 1e-3, "residual_permeability": 0.5,
                  "solid_density": 2000.0, "inflow_concentration": {"top": 0.0}}
 
 
@@ -124,8 +124,8 @@ def _coupled_box(size, fluid_bulk_modulus, stage_time, erosion=False):
     the top drained (h = 0) from ``stage_time`` (s) on. With ``erosion``, the erosion fields of
     :data:`BENCH_EROSION` (fines content 0.2)."""
     from sph.core.boundaries import FaceCondition
-    from sph.solvers.coupled import CoupledColumn, Skeleton
     from sph.models.hydraulics import HydraulicModel
+    from sph.solvers.coupled import CoupledColumn, Skeleton
     from sph.solvers.seepage_erosion import ErosionSettings
 
     settings = ErosionSettings(**BENCH_EROSION) if erosion else None
@@ -213,11 +213,18 @@ def run_coupled_pass_benchmark(sizes, threads, repeats=10, steps=50, check_every
     import copy
 
     from sph.core.jit import set_threads
-    from sph.solvers.coupled_erosion import erosion_step
-    from sph.solvers.coupled_step import (NEAR_RATES, PLAIN_MOMENTUM, PLAIN_RATES, P_CLOCK, P_GRAVITY, P_INERTIAL,
-                                  kinematic_support_split)
     from sph.core.kernels import normalisation
     from sph.models.mechanics import SOLID
+    from sph.solvers.coupled_erosion import erosion_step
+    from sph.solvers.coupled_step import (
+        NEAR_RATES,
+        P_CLOCK,
+        P_GRAVITY,
+        P_INERTIAL,
+        PLAIN_MOMENTUM,
+        PLAIN_RATES,
+        kinematic_support_split,
+    )
 
     names = ("step", "first pass", "near face", "erosion", "momentum", "rest")
     header = f"{'particles':>10} {'threads':>7} " + " ".join(f"{name:>10}" for name in names) + "   (ms)"

@@ -39,6 +39,13 @@ ULTIMATE_FINES = {"constant": 0, "cividini_gioda": 1, "sterpi": 2}
 HOUR = 3600.0
 
 
+#: Rows of the rate-parameter vector the solvers' compiled loops take (:meth:`ErosionSettings.rate_parameters`
+#: of :mod:`sph.solvers.seepage_erosion`): lambda_e (1/m), i_c (-), the saturation threshold (-), lambda_d
+#: (1/m; s/m^2 for deposition law 3), rho_s and rho_w (kg/m^3).
+(R_EROSION_COEFFICIENT, R_CRITICAL_GRADIENT, R_SATURATION_THRESHOLD, R_DEPOSITION_COEFFICIENT,
+ R_SOLID_DENSITY, R_WATER_DENSITY) = range(6)
+RATE_PARAMETER_COUNT = 6
+
 @inlined
 def ultimate_fines_content(model, parameters, darcy_speed, gradient, time):
     """f_c_inf (-). ``parameters``: constant [fc_inf]; cividini_gioda [fc0, fc_inf*, q* (m/s), alpha_er];
@@ -95,7 +102,7 @@ def erosion_active(gradient, saturation, critical_gradient, saturation_threshold
 
 @inlined
 def gated_erosion_rate(time, porosity, fines_content, darcy_speed, gradient, saturation, erosion_law,
-                       erosion_coefficient, ultimate_model, ultimate_parameters, critical_gradient,
+                       erosion_coefficient, ultimate_fines, ultimate_parameters, critical_gradient,
                        saturation_threshold):
     r"""The erosion rate :math:`\hat n_e` (1/s) at a particle: :func:`erosion_rate` of law ``erosion_law``
     with :math:`f_{c\infty}` of :func:`ultimate_fines_content`, where the gate :func:`erosion_active` is open
@@ -107,13 +114,13 @@ def gated_erosion_rate(time, porosity, fines_content, darcy_speed, gradient, sat
     """
     if not erosion_active(gradient, saturation, critical_gradient, saturation_threshold):
         return 0.0
-    ultimate = ultimate_fines_content(ultimate_model, ultimate_parameters, darcy_speed, gradient, time)
+    ultimate = ultimate_fines_content(ultimate_fines, ultimate_parameters, darcy_speed, gradient, time)
     return erosion_rate(erosion_law, erosion_coefficient, porosity, fines_content, ultimate, darcy_speed)
 
 
 @inlined
 def exchange_rates(time, porosity, fines_content, concentration, darcy_speed, gradient, saturation, erosion_law,
-                   erosion_coefficient, ultimate_model, ultimate_parameters, critical_gradient, saturation_threshold,
+                   erosion_coefficient, ultimate_fines, ultimate_parameters, critical_gradient, saturation_threshold,
                    deposition_law, deposition_coefficient):
     r"""The exchange rates :math:`(\hat n_e, \hat n_d)` (1/s) at a particle, whose net
     :math:`\hat n^{ex} = \hat n_e - \hat n_d` drives Eqs. 19, 20, 75, 76 and 80: the gated erosion of
@@ -122,7 +129,7 @@ def exchange_rates(time, porosity, fines_content, concentration, darcy_speed, gr
     The other arguments as in :func:`gated_erosion_rate`.
     """
     eroded = gated_erosion_rate(time, porosity, fines_content, darcy_speed, gradient, saturation, erosion_law,
-                                erosion_coefficient, ultimate_model, ultimate_parameters, critical_gradient,
+                                erosion_coefficient, ultimate_fines, ultimate_parameters, critical_gradient,
                                 saturation_threshold)
     deposited = deposition_rate(deposition_law, deposition_coefficient, porosity, concentration, darcy_speed)
     return eroded, deposited
@@ -164,15 +171,15 @@ def law_code(table, name, key):
 
 
 @serial
-def _local_rates(time, porosity, fines, speed, gradient, saturation, erosion_law, erosion_coefficient, ultimate_model,
+def _local_rates(time, porosity, fines, speed, gradient, saturation, erosion_law, erosion_coefficient, ultimate_fines,
                  ultimate_parameters, critical_gradient, saturation_threshold):
     exchange = gated_erosion_rate(time, porosity, fines, speed, gradient, saturation, erosion_law, erosion_coefficient,
-                                  ultimate_model, ultimate_parameters, critical_gradient, saturation_threshold)
+                                  ultimate_fines, ultimate_parameters, critical_gradient, saturation_threshold)
     return porosity_rate(exchange), fines_content_rate(exchange, porosity, fines)
 
 
 @serial
-def _integrate_local(porosity, fines, speed, gradient, saturation, erosion_law, erosion_coefficient, ultimate_model,
+def _integrate_local(porosity, fines, speed, gradient, saturation, erosion_law, erosion_coefficient, ultimate_fines,
                      ultimate_parameters, critical_gradient, saturation_threshold, time_step, output_steps,
                      porosity_out, fines_out):
     """Leap-frog (sph.core.integrate's half-step predictor) of Eqs. 19-20 at every particle, flow held fixed."""
@@ -184,7 +191,7 @@ def _integrate_local(porosity, fines, speed, gradient, saturation, erosion_law, 
     for i in range(count):
         rate_porosity[i], rate_fines[i] = _local_rates(
             0.0, porosity[i], fines[i], speed[i], gradient[i], saturation[i], erosion_law, erosion_coefficient,
-            ultimate_model, ultimate_parameters, critical_gradient, saturation_threshold)
+            ultimate_fines, ultimate_parameters, critical_gradient, saturation_threshold)
         half_porosity[i] = porosity[i] + 0.5 * time_step * rate_porosity[i]
         half_fines[i] = fines[i] + 0.5 * time_step * rate_fines[i]
     output = 0
@@ -200,7 +207,7 @@ def _integrate_local(porosity, fines, speed, gradient, saturation, erosion_law, 
             whole_fines = half_fines[i] + 0.5 * time_step * rate_fines[i]
             rate_porosity[i], rate_fines[i] = _local_rates(
                 time, whole_porosity, whole_fines, speed[i], gradient[i], saturation[i], erosion_law,
-                erosion_coefficient, ultimate_model, ultimate_parameters, critical_gradient, saturation_threshold)
+                erosion_coefficient, ultimate_fines, ultimate_parameters, critical_gradient, saturation_threshold)
             half_porosity[i] += time_step * rate_porosity[i]
             half_fines[i] += time_step * rate_fines[i]
             if output < output_steps.shape[0] and step == output_steps[output]:
@@ -211,7 +218,7 @@ def _integrate_local(porosity, fines, speed, gradient, saturation, erosion_law, 
 
 
 def integrate_local_erosion(porosity, fines_content, darcy_speed, hydraulic_gradient, saturation, *, erosion_law,
-                            erosion_coefficient, ultimate_model, ultimate_parameters, critical_gradient,
+                            erosion_coefficient, ultimate_fines, ultimate_parameters, critical_gradient,
                             saturation_threshold, time_step, output_steps):
     """Erosion at every particle under a flow held fixed (rigid soil, steady seepage, no deposition).
 
@@ -235,7 +242,7 @@ def integrate_local_erosion(porosity, fines_content, darcy_speed, hydraulic_grad
     porosity_out = np.empty((steps.size, count))
     fines_out = np.empty((steps.size, count))
     _integrate_local(*arrays, law_code(EROSION_LAWS, erosion_law, "erosion_law"), float(erosion_coefficient),
-                     law_code(ULTIMATE_FINES, ultimate_model, "ultimate_fines"),
+                     law_code(ULTIMATE_FINES, ultimate_fines, "ultimate_fines"),
                      np.asarray(ultimate_parameters, dtype=np.float64), float(critical_gradient),
                      float(saturation_threshold), float(time_step), steps, porosity_out, fines_out)
     bad = (porosity_out <= 0) | (porosity_out >= 1) | (fines_out < 0) | (fines_out > 1)

@@ -209,27 +209,34 @@ def _map_all(quantity, heads, retention, conductivity_model, parameters, saturat
 
 #: Saturated-conductivity models of an eroding soil: held constant, Kozeny-Carman (Eq. 49), modified (Eq. 94).
 PERMEABILITY_MODELS = {"constant": 0, "kozeny_carman": 1, "modified_kozeny_carman": 2}
+#: Rows of the parameter vector of :func:`saturated_conductivity_of`: phi_0 (-), k_sat0 (m/s), n_r (-),
+#: k_r (m^3/kg), k_a (-); the case keys are ``permeability_exponent``, ``clogging_coefficient`` and
+#: ``residual_permeability``.
+(K_INITIAL_POROSITY, K_INITIAL_CONDUCTIVITY, K_PERMEABILITY_EXPONENT, K_CLOGGING_COEFFICIENT,
+ K_RESIDUAL_PERMEABILITY) = range(5)
+PERMEABILITY_PARAMETER_COUNT = 5
 
 
 @serial
 def saturated_conductivity_of(model, parameters, porosity, concentration, deposited_mass):
-    """k_sat (m/s) of one particle; ``parameters`` = [phi_0, k_sat0 (m/s), n_r, k_r (m^3/kg), k_a].
+    """k_sat (m/s) of one particle; ``parameters`` by the K_ rows above: [phi_0, k_sat0 (m/s), n_r, k_r (m^3/kg), k_a].
 
     0 constant: k_sat0. 1 Kozeny-Carman (Eq. 49). 2 modified Kozeny-Carman
     (Eq. 94) with f_r = 1 - k_r m_de kept in [0, 1] (``deposited_mass`` m_de
     in kg/m^3, ``concentration`` C). Same formulas as :func:`kozeny_carman`
     and :func:`modified_kozeny_carman`, for the compiled time loops.
     """
-    initial_porosity, initial_conductivity = parameters[0], parameters[1]
+    initial_porosity, initial_conductivity = parameters[K_INITIAL_POROSITY], parameters[K_INITIAL_CONDUCTIVITY]
     if model == 0:
         return initial_conductivity
     if model == 1:
         return (initial_conductivity * (1.0 - initial_porosity) ** 2 / initial_porosity**3
                 * porosity**3 / (1.0 - porosity) ** 2)
-    exponent, clogging_coefficient, residual_ratio = parameters[2], parameters[3], parameters[4]
+    permeability_exponent = parameters[K_PERMEABILITY_EXPONENT]
+    clogging_coefficient, residual_permeability = parameters[K_CLOGGING_COEFFICIENT], parameters[K_RESIDUAL_PERMEABILITY]
     clogging = min(max(1.0 - clogging_coefficient * deposited_mass, 0.0), 1.0)
-    base = (1.0 - clogging) * residual_ratio + clogging * porosity / initial_porosity
-    return initial_conductivity * base**exponent / (1.0 + 2.5 * concentration)
+    base = (1.0 - clogging) * residual_permeability + clogging * porosity / initial_porosity
+    return initial_conductivity * base**permeability_exponent / (1.0 + 2.5 * concentration)
 
 
 def kozeny_carman(porosity, initial_porosity, initial_conductivity):
@@ -247,19 +254,19 @@ def kozeny_carman(porosity, initial_porosity, initial_conductivity):
 
 
 def modified_kozeny_carman(
-    porosity, concentration, deposited_mass, initial_porosity, initial_conductivity, exponent, clogging_coefficient, residual_ratio
+    porosity, concentration, deposited_mass, initial_porosity, initial_conductivity, permeability_exponent, clogging_coefficient, residual_permeability
 ):
     """Eq. 94: k_sat (m/s) with clogging by deposited fines and the fluid's concentration.
 
     porosity, initial_porosity (-); concentration C (-); deposited_mass m_de
-    (kg/m^3); exponent n_r (-); clogging_coefficient k_r (m^3/kg);
-    residual_ratio k_a (-). f_r = 1 - k_r m_de is kept in [0, 1].
+    (kg/m^3); permeability_exponent n_r (-); clogging_coefficient k_r (m^3/kg);
+    residual_permeability k_a (-). f_r = 1 - k_r m_de is kept in [0, 1].
     """
     porosity = np.asarray(porosity, dtype=np.float64)
     _check_porosity(porosity, "porosity")
     clogging = np.clip(1.0 - clogging_coefficient * np.asarray(deposited_mass, dtype=np.float64), 0.0, 1.0)
-    base = (1.0 - clogging) * residual_ratio + clogging * porosity / initial_porosity
-    return initial_conductivity * base**exponent / (1.0 + 2.5 * np.asarray(concentration, dtype=np.float64))
+    base = (1.0 - clogging) * residual_permeability + clogging * porosity / initial_porosity
+    return initial_conductivity * base**permeability_exponent / (1.0 + 2.5 * np.asarray(concentration, dtype=np.float64))
 
 
 def _check_porosity(value, name):

@@ -46,13 +46,26 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sph.core.jit import inlined, parallel, prange, serial
 from sph.core.boundaries import inflow_ghosts, refresh_ghost_concentration
-from sph.models.erosion import DEPOSITION_LAWS, EROSION_LAWS, ULTIMATE_FINES, exchange_rates, exchange_sources
-from sph.models.phases import fines_content, mixture_factor
-from sph.models.hydraulics import PERMEABILITY_MODELS, saturated_conductivity_of
+from sph.core.jit import inlined, parallel, prange, serial
 from sph.core.neighbours import neighbour_at
 from sph.core.operators import apply_matrix, shepard_all
+from sph.models.erosion import (
+    DEPOSITION_LAWS,
+    EROSION_LAWS,
+    R_CRITICAL_GRADIENT,
+    R_DEPOSITION_COEFFICIENT,
+    R_EROSION_COEFFICIENT,
+    R_SATURATION_THRESHOLD,
+    R_SOLID_DENSITY,
+    R_WATER_DENSITY,
+    RATE_PARAMETER_COUNT,
+    ULTIMATE_FINES,
+    exchange_rates,
+    exchange_sources,
+)
+from sph.models.hydraulics import PERMEABILITY_MODELS, PERMEABILITY_PARAMETER_COUNT, saturated_conductivity_of
+from sph.models.phases import fines_content, mixture_factor
 from sph.solvers.seepage_erosion import MIXTURE_BALANCES, ErosionSettings
 from sph.solvers.transport import SCHEMES, transport_rates
 
@@ -67,10 +80,6 @@ VECTOR_COUNT = 2
 (E_ACTIVE, E_EROSION_LAW, E_ULTIMATE, E_DEPOSITION_LAW, E_PERMEABILITY, E_MIXTURE, E_SCHEME,
  E_REGULARISATION) = range(8)
 CODE_COUNT = 8
-#: Entries of the float parameters.
-(R_EROSION_COEFFICIENT, R_CRITICAL_GRADIENT, R_SATURATION_THRESHOLD, R_DEPOSITION_COEFFICIENT,
- R_SOLID_DENSITY, R_WATER_DENSITY) = range(6)
-RATE_PARAMETER_COUNT = 6
 #: Codes of the central transport scheme (Eq. 90) and of the paper's mixture balance, as compiled constants.
 CENTRAL_SCHEME = SCHEMES["central"]
 PAPER_BALANCE = MIXTURE_BALANCES["paper"]
@@ -114,14 +123,14 @@ class ErosionState:
     def arguments(self):
         """The arrays as :class:`ErosionArrays`, for :func:`sph.solvers.coupled_step.advance_in`."""
         return ErosionArrays(self.codes, self.rate_parameters, self.ultimate_parameters, self.permeability_parameters,
-                self.fields, self.vectors, self.ghost_concentration, self.ghost_prescribed)
+                             self.fields, self.vectors, self.ghost_concentration, self.ghost_prescribed)
 
 
 def no_erosion(dim):
     """The arrays of a column without erosion (nothing is allocated per particle)."""
     return ErosionState(np.zeros(CODE_COUNT, dtype=np.int64), np.zeros(RATE_PARAMETER_COUNT), np.zeros(1),
-                        np.zeros(5), np.zeros((FIELD_COUNT, 0)), np.zeros((VECTOR_COUNT, 0, dim)), np.zeros(0),
-                        np.zeros(0, dtype=np.bool_))
+                        np.zeros(PERMEABILITY_PARAMETER_COUNT), np.zeros((FIELD_COUNT, 0)),
+                        np.zeros((VECTOR_COUNT, 0, dim)), np.zeros(0), np.zeros(0, dtype=np.bool_))
 
 
 def erosion_state(settings, lattice, interior, volumes, porosity, saturated_conductivity, initial_fines,
@@ -161,16 +170,14 @@ def erosion_state(settings, lattice, interior, volumes, porosity, saturated_cond
     codes = np.zeros(CODE_COUNT, dtype=np.int64)
     codes[E_ACTIVE] = 1
     codes[E_EROSION_LAW] = EROSION_LAWS[settings.erosion_law]
-    codes[E_ULTIMATE] = ULTIMATE_FINES[settings.ultimate_model]
+    codes[E_ULTIMATE] = ULTIMATE_FINES[settings.ultimate_fines]
     codes[E_DEPOSITION_LAW] = DEPOSITION_LAWS[settings.deposition_law]
     codes[E_PERMEABILITY] = PERMEABILITY_MODELS[settings.permeability]
     codes[E_MIXTURE] = MIXTURE_BALANCES[settings.mixture_balance]
     codes[E_SCHEME] = SCHEMES[settings.scheme]
     codes[E_REGULARISATION] = int(settings.regularisation_interval)
-    rates = np.array([settings.erosion_coefficient, settings.critical_gradient, settings.saturation_threshold,
-                      settings.deposition_coefficient, settings.solid_density, settings.water_density])
-    permeability = np.array([float(phi.mean()), float(k_sat[0]), settings.exponent, settings.clogging_coefficient,
-                             settings.residual_ratio])
+    rates = settings.rate_parameters()
+    permeability = settings.permeability_parameters(float(phi.mean()), float(k_sat[0]))
     return ErosionState(codes, rates, np.asarray(settings.ultimate_parameters, dtype=np.float64), permeability,
                         fields, np.zeros((VECTOR_COUNT, count, dim)), ghost_concentration, ghost_prescribed)
 

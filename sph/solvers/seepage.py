@@ -28,13 +28,13 @@ accumulated every step.
 
 import numpy as np
 
-from sph.core.jit import inlined, parallel, prange, serial
 from sph.core.boundaries import FLUX, HEAD, box_with_ghosts, head_face_ghost
-from sph.models.hydraulics import conductivity_of, pore_water_compression, saturation_of, storage_of
 from sph.core.integrate import FLUID_COURANT, StabilityError, check_stable_step, fluid_time_step, run_plan  # noqa: F401
+from sph.core.jit import inlined, parallel, prange, serial
 from sph.core.kernels import gradient_shape, normalisation
 from sph.core.neighbours import build_neighbour_list, neighbour_at
-from sph.core.operators import apply_matrix, diffusion_at, harmonic_mean, separation, renormalisation_matrices
+from sph.core.operators import apply_matrix, diffusion_at, harmonic_mean, renormalisation_matrices, separation
+from sph.models.hydraulics import conductivity_of, pore_water_compression, saturation_of, storage_of
 
 GRAVITY = 9.81
 WATER_DENSITY = 1000.0

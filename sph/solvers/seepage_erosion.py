@@ -64,14 +64,39 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sph.core.jit import serial
 from sph.core.boundaries import inflow_ghosts, refresh_ghost_concentration
-from sph.models.erosion import DEPOSITION_LAWS, EROSION_LAWS, ULTIMATE_FINES, exchange_rates, exchange_sources, law_code
-from sph.models.phases import fines_content, fluid_density, mixture_factor
-from sph.models.hydraulics import PERMEABILITY_MODELS, pore_water_compression, saturated_conductivity_of, saturation_of
 from sph.core.integrate import ADVECTION_COURANT, FLUID_COURANT, check_stable_step, fluid_time_step, run_plan
-from sph.solvers.implicit_head import ImplicitHead, next_step
+from sph.core.jit import serial
 from sph.core.operators import shepard_all
+from sph.models.erosion import (
+    DEPOSITION_LAWS,
+    EROSION_LAWS,
+    R_CRITICAL_GRADIENT,
+    R_DEPOSITION_COEFFICIENT,
+    R_EROSION_COEFFICIENT,
+    R_SATURATION_THRESHOLD,
+    R_SOLID_DENSITY,
+    R_WATER_DENSITY,
+    RATE_PARAMETER_COUNT,
+    ULTIMATE_FINES,
+    exchange_rates,
+    exchange_sources,
+    law_code,
+)
+from sph.models.hydraulics import (
+    K_CLOGGING_COEFFICIENT,
+    K_INITIAL_CONDUCTIVITY,
+    K_INITIAL_POROSITY,
+    K_PERMEABILITY_EXPONENT,
+    K_RESIDUAL_PERMEABILITY,
+    PERMEABILITY_MODELS,
+    PERMEABILITY_PARAMETER_COUNT,
+    pore_water_compression,
+    saturated_conductivity_of,
+    saturation_of,
+)
+from sph.models.phases import fines_content, fluid_density, mixture_factor
+from sph.solvers.implicit_head import ImplicitHead, next_step
 from sph.solvers.seepage import boundary_exchange, darcy_flux_all, head_rates, hydraulic_state, update_ghosts
 from sph.solvers.transport import SCHEMES, transport_rates
 
@@ -107,13 +132,13 @@ class ErosionSettings:
     """Laws and coefficients of erosion, deposition, transport and permeability (SI units).
 
     erosion_law "law1" | "law2" | "law3"; erosion_coefficient lambda_e (1/m);
-    ultimate_model "constant" | "cividini_gioda" | "sterpi" with
+    ultimate_fines "constant" | "cividini_gioda" | "sterpi" with
     ultimate_parameters as in :func:`sph.models.erosion.ultimate_fines_content`;
     critical_gradient i_c (-); saturation_threshold (-) of the gate;
     deposition_law "none" | "law1" | "law2" | "law3" with deposition_coefficient
     lambda_d (1/m; s/m^2 for law 3); permeability "constant" | "kozeny_carman"
-    | "modified_kozeny_carman" with exponent n_r, clogging_coefficient k_r
-    (m^3/kg), residual_ratio k_a; solid_density rho_s (kg/m^3); water_density
+    | "modified_kozeny_carman" with permeability_exponent n_r, clogging_coefficient k_r
+    (m^3/kg), residual_permeability k_a; solid_density rho_s (kg/m^3); water_density
     (kg/m^3); mixture_balance "volume" | "paper"; scheme "central" |
     "upwind" | "limited"; regularisation_interval (steps, 0 = never);
     inflow_concentration: face name -> C of the water entering there;
@@ -122,16 +147,16 @@ class ErosionSettings:
 
     erosion_law: str = "law1"
     erosion_coefficient: float = 0.0
-    ultimate_model: str = "constant"
+    ultimate_fines: str = "constant"
     ultimate_parameters: tuple = (0.0,)
     critical_gradient: float = 0.0
     saturation_threshold: float = 0.0
     deposition_law: str = "none"
     deposition_coefficient: float = 0.0
     permeability: str = "constant"
-    exponent: float = 3.0
+    permeability_exponent: float = 3.0
     clogging_coefficient: float = 0.0
-    residual_ratio: float = 0.0
+    residual_permeability: float = 0.0
     solid_density: float = 2650.0
     water_density: float = 1000.0
     mixture_balance: str = "volume"
@@ -145,16 +170,16 @@ class ErosionSettings:
         if self.flow == "steady" and self.permeability != "constant":
             raise ValueError(f"flow = 'steady' needs permeability = 'constant', got {self.permeability!r}")
         law_code(EROSION_LAWS, self.erosion_law, "erosion_law")
-        law_code(ULTIMATE_FINES, self.ultimate_model, "ultimate_model")
+        law_code(ULTIMATE_FINES, self.ultimate_fines, "ultimate_fines")
         law_code(DEPOSITION_LAWS, self.deposition_law, "deposition_law")
         law_code(PERMEABILITY_MODELS, self.permeability, "permeability")
         law_code(MIXTURE_BALANCES, self.mixture_balance, "mixture_balance")
         law_code(SCHEMES, self.scheme, "scheme")
         for name in ("erosion_coefficient", "deposition_coefficient", "critical_gradient", "clogging_coefficient",
-                     "residual_ratio"):
+                     "residual_permeability"):
             if not getattr(self, name) >= 0.0:
                 raise ValueError(f"{name} = {getattr(self, name)!r}: must be non-negative")
-        for name in ("solid_density", "water_density", "exponent"):
+        for name in ("solid_density", "water_density", "permeability_exponent"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} = {getattr(self, name)!r}: must be positive")
         if not 0.0 <= self.saturation_threshold <= 1.0:
@@ -165,8 +190,26 @@ class ErosionSettings:
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"inflow_concentration.{face} = {value!r}: must lie in [0, 1]")
 
+    def rate_parameters(self):
+        """The compiled loops' rate parameters, by the R_ rows of :mod:`sph.models.erosion` (SI)."""
+        values = np.zeros(RATE_PARAMETER_COUNT)
+        values[[R_EROSION_COEFFICIENT, R_CRITICAL_GRADIENT, R_SATURATION_THRESHOLD, R_DEPOSITION_COEFFICIENT,
+                R_SOLID_DENSITY, R_WATER_DENSITY]] = (
+            self.erosion_coefficient, self.critical_gradient, self.saturation_threshold,
+            self.deposition_coefficient, self.solid_density, self.water_density)
+        return values
+
+    def permeability_parameters(self, initial_porosity, initial_conductivity):
+        """The vector of :func:`sph.models.hydraulics.saturated_conductivity_of` (its K_ rows) from the initial
+        porosity phi_0 (-) and k_sat0 (m/s)."""
+        values = np.zeros(PERMEABILITY_PARAMETER_COUNT)
+        values[[K_INITIAL_POROSITY, K_INITIAL_CONDUCTIVITY, K_PERMEABILITY_EXPONENT, K_CLOGGING_COEFFICIENT,
+                K_RESIDUAL_PERMEABILITY]] = (initial_porosity, initial_conductivity, self.permeability_exponent,
+                                             self.clogging_coefficient, self.residual_permeability)
+        return values
+
     def codes(self):
-        return (EROSION_LAWS[self.erosion_law], ULTIMATE_FINES[self.ultimate_model],
+        return (EROSION_LAWS[self.erosion_law], ULTIMATE_FINES[self.ultimate_fines],
                 DEPOSITION_LAWS[self.deposition_law], PERMEABILITY_MODELS[self.permeability],
                 MIXTURE_BALANCES[self.mixture_balance], SCHEMES[self.scheme], FLOW_MODES[self.flow])
 
@@ -184,12 +227,16 @@ def _all_rates(time, fields, rates, skeleton, saturated_conductivity, total_head
 
     ``exchange[0, i]`` is n_e, ``exchange[1, i]`` n_d (1/s). ``law_codes`` =
     (erosion, ultimate, deposition, permeability, mixture, scheme, steady flow);
-    ``erosion_parameters`` = (lambda_e, i_c, Sr threshold, lambda_d, rho_s, rho_w).
+    ``erosion_parameters`` by the R_ rows of :mod:`sph.models.erosion` (lambda_e, i_c, S_r threshold, lambda_d,
+    rho_s, rho_w).
     """
-    erosion_law, ultimate_model, deposition_law, permeability_model, mixture, scheme, steady = (
+    erosion_law, ultimate_fines, deposition_law, permeability_model, mixture, scheme, steady = (
         law_codes[0], law_codes[1], law_codes[2], law_codes[3], law_codes[4], law_codes[5], law_codes[6])
-    erosion_coefficient, critical_gradient, threshold = erosion_parameters[0], erosion_parameters[1], erosion_parameters[2]
-    deposition_coefficient, solid_density, water_density = erosion_parameters[3], erosion_parameters[4], erosion_parameters[5]
+    erosion_coefficient = erosion_parameters[R_EROSION_COEFFICIENT]
+    critical_gradient = erosion_parameters[R_CRITICAL_GRADIENT]
+    threshold = erosion_parameters[R_SATURATION_THRESHOLD]
+    deposition_coefficient = erosion_parameters[R_DEPOSITION_COEFFICIENT]
+    solid_density, water_density = erosion_parameters[R_SOLID_DENSITY], erosion_parameters[R_WATER_DENSITY]
     head = fields[HEAD]
     porosity = fields[POROSITY]
     concentration = fields[CONCENTRATION]
@@ -212,7 +259,7 @@ def _all_rates(time, fields, rates, skeleton, saturated_conductivity, total_head
         speed = np.sqrt(speed)
         fines = fines_content(skeleton[i], 1.0, porosity[i])
         eroded, deposited = exchange_rates(time, porosity[i], fines, concentration[i], speed, gradient_norm[i], sr,
-                                           erosion_law, erosion_coefficient, ultimate_model, ultimate_parameters,
+                                           erosion_law, erosion_coefficient, ultimate_fines, ultimate_parameters,
                                            critical_gradient, threshold, deposition_law, deposition_coefficient)
         exchange[0, i] = eroded
         exchange[1, i] = deposited
@@ -363,15 +410,11 @@ class SeepageErosion:
                                                                         settings.inflow_concentration)
         hydraulic = column.model
         k_sat0 = hydraulic.saturated_conductivity
-        self._permeability_parameters = np.array([
-            float(self.initial_porosity.mean()), k_sat0, settings.exponent, settings.clogging_coefficient,
-            settings.residual_ratio])
+        self._permeability_parameters = settings.permeability_parameters(float(self.initial_porosity.mean()), k_sat0)
         if settings.permeability != "constant" and np.ptp(self.initial_porosity) > 0.0:
             raise ValueError("permeability: Eq. 49/94 need one initial porosity for the whole box")
         self._law_codes = np.array(settings.codes(), dtype=np.int64)
-        self._erosion_parameters = np.array([
-            settings.erosion_coefficient, settings.critical_gradient, settings.saturation_threshold,
-            settings.deposition_coefficient, settings.solid_density, settings.water_density])
+        self._erosion_parameters = settings.rate_parameters()
         self._ultimate_parameters = np.asarray(settings.ultimate_parameters, dtype=np.float64)
         self._scratch = np.zeros((count, 1))
         self.time = 0.0

@@ -26,13 +26,13 @@ engineering shear strain :math:`\gamma = \vartheta t`.
 
 import numpy as np
 
-from sph.core.jit import parallel, prange, serial
-from sph.models.drucker_prager import update_stresses
 from sph.core.integrate import SOLID_COURANT
+from sph.core.jit import parallel, prange, serial
 from sph.core.kernels import gradient_shape, normalisation
 from sph.core.neighbours import build_neighbour_list, max_displacement, neighbour_at, rebuild_neighbour_list
-from sph.models.mechanics import velocity_gradient_at
 from sph.core.operators import divergence_all, renormalisation_all, separation
+from sph.models.drucker_prager import update_stresses
+from sph.models.mechanics import velocity_gradient_at
 
 
 @parallel

@@ -20,18 +20,17 @@ progress, and at the output steps it yields the snapshots.
 
 import numpy as np
 
-from sph.core.jit import inlined, parallel, prange, serial
 from sph.core.integrate import advance_half_step, predict_whole_step
-from sph.core.kernels import normalisation
+from sph.core.jit import inlined, parallel, prange, serial
+from sph.core.kernels import gradient_shape, normalisation
 from sph.core.neighbours import build_neighbour_list, neighbour_at
-from sph.core.kernels import gradient_shape
 from sph.core.operators import (
     apply_matrix,
     gradient_all,
     raw_gradient_at,
+    renormalisation_matrices,
     separation,
     shepard_all,
-    renormalisation_matrices,
 )
 
 

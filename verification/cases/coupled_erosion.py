@@ -40,8 +40,8 @@ import numpy as np
 
 from reference.erosion_ode import SterpiTest, solve_sterpi
 from sph.core.boundaries import FaceCondition
-from sph.solvers.coupled import CoupledColumn, Skeleton
 from sph.models.hydraulics import HydraulicModel
+from sph.solvers.coupled import CoupledColumn, Skeleton
 from sph.solvers.seepage_erosion import ErosionSettings
 from verification.registry import OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text, register
 
@@ -72,7 +72,7 @@ def _column(data, spacing, scaling, inertial_seepage=False):
     model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, data["saturated_conductivity"])
     settings = ErosionSettings(
         erosion_law="law1", erosion_coefficient=data["erosion_coefficient"] * scaling.get("erosion_coefficient", 1.0),
-        ultimate_model="sterpi", ultimate_parameters=(data["initial_fines"], *data["sterpi"]),
+        ultimate_fines="sterpi", ultimate_parameters=(data["initial_fines"], *data["sterpi"]),
         critical_gradient=data["critical_gradient"], saturation_threshold=0.999,
         solid_density=data["solid_density"], water_density=data["fluid_density"],
         inflow_concentration={"top": 0.0})

@@ -41,8 +41,8 @@ import numpy as np
 
 from reference.erosion_fv import ErosionColumnProblem, solve_erosion_column
 from sph.core.boundaries import FaceCondition
-from sph.solvers.coupled import CoupledColumn, Skeleton
 from sph.models.hydraulics import HydraulicModel
+from sph.solvers.coupled import CoupledColumn, Skeleton
 from sph.solvers.seepage_erosion import ErosionSettings
 from verification.metrics import error_norms
 from verification.registry import OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text, register
@@ -77,10 +77,10 @@ def _column(data, spacing, scaling):
     model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, data["saturated_conductivity"])
     settings = ErosionSettings(
         erosion_law="law1", erosion_coefficient=data["erosion_coefficient"] * scaling.get("erosion_coefficient", 1.0),
-        ultimate_model="constant", ultimate_parameters=(data["ultimate_fines"],), deposition_law="law1",
+        ultimate_fines="constant", ultimate_parameters=(data["ultimate_fines"],), deposition_law="law1",
         deposition_coefficient=data["deposition_coefficient"], permeability="modified_kozeny_carman",
-        exponent=data["permeability_exponent"], clogging_coefficient=data["clogging_coefficient"],
-        residual_ratio=data["residual_permeability"], solid_density=data["solid_density"],
+        permeability_exponent=data["permeability_exponent"], clogging_coefficient=data["clogging_coefficient"],
+        residual_permeability=data["residual_permeability"], solid_density=data["solid_density"],
         water_density=data["fluid_density"], scheme="limited", inflow_concentration={"top": 0.0})
     faces = {"top": FaceCondition("head", head), "bottom": FaceCondition("head", head)}
     density = (1.0 - phi) * data["solid_density"] + phi * data["fluid_density"]

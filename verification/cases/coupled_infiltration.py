@@ -44,8 +44,7 @@ import sph
 from reference.hydraulics import Gardner
 from reference.richards_fem import ColumnProblem, solve_richards
 from verification.metrics import error_norms
-from verification.registry import (OrderCheck, RungOutput, VerificationCase, measured_comparison,
-                                   plain_text, register)
+from verification.registry import OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text, register
 
 CASE_FILE = "coupled_infiltration_1d"
 LADDER = {"ci": [0.04, 0.02, 0.01], "full": [0.04, 0.02, 0.01, 0.005]}

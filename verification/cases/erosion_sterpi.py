@@ -65,7 +65,7 @@ def _sph(data, spacing, gradient, scaling):
         np.full(count, data["initial_porosity"]), np.full(count, data["initial_fines"]), speed, speed / k_sat,
         np.ones(count), erosion_law="law1",
         erosion_coefficient=data["erosion_coefficient"] * scaling.get("erosion_coefficient", 1.0),
-        ultimate_model="sterpi", ultimate_parameters=[data["initial_fines"], *data["sterpi"]],
+        ultimate_fines="sterpi", ultimate_parameters=[data["initial_fines"], *data["sterpi"]],
         critical_gradient=data["critical_gradient"], saturation_threshold=0.999, time_step=data["time_step"],
         output_steps=steps,
     )

@@ -52,8 +52,7 @@ from reference.hydraulics import Gardner
 from sph.simulation import coupled_column
 from verification.cases.simple_shear import reference_parameters
 from verification.metrics import error_norms
-from verification.registry import (OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text,
-                                   register)
+from verification.registry import OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text, register
 
 CASE_FILE = "oedometer_drucker_prager_1d"
 LADDER = {"ci": [0.05, 0.025, 0.0125], "full": [0.05, 0.025, 0.0125, 0.00625]}
