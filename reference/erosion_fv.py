@@ -157,16 +157,8 @@ from dataclasses import dataclass, fields, replace
 from typing import Callable, Optional
 
 import numpy as np
-from fipy import (
-    CellVariable,
-    CentralDifferenceConvectionTerm,
-    DiffusionTerm,
-    FaceVariable,
-    Grid1D,
-    ImplicitSourceTerm,
-    TransientTerm,
-    UpwindConvectionTerm,
-)
+from fipy import (CellVariable, CentralDifferenceConvectionTerm, DiffusionTerm, FaceVariable, Grid1D,
+                  ImplicitSourceTerm, TransientTerm, UpwindConvectionTerm)
 from fipy.solvers.scipy import LinearLUSolver
 
 HOUR = 3600.0  # s

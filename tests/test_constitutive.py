@@ -8,18 +8,8 @@ import pytest
 
 import sph
 from sph.io.case import CaseError, load_case
-from sph.models.drucker_prager import (
-    APEX,
-    CONE,
-    ELASTIC,
-    UPDATE_BLOCK,
-    DruckerPrager,
-    material_point_simple_shear,
-    strength,
-    update_stress,
-    update_stresses,
-    yield_value,
-)
+from sph.models.drucker_prager import (APEX, CONE, ELASTIC, UPDATE_BLOCK, DruckerPrager, material_point_simple_shear,
+                                       strength, update_stress, update_stresses, yield_value)
 
 
 def model(**changes):

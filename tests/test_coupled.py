@@ -16,14 +16,8 @@ import sph
 from sph.core.boundaries import FaceCondition
 from sph.core.operators import renormalisation_matrices
 from sph.models.hydraulics import HydraulicModel
-from sph.models.mechanics import (
-    artificial_stress_of,
-    damping_coefficient,
-    elastic_update,
-    lame_constants,
-    pair_viscosity,
-    plane_elastic_update,
-)
+from sph.models.mechanics import (artificial_stress_of, damping_coefficient, elastic_update, lame_constants,
+                                  pair_viscosity, plane_elastic_update)
 from sph.solvers.coupled import CoupledColumn, Skeleton
 from sph.solvers.coupled_step import P_DAMPING_END, kinematic_support_split
 

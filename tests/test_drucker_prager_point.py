@@ -9,16 +9,8 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from reference.drucker_prager_point import (
-    APEX,
-    CONE,
-    ELASTIC,
-    DruckerPragerParameters,
-    integrate_strain_path,
-    oedometer,
-    simple_shear,
-    strength,
-)
+from reference.drucker_prager_point import (APEX, CONE, ELASTIC, DruckerPragerParameters, integrate_strain_path,
+                                            oedometer, simple_shear, strength)
 
 PARAMETERS = DruckerPragerParameters()
 SUCTIONS = (0.0, 10.0e3, 20.0e3)

@@ -17,14 +17,8 @@ import pytest
 from scipy.optimize import brentq
 from scipy.special import erf
 
-from reference.erosion_fv import (
-    HOUR,
-    ErosionColumnProblem,
-    advect_profile,
-    fines_content,
-    richardson_in_time,
-    solve_erosion_column,
-)
+from reference.erosion_fv import (HOUR, ErosionColumnProblem, advect_profile, fines_content, richardson_in_time,
+                                  solve_erosion_column)
 from reference.hydraulics import Gardner
 from reference.richards_fem import ColumnProblem, solve_richards
 

@@ -14,12 +14,8 @@ import pytest
 
 import sph
 from sph.solvers.coupled_step import P_INERTIAL
-from sph.solvers.inertial_seepage import (
-    InertialSeepageWarning,
-    resolved_growth_rate,
-    short_wave_growth_rate,
-    wave_growth_rates,
-)
+from sph.solvers.inertial_seepage import (InertialSeepageWarning, resolved_growth_rate, short_wave_growth_rate,
+                                          wave_growth_rates)
 from verification.cases.coupled_erosion import _column, parameters
 
 WATER, GRAVITY = 1000.0, 9.81

@@ -13,13 +13,8 @@ import numpy as np
 import pytest
 from conftest import make_set
 
-from sph.core.operators import (
-    corrected_gradient,
-    laplacian,
-    renormalisation_matrices,
-    shepard_filter,
-    symmetric_divergence,
-)
+from sph.core.operators import (corrected_gradient, laplacian, renormalisation_matrices, shepard_filter,
+                                symmetric_divergence)
 
 ROUND_OFF = 1e-11  # relative to the field's gradient scale; sums of O(50) terms of O(1/h)
 

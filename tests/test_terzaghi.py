@@ -3,12 +3,7 @@
 import numpy as np
 import pytest
 
-from reference.analytical import (
-    consolidation_coefficient,
-    constrained_modulus,
-    terzaghi_degree,
-    terzaghi_pressure,
-)
+from reference.analytical import consolidation_coefficient, constrained_modulus, terzaghi_degree, terzaghi_pressure
 
 
 def test_degree_of_consolidation_checkpoints():

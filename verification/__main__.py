@@ -64,14 +64,8 @@ def _report(arguments):
 
 
 def _bench(arguments):
-    from verification.bench import (
-        run_benchmarks,
-        run_coupled_benchmark,
-        run_coupled_implicit_benchmark,
-        run_coupled_pass_benchmark,
-        run_implicit_solver_benchmark,
-        run_stress_benchmark,
-    )
+    from verification.bench import (run_benchmarks, run_coupled_benchmark, run_coupled_implicit_benchmark,
+                                    run_coupled_pass_benchmark, run_implicit_solver_benchmark, run_stress_benchmark)
 
     run_benchmarks(arguments.sizes, arguments.threads, arguments.repeats)
     run_stress_benchmark(arguments.sizes, arguments.threads, arguments.repeats)

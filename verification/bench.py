@@ -216,15 +216,8 @@ def run_coupled_pass_benchmark(sizes, threads, repeats=10, steps=50, check_every
     from sph.core.kernels import normalisation
     from sph.models.mechanics import SOLID
     from sph.solvers.coupled_erosion import erosion_step
-    from sph.solvers.coupled_step import (
-        NEAR_RATES,
-        P_CLOCK,
-        P_GRAVITY,
-        P_INERTIAL,
-        PLAIN_MOMENTUM,
-        PLAIN_RATES,
-        kinematic_support_split,
-    )
+    from sph.solvers.coupled_step import (NEAR_RATES, P_CLOCK, P_GRAVITY, P_INERTIAL, PLAIN_MOMENTUM, PLAIN_RATES,
+                                          kinematic_support_split)
 
     names = ("step", "first pass", "near face", "erosion", "momentum", "rest")
     header = f"{'particles':>10} {'threads':>7} " + " ".join(f"{name:>10}" for name in names) + "   (ms)"

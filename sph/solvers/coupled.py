@@ -73,14 +73,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from sph.core.boundaries import FACES, HEAD, IMPERVIOUS, FaceCondition, box_with_ghosts
-from sph.core.integrate import (
-    ADVECTION_COURANT,
-    FLUID_COURANT,
-    SOLID_COURANT,
-    check_stable_step,
-    fluid_time_step,
-    run_plan,
-)
+from sph.core.integrate import (ADVECTION_COURANT, FLUID_COURANT, SOLID_COURANT, check_stable_step, fluid_time_step,
+                                run_plan)
 from sph.core.jit import serial, set_threads, thread_count
 from sph.core.neighbours import build_neighbour_list, max_displacement, rebuild_neighbour_list
 from sph.core.operators import shepard_all
@@ -88,62 +82,16 @@ from sph.models.drucker_prager import DruckerPrager
 from sph.models.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.models.mechanics import MOMENTUM_EQUATIONS, damping_coefficient, lame_constants
 from sph.models.phases import fines_content
-from sph.solvers.coupled_erosion import (
-    F_COARSE,
-    F_CONCENTRATION,
-    F_DEPOSIT,
-    F_DEPOSITION,
-    F_EROSION,
-    F_GRADIENT,
-    V_FLUX,
-    V_RELATIVE,
-    erosion_state,
-    first_fraction_problem,
-    no_erosion,
-)
+from sph.solvers.coupled_erosion import (F_COARSE, F_CONCENTRATION, F_DEPOSIT, F_DEPOSITION, F_EROSION, F_GRADIENT,
+                                         V_FLUX, V_RELATIVE, erosion_state, first_fraction_problem, no_erosion)
 from sph.solvers.coupled_implicit import CoupledImplicitHead
-from sph.solvers.coupled_step import (
-    ABSOLUTE_DAMPING,
-    CARRIED_COUNT,
-    MOVING_FACE,
-    P_BODY,
-    P_BULK,
-    P_CLOCK,
-    P_DAMPING,
-    P_DAMPING_END,
-    P_DAMPING_FORM,
-    P_ELEVATION,
-    P_FLUID_DENSITY,
-    P_GRAVITY,
-    P_IMPLICIT_HEAD,
-    P_INERTIAL,
-    P_LAMBDA,
-    P_LOAD,
-    P_PLASTIC,
-    P_PLASTICITY,
-    P_RAMP,
-    P_SHEAR,
-    P_SOLID_DENSITY,
-    P_SOUND,
-    P_SPACING,
-    P_STRESS_EPSILON,
-    P_STRESS_EXPONENT,
-    P_VISCOSITY_ALPHA,
-    P_VISCOSITY_BETA,
-    PARALLEL_MINIMUM,
-    PARAMETER_COUNT,
-    REFLECT,
-    RELATIVE_DAMPING,
-    GhostRules,
-    ImplicitMatrices,
-    StepFields,
-    StepMaterial,
-    StepPairs,
-    StepScratch,
-    advance_implicit_in,
-    advance_in,
-    divergence_into,
-)
+from sph.solvers.coupled_step import (ABSOLUTE_DAMPING, CARRIED_COUNT, MOVING_FACE, P_BODY, P_BULK, P_CLOCK, P_DAMPING,
+                                      P_DAMPING_END, P_DAMPING_FORM, P_ELEVATION, P_FLUID_DENSITY, P_GRAVITY,
+                                      P_IMPLICIT_HEAD, P_INERTIAL, P_LAMBDA, P_LOAD, P_PLASTIC, P_PLASTICITY, P_RAMP,
+                                      P_SHEAR, P_SOLID_DENSITY, P_SOUND, P_SPACING, P_STRESS_EPSILON, P_STRESS_EXPONENT,
+                                      P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, PARALLEL_MINIMUM, PARAMETER_COUNT, REFLECT,
+                                      RELATIVE_DAMPING, GhostRules, ImplicitMatrices, StepFields, StepMaterial,
+                                      StepPairs, StepScratch, advance_implicit_in, advance_in, divergence_into)
 from sph.solvers.inertial_seepage import InertialSeepageWarning, resolved_growth_rate, short_wave_growth_rate
 from sph.solvers.seepage_erosion import VolumeFractionError
 

@@ -50,20 +50,9 @@ from sph.core.boundaries import inflow_ghosts, refresh_ghost_concentration
 from sph.core.jit import inlined, parallel, prange, serial
 from sph.core.neighbours import neighbour_at
 from sph.core.operators import apply_matrix, shepard_all
-from sph.models.erosion import (
-    DEPOSITION_LAWS,
-    EROSION_LAWS,
-    R_CRITICAL_GRADIENT,
-    R_DEPOSITION_COEFFICIENT,
-    R_EROSION_COEFFICIENT,
-    R_SATURATION_THRESHOLD,
-    R_SOLID_DENSITY,
-    R_WATER_DENSITY,
-    RATE_PARAMETER_COUNT,
-    ULTIMATE_FINES,
-    exchange_rates,
-    exchange_sources,
-)
+from sph.models.erosion import (DEPOSITION_LAWS, EROSION_LAWS, R_CRITICAL_GRADIENT, R_DEPOSITION_COEFFICIENT,
+                                R_EROSION_COEFFICIENT, R_SATURATION_THRESHOLD, R_SOLID_DENSITY, R_WATER_DENSITY,
+                                RATE_PARAMETER_COUNT, ULTIMATE_FINES, exchange_rates, exchange_sources)
 from sph.models.hydraulics import PERMEABILITY_MODELS, PERMEABILITY_PARAMETER_COUNT, saturated_conductivity_of
 from sph.models.phases import fines_content, mixture_factor
 from sph.solvers.seepage_erosion import MIXTURE_BALANCES, ErosionSettings

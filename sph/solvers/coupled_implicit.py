@@ -54,16 +54,8 @@ from sph.core.boundaries import affine_ghost_maps
 from sph.core.jit import serial
 from sph.core.operators import apply_matrix, harmonic_ratio, separation
 from sph.models.mechanics import SOLID
-from sph.solvers.coupled_step import (
-    C_DENSITY,
-    C_MASS,
-    P_CLOCK,
-    P_FLUID_DENSITY,
-    P_GRAVITY,
-    implicit_correction,
-    implicit_right_hand_side,
-    storage_ratio_floor,
-)
+from sph.solvers.coupled_step import (C_DENSITY, C_MASS, P_CLOCK, P_FLUID_DENSITY, P_GRAVITY, implicit_correction,
+                                      implicit_right_hand_side, storage_ratio_floor)
 from sph.solvers.implicit_head import DIRECT_ORDERING, assemble_head_matrix
 
 #: The factorised matrix serves while every soil particle's storage C_r is at least this fraction of its C_r,f

@@ -38,21 +38,10 @@ from sph.core.neighbours import neighbour_at
 from sph.core.operators import apply_matrix, harmonic_mean, harmonic_ratio, separation, store_inverse
 from sph.models.drucker_prager import INITIAL_FINES_ENTRY, MODEL_PARAMETER_COUNT, plastic_return
 from sph.models.hydraulics import conductivity_of, saturation_of, storage_of
-from sph.models.mechanics import (
-    SOLID,
-    artificial_stress_of,
-    elastic_update,
-    pair_viscosity,
-    plane_elastic_update,
-    stress_ratio_power,
-)
-from sph.solvers.coupled_erosion import (
-    E_ACTIVE,
-    E_REGULARISATION,
-    EROSION_STEP,
-    fines_content_at,
-    regularise_concentration,
-)
+from sph.models.mechanics import (SOLID, artificial_stress_of, elastic_update, pair_viscosity, plane_elastic_update,
+                                  stress_ratio_power)
+from sph.solvers.coupled_erosion import (E_ACTIVE, E_REGULARISATION, EROSION_STEP, fines_content_at,
+                                         regularise_concentration)
 
 #: Below this many soil particles a step runs on one thread: parallel launches cost more than the work of a
 #: 1D column of a few hundred particles (``python -m verification bench`` times the step per thread count).

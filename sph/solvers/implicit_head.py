@@ -52,13 +52,8 @@ from sph.core.boundaries import affine_ghost_maps
 from sph.core.jit import serial
 from sph.core.kernels import gradient_shape, normalisation
 from sph.core.operators import apply_matrix, harmonic_mean, separation
-from sph.models.hydraulics import (
-    conductivity_of,
-    pore_water_compression,
-    saturation_of,
-    saturation_slope_of,
-    storage_of,
-)
+from sph.models.hydraulics import (conductivity_of, pore_water_compression, saturation_of, saturation_slope_of,
+                                   storage_of)
 from sph.solvers.seepage import boundary_exchange, update_ghosts
 
 

@@ -68,33 +68,13 @@ from sph.core.boundaries import inflow_ghosts, refresh_ghost_concentration
 from sph.core.integrate import ADVECTION_COURANT, FLUID_COURANT, check_stable_step, fluid_time_step, run_plan
 from sph.core.jit import serial
 from sph.core.operators import shepard_all
-from sph.models.erosion import (
-    DEPOSITION_LAWS,
-    EROSION_LAWS,
-    R_CRITICAL_GRADIENT,
-    R_DEPOSITION_COEFFICIENT,
-    R_EROSION_COEFFICIENT,
-    R_SATURATION_THRESHOLD,
-    R_SOLID_DENSITY,
-    R_WATER_DENSITY,
-    RATE_PARAMETER_COUNT,
-    ULTIMATE_FINES,
-    exchange_rates,
-    exchange_sources,
-    law_code,
-)
-from sph.models.hydraulics import (
-    K_CLOGGING_COEFFICIENT,
-    K_INITIAL_CONDUCTIVITY,
-    K_INITIAL_POROSITY,
-    K_PERMEABILITY_EXPONENT,
-    K_RESIDUAL_PERMEABILITY,
-    PERMEABILITY_MODELS,
-    PERMEABILITY_PARAMETER_COUNT,
-    pore_water_compression,
-    saturated_conductivity_of,
-    saturation_of,
-)
+from sph.models.erosion import (DEPOSITION_LAWS, EROSION_LAWS, R_CRITICAL_GRADIENT, R_DEPOSITION_COEFFICIENT,
+                                R_EROSION_COEFFICIENT, R_SATURATION_THRESHOLD, R_SOLID_DENSITY, R_WATER_DENSITY,
+                                RATE_PARAMETER_COUNT, ULTIMATE_FINES, exchange_rates, exchange_sources, law_code)
+from sph.models.hydraulics import (K_CLOGGING_COEFFICIENT, K_INITIAL_CONDUCTIVITY, K_INITIAL_POROSITY,
+                                   K_PERMEABILITY_EXPONENT, K_RESIDUAL_PERMEABILITY, PERMEABILITY_MODELS,
+                                   PERMEABILITY_PARAMETER_COUNT, pore_water_compression, saturated_conductivity_of,
+                                   saturation_of)
 from sph.models.phases import fines_content, fluid_density, mixture_factor
 from sph.solvers.implicit_head import ImplicitHead, next_step
 from sph.solvers.seepage import boundary_exchange, darcy_flux_all, head_rates, hydraulic_state, update_ghosts

@@ -24,14 +24,8 @@ from sph.core.integrate import advance_half_step, predict_whole_step
 from sph.core.jit import inlined, parallel, prange, serial
 from sph.core.kernels import gradient_shape, normalisation
 from sph.core.neighbours import build_neighbour_list, neighbour_at
-from sph.core.operators import (
-    apply_matrix,
-    gradient_all,
-    raw_gradient_at,
-    renormalisation_matrices,
-    separation,
-    shepard_all,
-)
+from sph.core.operators import (apply_matrix, gradient_all, raw_gradient_at, renormalisation_matrices, separation,
+                                shepard_all)
 
 
 class NonFiniteError(FloatingPointError):

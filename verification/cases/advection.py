@@ -29,15 +29,8 @@ import numpy as np
 import sph
 from reference.analytical import advected_profile, total_variation
 from verification.metrics import error_norms
-from verification.registry import (
-    Comparison,
-    OrderCheck,
-    RungOutput,
-    VerificationCase,
-    measured_comparison,
-    plain_text,
-    register,
-)
+from verification.registry import (Comparison, OrderCheck, RungOutput, VerificationCase, measured_comparison,
+                                   plain_text, register)
 
 TRAVEL_TIME = 58.8235294  # s, 0.5 m at 0.0085 m/s
 LADDER = {"ci": [0.02, 0.01, 0.005], "full": [0.02, 0.01, 0.005, 0.0025]}

@@ -42,15 +42,8 @@ import numpy as np
 
 import sph
 from reference.biot_fem import ConsolidationProblem, solve_consolidation, terzaghi_degree, terzaghi_pressure
-from verification.registry import (
-    Comparison,
-    OrderCheck,
-    RungOutput,
-    VerificationCase,
-    measured_comparison,
-    plain_text,
-    register,
-)
+from verification.registry import (Comparison, OrderCheck, RungOutput, VerificationCase, measured_comparison,
+                                   plain_text, register)
 
 RUNS = ("consolidation_k4_mixture", "consolidation_k4_solid", "consolidation_k6_mixture", "consolidation_k6_solid")
 LADDER = {"ci": [0.04, 0.02], "full": [0.04, 0.02, 0.01]}

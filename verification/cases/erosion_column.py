@@ -53,15 +53,8 @@ import numpy as np
 import sph
 from reference.erosion_fv import ErosionColumnProblem, solve_erosion_column, solve_erosion_column_richardson
 from verification.metrics import error_norms
-from verification.registry import (
-    Comparison,
-    OrderCheck,
-    RungOutput,
-    VerificationCase,
-    measured_comparison,
-    plain_text,
-    register,
-)
+from verification.registry import (Comparison, OrderCheck, RungOutput, VerificationCase, measured_comparison,
+                                   plain_text, register)
 
 HOUR = 3600.0
 COMPARED_HOURS = (0.2, 0.4, 0.6)

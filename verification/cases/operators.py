@@ -25,13 +25,8 @@ Tolerances: 1.25 (Roache's safety factor) times the error measured on
 
 import numpy as np
 
-from reference.analytical import (
-    manufactured_field,
-    manufactured_gradient,
-    manufactured_gradient_scale,
-    manufactured_laplacian,
-    manufactured_laplacian_scale,
-)
+from reference.analytical import (manufactured_field, manufactured_gradient, manufactured_gradient_scale,
+                                  manufactured_laplacian, manufactured_laplacian_scale)
 from sph.core.neighbours import build_neighbour_list, cell_sort_order
 from sph.core.operators import corrected_gradient, laplacian, renormalisation_matrices
 from sph.core.particles import apply_order, lattice

@@ -38,15 +38,8 @@ import sph
 from reference.hydraulics import Gardner
 from reference.richards_fem import ColumnProblem, solve_richards
 from verification.metrics import error_norms
-from verification.registry import (
-    Comparison,
-    OrderCheck,
-    RungOutput,
-    VerificationCase,
-    measured_comparison,
-    plain_text,
-    register,
-)
+from verification.registry import (Comparison, OrderCheck, RungOutput, VerificationCase, measured_comparison,
+                                   plain_text, register)
 
 DAY = 86400.0
 COMPARED_DAYS = (0.1, 0.5, 1.0, 2.0)

@@ -27,15 +27,8 @@ import numpy as np
 
 import sph
 from verification.metrics import error_norms
-from verification.registry import (
-    Comparison,
-    OrderCheck,
-    RungOutput,
-    VerificationCase,
-    measured_comparison,
-    plain_text,
-    register,
-)
+from verification.registry import (Comparison, OrderCheck, RungOutput, VerificationCase, measured_comparison,
+                                   plain_text, register)
 
 DAY = 86400.0
 #: Largest step of the implicit runs (s), as in the 1D infiltration case.
