@@ -21,7 +21,8 @@ from sph.models.hydraulics import HydraulicModel
 from sph.solvers.coupled import CoupledColumn, Skeleton
 from sph.solvers.implicit_head import ImplicitHead
 from sph.solvers.seepage import SeepageColumn
-from sph.solvers.seepage_erosion import ErosionSettings, SeepageErosion
+from sph.solvers.erosion_settings import ErosionSettings
+from sph.solvers.seepage_erosion import SeepageErosion
 from sph.solvers.simple_shear import SimpleShear
 from sph.solvers.transport import NonFiniteError, inflow_particles, iterate_advection
 
@@ -169,7 +170,7 @@ def _run_seepage(case, progress, summary):
 
 
 def erosion_settings(case):
-    """:class:`sph.solvers.seepage_erosion.ErosionSettings` from a validated case's [erosion] and [seepage] sections."""
+    """:class:`sph.solvers.erosion_settings.ErosionSettings` from a validated case's [erosion] and [seepage] sections."""
     section = case.erosion
     return ErosionSettings(
         erosion_law=section.erosion_law,

@@ -34,7 +34,7 @@ def compile_dimension(dim):
     from sph.core.boundaries import FaceCondition
     from sph.models.hydraulics import HydraulicModel
     from sph.solvers.coupled import CoupledColumn, Skeleton
-    from sph.solvers.seepage_erosion import ErosionSettings
+    from sph.solvers.erosion_settings import ErosionSettings
 
     if dim not in (1, 2):
         raise ValueError(f"dim = {dim!r}: the coupled solver runs 1D and 2D boxes")

@@ -19,7 +19,7 @@ from sph.core.boundaries import FaceCondition
 from sph.models.hydraulics import HydraulicModel
 from sph.solvers.coupled import CoupledColumn, Skeleton
 from sph.solvers.coupled_erosion import E_MIXTURE, E_REGULARISATION
-from sph.solvers.seepage_erosion import MIXTURE_BALANCES, ErosionSettings, VolumeFractionError
+from sph.solvers.erosion_settings import MIXTURE_BALANCES, ErosionSettings, VolumeFractionError
 from verification.cases.coupled_erosion import _column, fines_volume, parameters
 
 DATA = parameters("ci")

@@ -14,7 +14,8 @@ import sph
 from reference.erosion_ode import SterpiTest, solve_sterpi
 from sph.io.case import CaseError, load_case
 from sph.simulation import SimulationError
-from sph.solvers.seepage_erosion import ErosionSettings, SeepageErosion
+from sph.solvers.erosion_settings import ErosionSettings
+from sph.solvers.seepage_erosion import SeepageErosion
 
 HOUR = 3600.0
 

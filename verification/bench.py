@@ -126,7 +126,7 @@ def _coupled_box(size, fluid_bulk_modulus, stage_time, erosion=False):
     from sph.core.boundaries import FaceCondition
     from sph.models.hydraulics import HydraulicModel
     from sph.solvers.coupled import CoupledColumn, Skeleton
-    from sph.solvers.seepage_erosion import ErosionSettings
+    from sph.solvers.erosion_settings import ErosionSettings
 
     settings = ErosionSettings(**BENCH_EROSION) if erosion else None
     spacing = 1.0 / int(round(np.sqrt(size)))

@@ -55,7 +55,7 @@ def mixture_factor(paper, concentration, water_density, solid_density):
 
     ``paper`` true: :math:`\beta = \rho_s / \rho_f`, as printed (:math:`\rho_f` of Eq. 4,
     :func:`fluid_density`); false: :math:`\beta = 1`, the volume balance of Eqs. 16-17 (the default
-    ``mixture_balance = "volume"`` of :class:`sph.solvers.seepage_erosion.ErosionSettings`). Densities in kg/m^3.
+    ``mixture_balance = "volume"`` of :class:`sph.solvers.erosion_settings.ErosionSettings`). Densities in kg/m^3.
     """
     if paper:
         return solid_density / fluid_density(concentration, water_density, solid_density)

@@ -93,7 +93,7 @@ from sph.solvers.coupled_step import (ABSOLUTE_DAMPING, CARRIED_COUNT, MOVING_FA
                                       RELATIVE_DAMPING, GhostRules, ImplicitMatrices, StepFields, StepMaterial,
                                       StepPairs, StepScratch, advance_implicit_in, advance_in, divergence_into)
 from sph.solvers.inertial_seepage import InertialSeepageWarning, resolved_growth_rate, short_wave_growth_rate
-from sph.solvers.seepage_erosion import VolumeFractionError
+from sph.solvers.erosion_settings import VolumeFractionError
 
 #: Mechanical face conditions.
 FIXED, SLIP, TRACTION = 0, 1, 2
@@ -264,7 +264,7 @@ class CoupledColumn:
     initial_stress: isotropic effective stress (Pa, tension positive), or a function of the soil particles'
     positions (n, dim) -> effective stress (n, 3, 3) (Pa), for instance a state in equilibrium with a steady
     seepage; skin (m) of the neighbour list; stress_regularisation_interval (steps, 0 = never) of Eq. 87;
-    erosion: an :class:`sph.solvers.seepage_erosion.ErosionSettings` to erode, deposit and transport fines
+    erosion: an :class:`sph.solvers.erosion_settings.ErosionSettings` to erode, deposit and transport fines
     (:mod:`sph.solvers.coupled_erosion`), with initial_fines f_c0 and initial_concentration C_0 (-, scalars or per
     soil particle); None: no erosion fields.
     """
@@ -386,7 +386,7 @@ class CoupledColumn:
             self.erosion = erosion_state(erosion, lattice, self.interior, self.volumes, self.porosity,
                                          self.saturated_conductivity, initial_fines, initial_concentration,
                                          skeleton.solid_density)
-        #: the erosion settings (:class:`sph.solvers.seepage_erosion.ErosionSettings`), None without erosion
+        #: the erosion settings (:class:`sph.solvers.erosion_settings.ErosionSettings`), None without erosion
         self.erosion_settings = erosion
         #: steps of the last call of :meth:`iterate`; the time since the column was built (s)
         self.step = 0

@@ -55,7 +55,7 @@ from sph.models.erosion import (DEPOSITION_LAWS, EROSION_LAWS, R_CRITICAL_GRADIE
                                 RATE_PARAMETER_COUNT, ULTIMATE_FINES, exchange_rates, exchange_sources)
 from sph.models.hydraulics import PERMEABILITY_MODELS, PERMEABILITY_PARAMETER_COUNT, saturated_conductivity_of
 from sph.models.phases import fines_content, mixture_factor
-from sph.solvers.seepage_erosion import MIXTURE_BALANCES, ErosionSettings
+from sph.solvers.erosion_settings import FRACTION_TOLERANCE, MIXTURE_BALANCES, ErosionSettings
 from sph.solvers.transport import SCHEMES, transport_rates
 
 #: Rows of the packed per-particle erosion fields, (FIELD_COUNT, n).
@@ -72,8 +72,6 @@ CODE_COUNT = 8
 #: Codes of the central transport scheme (Eq. 90) and of the paper's mixture balance, as compiled constants.
 CENTRAL_SCHEME = SCHEMES["central"]
 PAPER_BALANCE = MIXTURE_BALANCES["paper"]
-#: Round-off allowed outside [0, 1] before a fines content or concentration counts as broken.
-FRACTION_TOLERANCE = 1.0e-12
 
 
 @inlined
@@ -124,13 +122,13 @@ def no_erosion(dim):
 
 def erosion_state(settings, lattice, interior, volumes, porosity, saturated_conductivity, initial_fines,
                   initial_concentration, solid_density):
-    """The packed arrays for ``settings`` (an :class:`sph.solvers.seepage_erosion.ErosionSettings`), validated.
+    """The packed arrays for ``settings`` (an :class:`sph.solvers.erosion_settings.ErosionSettings`), validated.
 
     ``initial_fines`` f_c0 and ``initial_concentration`` C_0 (-): scalars or one value per soil particle;
     ``solid_density`` rho_s (kg/m^3) of the skeleton, which must equal ``settings.solid_density``.
     """
     if not isinstance(settings, ErosionSettings):
-        raise TypeError(f"erosion = {settings!r}: give an sph.solvers.seepage_erosion.ErosionSettings")
+        raise TypeError(f"erosion = {settings!r}: give an sph.solvers.erosion_settings.ErosionSettings")
     if settings.flow != "transient":
         raise ValueError(f"erosion.flow = {settings.flow!r}: the coupled solver integrates the head ('transient')")
     if settings.solid_density != solid_density:

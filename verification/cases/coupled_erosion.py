@@ -42,7 +42,7 @@ from reference.erosion_ode import SterpiTest, solve_sterpi
 from sph.core.boundaries import FaceCondition
 from sph.models.hydraulics import HydraulicModel
 from sph.solvers.coupled import CoupledColumn, Skeleton
-from sph.solvers.seepage_erosion import ErosionSettings
+from sph.solvers.erosion_settings import ErosionSettings
 from verification.registry import OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text, register
 
 LADDER = {"ci": [0.01, 0.005], "full": [0.01, 0.005, 0.0025]}

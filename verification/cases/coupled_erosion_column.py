@@ -43,7 +43,7 @@ from reference.erosion_fv import ErosionColumnProblem, solve_erosion_column
 from sph.core.boundaries import FaceCondition
 from sph.models.hydraulics import HydraulicModel
 from sph.solvers.coupled import CoupledColumn, Skeleton
-from sph.solvers.seepage_erosion import ErosionSettings
+from sph.solvers.erosion_settings import ErosionSettings
 from verification.metrics import error_norms
 from verification.registry import OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text, register
 
