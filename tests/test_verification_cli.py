@@ -95,3 +95,12 @@ def test_coupled_pass_benchmark_prints_each_pass(capsys):
     # six printed values, each rounded to 0.001 ms: their sum may be off by 6 x 0.0005 ms (2e-3 failed once
     # on a busy machine: 0.086 against 0.088)
     assert rest == pytest.approx(step - sum(passes), abs=3.0e-3 + 1e-9)
+
+
+def test_seepage_benchmark_prints_the_rigid_loop(capsys):
+    from verification.bench import run_seepage_benchmark
+
+    run_seepage_benchmark([400], [1], repeats=1, steps=5)
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[1].startswith("rigid seepage loop")
+    assert len(lines[-1].split()) == 4 and int(lines[-1].split()[0]) == 400

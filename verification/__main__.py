@@ -65,12 +65,14 @@ def _report(arguments):
 
 def _bench(arguments):
     from verification.bench import (run_benchmarks, run_coupled_benchmark, run_coupled_implicit_benchmark,
-                                    run_coupled_pass_benchmark, run_implicit_solver_benchmark, run_stress_benchmark)
+                                    run_coupled_pass_benchmark, run_implicit_solver_benchmark, run_seepage_benchmark,
+                                    run_stress_benchmark)
 
     run_benchmarks(arguments.sizes, arguments.threads, arguments.repeats)
     run_stress_benchmark(arguments.sizes, arguments.threads, arguments.repeats)
     run_coupled_benchmark(arguments.sizes, arguments.threads)
     run_coupled_pass_benchmark(arguments.sizes, arguments.threads)
+    run_seepage_benchmark(arguments.sizes, arguments.threads)
     run_coupled_implicit_benchmark(arguments.sizes)
     run_implicit_solver_benchmark(arguments.sizes)
     return 0

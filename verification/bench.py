@@ -8,7 +8,8 @@ particle (positions, volumes, the renormalisation matrices, one field, its
 gradient and the neighbour list). It also times the soil model's stress update
 (Table 2 with the Jaumann rotation, every particle yielding under simple
 shear) per particle per step, the coupled 2D step with and without its erosion fields
-(run_coupled_benchmark) and its passes one by one (run_coupled_pass_benchmark), the implicit coupled step (run_coupled_implicit_benchmark) and one
+(run_coupled_benchmark) and its passes one by one (run_coupled_pass_benchmark), the implicit coupled step (run_coupled_implicit_benchmark), the rigid seepage loop
+(run_seepage_benchmark) and one
 linear solve of the implicit head by each of its solvers (run_implicit_solver_benchmark).
 """
 
@@ -277,6 +278,46 @@ def run_coupled_pass_benchmark(sizes, threads, repeats=10, steps=50, check_every
                 times += [_best_time(function, repeats) for function in (first_pass, near_face, erosion, momentum)]
                 times.append(times[0] - sum(times[1:]))
                 print(f"{column.interior.size:>10} {count:>7} " + " ".join(f"{1e3 * t:>10.3f}" for t in times))
+    finally:
+        set_threads(previous)
+
+
+def run_seepage_benchmark(sizes, threads, repeats=5, steps=200):
+    """Print the cost of one explicit step of the rigid-soil seepage loop (sph.solvers.seepage) on 2D unit squares.
+
+    About ``size`` soil particles (h = 1.3 dx), Gardner's soil (k_sat = 1e-6 m/s, a = 1 1/m), K_f = 2e9 Pa, a
+    hydrostatic suction h = -z, a drained base and a flux of 1e-6 m/s through the top; ``steps`` steps at 0.9 of
+    the bound of Eq. 84, the best of ``repeats``.
+    """
+    from sph.core.boundaries import FaceCondition
+    from sph.core.jit import set_threads
+    from sph.models.hydraulics import HydraulicModel
+    from sph.solvers.seepage import SeepageColumn
+
+    header = f"{'particles':>10} {'threads':>7} {'seepage step ms':>15} {'particle-steps/s':>16}"
+    print()
+    print("rigid seepage loop, explicit head (2D)")
+    print(header)
+    print("-" * len(header))
+    model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, 1.0e-6)
+    previous = set_threads(None)
+    try:
+        for size in sizes:
+            spacing = 1.0 / int(round(np.sqrt(size)))
+            column = SeepageColumn([0.0, 0.0], [1.0, 1.0], spacing, 1.3 * spacing, model, 0.4, 2.0e9,
+                                   {"bottom": FaceCondition("head", 0.0), "top": FaceCondition("flux", 1.0e-6)},
+                                   lambda points: -points[:, 1])
+            time_step = 0.9 * column.stable_time_step()
+
+            def advance():
+                for _ in column.iterate(time_step, [0, steps]):
+                    pass
+
+            for count in threads:
+                set_threads(count)
+                seconds = _best_time(advance, repeats) / steps
+                print(f"{column.interior.size:>10} {count:>7} {1e3 * seconds:>15.4f} "
+                      f"{column.interior.size / seconds:>16.3e}")
     finally:
         set_threads(previous)
 
