@@ -26,6 +26,8 @@ against what entered through flux faces and the exchange with head faces,
 accumulated every step.
 """
 
+from collections import namedtuple
+
 import numpy as np
 
 from sph.core.boundaries import FLUX, HEAD, box_with_ghosts, head_face_ghost
@@ -38,6 +40,12 @@ from sph.models.hydraulics import conductivity_of, pore_water_compression, satur
 
 GRAVITY = 9.81
 WATER_DENSITY = 1000.0
+
+#: The neighbours of the rigid solvers' compiled loops (here and in :mod:`sph.solvers.seepage_erosion`; a
+#: namedtuple, which numba types field by field and caches functions taking, docs/decisions.md D55): the
+#: neighbour list (indices, counts of :class:`sph.core.neighbours.NeighbourList`), the smoothing length h (m)
+#: and the renormalisation matrices M^-1 of Eq. 71 (n, dim, dim), fixed on rigid soil.
+SeepageNeighbours = namedtuple("SeepageNeighbours", ["indices", "counts", "smoothing_length", "renormalisation"])
 
 
 @inlined

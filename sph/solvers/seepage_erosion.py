@@ -60,6 +60,8 @@ particle, value and step); every check interval (1 % of the run) also
 checks Eq. 84 and the advection bound.
 """
 
+from collections import namedtuple
+
 import numpy as np
 
 from sph.core.boundaries import inflow_ghosts, refresh_ghost_concentration
@@ -73,7 +75,8 @@ from sph.models.hydraulics import pore_water_compression, saturated_conductivity
 from sph.models.phases import fines_content, fluid_density, mixture_factor
 from sph.solvers.erosion_settings import FRACTION_TOLERANCE, PAPER_BALANCE, VolumeFractionError
 from sph.solvers.implicit_head import ImplicitHead, next_step
-from sph.solvers.seepage import boundary_exchange, darcy_flux_all, head_rates, hydraulic_state, update_ghosts
+from sph.solvers.seepage import (SeepageNeighbours, boundary_exchange, darcy_flux_all, head_rates, hydraulic_state,
+                                  update_ghosts)
 from sph.solvers.transport import transport_rates
 
 #: Rows of the packed field arrays.
@@ -82,23 +85,67 @@ FIELD_NAMES = ("head", "porosity", "concentration", "deposited_mass")
 #: Codes of the volume-fraction check.
 _FRACTION_CODES = ("porosity", "fines_content", "concentration", "saturation")
 
+# The state of the compiled loops, in named groups (namedtuples of arrays, as in sph.solvers.coupled_step:
+# numba types them field by field, reads a field by its name at compile time and caches functions that take
+# them; docs/decisions.md D55), with the neighbours of :class:`sph.solvers.seepage.SeepageNeighbours`. Rows are
+# particles (soil and ghosts, index i) unless said otherwise; SI units.
+
+#: Per-particle fields and work arrays. interior: the soil particles' indices (n_soil,); is_ghost (bool);
+#: positions (n, dim) (m); volumes (m^dim per unit of the missing dimensions); elevation z (m); skeleton
+#: n_ss = (1 - f_c)(1 - phi), the skeleton's volume fraction (-); saturated_conductivity k_sat (m/s);
+#: total_head H (m); conductivity k (m/s); storage C_r (1/m); saturation S_r (-); flux, the Darcy flux q
+#: (n, dim) (m/s); gradient_norm |grad H| (-); velocity q / (S_r phi) (n, dim) (m/s); exchange (2, n): n_e,
+#: n_d (1/s); scratch (n, 1), the Shepard regularisation's work array.
+RigidParticles = namedtuple("RigidParticles", [
+    "interior", "is_ghost", "positions", "volumes", "elevation", "skeleton", "saturated_conductivity",
+    "total_head", "conductivity", "storage", "saturation", "flux", "gradient_norm", "velocity", "exchange",
+    "scratch"])
+
+#: The ghosts and faces. ghosts, mirror (indices, one row per ghost); codes, values (ghost, axis): the
+#: hydraulic codes of the faces (:mod:`sph.core.boundaries`) and their values (m for a head, m/s for a flux);
+#: distances (ghost, axis) ghost-mirror (m); ghost_concentration, ghost_prescribed: a ghost's inflow
+#: concentration C (-) and whether its face prescribes one (:func:`sph.core.boundaries.inflow_ghosts`);
+#: boundary_pairs (n_pairs, 2), boundary_weights (n_pairs,) (m^(dim-1)) of the face exchange
+#: (:func:`sph.solvers.seepage.boundary_pairs`); face_of_particle (n,), a ghost's face; face_volume,
+#: face_fines (faces,): the water and fluidised-fines volumes that entered through each face
+#: (m^dim per unit of the missing dimensions), accumulated.
+RigidBoundary = namedtuple("RigidBoundary", [
+    "ghosts", "mirror", "codes", "values", "distances", "ghost_concentration", "ghost_prescribed",
+    "boundary_pairs", "boundary_weights", "face_of_particle", "face_volume", "face_fines"])
+
+#: The hydraulic and erosion material: retention and conductivity_model, the codes of
+#: :class:`sph.models.hydraulics.HydraulicModel`, and hydraulic_parameters, its parameter vector; unit_weight
+#: gamma_w (N/m^3); bulk_modulus K_f (Pa); law_codes (erosion, ultimate, deposition, permeability, mixture,
+#: scheme, steady flow) (:meth:`sph.solvers.erosion_settings.ErosionSettings.codes`); erosion_parameters by
+#: the R_ rows of :mod:`sph.models.erosion` (lambda_e 1/m, i_c -, S_r threshold -, lambda_d 1/m or s/m^2,
+#: rho_s and rho_w kg/m^3); ultimate_parameters of the ultimate fines content; permeability_parameters by the
+#: K_ rows of :mod:`sph.models.hydraulics`.
+RigidMaterial = namedtuple("RigidMaterial", [
+    "retention", "conductivity_model", "hydraulic_parameters", "unit_weight", "bulk_modulus", "law_codes",
+    "erosion_parameters", "ultimate_parameters", "permeability_parameters"])
+
 
 # --------------------------------------------------------------------------
 # compiled kernels
 # --------------------------------------------------------------------------
 @serial
-def _all_rates(time, fields, rates, skeleton, saturated_conductivity, total_head, conductivity, storage, saturation,
-               flux, gradient_norm, velocity, exchange, interior, is_ghost, ghosts, mirror, codes, values, distances,
-               ghost_concentration, ghost_prescribed, elevation, positions, volumes, indices, counts,
-               smoothing_length, renormalisation, retention, conductivity_model, hydraulic_parameters, unit_weight,
-               bulk_modulus, law_codes, erosion_parameters, ultimate_parameters, permeability_parameters):
-    """Rates of (h, phi, C, m_de) from the whole-step fields; fills the hydraulic and exchange work arrays.
+def _all_rates(time, fields, rates, particles, neighbours, boundary, material):
+    """Rates (4, n) of (h, phi, C, m_de) from the fields (4, n) (rows HEAD, POROSITY, CONCENTRATION, DEPOSIT)
+    at ``time`` (s); fills the hydraulic and exchange work arrays of ``particles`` (:class:`RigidParticles`)
+    and, by the rules of ``boundary`` (:class:`RigidBoundary`), the ghosts' total head, conductivity and
+    concentration.
 
-    ``exchange[0, i]`` is n_e, ``exchange[1, i]`` n_d (1/s). ``law_codes`` =
-    (erosion, ultimate, deposition, permeability, mixture, scheme, steady flow);
-    ``erosion_parameters`` by the R_ rows of :mod:`sph.models.erosion` (lambda_e, i_c, S_r threshold, lambda_d,
-    rho_s, rho_w).
+    ``exchange[0, i]`` is n_e, ``exchange[1, i]`` n_d (1/s); the laws and their parameters from ``material``
+    (:class:`RigidMaterial`), the neighbours from ``neighbours`` (:class:`SeepageNeighbours`).
     """
+    (interior, is_ghost, positions, volumes, elevation, skeleton, saturated_conductivity, total_head, conductivity,
+     storage, saturation, flux, gradient_norm, velocity, exchange, scratch) = particles
+    indices, counts, smoothing_length, renormalisation = neighbours
+    ghosts, mirror, codes, values, distances = (boundary.ghosts, boundary.mirror, boundary.codes, boundary.values,
+                                                boundary.distances)
+    ghost_concentration, ghost_prescribed = boundary.ghost_concentration, boundary.ghost_prescribed
+    (retention, conductivity_model, hydraulic_parameters, unit_weight, bulk_modulus, law_codes, erosion_parameters,
+     ultimate_parameters, permeability_parameters) = material
     erosion_law, ultimate_fines, deposition_law, permeability_model, mixture, scheme, steady = (
         law_codes[0], law_codes[1], law_codes[2], law_codes[3], law_codes[4], law_codes[5], law_codes[6])
     erosion_coefficient = erosion_parameters[R_EROSION_COEFFICIENT]
@@ -176,19 +223,27 @@ def _fraction_problem(fields, skeleton, saturation, interior):
 
 
 @serial
-def _advance(start_time, half_step, whole_step, rates, first_step, step_count, time_step, regularisation_interval,
-             scratch, face_volume, face_fines, skeleton, saturated_conductivity, total_head, conductivity, storage,
-             saturation, flux, gradient_norm, velocity, exchange, interior, is_ghost, pairs, weights, face_of_particle,
-             ghosts, mirror, codes, values, distances, ghost_concentration, ghost_prescribed, elevation, positions, volumes,
-             indices, counts, smoothing_length, renormalisation, retention, conductivity_model, hydraulic_parameters,
-             unit_weight, bulk_modulus, law_codes, erosion_parameters, ultimate_parameters, permeability_parameters):
+def _advance(start_time, first_step, step_count, time_step, regularisation_interval, half_step, whole_step, rates,
+             particles, neighbours, boundary, material):
     """Leap-frog steps first_step+1 .. first_step+step_count of all four fields (sph.core.integrate's predictor);
     step s is at the time start_time + s time_step (s).
 
-    Returns (-1, -1, step) on success, or (code, slot, step) at the first
+    ``half_step``, ``whole_step`` (4, n): the fields at the half and the whole steps, ``rates`` (4, n) theirs
+    (:func:`_all_rates`); the Shepard regularisation of C every ``regularisation_interval`` steps (0: never);
+    the groups as in :func:`_all_rates`, ``boundary.face_volume`` and ``boundary.face_fines`` accumulating the
+    exchange through each face. Returns (-1, -1, step) on success, or (code, slot, step) at the first
     step whose whole-step state has a volume fraction outside [0, 1]; the
     arrays then hold that step's state.
     """
+    interior, scratch = particles.interior, particles.scratch
+    skeleton, saturation = particles.skeleton, particles.saturation
+    total_head, conductivity = particles.total_head, particles.conductivity
+    positions, volumes = particles.positions, particles.volumes
+    indices, counts, smoothing_length, renormalisation = neighbours
+    ghosts, mirror = boundary.ghosts, boundary.mirror
+    ghost_concentration, ghost_prescribed = boundary.ghost_concentration, boundary.ghost_prescribed
+    pairs, weights, face_of_particle = boundary.boundary_pairs, boundary.boundary_weights, boundary.face_of_particle
+    face_volume, face_fines = boundary.face_volume, boundary.face_fines
     rows = half_step.shape[0]
     step_flux = np.zeros(face_volume.shape[0])
     step_fines = np.zeros(face_volume.shape[0])
@@ -197,12 +252,7 @@ def _advance(start_time, half_step, whole_step, rates, first_step, step_count, t
             i = interior[slot]
             for row in range(rows):
                 whole_step[row, i] = half_step[row, i] + 0.5 * time_step * rates[row, i]
-        _all_rates(start_time + step * time_step, whole_step, rates, skeleton, saturated_conductivity, total_head, conductivity,
-                   storage, saturation, flux, gradient_norm, velocity, exchange, interior, is_ghost, ghosts, mirror,
-                   codes, values, distances, ghost_concentration, ghost_prescribed, elevation, positions, volumes,
-                   indices, counts, smoothing_length, renormalisation, retention, conductivity_model,
-                   hydraulic_parameters, unit_weight, bulk_modulus, law_codes, erosion_parameters,
-                   ultimate_parameters, permeability_parameters)
+        _all_rates(start_time + step * time_step, whole_step, rates, particles, neighbours, boundary, material)
         code, slot = _fraction_problem(whole_step, skeleton, saturation, interior)
         if code >= 0:
             return code, slot, step
@@ -292,25 +342,37 @@ class SeepageErosion:
         self.initial_water = self.stored_water()
 
     # ------------------------------------------------------------------
-    def _arguments(self):
+    # the compiled loops' state as named groups (RigidParticles, SeepageNeighbours, RigidBoundary, RigidMaterial);
+    # each holds the arrays themselves, so that the loops update this solver's and its column's arrays in place
+    def _particles(self):
+        column = self.column
+        return RigidParticles(column.interior, column.lattice.is_ghost, column.positions, column.volumes,
+                              column.elevation, self.skeleton, column.saturated_conductivity, column.total_head,
+                              column.conductivity, column.storage, self.saturation, self.flux, self.gradient_norm,
+                              self.velocity, self.exchange, self._scratch)
+
+    def _neighbours(self):
+        column = self.column
+        return SeepageNeighbours(column.neighbours.indices, column.neighbours.counts, column.smoothing_length,
+                               column.renormalisation)
+
+    def _boundary(self):
         column = self.column
         lattice = column.lattice
+        return RigidBoundary(lattice.ghosts, lattice.mirror, lattice.codes, lattice.values, lattice.distances,
+                             self.ghost_concentration, self.ghost_prescribed, column.boundary_pairs,
+                             column.boundary_weights, column.face_of_particle, column.face_volume, self.face_fines)
+
+    def _material(self):
+        column = self.column
         retention, conductivity_model = column.model.codes
-        return (self.skeleton, column.saturated_conductivity, column.total_head, column.conductivity,
-                column.storage, self.saturation, self.flux, self.gradient_norm, self.velocity, self.exchange,
-                column.interior, lattice.is_ghost)
+        return RigidMaterial(retention, conductivity_model, column.model.parameters, column.unit_weight,
+                             column.bulk_modulus, self._law_codes, self._erosion_parameters,
+                             self._ultimate_parameters, self._permeability_parameters)
 
     def _evaluate(self, fields, time):
-        column = self.column
-        lattice = column.lattice
-        retention, conductivity_model = column.model.codes
-        _all_rates(float(time), fields, self.rates, *self._arguments(), lattice.ghosts, lattice.mirror,
-                   lattice.codes, lattice.values, lattice.distances, self.ghost_concentration,
-                   self.ghost_prescribed, column.elevation, column.positions, column.volumes,
-                   column.neighbours.indices, column.neighbours.counts, column.smoothing_length,
-                   column.renormalisation, retention, conductivity_model, column.model.parameters,
-                   column.unit_weight, column.bulk_modulus, self._law_codes, self._erosion_parameters,
-                   self._ultimate_parameters, self._permeability_parameters)
+        _all_rates(float(time), fields, self.rates, self._particles(), self._neighbours(), self._boundary(),
+                   self._material())
 
     def solid_mass(self, fields=None):
         """Skeleton + erodible fines + fluidised fines in the pores (kg per unit of the missing dimensions)."""
@@ -491,8 +553,6 @@ class SeepageErosion:
         starts the leap-frog from the current fields.
         """
         column = self.column
-        lattice = column.lattice
-        retention, conductivity_model = column.model.codes
         time_step = float(time_step)
         start_time = self.time
         self._evaluate(self.fields, start_time)
@@ -510,16 +570,8 @@ class SeepageErosion:
                 continue
             check_stable_step(time_step, self.stable_time_step(whole_step), step, "Eq. 84 / advection")
             code, slot, reached = _advance(
-                start_time, half_step, whole_step, self.rates, step, todo, time_step,
-                int(self.settings.regularisation_interval), self._scratch, column.face_volume, self.face_fines,
-                *self._arguments(), column.boundary_pairs, column.boundary_weights, column.face_of_particle,
-                lattice.ghosts,
-                lattice.mirror, lattice.codes, lattice.values, lattice.distances, self.ghost_concentration,
-                self.ghost_prescribed, column.elevation, column.positions, column.volumes,
-                column.neighbours.indices, column.neighbours.counts, column.smoothing_length,
-                column.renormalisation, retention, conductivity_model, column.model.parameters,
-                column.unit_weight, column.bulk_modulus, self._law_codes, self._erosion_parameters,
-                self._ultimate_parameters, self._permeability_parameters)
+                start_time, step, todo, time_step, int(self.settings.regularisation_interval), half_step,
+                whole_step, self.rates, self._particles(), self._neighbours(), self._boundary(), self._material())
             if code >= 0:
                 name = _FRACTION_CODES[code]
                 value = self.snapshot(whole_step)[name][slot]
