@@ -47,6 +47,33 @@ WATER_DENSITY = 1000.0
 #: and the renormalisation matrices M^-1 of Eq. 71 (n, dim, dim), fixed on rigid soil.
 SeepageNeighbours = namedtuple("SeepageNeighbours", ["indices", "counts", "smoothing_length", "renormalisation"])
 
+# The rest of the state of :func:`_advance`, in named groups as well. Rows are particles (soil and ghosts,
+# index i) unless said otherwise; SI units.
+
+#: Per-particle fields: interior, the soil particles' indices (n_soil,); is_ghost (bool); positions (n, dim)
+#: (m); volumes (m^dim per unit of the missing dimensions); elevation z (m); porosity phi (-);
+#: saturated_conductivity k_sat (m/s); total_head H (m), conductivity k (m/s) and storage C_r (1/m), set by
+#: each step.
+SeepageParticles = namedtuple("SeepageParticles", [
+    "interior", "is_ghost", "positions", "volumes", "elevation", "porosity", "saturated_conductivity",
+    "total_head", "conductivity", "storage"])
+
+#: The ghosts and faces: ghosts, mirror (indices, one row per ghost); codes, values (ghost, axis): the
+#: hydraulic codes of the faces (:mod:`sph.core.boundaries`) and their values (m for a head, m/s for a flux);
+#: distances (ghost, axis) ghost-mirror (m); boundary_pairs (n_pairs, 2), boundary_weights (n_pairs,)
+#: (m^(dim-1)) of the face exchange (:func:`boundary_pairs`); face_of_particle (n,), a ghost's face;
+#: face_volume (faces,): the water volume that entered through each face (m^dim per unit of the missing
+#: dimensions), accumulated.
+SeepageBoundary = namedtuple("SeepageBoundary", [
+    "ghosts", "mirror", "codes", "values", "distances", "boundary_pairs", "boundary_weights", "face_of_particle",
+    "face_volume"])
+
+#: The hydraulic material: retention and conductivity_model, the codes of
+#: :class:`sph.models.hydraulics.HydraulicModel`, and parameters, its parameter vector; unit_weight gamma_w
+#: (N/m^3); bulk_modulus K_f (Pa).
+SeepageMaterial = namedtuple("SeepageMaterial", [
+    "retention", "conductivity_model", "parameters", "unit_weight", "bulk_modulus"])
+
 
 @inlined
 def _jump_residual(size, sign, head_mirror, rise, target, k_sat, retention, conductivity_model, parameters):
@@ -312,11 +339,17 @@ def _stored_water(head, interior, volumes, porosity, retention, parameters, unit
 
 
 @serial
-def _advance(half_step, whole_step, rate, total_head, conductivity, storage, elevation, interior, is_ghost,
-             pairs, weights, face_of_particle, ghosts, mirror, codes, values, distances, positions, volumes, indices, counts,
-             smoothing_length, renormalisation, retention, conductivity_model, parameters, saturated_conductivity,
-             porosity, unit_weight, bulk_modulus, time_step, step_count, face_volume):
-    """step_count leap-frog steps; face_volume accumulates the exchange with each face (m^3 per unit width)."""
+def _advance(time_step, step_count, half_step, whole_step, rate, particles, neighbours, boundary, material):
+    """step_count leap-frog steps of length time_step (s) of the pressure head h (m) at the half and the whole
+    steps, ``half_step`` and ``whole_step`` (n,), ``rate`` (n,) its rate (m/s); the state in the groups
+    :class:`SeepageParticles`, :class:`SeepageNeighbours`, :class:`SeepageBoundary` and
+    :class:`SeepageMaterial`; ``boundary.face_volume`` accumulates the exchange with each face (m^dim per unit
+    of the missing dimensions)."""
+    (interior, is_ghost, positions, volumes, elevation, porosity, saturated_conductivity, total_head, conductivity,
+     storage) = particles
+    indices, counts, smoothing_length, renormalisation = neighbours
+    ghosts, mirror, codes, values, distances, pairs, weights, face_of_particle, face_volume = boundary
+    retention, conductivity_model, parameters, unit_weight, bulk_modulus = material
     face_flux = np.zeros(face_volume.shape[0])
     face_fines = np.zeros(face_volume.shape[0])
     no_fines = np.zeros(total_head.shape[0])
@@ -430,6 +463,27 @@ class SeepageColumn:
     def _codes(self):
         return self.model.codes
 
+    # the state of the compiled loop as named groups; each holds the arrays themselves, so that the loop
+    # updates this column's arrays in place
+    def _particles(self):
+        return SeepageParticles(self.interior, self.lattice.is_ghost, self.positions, self.volumes, self.elevation,
+                                self.porosity, self.saturated_conductivity, self.total_head, self.conductivity,
+                                self.storage)
+
+    def _neighbours(self):
+        return SeepageNeighbours(self.neighbours.indices, self.neighbours.counts, self.smoothing_length,
+                                 self.renormalisation)
+
+    def _boundary(self):
+        lattice = self.lattice
+        return SeepageBoundary(lattice.ghosts, lattice.mirror, lattice.codes, lattice.values, lattice.distances,
+                               self.boundary_pairs, self.boundary_weights, self.face_of_particle, self.face_volume)
+
+    def _material(self):
+        retention, conductivity_model = self._codes()
+        return SeepageMaterial(retention, conductivity_model, self.model.parameters, self.unit_weight,
+                               self.bulk_modulus)
+
     def _state(self, head):
         retention, conductivity_model = self._codes()
         hydraulic_state(head, self.elevation, self.interior, retention, conductivity_model, self.model.parameters,
@@ -526,8 +580,6 @@ class SeepageColumn:
         only the leap-frog's start (a half step from the current rates) is
         repeated.
         """
-        retention, conductivity_model = self._codes()
-        lattice = self.lattice
         head = self.head
         self._state(head)
         head_rates(self.total_head, self.conductivity, self.storage, self.interior, self.positions, self.volumes,
@@ -544,14 +596,8 @@ class SeepageColumn:
                 yield step, current[self.interior]
                 continue
             check_stable_step(time_step, self.stable_time_step(whole_step), step)
-            _advance(half_step, whole_step, self.rate, self.total_head, self.conductivity, self.storage,
-                     self.elevation, self.interior, lattice.is_ghost, self.boundary_pairs,
-                     self.boundary_weights, self.face_of_particle, lattice.ghosts,
-                     lattice.mirror, lattice.codes, lattice.values, lattice.distances, self.positions,
-                     self.volumes, self.neighbours.indices, self.neighbours.counts, self.smoothing_length,
-                     self.renormalisation, retention, conductivity_model, self.model.parameters,
-                     self.saturated_conductivity, self.porosity, self.unit_weight, self.bulk_modulus,
-                     float(time_step), todo, self.face_volume)
+            _advance(float(time_step), todo, half_step, whole_step, self.rate, self._particles(),
+                     self._neighbours(), self._boundary(), self._material())
             bad = np.flatnonzero(~np.isfinite(whole_step[self.interior]))
             if bad.size:
                 raise FloatingPointError(f"head is not finite at step {step + todo} (soil particle {bad[0]})"
