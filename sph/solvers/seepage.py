@@ -345,7 +345,7 @@ def _advance(time_step, step_count, half_step, whole_step, rate, particles, neig
     :class:`SeepageParticles`, :class:`SeepageNeighbours`, :class:`SeepageBoundary` and
     :class:`SeepageMaterial`; ``boundary.face_volume`` accumulates the exchange with each face (m^dim per unit
     of the missing dimensions)."""
-    (interior, is_ghost, positions, volumes, elevation, porosity, saturated_conductivity, total_head, conductivity,
+    (interior, _is_ghost, positions, volumes, elevation, porosity, saturated_conductivity, total_head, conductivity,
      storage) = particles
     indices, counts, smoothing_length, renormalisation = neighbours
     ghosts, mirror, codes, values, distances, pairs, weights, face_of_particle, face_volume = boundary

@@ -139,7 +139,7 @@ def _all_rates(time, fields, rates, particles, neighbours, boundary, material):
     (:class:`RigidMaterial`), the neighbours from ``neighbours`` (:class:`SeepageNeighbours`).
     """
     (interior, is_ghost, positions, volumes, elevation, skeleton, saturated_conductivity, total_head, conductivity,
-     storage, saturation, flux, gradient_norm, velocity, exchange, scratch) = particles
+     storage, saturation, flux, gradient_norm, velocity, exchange, _scratch) = particles
     indices, counts, smoothing_length, renormalisation = neighbours
     ghosts, mirror, codes, values, distances = (boundary.ghosts, boundary.mirror, boundary.codes, boundary.values,
                                                 boundary.distances)
@@ -239,7 +239,7 @@ def _advance(start_time, first_step, step_count, time_step, regularisation_inter
     skeleton, saturation = particles.skeleton, particles.saturation
     total_head, conductivity = particles.total_head, particles.conductivity
     positions, volumes = particles.positions, particles.volumes
-    indices, counts, smoothing_length, renormalisation = neighbours
+    indices, counts, smoothing_length, _renormalisation = neighbours
     ghosts, mirror = boundary.ghosts, boundary.mirror
     ghost_concentration, ghost_prescribed = boundary.ghost_concentration, boundary.ghost_prescribed
     pairs, weights, face_of_particle = boundary.boundary_pairs, boundary.boundary_weights, boundary.face_of_particle
