@@ -55,7 +55,7 @@ from sph.models.erosion import (DEPOSITION_LAWS, EROSION_LAWS, R_CRITICAL_GRADIE
                                 RATE_PARAMETER_COUNT, ULTIMATE_FINES, exchange_rates, exchange_sources)
 from sph.models.hydraulics import PERMEABILITY_MODELS, PERMEABILITY_PARAMETER_COUNT, saturated_conductivity_of
 from sph.models.phases import fines_content, mixture_factor
-from sph.solvers.erosion_settings import FRACTION_TOLERANCE, MIXTURE_BALANCES, ErosionSettings
+from sph.solvers.erosion_settings import FRACTION_TOLERANCE, MIXTURE_BALANCES, PAPER_BALANCE, ErosionSettings
 from sph.solvers.transport import SCHEMES, transport_rates
 
 #: Rows of the packed per-particle erosion fields, (FIELD_COUNT, n).
@@ -69,9 +69,8 @@ VECTOR_COUNT = 2
 (E_ACTIVE, E_EROSION_LAW, E_ULTIMATE, E_DEPOSITION_LAW, E_PERMEABILITY, E_MIXTURE, E_SCHEME,
  E_REGULARISATION) = range(8)
 CODE_COUNT = 8
-#: Codes of the central transport scheme (Eq. 90) and of the paper's mixture balance, as compiled constants.
+#: The code of the central transport scheme (Eq. 90), a compiled constant.
 CENTRAL_SCHEME = SCHEMES["central"]
-PAPER_BALANCE = MIXTURE_BALANCES["paper"]
 
 
 @inlined
