@@ -450,7 +450,9 @@ def field_names(case):
 def run(case, out=None, overwrite=False, progress=False):
     """Run ``case`` (from :func:`sph.load_case`) and return a :class:`~sph.io.results.Result`.
 
-    ``out``: directory for ``result.h5`` and ``vtk/`` (nothing written when None).
+    ``out``: directory for ``result.h5`` and ``vtk/`` (nothing written when None); its ``status`` ends
+    "completed", "failed: <why>", or "interrupted: <why>" for KeyboardInterrupt and SystemExit.
+    ``overwrite``: replace a result in ``out``; the old one stays until the first snapshot is written.
     ``progress``: show a progress bar on stderr.
     """
     runner = RUNNERS[case.case.physics]
@@ -469,9 +471,11 @@ def run(case, out=None, overwrite=False, progress=False):
     times, positions, fields, summary = [], [], {}, {}
     started = time.perf_counter()
     writer = None
+    # --- the result writer: created here only, after the case was checked; it refuses a directory that holds
+    # anything but a result, and with overwrite keeps the old result until the first snapshot ---
     if out is not None:
-        # created only now, after the case was validated; refuses to overwrite
         writer = ResultWriter(out, case, field_names(case), case.domain.dimension, overwrite=overwrite)
+    # --- end of the writer's creation ---
     try:
         for snapshot_time, snapshot_positions, snapshot_fields in runner(case, report, summary):
             times.append(snapshot_time)
@@ -487,7 +491,10 @@ def run(case, out=None, overwrite=False, progress=False):
         raise SimulationError(message) from error
     except BaseException as error:
         if writer is not None:
-            writer.finish(status=f"failed: {type(error).__name__}: {error}")
+            from sph.io.results import exception_status
+
+            # "interrupted: ..." for KeyboardInterrupt (and SIGTERM under `sph run`) and SystemExit
+            writer.finish(status=exception_status(error))
         raise
     finally:
         if bar is not None:
