@@ -465,3 +465,25 @@ def test_unwritable_and_read_only_places_refused(tmp_path, case, monkeypatch):
     with pytest.raises(PermissionError, match="is on a read-only file system"):
         ResultWriter(tmp_path / "new", case, ["concentration"], 2)
     assert not (tmp_path / "new").exists()
+
+
+@pytest.mark.parametrize(
+    "error, status",
+    [
+        (KeyboardInterrupt(), "interrupted: KeyboardInterrupt"),
+        (RuntimeError("boom"), "failed: RuntimeError: boom"),
+        (MemoryError(), "failed: MemoryError"),
+    ],
+)
+def test_run_records_interrupt_and_failure(tmp_path, case, monkeypatch, error, status):
+    import sph.simulation
+
+    def runner(case, progress, summary):
+        yield 0.0, np.array([[0.1], [0.2]]), {"concentration": np.ones(2), "volume": np.ones(2)}
+        raise error
+
+    monkeypatch.setitem(sph.simulation.RUNNERS, "advection", runner)
+    with pytest.raises(type(error)):
+        sph.simulation.run(case, out=tmp_path / "out")
+    result = open_result(tmp_path / "out")
+    assert result.status == status and len(result) == 1
