@@ -4,9 +4,11 @@
     python -m verification run [CASE ...] --level ci|full --jobs N --out DIR [--no-report]
     python -m verification report DIR
     python -m verification bench [--sizes 10000 40000 160000] [--threads 1 2]
+    python -m verification kill-test [--trials 20] [--case NAME] [--seed 0] [--out DIR]
 
 ``run`` exits with status 1 when any comparison or order check fails, so it
-can gate a pipeline, and 2 on bad arguments.
+can gate a pipeline, and 2 on bad arguments; ``kill-test`` (verification.faults)
+exits with status 1 when a killed run's result is not truthful.
 """
 
 import argparse
@@ -78,6 +80,20 @@ def _bench(arguments):
     return 0
 
 
+def _kill_test(arguments):
+    from sph.io.case import available_cases
+    from verification.faults import kill_test
+
+    if arguments.trials < 1:
+        print(f"error: --trials = {arguments.trials}: must be at least 1", file=sys.stderr)
+        return 2
+    if arguments.case not in available_cases():
+        print(f"error: --case = {arguments.case!r}: no shipped case of that name (see `sph cases`)", file=sys.stderr)
+        return 2
+    summary = kill_test(arguments.trials, arguments.case, arguments.seed, arguments.out)
+    return 0 if summary["passed"] else 1
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m verification", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
@@ -98,6 +114,12 @@ def main(argv=None):
     bench.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     bench.add_argument("--repeats", type=int, default=20)
     bench.set_defaults(handler=_bench)
+    kill = commands.add_parser("kill-test", help="kill runs at random moments; check their results tell the truth")
+    kill.add_argument("--trials", type=int, default=20)
+    kill.add_argument("--case", default="advection_gaussian", help="shipped case (default advection_gaussian)")
+    kill.add_argument("--seed", type=int, default=0, help="seed of the kill moments and limits")
+    kill.add_argument("--out", help="keep the runs in this directory (default: a temporary one, removed)")
+    kill.set_defaults(handler=_kill_test)
     arguments = parser.parse_args(argv)
     if getattr(arguments, "jobs", 1) < 1:
         parser.error(f"--jobs = {arguments.jobs}: must be at least 1")
