@@ -487,3 +487,10 @@ def test_run_records_interrupt_and_failure(tmp_path, case, monkeypatch, error, s
         sph.simulation.run(case, out=tmp_path / "out")
     result = open_result(tmp_path / "out")
     assert result.status == status and len(result) == 1
+
+
+def test_remains_of_a_writer_killed_early_need_no_overwrite(tmp_path, case):
+    (tmp_path / "vtk").mkdir()
+    (tmp_path / LOCK_FILE).write_text("{}")
+    write_three(tmp_path, case)
+    assert open_result(tmp_path).status == "completed"

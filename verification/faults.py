@@ -359,10 +359,10 @@ def kill_test(trials=20, case="advection_gaussian", seed=0, out=None, echo=print
             status = finding["status"]
             if status == "no result" and message:
                 status += f" ({message[:70]})"
-            kill_text = f"{moment:+.2f}" + (f" {killed_at:5.2f}s" if killed_at is not None else "   ended")
+            kill_text = f"{moment:+.2f}" + (f" {killed_at:5.2f}s" if killed_at is not None else "  ended")
             echo(f"{index:>5} {f'{limit:.0f} MiB' if limit else '-':>9} {kill_text:>13} {exit_text:>7} "
                  f"{finding['snapshots']:>5} {finding['vtu']:>4}  {'ok' if finding['passed'] else 'BAD':<7} "
-                 f"{_shorten(re.sub(r' [(]pid [^)]*[)]', '', status), 100)}")
+                 f"{_shorten(re.sub(r' [(]pid [^)]*[)]', '', status).split(';')[0], 100)}")
             for problem in finding["problems"][:3]:
                 echo(f"{'':>5} problem: {problem}")
         summary = _summary(findings, sample)
@@ -385,9 +385,8 @@ def _summary(findings, sample):
     by_status = {}
     for finding in findings:
         status = finding["status"]
-        key = ("interrupted" if status.startswith("interrupted") else
-               status if status in ("completed", "no result", "unreadable") else
-               status.split(" (", 1)[0] if status.startswith("failed") else status.split(":", 1)[0])
+        # "interrupted", "failed: MemoryError", "completed", "no result", "unreadable"
+        key = ":".join(status.split(":")[:2]) if status.startswith("failed") else status.split(":")[0]
         by_status[key] = by_status.get(key, 0) + 1
     opened = sum(finding["status"] != "unreadable" for finding in findings)
     honest = sum(finding["honest"] for finding in findings)

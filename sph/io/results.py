@@ -330,7 +330,10 @@ def _inspect_output(directory, overwrite):
                                                    if len(stray) > _STRAY_SHOWN else "")
         raise FileExistsError(f"{str(directory)!r} holds entries that are not part of an sph result: {shown}; "
                               "nothing was written (choose a new or empty directory)")
-    present = [path for path in (directory / RESULT_FILE, directory / VTK_DIRECTORY) if path.exists()]
+    present = [path for path in (directory / RESULT_FILE,) if path.exists()]
+    vtk = directory / VTK_DIRECTORY
+    if vtk.is_dir() and any(vtk.iterdir()):  # an empty vtk/ (a writer killed early) holds no result
+        present.append(vtk)
     if not present:
         _require_writable(directory, f"{str(directory)!r} cannot be written")
         return "empty"
