@@ -484,6 +484,16 @@ def run(case, out=None, overwrite=False, progress=False):
                 fields.setdefault(name, []).append(np.array(values, copy=True))
             if writer is not None:
                 writer.write_snapshot(snapshot_time, snapshot_positions, snapshot_fields)
+        wall_time = time.perf_counter() - started
+        # built before the writer finishes: running out of memory here fails the run, in the file too
+        result = Result(
+            np.asarray(times),
+            np.asarray(positions),
+            {name: np.asarray(values) for name, values in fields.items()},
+            case.to_dict(),
+            "completed",
+            {"wall_time_s": wall_time, **summary},
+        )
     except NonFiniteError as error:
         message = f"{case.case.name}: {error}; the last good snapshot is at t = {times[-1] if times else 0.0:g} s"
         if writer is not None:
@@ -499,14 +509,6 @@ def run(case, out=None, overwrite=False, progress=False):
     finally:
         if bar is not None:
             bar.close()
-    wall_time = time.perf_counter() - started
     if writer is not None:
         writer.finish(status="completed", wall_time_s=wall_time, **summary)
-    return Result(
-        np.asarray(times),
-        np.asarray(positions),
-        {name: np.asarray(values) for name, values in fields.items()},
-        case.to_dict(),
-        "completed",
-        {"wall_time_s": wall_time, **summary},
-    )
+    return result
