@@ -37,6 +37,7 @@ import argparse
 import os
 import signal
 import sys
+import time
 from pathlib import Path
 
 from sph.io.case import CaseError, available_cases, case_path, load_case
@@ -126,7 +127,7 @@ def resolve_case(text):
 
 def _command_run(arguments):
     """``sph run``: validate everything, then call :func:`sph.simulation.run`."""
-    from sph.io.results import check_output_directory
+    from sph.io.results import RESULT_FILE, check_output_directory
 
     case = resolve_case(arguments.case)
     try:
@@ -144,6 +145,7 @@ def _command_run(arguments):
     from sph.simulation import SimulationError, run
 
     previous = _stop_on_sigterm()
+    started = time.time()
     try:
         result = run(
             case,
@@ -156,9 +158,12 @@ def _command_run(arguments):
     except MemoryError:
         return _fail(f"{case.case.name}: out of memory (MemoryError); {str(arguments.out)!r} keeps the snapshots "
                      "written before", EXIT_SIMULATION_FAILED)
-    except (FileExistsError, NotADirectoryError) as error:  # the directory changed since it was checked
-        return _fail(f"--out: {_os_message(error)}", EXIT_BAD_INPUT)
     except OSError as error:
+        written = arguments.out / RESULT_FILE
+        if isinstance(error, (FileExistsError, NotADirectoryError)) or not (
+                written.exists() and written.stat().st_mtime >= started - 1.0):
+            # the writer could not start (the place changed since it was checked, or refuses a directory)
+            return _fail(f"--out: {_os_message(error)}; nothing was written", EXIT_BAD_INPUT)
         return _fail(f"{case.case.name}: writing the result in {str(arguments.out)!r} failed: {_os_message(error)}",
                      EXIT_OUTPUT_ERROR)
     finally:

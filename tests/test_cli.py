@@ -65,6 +65,8 @@ def fake_simulation(monkeypatch):
         calls.append({"case": case, "out": out, "overwrite": overwrite, "progress": progress})
         if case.advection.amplitude == 2.0:
             raise FakeSimulationError("concentration is not finite at step 12")
+        if case.advection.amplitude == 7.0:  # the writer cannot create the directory (e.g. in /proc)
+            raise FileNotFoundError(errno.ENOENT, "No such file or directory", str(out))
         with ResultWriter(out, case, ["concentration"], case.domain.dimension, overwrite=overwrite) as writer:
             writer.write_snapshot(0.0, np.array([[0.1], [0.2]]), {"concentration": np.array([1.0, 0.5])})
             # other amplitudes stand for what can stop a run after its first snapshot
@@ -344,3 +346,9 @@ def test_tiny_real_run_and_overwrite(tmp_path, capsys):
     assert sorted(entry.name for entry in tmp_path.iterdir()) == ["out", "short.toml"]
     assert sorted(entry.name for entry in out.iterdir()) == ["result.h5", "vtk"]
     assert capsys.readouterr().err == ""
+
+
+def test_writer_that_cannot_start_returns_2(tmp_path, capsys, fake_simulation):
+    assert main(["run", case_file(tmp_path, 7.0), "--out", str(tmp_path / "out")]) == 2
+    line = one_error_line(capsys.readouterr())
+    assert line.startswith("error: --out: '") and "out': No such file or directory; nothing was written" in line
