@@ -5,6 +5,7 @@
     python -m verification report DIR
     python -m verification bench [--sizes 10000 40000 160000] [--threads 1 2]
     python -m verification kill-test [--trials 20] [--case NAME] [--seed 0] [--out DIR]
+    python -m verification sweep [CASE ...] [--timeout 60] [--jobs 2] [--out FILE]
 
 ``run`` exits with status 1 when any comparison or order check fails, so it
 can gate a pipeline, and 2 on bad arguments; ``kill-test`` (verification.faults)
@@ -94,6 +95,20 @@ def _kill_test(arguments):
     return 0 if summary["passed"] else 1
 
 
+def _sweep(arguments):
+    from sph.io.case import available_cases
+    from verification.mutation import summary_table, sweep
+
+    unknown = [name for name in arguments.cases if name not in available_cases()]
+    if unknown:
+        print(f"error: unknown case(s) {', '.join(unknown)}; see `sph cases`", file=sys.stderr)
+        return 2
+    records = sweep(arguments.cases or available_cases(), arguments.timeout, arguments.jobs, arguments.out)
+    print(summary_table(records))
+    bad = sum(record["class"] in ("traceback", "signal", "nonsense") for record in records)
+    return 1 if bad else 0
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m verification", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
@@ -120,6 +135,12 @@ def main(argv=None):
     kill.add_argument("--seed", type=int, default=0, help="seed of the kill moments and limits")
     kill.add_argument("--out", help="keep the runs in this directory (default: a temporary one, removed)")
     kill.set_defaults(handler=_kill_test)
+    mutation = commands.add_parser("sweep", help="run every shipped case with one key mutated; tabulate outcomes")
+    mutation.add_argument("cases", nargs="*", help="shipped case names (default: all)")
+    mutation.add_argument("--timeout", type=float, default=60.0, help="seconds per run (default 60)")
+    mutation.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    mutation.add_argument("--out", help="JSON lines file of every record")
+    mutation.set_defaults(handler=_sweep)
     arguments = parser.parse_args(argv)
     if getattr(arguments, "jobs", 1) < 1:
         parser.error(f"--jobs = {arguments.jobs}: must be at least 1")

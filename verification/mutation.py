@@ -4,6 +4,8 @@
 
     python -m verification sweep [CASE ...] [--timeout 60] [--jobs 2] [--out sweep.jsonl]
 
+(exit status 1 when any mutation ends in a traceback, a signal or a completed run outside the bounds)
+
 Each shipped case is first shortened to :data:`SHORT_STEPS` time steps (its own step, SI numbers), then one
 key at a time (every key the file gives, every entry of its lists, and every numeric key of its sections that
 the file leaves at its default) is replaced by each value of :data:`VALUES`. Each mutated file is run as
@@ -11,7 +13,7 @@ the file leaves at its default) is replaced by each value of :data:`VALUES`. Eac
 and classified:
 
 * ``rejected``: exit code 2 with an ``error:`` line (the case or its options were refused by name);
-* ``stopped``: exit code 3 (the run started and stopped with a diagnostic);
+* ``stopped``: exit code 3 (the run started and stopped with a diagnostic) or 4 (an OSError while writing);
 * ``completed``: exit code 0 and the result within the bounds of :func:`result_problems`;
 * ``nonsense``: exit code 0 but a stored field outside its physical bounds;
 * ``traceback``: an exception escaped the command, or a traceback was printed;
@@ -287,7 +289,7 @@ def classify(data, workdir):
     message = " | ".join(line for line in text.strip().splitlines() if line)[:300]
     if code == 2:
         return "rejected", message
-    if code == 3:
+    if code in (3, 4):  # the run stopped with a diagnostic; 4: an OSError while writing, named
         return "stopped", message
     if code == 0:
         try:
