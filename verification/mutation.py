@@ -26,7 +26,6 @@ at the next mutation. This is a measurement (issue notes quote its table), not a
 test ``tests/test_fuzz_cases.py`` draws from the same keys and values on a fixed budget.
 """
 
-import argparse
 import contextlib
 import copy
 import io
@@ -441,26 +440,5 @@ def summary_table(records):
     return "\n".join(lines)
 
 
-def main(argv=None):
-    """``python -m verification sweep``: run the sweep and print its table."""
-    from sph.io.case import available_cases
-
-    parser = argparse.ArgumentParser(prog="python -m verification sweep", description=__doc__.splitlines()[0])
-    parser.add_argument("cases", nargs="*", help="shipped case names (default: all)")
-    parser.add_argument("--timeout", type=float, default=60.0, help="seconds per run (default 60)")
-    parser.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
-    parser.add_argument("--out", help="JSON lines file of every record")
-    arguments = parser.parse_args(argv)
-    names = arguments.cases or available_cases()
-    started = time.perf_counter()
-    records = sweep(names, arguments.timeout, arguments.jobs, arguments.out)
-    print(summary_table(records))
-    print(f"{len(records)} mutations in {time.perf_counter() - started:.0f} s")
-    return 0
-
-
-if __name__ == "__main__":
-    if sys.argv[1:] == ["--worker"]:
-        _worker()
-    else:
-        sys.exit(main())
+if __name__ == "__main__":  # a worker of sweep(); the command is ``python -m verification sweep``
+    _worker()
