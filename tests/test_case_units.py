@@ -62,8 +62,8 @@ EXPECTED = {
 #: numbers of f_c_inf = f_c0 exp(-t^b i^c / a) with t in hours, so that a is in h^b).
 NOT_QUANTITIES = {
     schema.CaseInfo: {"name", "physics", "description"},
-    schema.Domain: {"dimension", "seed"},
-    schema.TimeSettings: {"progress", "integration", "linear_solver"},
+    schema.Domain: {"dimension", "seed", "max_particles"},
+    schema.TimeSettings: {"progress", "integration", "linear_solver", "max_steps"},
     schema.Advection: {"profile", "regularisation_interval", "scheme"},
     schema.FaceBoundary: {"type"},
     schema.HeadProfile: set(),

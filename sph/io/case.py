@@ -6,7 +6,11 @@ physics, for example ``[advection]``. :func:`load_case` checks every value,
 converts quantities given with units (see :mod:`sph.io.units`) to SI, fills
 defaults and returns an immutable :class:`Case`. Every problem found is
 reported at once in a single :class:`CaseError`, one line per problem in the
-form ``key.path = value: reason``.
+form ``key.path = value: reason``. Besides each value's range, quantities derived from several keys are
+checked before anything is allocated: the particle count and its memory (``domain.max_particles``), the step
+count (``time.max_steps``), end_time against the last output time. A case that loads but whose output times
+are not whole numbers of time steps in a fixed-step mode gets one :class:`CaseWarning` (a ``UserWarning``) from
+:func:`load_case` saying where the snapshots are stored (:meth:`Case.snapshot_times`).
 
 Shipped cases live in ``sph/cases/<name>.toml``; see :func:`available_cases`
 and :func:`case_path`.
@@ -15,12 +19,15 @@ and :func:`case_path`.
 import difflib
 import hashlib
 import json
+import math
 import numbers
 import re
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Optional, get_args, get_origin
 
+import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationError, model_validator
 
 from sph.io.units import KINDS, SI_UNITS, CaseError, convert
@@ -43,6 +50,7 @@ __all__ = [
     "Case",
     "CaseError",
     "CaseInfo",
+    "CaseWarning",
     "Domain",
     "TimeSettings",
     "available_cases",
@@ -51,6 +59,11 @@ __all__ = [
     "parameter_hash",
     "unit_kinds",
 ]
+
+class CaseWarning(UserWarning):
+    """A case loads and runs, but not quite as written: e.g. output times moved to the nearest whole step.
+    :func:`load_case` issues at most one per kind of concern, one line each."""
+
 
 #: Physics a case may ask for; each has a section of the same name.
 PHYSICS = ("advection", "seepage", "erosion", "simple_shear", "consolidation")
@@ -118,49 +131,87 @@ def _requirement(minimum, maximum, include_minimum, include_maximum):
     return f"must lie in {left}{minimum:g}, {maximum:g}{right}"
 
 
-def _bounded(value, kind, minimum, maximum, include_minimum, include_maximum):
-    """``value`` of ``kind`` converted to SI and checked against the bounds (ValueError with the reason)."""
-    number = convert(value, kind)
+def _range_reason(number, minimum, maximum, include_minimum, include_maximum, why):
+    """``(requirement, why)`` of a number that breaks its bounds (``why`` '' or the reason of the broken bound),
+    or None when it keeps them.
+
+    Without ``why`` both bounds are physical and the whole range is given ("must lie in [0, 1)"). With ``why``
+    (the reason of a plausibility bound) a value below the minimum gets the minimum alone ("must be positive"),
+    one above the maximum the maximum and ``why``; a symmetric range (minimum = -maximum) is given whole, with
+    ``why``."""
     too_low = minimum is not None and (number < minimum if include_minimum else number <= minimum)
     too_high = maximum is not None and (number > maximum if include_maximum else number >= maximum)
-    if too_low or too_high:
-        suffix = "" if kind == "dimensionless" else f" ({SI_UNITS[kind]})"
-        raise ValueError(_requirement(minimum, maximum, include_minimum, include_maximum) + suffix)
+    if not (too_low or too_high):
+        return None
+    if why is None:
+        return _requirement(minimum, maximum, include_minimum, include_maximum), ""
+    if minimum is not None and maximum is not None and minimum == -maximum:
+        return _requirement(minimum, maximum, include_minimum, include_maximum), why
+    if too_low:
+        return _requirement(minimum, None, include_minimum, include_maximum), ""
+    return _requirement(None, maximum, include_minimum, include_maximum), why
+
+
+def _bounded(value, kind, minimum, maximum, include_minimum, include_maximum, why=None):
+    """``value`` of ``kind`` converted to SI and checked against the bounds (ValueError with the reason, which
+    names the unit, e.g. "must be <= 25000 (kg/m^3): plausibility bound, above osmium")."""
+    number = convert(value, kind)
+    broken = _range_reason(number, minimum, maximum, include_minimum, include_maximum, why)
+    if broken is not None:
+        requirement, reason = broken
+        unit = "" if kind == "dimensionless" else f" ({SI_UNITS[kind]})"
+        raise ValueError(requirement + unit + (f": {reason}" if reason else ""))
     return number
 
 
-def _quantity(kind, minimum=None, maximum=None, include_minimum=True, include_maximum=True):
-    """Validator of one quantity of ``kind`` (see :mod:`sph.io.units`) within optional bounds.
+def _quantity(kind, minimum=None, maximum=None, include_minimum=True, include_maximum=True, why=None):
+    """Validator of one quantity of ``kind`` (see :mod:`sph.io.units`) within optional bounds; ``why``: the
+    reason of a plausibility bound (see :func:`_range_reason`).
 
     The kind is kept as the validator's ``kind`` attribute (see :func:`unit_kinds`)."""
     if kind not in KINDS:
         raise ValueError(f"unknown kind of quantity {kind!r}")
 
     def validate(value):
-        return _bounded(value, kind, minimum, maximum, include_minimum, include_maximum)
+        return _bounded(value, kind, minimum, maximum, include_minimum, include_maximum, why)
 
     validate.kind = kind
     return BeforeValidator(validate)
 
 
-def _quantity_by(selector, kinds, minimum=None):
+def _number(minimum=None, maximum=None, include_minimum=True, include_maximum=True, why=None):
+    """Validator of a plain finite real number (no bool, no string) within bounds, for a value that is not a
+    quantity of one kind (Sterpi's a is in h^b): like ``_quantity("dimensionless", ...)`` but without a kind."""
+
+    def validate(value):
+        return _bounded(value, "dimensionless", minimum, maximum, include_minimum, include_maximum, why)
+
+    return BeforeValidator(validate)
+
+
+def _quantity_by(selector, kinds, minimum=None, maximum=None, why=None):
     """Validator of a quantity whose kind depends on the value of the earlier field ``selector`` of the same
-    section: ``kinds`` maps each value of it to a kind. ``kind`` is then that mapping (see :func:`unit_kinds`)."""
+    section: ``kinds`` maps each value of it to a kind, ``maximum`` (optional) each kind to its largest value
+    (with ``why`` its reason). ``kind`` is then that mapping (see :func:`unit_kinds`)."""
     if not set(kinds.values()) <= set(KINDS):
         raise ValueError(f"unknown kind of quantity in {kinds!r}")
+    maximum = maximum or {}
+
+    def bounded(value, kind):
+        return _bounded(value, kind, minimum, maximum.get(kind), True, True, why)
 
     def validate(value, info):
         choice = info.data.get(selector)
         if choice in kinds:
             try:
-                return _bounded(value, kinds[choice], minimum, None, True, True)
+                return bounded(value, kinds[choice])
             except ValueError as error:
                 raise ValueError(f"with {selector} = {choice!r}, {error}") from None
         # The selector is itself invalid (and reported): accept the value in any of its kinds.
         reasons = []
         for kind in dict.fromkeys(kinds.values()):
             try:
-                return _bounded(value, kind, minimum, None, True, True)
+                return bounded(value, kind)
             except ValueError as error:
                 reasons.append(str(error))
         raise ValueError(reasons[0])
@@ -189,8 +240,9 @@ def unit_kinds(model):
     return declared
 
 
-def _integer(minimum=None, choices=None):
-    """Validator of an integer (not a bool, not a float) with an optional minimum or choice list."""
+def _integer(minimum=None, choices=None, maximum=None, why=None):
+    """Validator of an integer (not a bool, not a float) with an optional minimum, maximum (``why``: its reason)
+    or choice list."""
 
     def validate(value):
         if isinstance(value, bool) or not isinstance(value, numbers.Integral):
@@ -201,6 +253,8 @@ def _integer(minimum=None, choices=None):
             raise ValueError(f"must be {listed}")
         if minimum is not None and number < minimum:
             raise ValueError(f"must be >= {minimum}")
+        if maximum is not None and number > maximum:
+            raise ValueError(f"must be <= {maximum}" + (f": {why}" if why else ""))
         return number
 
     return BeforeValidator(validate)
@@ -240,11 +294,123 @@ def _choice(choices, what):
     return BeforeValidator(validate)
 
 
-Length = Annotated[float, _quantity("length")]
-PositiveLength = Annotated[float, _quantity("length", minimum=0.0, include_minimum=False)]
-PositiveTime = Annotated[float, _quantity("time", minimum=0.0, include_minimum=False)]
-Time = Annotated[float, _quantity("time")]
-Velocity = Annotated[float, _quantity("velocity")]
+# --------------------------------------------------------------------------
+# Bounds. A physical range where physics gives one (fractions, porosity, saturations, angles, Poisson's ratio,
+# h/dx); elsewhere a plausibility bound far beyond any soil test, so that no absurd value reaches a kernel
+# (docs/decisions.md D62). The reason of each is in the WHY_ strings, quoted by the error messages, and in the
+# docstrings of the fields.
+# --------------------------------------------------------------------------
+
+#: Largest magnitude of a coordinate, elevation or length (m): 1000 km, beyond any soil body.
+COORDINATE_LIMIT = 1.0e6
+#: Largest magnitude of a pressure head (m): ten times the suction of oven-dry soil (pF 7, 1e5 m).
+HEAD_LIMIT = 1.0e6
+#: Longest time (s), about 317 years: beyond the consolidation of any clay layer studied.
+TIME_LIMIT = 1.0e10
+#: Largest density (kg/m^3): above osmium (22590 kg/m^3), the densest element.
+DENSITY_LIMIT = 25000.0
+#: Largest gravitational acceleration (m/s^2), about 1000 g: above the accelerations of geotechnical centrifuges.
+GRAVITY_LIMIT = 1.0e4
+#: Largest elastic or bulk modulus (Pa): above diamond (Young's modulus about 1.1e12 Pa).
+MODULUS_LIMIT = 2.0e12
+#: Largest magnitude of a stress, cohesion, suction or load (Pa): 10 GPa, above the strength of any rock.
+STRESS_LIMIT = 1.0e10
+#: Largest hydraulic conductivity or flux (m/s): above open gravel (about 1 m/s).
+CONDUCTIVITY_LIMIT = 10.0
+#: Largest advection speed (m/s): above the speed of sound in water (1480 m/s) and in soils.
+SPEED_LIMIT = 1.0e4
+#: Largest g_a (1/m): an air-entry suction of 0.1 mm, below that of the coarsest gravel.
+SHAPE_A_LIMIT = 1.0e4
+#: Largest g_n (-): measured van Genuchten n stay below about 10; with n <= 20 and the head and g_a bounds
+#: (g_a |h|)^n stays below 1e200, finite in float64.
+SHAPE_N_LIMIT = 20.0
+#: Largest magnitude of Mualem's g_l (-): fitted values of soils lie within a few units of Mualem's 0.5.
+MUALEM_LIMIT = 10.0
+#: Largest shear rate (1/s): above the strain rates of impact tests on soil (about 1e4 1/s in split Hopkinson bars).
+SHEAR_RATE_LIMIT = 1.0e4
+#: Largest erosion (law 1, 2 or 3) and deposition (law 1, 2) coefficient (1/m): 1e8 1/m erodes at 1e3 1/s
+#: under a Darcy flux of 1e-5 m/s (the shipped coupled column uses 1e5 1/m).
+RATE_COEFFICIENT_LIMIT = 1.0e8
+#: Largest deposition coefficient of deposition law 3 (s/m^2): 1e12 s/m^2 deposits at 1e2 1/s under 1e-5 m/s.
+QUADRATIC_COEFFICIENT_LIMIT = 1.0e12
+#: Largest critical hydraulic gradient (-): piping and suffusion tests reach gradients of a few tens.
+GRADIENT_LIMIT = 100.0
+#: Largest decay coefficient of the soil model (B_s, eta, alpha; -): Table 5 uses up to 200.
+DECAY_LIMIT = 1.0e4
+#: Largest exponent n_r of Eq. 94 (-): Kozeny-Carman's is 3; fitted exponents stay below about 10.
+PERMEABILITY_EXPONENT_LIMIT = 20.0
+#: Largest clogging coefficient k_r (m^3/kg): f_r = 1 - k_r m_de then reaches 0 at 10 g of deposit per m^3.
+CLOGGING_LIMIT = 100.0
+#: Largest Monaghan coefficient alpha or beta (-): the literature uses 0.01-1 (beta up to 2 in shocks).
+VISCOSITY_LIMIT = 10.0
+#: Largest exponent n of the artificial stress (-): Monaghan (2000) uses 4, Gray et al. (2001) 2.55.
+STRESS_EXPONENT_LIMIT = 10.0
+#: Largest Sterpi coefficient a (h^b): Sterpi's fit is 4.02, the shipped coupled column uses 1e-3.
+STERPI_A_LIMIT = 1.0e6
+#: Largest Sterpi exponent b of t (hours) and c of i (-): Sterpi's fit is b = 0.5, c = 2.64.
+STERPI_EXPONENT_LIMIT = 10.0
+#: Largest count of steps between two regularisations: beyond it the interval means "never", like 0.
+INTERVAL_LIMIT = 2**31 - 1
+#: Largest seed of the jitter (a 64-bit integer, TOML's integer range).
+SEED_LIMIT = 2**63 - 1
+#: Smallest spacing (m): 1 micrometre, below a clay platelet (2 micrometres), where a continuum of soil ends.
+SPACING_MINIMUM = 1.0e-6
+#: Smallest spacing relative to the largest coordinate magnitude (-): positions then keep 1e-7 of dx in float64.
+SPACING_RESOLUTION = 1.0e-9
+#: Picard tolerance of the implicit mode (m): below 1e-12 m the iteration cannot converge in float64 on heads of
+#: metres; above 1 m it does not iterate.
+PICARD_TOLERANCE_RANGE = (1.0e-12, 1.0)
+
+WHY_COORDINATE = "plausibility bound, 1000 km, beyond any soil body"
+WHY_HEAD = "plausibility bound, ten times the suction of oven-dry soil (pF 7, 1e5 m)"
+WHY_TIME = "plausibility bound, about 317 years"
+WHY_DENSITY = "plausibility bound, above osmium (22590 kg/m^3)"
+WHY_GRAVITY = "plausibility bound, about 1000 g, above geotechnical centrifuges"
+WHY_MODULUS = "plausibility bound, above diamond (Young's modulus about 1.1e12 Pa)"
+WHY_STRESS = "plausibility bound, 10 GPa, above the strength of any rock"
+WHY_CONDUCTIVITY = "plausibility bound, above open gravel (about 1 m/s)"
+WHY_SPEED = "plausibility bound, above the speed of sound in water"
+WHY_SHAPE_A = "plausibility bound, an air-entry suction of 0.1 mm"
+WHY_SHAPE_N = "plausibility bound, measured n stay below about 10"
+WHY_MUALEM = "plausibility bound, fitted values lie within a few units of 0.5"
+WHY_SHEAR_RATE = "plausibility bound, above impact tests on soil"
+WHY_RATE_COEFFICIENT = "plausibility bound, 1e3 1/s under a Darcy flux of 1e-5 m/s"
+WHY_GRADIENT = "plausibility bound, piping tests reach a few tens"
+WHY_DECAY = "plausibility bound, Table 5 uses up to 200"
+WHY_EXPONENT = "plausibility bound, Kozeny-Carman's is 3"
+WHY_CLOGGING = "plausibility bound, f_r = 0 at 10 g of deposit per m^3"
+WHY_VISCOSITY = "plausibility bound, the literature uses 0.01-1"
+WHY_STRESS_EXPONENT = "plausibility bound, the literature uses 2.55-4"
+WHY_STERPI_A = "plausibility bound, Sterpi's fit is 4.02"
+WHY_STERPI_EXPONENT = "plausibility bound, Sterpi's fit is b = 0.5, c = 2.64"
+WHY_INTERVAL = "a 32-bit integer; a longer interval is never reached"
+WHY_SEED = "a 64-bit integer"
+WHY_SPACING = "plausibility bound, 1 micrometre, below a clay platelet"
+
+Length = Annotated[float, _quantity("length", -COORDINATE_LIMIT, COORDINATE_LIMIT, why=WHY_COORDINATE)]
+PositiveLength = Annotated[float, _quantity("length", 0.0, COORDINATE_LIMIT, include_minimum=False,
+                                            why=WHY_COORDINATE)]
+Head = Annotated[float, _quantity("length", -HEAD_LIMIT, HEAD_LIMIT, why=WHY_HEAD)]
+PositiveTime = Annotated[float, _quantity("time", 0.0, TIME_LIMIT, include_minimum=False, why=WHY_TIME)]
+Time = Annotated[float, _quantity("time", 0.0, TIME_LIMIT, why=WHY_TIME)]
+Duration = Annotated[float, _quantity("time", 0.0, TIME_LIMIT, why=WHY_TIME)]
+Velocity = Annotated[float, _quantity("velocity", -SPEED_LIMIT, SPEED_LIMIT, why=WHY_SPEED)]
+Flux = Annotated[float, _quantity("velocity", -CONDUCTIVITY_LIMIT, CONDUCTIVITY_LIMIT, why=WHY_CONDUCTIVITY)]
+Conductivity = Annotated[float, _quantity("velocity", 0.0, CONDUCTIVITY_LIMIT, include_minimum=False,
+                                          why=WHY_CONDUCTIVITY)]
+Density = Annotated[float, _quantity("density", 0.0, DENSITY_LIMIT, include_minimum=False, why=WHY_DENSITY)]
+Modulus = Annotated[float, _quantity("pressure", 0.0, MODULUS_LIMIT, include_minimum=False, why=WHY_MODULUS)]
+PoissonRatio = Annotated[float, _quantity("dimensionless", minimum=-1.0, maximum=0.5, include_minimum=False,
+                                          include_maximum=False)]
+Stress = Annotated[float, _quantity("pressure", -STRESS_LIMIT, STRESS_LIMIT, why=WHY_STRESS)]
+NonNegativeStress = Annotated[float, _quantity("pressure", 0.0, STRESS_LIMIT, why=WHY_STRESS)]
+PositiveStress = Annotated[float, _quantity("pressure", 0.0, STRESS_LIMIT, include_minimum=False, why=WHY_STRESS)]
+Fraction = Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0)]
+Angle = Annotated[float, _quantity("angle", minimum=0.0, maximum=90.0, include_minimum=False, include_maximum=False)]
+NonNegativeAngle = Annotated[float, _quantity("angle", minimum=0.0, maximum=90.0, include_maximum=False)]
+Decay = Annotated[float, _quantity("dimensionless", 0.0, DECAY_LIMIT, why=WHY_DECAY)]
+Viscosity = Annotated[float, _quantity("dimensionless", 0.0, VISCOSITY_LIMIT, why=WHY_VISCOSITY)]
+Interval = Annotated[int, _integer(minimum=0, maximum=INTERVAL_LIMIT, why=WHY_INTERVAL)]
 
 
 class _Section(BaseModel):
@@ -264,38 +430,60 @@ class CaseInfo(_Section):
     """Free text."""
 
 
+#: Default of ``domain.max_particles``: see :data:`MEMORY_PER_PARTICLE` for why.
+DEFAULT_MAX_PARTICLES = 2_000_000
+#: Largest ``domain.max_particles``: the neighbour lists hold 32-bit particle indices.
+PARTICLE_LIMIT = 2**31 - 1
+#: Default of ``time.max_steps``: three times the longest shipped case (consolidation_k6_*, 3.33e9 steps of 1e-7 s).
+DEFAULT_MAX_STEPS = 10**10
+#: Largest ``time.max_steps``: 2^53, below which step numbers and step times are exact in float64.
+STEP_LIMIT = 2**53
+
+
 class Domain(_Section):
     """The ``[domain]`` section: the box filled with particles (lengths in m)."""
 
     dimension: Annotated[int, _integer(choices=(1, 2, 3))]
     """Number of space dimensions, 1, 2 or 3."""
     lower: tuple[Length, ...]
-    """Lower corner (m), one entry per dimension."""
+    """Lower corner (m), one entry per dimension, each within +-1e6 m (plausibility bound: 1000 km)."""
     upper: tuple[Length, ...]
-    """Upper corner (m), one entry per dimension, each above ``lower``."""
-    spacing: PositiveLength
-    """Particle spacing dx (m), at most a quarter of the box on every axis."""
+    """Upper corner (m), one entry per dimension, each above ``lower`` and within +-1e6 m."""
+    spacing: Annotated[float, _quantity("length", SPACING_MINIMUM, COORDINATE_LIMIT, why=WHY_SPACING)]
+    """Particle spacing dx (m), at most a quarter of the box on every axis; at least 1e-6 m (plausibility bound:
+    below a clay platelet) and 1e-9 of the largest coordinate magnitude (float64 resolution of the positions)."""
     smoothing_ratio: Annotated[float, _quantity("dimensionless", minimum=1.0, maximum=2.0)] = 1.3
     """Smoothing length over spacing, h/dx (-), in [1, 2]."""
     jitter: Annotated[
         float, _quantity("dimensionless", minimum=0.0, maximum=0.5, include_maximum=False)
     ] = 0.0
     """Random displacement of the lattice as a fraction of dx (-), in [0, 0.5)."""
-    seed: Annotated[int, _integer(minimum=0)] = 0
-    """Seed of the jitter's random generator."""
+    seed: Annotated[int, _integer(minimum=0, maximum=SEED_LIMIT, why=WHY_SEED)] = 0
+    """Seed of the jitter's random generator, in [0, 2^63 - 1]."""
     skin_ratio: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0)] = 0.1
     """Neighbour-list skin as a fraction of the smoothing length (-), in [0, 1]."""
+    max_particles: Optional[Annotated[int, _integer(minimum=1, maximum=PARTICLE_LIMIT,
+                                                    why="the neighbour lists hold 32-bit indices")]] = None
+    """Largest number of particles (ghosts included) the case may need; default (not given)
+    :data:`DEFAULT_MAX_PARTICLES`, 2,000,000, safe on a 24 GB machine (see :data:`MEMORY_PER_PARTICLE`). The
+    loader estimates the count and the memory before anything is allocated; raise this to run a larger case."""
+
+    @property
+    def particle_limit(self):
+        """``max_particles``, or its default :data:`DEFAULT_MAX_PARTICLES` when not given."""
+        return DEFAULT_MAX_PARTICLES if self.max_particles is None else self.max_particles
 
 
 class TimeSettings(_Section):
     """The ``[time]`` section (times in s)."""
 
     time_step: PositiveTime
-    """Time step dt (s)."""
+    """Time step dt (s), at most 1e10 s (plausibility bound: about 317 years)."""
     end_time: PositiveTime
-    """Time at which the run stops (s), larger than ``time_step``."""
+    """Time at which the run stops (s), larger than ``time_step``, at most 1e10 s; the last of ``output_times``."""
     output_times: tuple[Time, ...] = ()
-    """Times of the stored snapshots (s), increasing, in [0, end_time]; default (0, end_time)."""
+    """Times of the stored snapshots (s), increasing, in [0, end_time]; default (0, end_time). In the fixed-step
+    modes each is stored at the nearest whole step (:meth:`Case.snapshot_steps`; load_case warns when one moves)."""
     progress: Annotated[bool, BeforeValidator(_boolean)] = True
     """Whether to show a progress bar."""
     integration: Annotated[str, _choice(INTEGRATION_MODES, "integration")] = "explicit"
@@ -305,12 +493,23 @@ class TimeSettings(_Section):
     step, the mechanics explicit; ``time_step`` is then bound by the drained wave speed only."""
     max_time_step: Optional[PositiveTime] = None
     """Largest step of the implicit mode (s); default 100 time_step. Seepage and erosion."""
-    picard_tolerance: Annotated[float, _quantity("length", minimum=0.0, include_minimum=False)] = 1.0e-8
-    """Convergence of the implicit mode's Picard iteration on the head (m)."""
+    picard_tolerance: Annotated[float, _quantity("length", *PICARD_TOLERANCE_RANGE)] = 1.0e-8
+    """Convergence of the implicit mode's Picard iteration on the head (m), in [1e-12, 1] m (below, float64 cannot
+    converge on heads of metres; above, it does not iterate)."""
     linear_solver: Annotated[str, _choice(LINEAR_SOLVERS, "linear_solver")] = "auto"
     """Linear solver of each Picard iteration of the implicit mode, seepage and erosion (sph.solvers.implicit_head):
     "auto" (SuperLU in 1D and below 2000 soil particles, algebraic multigrid above), "direct" (SuperLU),
     "gmres" (incomplete-LU GMRES) or "amg" (multigrid-preconditioned GMRES)."""
+    max_steps: Optional[Annotated[int, _integer(minimum=1, maximum=STEP_LIMIT,
+                                                why="2^53, where float64 stops counting steps exactly")]] = None
+    """Largest number of time steps the case may take; default (not given) :data:`DEFAULT_MAX_STEPS`, 1e10, three
+    times the longest shipped case. Checked at load against end_time / time_step (fixed steps) or
+    end_time / max_time_step (the implicit mode of seepage and erosion, its fewest steps)."""
+
+    @property
+    def step_limit(self):
+        """``max_steps``, or its default :data:`DEFAULT_MAX_STEPS` when not given."""
+        return DEFAULT_MAX_STEPS if self.max_steps is None else self.max_steps
 
     @model_validator(mode="before")
     @classmethod
@@ -329,17 +528,21 @@ class Advection(_Section):
     """The ``[advection]`` section: a profile carried by a uniform velocity (paper Sec. 3.4.3, Eq. 90-91)."""
 
     velocity: tuple[Velocity, ...]
-    """Uniform velocity relative to the particles (m/s), one entry per dimension."""
+    """Uniform velocity relative to the particles (m/s), one entry per dimension, each within +-1e4 m/s
+    (plausibility bound: above the speed of sound in water)."""
     profile: Annotated[str, _choice(PROFILES, "profile")]
     """Initial profile, "gaussian" or "top_hat"."""
     centre: tuple[Length, ...]
     """Centre of the initial profile (m), one entry per dimension, inside the domain."""
     width: PositiveLength
-    """Standard deviation (gaussian) or half width (top_hat) of the profile (m)."""
-    amplitude: Annotated[float, _quantity("dimensionless", minimum=0.0, include_minimum=False)] = 1.0
-    """Peak concentration (-)."""
-    regularisation_interval: Annotated[int, _integer(minimum=0)] = 0
-    """Steps between Shepard regularisations of C (Eq. 91); 0 for none."""
+    """Standard deviation (gaussian) or half width (top_hat) of the profile (m): at most 1000 box diagonals
+    (wider, the profile is uniform across the box to 5e-7); a top hat at least half a spacing (narrower, it
+    may hold no particle)."""
+    amplitude: Annotated[float, _quantity("dimensionless", 0.0, 1.0e6, include_minimum=False,
+                                          why="plausibility bound; Eq. 90 is linear in C, so the scale is free")] = 1.0
+    """Peak concentration (-), in (0, 1e6] (a plausibility bound: Eq. 90 is linear in C)."""
+    regularisation_interval: Interval = 0
+    """Steps between Shepard regularisations of C (Eq. 91); 0 for none; at most 2^31 - 1."""
     scheme: Annotated[str, _choice(("central", "upwind", "limited"), "transport scheme")] = "central"
     """Transport scheme: "central" (the paper's Eq. 90), "upwind" (first order, monotone) or
     "limited" (pairwise MUSCL with minmod, second order where smooth, no wiggles)."""
@@ -350,10 +553,11 @@ class FaceBoundary(_Section):
     (into the soil) or ``{ type = "impervious" }``."""
 
     type: Annotated[str, _choice(CONDITION_KINDS, "boundary type")]
-    head: Optional[Length] = None
-    """Pressure head on the face (m), for type "head"."""
-    flux: Optional[Velocity] = None
-    """Inflow flux through the face (m/s, positive into the soil), for type "flux"."""
+    head: Optional[Head] = None
+    """Pressure head on the face (m), for type "head"; within +-1e6 m (plausibility bound: ten times oven-dry)."""
+    flux: Optional[Flux] = None
+    """Inflow flux through the face (m/s, positive into the soil), for type "flux"; within +-10 m/s (plausibility
+    bound: above the conductivity of open gravel)."""
 
     @model_validator(mode="after")
     def _value_for_type(self):
@@ -376,9 +580,9 @@ class HeadProfile(_Section):
     """An initial pressure-head profile: ``{ elevation = [0.0, 3.0], head = [0.0, -3.0] }`` (m, m)."""
 
     elevation: tuple[Length, ...]
-    """Elevations z (m), increasing, at least two."""
-    head: tuple[Length, ...]
-    """Pressure heads h (m) at those elevations."""
+    """Elevations z (m), increasing, at least two, each within +-1e6 m."""
+    head: tuple[Head, ...]
+    """Pressure heads h (m) at those elevations, each within +-1e6 m (plausibility bound: ten times oven-dry)."""
 
     @model_validator(mode="after")
     def _consistent(self):
@@ -394,37 +598,37 @@ class Seepage(_Section):
 
     porosity: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0, include_minimum=False, include_maximum=False)]
     """Porosity phi (-), in (0, 1)."""
-    fluid_bulk_modulus: Annotated[float, _quantity("pressure", minimum=0.0, include_minimum=False)] = 2.0e9
-    """Bulk modulus of the pore fluid K_f (Pa)."""
-    fluid_density: Annotated[float, _quantity("density", minimum=0.0, include_minimum=False)] = 1000.0
-    """Density of the pore fluid (kg/m^3)."""
-    gravity: Annotated[float, _quantity("acceleration", minimum=0.0, include_minimum=False)] = 9.81
-    """Gravitational acceleration g (m/s^2), acting along -z (the last axis)."""
+    fluid_bulk_modulus: Modulus = 2.0e9
+    """Bulk modulus of the pore fluid K_f (Pa), at most 2e12 Pa (plausibility bound: above diamond)."""
+    fluid_density: Density = 1000.0
+    """Density of the pore fluid (kg/m^3), at most 25000 kg/m^3 (plausibility bound: above osmium)."""
+    gravity: Annotated[float, _quantity("acceleration", 0.0, GRAVITY_LIMIT, include_minimum=False,
+                                        why=WHY_GRAVITY)] = 9.81
+    """Gravitational acceleration g (m/s^2), acting along -z (the last axis); at most 1e4 m/s^2 (plausibility
+    bound: about 1000 g, above geotechnical centrifuges)."""
     retention: Annotated[str, _choice(RETENTION_MODELS, "retention model")]
     """Retention curve: "gardner" (Eq. 92) or "van_genuchten" (Eq. 47)."""
     conductivity: Annotated[str, _choice(CONDUCTIVITY_MODELS, "conductivity model")]
     """Conductivity function: "gardner" (Eq. 93) or "mualem" (Eq. 48)."""
-    saturated_conductivity: Annotated[float, _quantity("velocity", minimum=0.0, include_minimum=False)]
-    """k_sat (m/s)."""
+    saturated_conductivity: Conductivity
+    """k_sat (m/s), at most 10 m/s (plausibility bound: above open gravel)."""
     residual_saturation: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0, include_maximum=False)]
     """S_res (-), below saturated_saturation."""
     saturated_saturation: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0, include_minimum=False)] = 1.0
     """S_sat (-), in (0, 1]."""
-    shape_a: Annotated[float, _quantity("1/length", minimum=0.0, include_minimum=False)]
-    """g_a (1/m) of Eqs. 47 and 92."""
-    shape_n: Annotated[float, _quantity("dimensionless", minimum=1.0, include_minimum=False)] = 2.0
-    """g_n (-) of Eq. 47, > 1 (van Genuchten only)."""
-    mualem_exponent: Annotated[float, _quantity("dimensionless")] = 0.5
-    """g_l (-) of Eq. 48."""
+    shape_a: Annotated[float, _quantity("1/length", 0.0, SHAPE_A_LIMIT, include_minimum=False, why=WHY_SHAPE_A)]
+    """g_a (1/m) of Eqs. 47 and 92, at most 1e4 1/m (plausibility bound: an air-entry suction of 0.1 mm)."""
+    shape_n: Annotated[float, _quantity("dimensionless", 1.0, SHAPE_N_LIMIT, include_minimum=False,
+                                        why=WHY_SHAPE_N)] = 2.0
+    """g_n (-) of Eq. 47, in (1, 20] (van Genuchten only; plausibility bound: measured n stay below about 10)."""
+    mualem_exponent: Annotated[float, _quantity("dimensionless", -MUALEM_LIMIT, MUALEM_LIMIT, why=WHY_MUALEM)] = 0.5
+    """g_l (-) of Eq. 48, in [-10, 10] (plausibility bound: fitted values lie within a few units of 0.5)."""
     initial_water_table: Optional[Length] = None
-    """Elevation z of the initial water table (m): the initial head is hydrostatic, h = z_wt - z."""
+    """Elevation z of the initial water table (m): the initial head is hydrostatic, h = z_wt - z; within +-1e6 m."""
     initial_profile: Optional["HeadProfile"] = None
     """Or a given initial profile: pressure head (m) at elevations (m), interpolated linearly in z."""
     boundaries: dict[str, FaceBoundary] = {}
     """Face name -> condition; faces not named are impervious. Faces: bottom/top (z), left/right (x, 2D)."""
-
-
-Fraction = Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0)]
 
 
 class Erosion(_Section):
@@ -440,51 +644,66 @@ class Erosion(_Section):
     initial_fines: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0, include_maximum=False)]
     """Initial fines content f_c0 = V_se / V_s (-), in [0, 1)."""
     initial_concentration: Fraction = 0.0
-    """Initial concentration of fluidised fines C_0 (-)."""
-    solid_density: Annotated[float, _quantity("density", minimum=0.0, include_minimum=False)] = 2650.0
-    """Intrinsic density of the grains rho_s (kg/m^3), the same for skeleton and fines."""
+    """Initial concentration of fluidised fines C_0 (-), in [0, 1]."""
+    solid_density: Density = 2650.0
+    """Intrinsic density of the grains rho_s (kg/m^3), the same for skeleton and fines; at most 25000 kg/m^3
+    (plausibility bound: above osmium)."""
     erosion_law: Annotated[str, _choice(EROSION_LAWS, "erosion law")] = "law1"
     """Table 1: "law1" lambda_e (fc - fc_inf)|q|, "law2" lambda_e (1 - phi)(fc - fc_inf)|q|, "law3" lambda_e fc |q|."""
-    erosion_coefficient: Annotated[float, _quantity("1/length", minimum=0.0)]
-    """lambda_e (1/m)."""
+    erosion_coefficient: Annotated[float, _quantity("1/length", 0.0, RATE_COEFFICIENT_LIMIT,
+                                                    why=WHY_RATE_COEFFICIENT)]
+    """lambda_e (1/m), in [0, 1e8] (plausibility bound: 1e3 1/s under a Darcy flux of 1e-5 m/s)."""
     ultimate_fines: Annotated[str, _choice(ULTIMATE_FINES, "ultimate fines model")] = "constant"
     """Ultimate fines content f_c_inf: "constant", "cividini_gioda" or "sterpi"."""
     ultimate_fines_content: Fraction = 0.0
-    """f_c_inf (-) of the "constant" model."""
-    sterpi: Optional[tuple[float, float, float]] = None
-    """[a, b, c] of Sterpi's f_c_inf = f_c0 exp(-t^b i^c / a), t in hours (the "sterpi" model)."""
+    """f_c_inf (-) of the "constant" model, in [0, 1]."""
+    sterpi: Optional[tuple[
+        Annotated[float, _number(0.0, STERPI_A_LIMIT, include_minimum=False, why=WHY_STERPI_A)],
+        Annotated[float, _number(0.0, STERPI_EXPONENT_LIMIT, why=WHY_STERPI_EXPONENT)],
+        Annotated[float, _number(0.0, STERPI_EXPONENT_LIMIT, why=WHY_STERPI_EXPONENT)],
+    ]] = None
+    """[a, b, c] of Sterpi's f_c_inf = f_c0 exp(-t^b i^c / a), t in hours (the "sterpi" model): plain numbers,
+    a in (0, 1e6] (in h^b), b and c in [0, 10] (plausibility bounds: Sterpi's fit is 4.02, 0.5, 2.64)."""
     cividini_limit: Optional[Fraction] = None
-    """f*_c_inf (-) of the "cividini_gioda" model."""
-    cividini_reference_flux: Optional[Annotated[float, _quantity("velocity", minimum=0.0, include_minimum=False)]] = None
-    """q* (m/s) of the "cividini_gioda" model."""
-    cividini_slope: Optional[Annotated[float, _quantity("dimensionless", minimum=0.0)]] = None
-    """alpha_er (-) of the "cividini_gioda" model."""
-    critical_gradient: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
-    """i_c (-): no erosion where |grad H| <= i_c (assumption (b) of Sec. 2.1)."""
+    """f*_c_inf (-) of the "cividini_gioda" model, in [0, 1]."""
+    cividini_reference_flux: Optional[Conductivity] = None
+    """q* (m/s) of the "cividini_gioda" model, at most 10 m/s (plausibility bound: above open gravel)."""
+    cividini_slope: Optional[Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0)]] = None
+    """alpha_er (-) of the "cividini_gioda" model, the drop of f_c_inf per decade of |q| / q*, in [0, 1] (1 takes
+    every fine out within a decade)."""
+    critical_gradient: Annotated[float, _quantity("dimensionless", 0.0, GRADIENT_LIMIT, why=WHY_GRADIENT)] = 0.0
+    """i_c (-): no erosion where |grad H| <= i_c (assumption (b) of Sec. 2.1); in [0, 100] (plausibility bound:
+    piping tests reach gradients of a few tens)."""
     saturation_threshold: Fraction = 0.0
-    """No erosion where S_r is below this (-) (assumption (b) of Sec. 2.1)."""
+    """No erosion where S_r is below this (-) (assumption (b) of Sec. 2.1), in [0, 1]."""
     deposition_law: Annotated[str, _choice(DEPOSITION_LAWS, "deposition law")] = "none"
     """Table 1: "none", "law1" lambda_d C |q|, "law2" lambda_d (1 - phi) C |q|, "law3" lambda_d (1 - phi) C |q|^2."""
-    deposition_coefficient: Annotated[float, _quantity_by("deposition_law", DEPOSITION_KINDS, minimum=0.0)] = 0.0
-    """lambda_d (1/m; s/m^2 for law3, whose rate is lambda_d (1 - phi) C |q|^2)."""
+    deposition_coefficient: Annotated[float, _quantity_by(
+        "deposition_law", DEPOSITION_KINDS, minimum=0.0,
+        maximum={"1/length": RATE_COEFFICIENT_LIMIT, "time/area": QUADRATIC_COEFFICIENT_LIMIT},
+        why="plausibility bound, a rate of 1e3 1/s (law3: 1e2 1/s) under a Darcy flux of 1e-5 m/s")] = 0.0
+    """lambda_d (1/m; s/m^2 for law3, whose rate is lambda_d (1 - phi) C |q|^2); at most 1e8 1/m (law3: 1e12 s/m^2;
+    plausibility bounds: rates of 1e3 and 1e2 1/s under a Darcy flux of 1e-5 m/s)."""
     permeability: Annotated[str, _choice(PERMEABILITY_MODELS, "permeability model")] = "constant"
     """k_sat against the state: "constant", "kozeny_carman" (Eq. 49) or "modified_kozeny_carman" (Eq. 94)."""
-    permeability_exponent: Annotated[float, _quantity("dimensionless", minimum=0.0, include_minimum=False)] = 3.0
-    """n_r (-) of Eq. 94."""
-    clogging_coefficient: Annotated[float, _quantity("1/density", minimum=0.0)] = 0.0
-    """k_r (m^3/kg) of Eq. 94: f_r = 1 - k_r m_de."""
-    residual_permeability: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
-    """k_a (-) of Eq. 94."""
+    permeability_exponent: Annotated[float, _quantity("dimensionless", 0.0, PERMEABILITY_EXPONENT_LIMIT,
+                                                      include_minimum=False, why=WHY_EXPONENT)] = 3.0
+    """n_r (-) of Eq. 94, in (0, 20] (plausibility bound: Kozeny-Carman's is 3)."""
+    clogging_coefficient: Annotated[float, _quantity("1/density", 0.0, CLOGGING_LIMIT, why=WHY_CLOGGING)] = 0.0
+    """k_r (m^3/kg) of Eq. 94: f_r = 1 - k_r m_de; in [0, 100] (plausibility bound: f_r = 0 at 10 g of deposit per
+    m^3)."""
+    residual_permeability: Fraction = 0.0
+    """k_a (-) of Eq. 94, in [0, 1]: the share of the pore space's permeability left where clogging is complete."""
     mixture_balance: Annotated[str, _choice(MIXTURE_BALANCES, "mixture balance")] = "volume"
     """"volume" (beta = 1, water and fines volumes conserved) or "paper" (beta = rho_s / rho_f as printed in
     Eqs. 76 and 80, which creates pore water as fines erode); see ``docs/errata.md`` E6."""
     scheme: Annotated[str, _choice(TRANSPORT_SCHEMES, "transport scheme")] = "central"
     """Transport of C: "central" (the paper's Eq. 90), "upwind" or "limited" (see the advection section)."""
-    regularisation_interval: Annotated[int, _integer(minimum=0)] = 0
-    """Steps between Shepard regularisations of C (Eq. 91); 0 for none."""
+    regularisation_interval: Interval = 0
+    """Steps between Shepard regularisations of C (Eq. 91); 0 for none; at most 2^31 - 1."""
     inflow_concentration: dict[str, Fraction] = {}
-    """Face name -> concentration C (-) of the water entering there (0 for clear water); other faces let C out
-    freely."""
+    """Face name -> concentration C (-) of the water entering there (0 for clear water), in [0, 1]; other faces let
+    C out freely."""
     flow: Annotated[str, _choice(("transient", "steady"), "flow")] = "transient"
     """"transient" (the head follows Eq. 80) or "steady": the head is held at its initial profile, which must be
     the steady solution (a saturated specimen with constant k_sat, Sterpi's test); needs permeability "constant"."""
@@ -499,8 +718,6 @@ class Erosion(_Section):
                 raise ValueError(f"ultimate_fines = {self.ultimate_fines!r} needs the key {name!r}")
             if name not in needed and given:
                 raise ValueError(f"key {name!r} does not belong to ultimate_fines = {self.ultimate_fines!r}")
-        if self.sterpi is not None and not all(value > 0.0 for value in self.sterpi[:1]):
-            raise ValueError(f"sterpi = {list(self.sterpi)!r}: a must be positive")
         if self.flow == "steady" and self.permeability != "constant":
             raise ValueError(f"flow = 'steady' needs permeability = 'constant', not {self.permeability!r}")
         return self
@@ -514,52 +731,45 @@ class Erosion(_Section):
         return (self.ultimate_fines_content,)
 
 
-Angle = Annotated[float, _quantity("angle", minimum=0.0, maximum=90.0, include_minimum=False, include_maximum=False)]
-NonNegativeAngle = Annotated[float, _quantity("angle", minimum=0.0, maximum=90.0, include_maximum=False)]
-Stress = Annotated[float, _quantity("pressure")]
-NonNegativeStress = Annotated[float, _quantity("pressure", minimum=0.0)]
-
-
 class Soil(_Section):
     """The ``[soil]`` section: the suction- and erosion-dependent Drucker-Prager model (Sec. 2.8, Eqs. 51-65).
 
     Angles in degrees, stresses in Pa (or with units). See :mod:`sph.models.drucker_prager`.
     """
 
-    young_modulus: Annotated[float, _quantity("pressure", minimum=0.0, include_minimum=False)]
-    """E (Pa)."""
-    poisson_ratio: Annotated[float, _quantity("dimensionless", minimum=-1.0, maximum=0.5, include_minimum=False,
-                                              include_maximum=False)]
+    young_modulus: Modulus
+    """E (Pa), at most 2e12 Pa (plausibility bound: above diamond)."""
+    poisson_ratio: PoissonRatio
     """nu (-), in (-1, 0.5)."""
-    density: Optional[Annotated[float, _quantity("density", minimum=0.0, include_minimum=False)]] = None
-    """Density of the soil (kg/m^3); simple_shear needs it, consolidation takes its densities from
-    consolidation.solid_density and the porosity."""
+    density: Optional[Density] = None
+    """Density of the soil (kg/m^3), at most 25000 kg/m^3 (plausibility bound: above osmium); simple_shear needs
+    it, consolidation takes its densities from consolidation.solid_density and the porosity."""
     peak_friction_angle: Angle
     """phi'_pk0 (degrees), the initial (uneroded) peak effective friction angle, in (0, 90)."""
     residual_friction_angle: Angle
     """phi'_res (degrees), at most the peak."""
     peak_cohesion: NonNegativeStress
-    """c'_pk0 (Pa)."""
+    """c'_pk0 (Pa), in [0, 1e10] (plausibility bound: above the strength of any rock)."""
     residual_cohesion: NonNegativeStress = 0.0
     """c'_res (Pa), at most the peak."""
     suction_friction_angle: NonNegativeAngle = 0.0
-    """phi_s0 (degrees) of Eq. 53."""
+    """phi_s0 (degrees) of Eq. 53, in [0, 90)."""
     suction_cohesion: NonNegativeStress = 0.0
-    """c_s0 (Pa) of Eq. 54."""
-    suction_cohesion_rate: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
-    """B_s (-) of Eq. 54."""
-    softening_rate: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
-    """eta (-) of Eqs. 55-56."""
-    dilatancy_decay: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
-    """alpha (-) of Eq. 62."""
+    """c_s0 (Pa) of Eq. 54, in [0, 1e10]."""
+    suction_cohesion_rate: Decay = 0.0
+    """B_s (-) of Eq. 54, in [0, 1e4] (plausibility bound: Table 5 uses 200)."""
+    softening_rate: Decay = 0.0
+    """eta (-) of Eqs. 55-56, in [0, 1e4] (plausibility bound)."""
+    dilatancy_decay: Decay = 0.0
+    """alpha (-) of Eq. 62, in [0, 1e4] (plausibility bound)."""
     initial_dilatancy_angle: NonNegativeAngle = 0.0
-    """psi_0 (degrees)."""
+    """psi_0 (degrees), in [0, 90)."""
     initial_fines: Fraction = 0.0
-    """f_c0 (-) of Eqs. 57-58."""
+    """f_c0 (-) of Eqs. 57-58, in [0, 1]."""
     ultimate_fines: Fraction = 0.0
-    """f_c_inf (-) of Eqs. 57-58."""
-    atmospheric_pressure: Annotated[float, _quantity("pressure", minimum=0.0, include_minimum=False)] = 101.0e3
-    """p_atm (Pa)."""
+    """f_c_inf (-) of Eqs. 57-58, in [0, 1]."""
+    atmospheric_pressure: PositiveStress = 101.0e3
+    """p_atm (Pa), at most 1e10 Pa (plausibility bound)."""
     friction_cap: Angle = 89.0
     """Largest total friction angle (degrees): Eq. 53 grows without bound, so this package caps the total."""
 
@@ -579,21 +789,29 @@ class Soil(_Section):
         return self
 
 
+#: Largest strain increment of a simple-shear step, shear_rate * time_step (-): a soil yields at strains of about
+#: 1e-3 (5 kPa of strength over E = 2 MPa is 2.5e-3), so a larger step passes the elastic range in one update.
+SHEAR_STRAIN_STEP_LIMIT = 1.0e-3
+
+
 class Shear(_Section):
     """The ``[shear]`` section: the simple-shear test of Sec. 4.1 (Fig. 4a) on the domain's box (2D)."""
 
-    shear_rate: Annotated[float, _quantity("1/time", minimum=0.0, include_minimum=False)]
-    """theta (1/s): the ring is driven with v_x = theta (y - y_centre), v_y = 0."""
+    shear_rate: Annotated[float, _quantity("1/time", 0.0, SHEAR_RATE_LIMIT, include_minimum=False,
+                                           why=WHY_SHEAR_RATE)]
+    """theta (1/s): the ring is driven with v_x = theta (y - y_centre), v_y = 0; at most 1e4 1/s (plausibility
+    bound: above impact tests on soil), and shear_rate * time_step at most 1e-3 (the strain of one step)."""
     ring_width: PositiveLength
     """Width of the driven ring (m), at least one kernel support (2 h)."""
     initial_stress: Stress
-    """Isotropic initial effective stress (Pa, compression negative)."""
+    """Isotropic initial effective stress (Pa, compression negative), within +-1e10 Pa (plausibility bound)."""
     suction: NonNegativeStress = 0.0
-    """Suction p_s (Pa), held constant."""
+    """Suction p_s (Pa), held constant; in [0, 1e10] (plausibility bound)."""
     erosion_degree: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0)] = 0.0
     """Degree of erosion (-): the fines content is f_c0 (1 - degree)."""
-    artificial_viscosity: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.1
-    """Monaghan's coefficient alpha (-) of the viscous part of C_ij in Eq. 77 (default 0.1); 0 for none."""
+    artificial_viscosity: Viscosity = 0.1
+    """Monaghan's coefficient alpha (-) of the viscous part of C_ij in Eq. 77 (default 0.1); 0 for none; in [0, 10]
+    (plausibility bound: the literature uses 0.01-1)."""
 
 
 class Consolidation(_Section):
@@ -604,37 +822,39 @@ class Consolidation(_Section):
     ``drained_boundaries``. See :mod:`sph.solvers.coupled`.
     """
 
-    young_modulus: Annotated[float, _quantity("pressure", minimum=0.0, include_minimum=False)]
-    """E of the skeleton (Pa)."""
-    poisson_ratio: Annotated[float, _quantity("dimensionless", minimum=-1.0, maximum=0.5, include_minimum=False,
-                                              include_maximum=False)]
+    young_modulus: Modulus
+    """E of the skeleton (Pa), at most 2e12 Pa (plausibility bound: above diamond)."""
+    poisson_ratio: PoissonRatio
     """nu (-), in (-1, 0.5)."""
-    solid_density: Annotated[float, _quantity("density", minimum=0.0, include_minimum=False)]
-    """Density of the grains rho_s (kg/m^3)."""
+    solid_density: Density
+    """Density of the grains rho_s (kg/m^3), at most 25000 kg/m^3 (plausibility bound: above osmium)."""
     momentum: Annotated[str, _choice(MOMENTUM_EQUATIONS, "momentum equation")] = "mixture"
     """"mixture" (Eq. 34) or "solid" (Eq. 36, discretised as Eq. 77)."""
     load: NonNegativeStress = 0.0
-    """Normal pressure on the traction face (Pa, compression positive)."""
-    ramp_duration: Annotated[float, _quantity("time", minimum=0.0)] = 0.0
-    """The load rises linearly from 0 over this time (s)."""
-    undrained_duration: Annotated[float, _quantity("time", minimum=0.0)] = 0.0
+    """Normal pressure on the traction face (Pa, compression positive), in [0, 1e10] (plausibility bound)."""
+    ramp_duration: Duration = 0.0
+    """The load rises linearly from 0 over this time (s), at most 1e10 s."""
+    undrained_duration: Duration = 0.0
     """End of stage 1 (s): from then on ``drained_boundaries`` replace ``seepage.boundaries``."""
-    damping: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
-    """theta of the viscous damping of Eq. 86 (-); the paper uses 0.02 for elastic soil."""
+    damping: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0)] = 0.0
+    """theta of the viscous damping of Eq. 86 (-), in [0, 1]: a damping ratio, mu_d = theta sqrt(E / rho_s) / h
+    (1 damps the wave of length h critically); the paper uses 0.02 for elastic soil."""
     damping_form: Annotated[str, _choice(("absolute", "relative"), "damping form")] = "absolute"
     """Eq. 86 on the particle velocity ("absolute") or on its difference from the neighbours' ("relative")."""
-    damping_duration: Optional[Annotated[float, _quantity("time", minimum=0.0)]] = None
+    damping_duration: Optional[Duration] = None
     """The damping acts until this time (s); not given: throughout."""
-    artificial_viscosity: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
-    """Monaghan's alpha in C_ij (-); 0 for none."""
-    artificial_viscosity_beta: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
-    """Monaghan's beta in C_ij (-)."""
-    artificial_stress: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 0.0
-    """epsilon of the artificial stress in C_ij (-); 0 for none (common value 0.5)."""
-    artificial_stress_exponent: Annotated[float, _quantity("dimensionless", minimum=0.0)] = 2.55
-    """n of the artificial stress (-)."""
-    stress_regularisation_interval: Annotated[int, _integer(minimum=0)] = 0
-    """Shepard regularisation of the stress (Eq. 87) every this many steps; 0 for never."""
+    artificial_viscosity: Viscosity = 0.0
+    """Monaghan's alpha in C_ij (-); 0 for none; in [0, 10] (plausibility bound: the literature uses 0.01-1)."""
+    artificial_viscosity_beta: Viscosity = 0.0
+    """Monaghan's beta in C_ij (-), in [0, 10] (plausibility bound)."""
+    artificial_stress: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0)] = 0.0
+    """epsilon of the artificial stress in C_ij (-), in [0, 1] (the fraction of the tensile stress it takes);
+    0 for none (common value 0.5)."""
+    artificial_stress_exponent: Annotated[float, _quantity("dimensionless", 0.0, STRESS_EXPONENT_LIMIT,
+                                                           why=WHY_STRESS_EXPONENT)] = 2.55
+    """n of the artificial stress (-), in [0, 10] (plausibility bound: the literature uses 2.55-4)."""
+    stress_regularisation_interval: Interval = 0
+    """Shepard regularisation of the stress (Eq. 87) every this many steps; 0 for never; at most 2^31 - 1."""
     self_weight: Annotated[bool, BeforeValidator(_boolean)] = True
     """Gravity on the mixture and H = h + z; false solves for the excess over the geostatic state."""
     inertial_seepage: Annotated[bool, BeforeValidator(_boolean)] = True
@@ -642,7 +862,8 @@ class Consolidation(_Section):
     M phi rho_w > K_f (rho_t - rho_w), M the constrained modulus (a stiff skeleton in a soft pore fluid;
     sph.solvers.inertial_seepage, docs/errata.md E21, docs/findings.md F5; the run warns there): switch them off there."""
     initial_stress: Stress = 0.0
-    """Isotropic initial effective stress (Pa, tension positive), with ``initial_state = "uniform"``."""
+    """Isotropic initial effective stress (Pa, tension positive), with ``initial_state = "uniform"``; within
+    +-1e10 Pa (plausibility bound)."""
     initial_state: Annotated[str, _choice(INITIAL_STATES, "initial state")] = "uniform"
     """"uniform": the effective stress ``initial_stress`` everywhere. "equilibrium": a laterally uniform column
     in equilibrium with the initial head, the load and (with ``self_weight``) its own weight: the vertical
@@ -706,6 +927,45 @@ class Case(_Section):
         ``self.consolidation`` for consolidation)."""
         return getattr(self, PHYSICS_SECTIONS[self.case.physics][-1])
 
+    @property
+    def adaptive_steps(self):
+        """True when the run takes steps of its own length and stops exactly at each output time (the implicit
+        mode of seepage and erosion); False in the fixed-step modes (explicit, and consolidation's implicit
+        head), which store each output time at its nearest whole step (:meth:`snapshot_steps`)."""
+        return _adaptive(self.case.physics, self.time.integration)
+
+    def snapshot_steps(self):
+        """Whole step numbers (int64 array) of the output times, np.rint(output_times / time_step): the steps
+        at which the fixed-step runners store their snapshots (in the adaptive mode, the steps of time_step
+        nearest to the output times, not the steps the run takes)."""
+        return whole_steps(self.time.output_times, self.time.time_step)
+
+    def snapshot_times(self):
+        """Times (s, float array) at which the snapshots are stored: snapshot_steps() * time_step in the fixed-step
+        modes, the output times themselves in the adaptive mode (:attr:`adaptive_steps`)."""
+        if self.adaptive_steps:
+            return np.asarray(self.time.output_times, dtype=np.float64)
+        return self.snapshot_steps() * self.time.time_step
+
+    def output_time_note(self):
+        """One line saying which output times the fixed-step modes move to the nearest whole step (how many, the
+        largest shift and the first that moves), or None when none moves by more than a millionth of a step."""
+        if self.adaptive_steps:
+            return None
+        wanted = np.asarray(self.time.output_times, dtype=np.float64)
+        stored = self.snapshot_times()
+        shifts = np.abs(stored - wanted)
+        moved = shifts > 1e-6 * self.time.time_step
+        if not np.any(moved):
+            return None
+        index = int(np.argmax(moved))  # the first that moves
+        step = self.time.time_step
+        count = int(np.count_nonzero(moved))
+        return (f"time.output_times: {count} of {wanted.size} times are not whole numbers of time.time_step = "
+                f"{step:.6g} s and are stored at the nearest step, by up to {shifts.max():.3g} s; e.g. "
+                f"time.output_times[{index}] = {wanted[index]:.10g} s is stored at {stored[index]:.6g} s "
+                f"({self.snapshot_steps()[index]} steps of {step:.6g} s)")
+
     def to_dict(self):
         """Plain JSON-able dictionary of the case, SI units, defaults filled; load_case accepts it back."""
         return self.model_dump(mode="json", exclude_none=True)
@@ -739,9 +999,23 @@ def load_case(path_or_dict):
     ------
     CaseError listing every problem as ``key.path = value: reason``, or naming
     the file if it is missing or not valid TOML.
+
+    Warns
+    -----
+    CaseWarning (once, one line) when output times are not whole numbers of time steps in a fixed-step mode
+    and so are stored at the nearest step (:meth:`Case.output_time_note`).
     """
     if isinstance(path_or_dict, Case):
         return path_or_dict
+    case = _read(path_or_dict)
+    note = case.output_time_note()
+    if note is not None:
+        warnings.warn(note, CaseWarning, stacklevel=2)
+    return case
+
+
+def _read(path_or_dict):
+    """The validated case of a path or a mapping (see :func:`load_case`), without warnings."""
     if isinstance(path_or_dict, Mapping):
         return _validate(path_or_dict, "case dictionary")
     if isinstance(path_or_dict, (str, Path)) or hasattr(path_or_dict, "__fspath__"):
@@ -826,15 +1100,40 @@ def _describe(error, prefix, model):
         location = prefix + tuple(item["loc"])
         key = _format_key(location)
         kind = item["type"]
-        if kind == "missing":
+        if kind == "missing" and isinstance(item["loc"][-1], int):
+            # an entry of a fixed-length list: report the list and its length
+            field = model.model_fields.get(str(item["loc"][0]))
+            count = _fixed_length(field.annotation) if field is not None and len(item["loc"]) == 2 else None
+            parent = _format_key(location[:-1])
+            if count is not None:
+                lines.append(f"{parent} = {item['input']!r}: expected {count} entries, got {len(item['input'])}")
+            else:
+                lines.append(f"{key}: missing required value")
+        elif kind == "missing":
             lines.append(f"{key}: missing required value")
+        elif kind == "too_long":
+            count = item.get("ctx", {}).get("max_length")
+            actual = item.get("ctx", {}).get("actual_length")
+            lines.append(f"{key} = {item['input']!r}: expected {count} entries, got {actual}")
         elif kind == "extra_forbidden":
             allowed = list(model.model_fields)
             unknown = str(item["loc"][-1])
             lines.append(f"{key}: unknown key{_suggest(unknown, allowed)} (allowed: {', '.join(allowed)})")
         else:
             lines.append(f"{key} = {item['input']!r}: {_reason(item)}")
-    return lines
+    return list(dict.fromkeys(lines))  # one line for the several missing entries of a list
+
+
+def _fixed_length(annotation):
+    """Number of entries of a fixed-length tuple annotation (also inside Optional), else None."""
+    if get_origin(annotation) is tuple:
+        arguments = get_args(annotation)
+        return None if len(arguments) == 2 and arguments[1] is Ellipsis else len(arguments)
+    for argument in get_args(annotation):
+        found = _fixed_length(argument)
+        if found is not None:
+            return found
+    return None
 
 
 def _reason(item):
@@ -986,9 +1285,14 @@ def _cross_field_problems(data, sections):
                         f"seepage.boundaries.{face}: unknown face of a {domain.dimension}D box (use {', '.join(faces)})"
                     )
             if axes_ok:
-                counts = [(high - low) / domain.spacing for low, high in zip(domain.lower, domain.upper)]
-                if any(abs(c - round(c)) > 1e-6 for c in counts):
-                    problem(("domain", "spacing"), "must divide the box evenly for the ghost boundary layers of seepage")
+                # the rule of sph.core.boundaries.box_with_ghosts (np.allclose) and a millionth of a spacing
+                extents = [high - low for low, high in zip(domain.lower, domain.upper)]
+                uneven = [abs(extent / domain.spacing - round(extent / domain.spacing)) > 1e-6
+                          or abs(round(extent / domain.spacing) * domain.spacing - extent) > 1e-8 + 1e-9 * extent
+                          for extent in extents]
+                if any(uneven):
+                    problem(("domain", "spacing"),
+                            "must divide the box evenly for the ghost boundary layers of seepage")
                 if domain.jitter != 0.0:
                     problem(("domain", "jitter"), "must be 0 for seepage (the ghost boundaries need a regular lattice)")
     shear = sections.get("shear")
@@ -1054,7 +1358,186 @@ def _cross_field_problems(data, sections):
                     f"erosion.inflow_concentration.{face}: unknown face of a {domain.dimension}D box "
                     f"(use {', '.join(faces)})"
                 )
+    _derived_problems(sections, problem, axes_ok)
     return problems
+
+
+# --------------------------------------------------------------------------
+# Quantities derived from several keys, checked at load before anything is allocated or written
+# --------------------------------------------------------------------------
+
+#: Physics whose particle set has ghost layers round the box (sph.core.boundaries.box_with_ghosts).
+GHOST_PHYSICS = ("seepage", "erosion", "consolidation")
+
+#: Resident memory of a run per particle, ghosts included (bytes): (physics, dimension) -> bytes, the largest
+#: of the explicit and implicit modes (and, for consolidation, with erosion), rounded up. Measured as the peak
+#: resident set a run adds over the same process after a run of 12 particles per axis (imports and compiled
+#: code), sampled from /proc/self/statm every 2 ms, with two snapshots, for 200 and 500 particles per axis in 2D
+#: and 35 and 60 in 3D, dx = 0.01 m, 20 steps:
+#: ``NUMBA_NUM_THREADS=1 python measure.py PHYSICS DIM COUNT [implicit]`` (the script is quoted in
+#: docs/decisions.md D62). 1D takes the 2D figure (fewer neighbours, so less). Snapshots come on top
+#: (:func:`estimated_memory`). The default domain.max_particles, 2,000,000, keeps the largest of these below
+#: 6 GB, a quarter of a 24 GB machine, which leaves room for the other core's run and the result files.
+MEMORY_PER_PARTICLE = {
+    ("advection", 2): 400, ("advection", 3): 800,
+    ("seepage", 2): 700, ("seepage", 3): 1700,
+    ("erosion", 2): 1500, ("erosion", 3): 3000,
+    ("simple_shear", 2): 1000,
+    ("consolidation", 2): 3000,
+}
+
+#: Fields each runner stores per particle and snapshot besides the positions (sph.simulation.field_names; the
+#: largest set, a consolidation with erosion counted at 20 + 2 per axis).
+SNAPSHOT_FIELDS = {"advection": 2, "seepage": 8, "erosion": 18, "simple_shear": 9, "consolidation": 22}
+
+#: Copies of each snapshot a run holds at its end: the runner's list, the arrays of the Result and their copy.
+SNAPSHOT_COPIES = 3
+
+
+def ghost_layers(domain, physics):
+    """Number of ghost layers on every face (0 for a physics without ghosts), as sph.core.boundaries makes them:
+    ceil((2 h + skin) / dx)."""
+    if physics not in GHOST_PHYSICS:
+        return 0
+    smoothing_length = domain.smoothing_ratio * domain.spacing
+    return math.ceil((2.0 * smoothing_length + domain.skin_ratio * smoothing_length) / domain.spacing - 1e-9)
+
+
+def lattice_counts(domain):
+    """Particles per axis of the box, round((upper - lower) / dx) (at least 1), as sph.core.particles.lattice."""
+    return [max(round((high - low) / domain.spacing), 1) for low, high in zip(domain.lower, domain.upper)]
+
+
+def estimated_particles(domain, physics):
+    """Number of particles of the case, ghost layers included (an exact integer, however large)."""
+    layers = ghost_layers(domain, physics)
+    return math.prod(count + 2 * layers for count in lattice_counts(domain))
+
+
+def estimated_memory(particles, physics, dimension, snapshots):
+    """Estimated resident memory of a run (bytes): :data:`MEMORY_PER_PARTICLE` and the stored snapshots (8 bytes
+    per field and coordinate, :data:`SNAPSHOT_COPIES` copies)."""
+    per_particle = MEMORY_PER_PARTICLE[(physics, max(dimension, 2))]
+    per_snapshot = 8 * (SNAPSHOT_FIELDS[physics] + dimension) * SNAPSHOT_COPIES
+    return float(particles) * (per_particle + per_snapshot * snapshots)
+
+
+def whole_steps(times, time_step):
+    """The whole step numbers at which the fixed-step runners store the snapshots of ``times`` (s):
+    np.rint(times / time_step) as int64, so that a snapshot's time is exactly steps * time_step."""
+    return np.rint(np.asarray(times, dtype=np.float64) / time_step).astype(np.int64)
+
+
+def _adaptive(physics, integration):
+    """Whether the run takes steps of its own length and stops exactly at each output time: the implicit mode of
+    seepage and erosion (sph.solvers.implicit_head, sph.solvers.seepage_erosion). The other modes (explicit, and
+    consolidation's implicit head, sph.solvers.coupled) take whole steps of time_step."""
+    return integration == "implicit" and physics in ("seepage", "erosion")
+
+
+def _derived_problems(sections, problem, axes_ok):
+    """Problems of quantities derived from several keys: the spacing against the coordinates' float64
+    resolution, the ghost layers against the box, the particle count and memory against domain.max_particles,
+    the step count against time.max_steps, end_time against the last output time, output times that share a
+    step, the advection profile's width against the box, and the strain of a simple-shear step."""
+    info, domain, time = sections.get("case"), sections.get("domain"), sections.get("time")
+    physics = info.physics if info is not None else None
+
+    if domain is not None and axes_ok:
+        largest = max(abs(value) for value in domain.lower + domain.upper)
+        if domain.spacing < SPACING_RESOLUTION * largest:
+            problem(("domain", "spacing"), f"must be at least {SPACING_RESOLUTION:g} of the largest coordinate "
+                                           f"magnitude, {largest:.10g} m, i.e. {SPACING_RESOLUTION * largest:.3g} m "
+                                           "(float64 then keeps the positions to 1e-7 of dx)")
+        elif physics is not None:
+            layers = ghost_layers(domain, physics)
+            counts = lattice_counts(domain)
+            if layers and min(counts) < layers:
+                problem(("domain", "spacing"),
+                        f"the box is {min(counts)} particles across on its narrowest axis, fewer than the {layers} "
+                        f"ghost layers of {physics} (2 h + skin = {2 + domain.skin_ratio:g} x domain.smoothing_ratio "
+                        f"= {domain.smoothing_ratio:g} spacings) need: take a smaller spacing")
+            particles = estimated_particles(domain, physics)
+            snapshots = len(time.output_times) if time is not None else 2
+            if particles > domain.particle_limit:
+                memory = estimated_memory(particles, physics, domain.dimension, snapshots)
+                ghosts = f", {layers} ghost layers on every face included" if layers else ""
+                problem(("domain", "spacing"),
+                        f"the box {list(domain.lower)} - {list(domain.upper)} m needs {particles:.4g} particles"
+                        f"{ghosts}, about {memory / 1e9:.3g} GB, above domain.max_particles = "
+                        f"{domain.particle_limit}: take a larger spacing or a smaller box, or raise "
+                        "domain.max_particles")
+
+    if time is not None and time.output_times and time.end_time > time.time_step:
+        last = time.output_times[-1]
+        if last < time.end_time and not math.isclose(last, time.end_time, rel_tol=1e-9):
+            problem(("time", "end_time"), f"the last of time.output_times is {last:.10g} s, where the run stops; "
+                                          f"set end_time to {last:.10g} s or add it to output_times")
+        adaptive = physics is not None and _adaptive(physics, time.integration)
+        limit = time.step_limit
+        if adaptive:
+            largest_step = time.max_time_step or 100.0 * time.time_step
+            fewest = time.end_time / largest_step
+            if fewest > limit:
+                given = ("" if time.max_time_step is not None
+                         else f" (its default, 100 time_step = {largest_step:.6g} s)")
+                problem(("time", "max_time_step"),
+                        f"the implicit run takes at least end_time / max_time_step{given} = {fewest:.4g} steps, "
+                        f"above time.max_steps = {limit}: take a larger max_time_step or raise time.max_steps")
+        else:
+            steps = time.end_time / time.time_step
+            if steps > limit:
+                problem(("time", "end_time"),
+                        f"takes end_time / time_step = {steps:.4g} steps of time.time_step = {time.time_step:.6g} s, "
+                        f"above time.max_steps = {limit}: take a larger time_step or a shorter end_time, or raise "
+                        "time.max_steps")
+            else:
+                stored = whole_steps(time.output_times, time.time_step)
+                for index in range(1, stored.size):
+                    if stored[index] <= stored[index - 1]:
+                        problem(("time", "output_times", index),
+                                f"is stored at step {stored[index]}, the step of time.output_times[{index - 1}] "
+                                f"(the nearest whole step of time.time_step = {time.time_step:.6g} s): move it "
+                                "by half a step")
+
+    advection = sections.get("advection")
+    if advection is not None and domain is not None and axes_ok:
+        diagonal = math.sqrt(sum((high - low) ** 2 for low, high in zip(domain.lower, domain.upper)))
+        if advection.width > 1000.0 * diagonal:
+            problem(("advection", "width"), f"must be at most 1000 box diagonals, {1000.0 * diagonal:.6g} m: wider, "
+                                            "the profile is uniform across the box to 5e-7")
+        if advection.profile == "top_hat" and advection.width < 0.5 * domain.spacing:
+            problem(("advection", "width"), f"must be at least half a spacing, {0.5 * domain.spacing:.6g} m: a "
+                                            "narrower top hat may hold no particle")
+
+    shear = sections.get("shear")
+    if shear is not None and time is not None:
+        strain = shear.shear_rate * time.time_step
+        if strain > SHEAR_STRAIN_STEP_LIMIT:
+            problem(("shear", "shear_rate"),
+                    f"shears {strain:.3g} per step of time.time_step = {time.time_step:.6g} s, above "
+                    f"{SHEAR_STRAIN_STEP_LIMIT:g} (a soil yields at strains of about 1e-3): take a smaller "
+                    "shear_rate or time_step")
+
+    seepage = sections.get("seepage")
+    if seepage is not None and domain is not None and axes_ok:
+        heads = [condition.head for condition in seepage.boundaries.values() if condition.type == "head"]
+        consolidation = sections.get("consolidation")
+        if consolidation is not None:
+            heads += [condition.head for condition in consolidation.drained_boundaries.values()
+                      if condition.type == "head"]
+        if seepage.initial_profile is not None:
+            heads += list(seepage.initial_profile.head)
+        elif seepage.initial_water_table is not None:
+            heads.append(seepage.initial_water_table - domain.upper[-1])
+        if heads:
+            lowest = min(heads)
+            content = 1.0 + seepage.fluid_density * seepage.gravity * lowest / seepage.fluid_bulk_modulus
+            if not content > 0.0:
+                problem(("seepage", "fluid_bulk_modulus"),
+                        f"with the lowest initial or boundary head, {lowest:.6g} m, the pore water's content "
+                        f"1 + gamma_f h / K_f (Eq. 23 linearised) is {content:.3g}, not positive: the fluid is "
+                        "too soft for that suction")
 
 
 def _length_reason(count, dimension):

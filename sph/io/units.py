@@ -109,7 +109,7 @@ def _parse(text, kind):
     if kind == "dimensionless":
         if unit is not None:
             raise ValueError(f"takes no unit, got {unit!r}; write a plain number")
-        return number
+        raise ValueError(f"expected a plain number, not a string; write {match['number']} without quotes")
     if unit is None:
         raise ValueError(
             f"a string needs a unit, e.g. '{text.strip()} {SI_UNITS[kind]}' "
