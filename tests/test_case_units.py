@@ -314,4 +314,4 @@ def test_bounds_are_checked_in_the_stored_unit():
     data = copy.deepcopy(BASES["erosion"])
     data["seepage"]["fluid_density"] = "-1 g/cm^3"
     message = str(pytest.raises(CaseError, load_case, data).value)
-    assert "seepage.fluid_density = '-1 g/cm^3': must be positive (kg/m^3)" in message
+    assert "seepage.fluid_density = '-1 g/cm^3': must be >= 1 (kg/m^3): plausibility bound, below air" in message

@@ -131,32 +131,33 @@ def _requirement(minimum, maximum, include_minimum, include_maximum):
     return f"must lie in {left}{minimum:g}, {maximum:g}{right}"
 
 
-def _range_reason(number, minimum, maximum, include_minimum, include_maximum, why):
+def _range_reason(number, minimum, maximum, include_minimum, include_maximum, why, floor=None):
     """``(requirement, why)`` of a number that breaks its bounds (``why`` '' or the reason of the broken bound),
     or None when it keeps them.
 
-    Without ``why`` both bounds are physical and the whole range is given ("must lie in [0, 1)"). With ``why``
-    (the reason of a plausibility bound) a value below the minimum gets the minimum alone ("must be positive"),
-    one above the maximum the maximum and ``why``; a symmetric range (minimum = -maximum) is given whole, with
-    ``why``."""
+    Without ``why`` and ``floor`` both bounds are physical and the whole range is given ("must lie in [0, 1)").
+    ``why`` is the reason of a plausibility maximum, ``floor`` that of a plausibility minimum: a value below a
+    physical minimum gets the minimum alone ("must be positive"), one beyond a plausibility bound that bound and
+    its reason ("must be <= 25000 (kg/m^3): plausibility bound, ..."); a symmetric range (minimum = -maximum) is
+    given whole, with ``why``."""
     too_low = minimum is not None and (number < minimum if include_minimum else number <= minimum)
     too_high = maximum is not None and (number > maximum if include_maximum else number >= maximum)
     if not (too_low or too_high):
         return None
-    if why is None:
+    if why is None and floor is None:
         return _requirement(minimum, maximum, include_minimum, include_maximum), ""
     if minimum is not None and maximum is not None and minimum == -maximum:
-        return _requirement(minimum, maximum, include_minimum, include_maximum), why
+        return _requirement(minimum, maximum, include_minimum, include_maximum), why or floor
     if too_low:
-        return _requirement(minimum, None, include_minimum, include_maximum), ""
-    return _requirement(None, maximum, include_minimum, include_maximum), why
+        return _requirement(minimum, None, include_minimum, include_maximum), floor or ""
+    return _requirement(None, maximum, include_minimum, include_maximum), why or ""
 
 
-def _bounded(value, kind, minimum, maximum, include_minimum, include_maximum, why=None):
+def _bounded(value, kind, minimum, maximum, include_minimum, include_maximum, why=None, floor=None):
     """``value`` of ``kind`` converted to SI and checked against the bounds (ValueError with the reason, which
     names the unit, e.g. "must be <= 25000 (kg/m^3): plausibility bound, above osmium")."""
     number = convert(value, kind)
-    broken = _range_reason(number, minimum, maximum, include_minimum, include_maximum, why)
+    broken = _range_reason(number, minimum, maximum, include_minimum, include_maximum, why, floor)
     if broken is not None:
         requirement, reason = broken
         unit = "" if kind == "dimensionless" else f" ({SI_UNITS[kind]})"
@@ -164,16 +165,16 @@ def _bounded(value, kind, minimum, maximum, include_minimum, include_maximum, wh
     return number
 
 
-def _quantity(kind, minimum=None, maximum=None, include_minimum=True, include_maximum=True, why=None):
-    """Validator of one quantity of ``kind`` (see :mod:`sph.io.units`) within optional bounds; ``why``: the
-    reason of a plausibility bound (see :func:`_range_reason`).
+def _quantity(kind, minimum=None, maximum=None, include_minimum=True, include_maximum=True, why=None, floor=None):
+    """Validator of one quantity of ``kind`` (see :mod:`sph.io.units`) within optional bounds; ``why`` and
+    ``floor``: the reasons of a plausibility maximum and minimum (see :func:`_range_reason`).
 
     The kind is kept as the validator's ``kind`` attribute (see :func:`unit_kinds`)."""
     if kind not in KINDS:
         raise ValueError(f"unknown kind of quantity {kind!r}")
 
     def validate(value):
-        return _bounded(value, kind, minimum, maximum, include_minimum, include_maximum, why)
+        return _bounded(value, kind, minimum, maximum, include_minimum, include_maximum, why, floor)
 
     validate.kind = kind
     return BeforeValidator(validate)
@@ -309,6 +310,8 @@ HEAD_LIMIT = 1.0e6
 TIME_LIMIT = 1.0e10
 #: Largest density (kg/m^3): above osmium (22590 kg/m^3), the densest element.
 DENSITY_LIMIT = 25000.0
+#: Smallest density (kg/m^3): below air (1.2 kg/m^3); a density divides the stress divergence.
+DENSITY_MINIMUM = 1.0
 #: Largest gravitational acceleration (m/s^2), about 1000 g: above the accelerations of geotechnical centrifuges.
 GRAVITY_LIMIT = 1.0e4
 #: Largest elastic or bulk modulus (Pa): above diamond (Young's modulus about 1.1e12 Pa).
@@ -365,6 +368,7 @@ WHY_COORDINATE = "plausibility bound, 1000 km, beyond any soil body"
 WHY_HEAD = "plausibility bound, ten times the suction of oven-dry soil (pF 7, 1e5 m)"
 WHY_TIME = "plausibility bound, about 317 years"
 WHY_DENSITY = "plausibility bound, above osmium (22590 kg/m^3)"
+FLOOR_DENSITY = "plausibility bound, below air (1.2 kg/m^3)"
 WHY_GRAVITY = "plausibility bound, about 1000 g, above geotechnical centrifuges"
 WHY_MODULUS = "plausibility bound, above diamond (Young's modulus about 1.1e12 Pa)"
 WHY_STRESS = "plausibility bound, 10 GPa, above the strength of any rock"
@@ -398,7 +402,8 @@ Velocity = Annotated[float, _quantity("velocity", -SPEED_LIMIT, SPEED_LIMIT, why
 Flux = Annotated[float, _quantity("velocity", -CONDUCTIVITY_LIMIT, CONDUCTIVITY_LIMIT, why=WHY_CONDUCTIVITY)]
 Conductivity = Annotated[float, _quantity("velocity", 0.0, CONDUCTIVITY_LIMIT, include_minimum=False,
                                           why=WHY_CONDUCTIVITY)]
-Density = Annotated[float, _quantity("density", 0.0, DENSITY_LIMIT, include_minimum=False, why=WHY_DENSITY)]
+Density = Annotated[float, _quantity("density", DENSITY_MINIMUM, DENSITY_LIMIT, why=WHY_DENSITY,
+                                     floor=FLOOR_DENSITY)]
 Modulus = Annotated[float, _quantity("pressure", 0.0, MODULUS_LIMIT, include_minimum=False, why=WHY_MODULUS)]
 PoissonRatio = Annotated[float, _quantity("dimensionless", minimum=-1.0, maximum=0.5, include_minimum=False,
                                           include_maximum=False)]
@@ -449,7 +454,8 @@ class Domain(_Section):
     """Lower corner (m), one entry per dimension, each within +-1e6 m (plausibility bound: 1000 km)."""
     upper: tuple[Length, ...]
     """Upper corner (m), one entry per dimension, each above ``lower`` and within +-1e6 m."""
-    spacing: Annotated[float, _quantity("length", SPACING_MINIMUM, COORDINATE_LIMIT, why=WHY_SPACING)]
+    spacing: Annotated[float, _quantity("length", SPACING_MINIMUM, COORDINATE_LIMIT, why=WHY_COORDINATE,
+                                        floor=WHY_SPACING)]
     """Particle spacing dx (m), at most a quarter of the box on every axis; at least 1e-6 m (plausibility bound:
     below a clay platelet) and 1e-9 of the largest coordinate magnitude (float64 resolution of the positions)."""
     smoothing_ratio: Annotated[float, _quantity("dimensionless", minimum=1.0, maximum=2.0)] = 1.3
@@ -480,9 +486,11 @@ class TimeSettings(_Section):
     time_step: PositiveTime
     """Time step dt (s), at most 1e10 s (plausibility bound: about 317 years)."""
     end_time: PositiveTime
-    """Time at which the run stops (s), larger than ``time_step``, at most 1e10 s; the last of ``output_times``."""
+    """Time at which the run stops (s), larger than ``time_step``, at most 1e10 s (plausibility bound: about 317
+    years); the last of ``output_times``."""
     output_times: tuple[Time, ...] = ()
-    """Times of the stored snapshots (s), increasing, in [0, end_time]; default (0, end_time). In the fixed-step
+    """Times of the stored snapshots (s), increasing, in [0, end_time] (end_time at most 1e10 s, a plausibility
+    bound); default (0, end_time). In the fixed-step
     modes each is stored at the nearest whole step (:meth:`Case.snapshot_steps`; load_case warns when one moves)."""
     progress: Annotated[bool, BeforeValidator(_boolean)] = True
     """Whether to show a progress bar."""
@@ -492,7 +500,8 @@ class TimeSettings(_Section):
     Consolidation (sph.solvers.coupled_implicit): the head and its coupling to the velocity implicit in every
     step, the mechanics explicit; ``time_step`` is then bound by the drained wave speed only."""
     max_time_step: Optional[PositiveTime] = None
-    """Largest step of the implicit mode (s); default 100 time_step. Seepage and erosion."""
+    """Largest step of the implicit mode (s); default 100 time_step. Seepage and erosion. At most 1e10 s
+    (plausibility bound)."""
     picard_tolerance: Annotated[float, _quantity("length", *PICARD_TOLERANCE_RANGE)] = 1.0e-8
     """Convergence of the implicit mode's Picard iteration on the head (m), in [1e-12, 1] m (below, float64 cannot
     converge on heads of metres; above, it does not iterate)."""
@@ -533,11 +542,12 @@ class Advection(_Section):
     profile: Annotated[str, _choice(PROFILES, "profile")]
     """Initial profile, "gaussian" or "top_hat"."""
     centre: tuple[Length, ...]
-    """Centre of the initial profile (m), one entry per dimension, inside the domain."""
+    """Centre of the initial profile (m), one entry per dimension, inside the domain (and within +-1e6 m)."""
     width: PositiveLength
-    """Standard deviation (gaussian) or half width (top_hat) of the profile (m): at most 1000 box diagonals
-    (wider, the profile is uniform across the box to 5e-7); a top hat at least half a spacing (narrower, it
-    may hold no particle)."""
+    """Standard deviation (gaussian) or half width (top_hat) of the profile (m), at most 1e6 m (plausibility
+    bound: 1000 km) and 1000 box diagonals
+    (wider, the profile is uniform across the box to 5e-7) and at least half a spacing (narrower, a spike on at
+    most one particle, or a top hat that may hold none)."""
     amplitude: Annotated[float, _quantity("dimensionless", 0.0, 1.0e6, include_minimum=False,
                                           why="plausibility bound; Eq. 90 is linear in C, so the scale is free")] = 1.0
     """Peak concentration (-), in (0, 1e6] (a plausibility bound: Eq. 90 is linear in C)."""
@@ -601,7 +611,7 @@ class Seepage(_Section):
     fluid_bulk_modulus: Modulus = 2.0e9
     """Bulk modulus of the pore fluid K_f (Pa), at most 2e12 Pa (plausibility bound: above diamond)."""
     fluid_density: Density = 1000.0
-    """Density of the pore fluid (kg/m^3), at most 25000 kg/m^3 (plausibility bound: above osmium)."""
+    """Density of the pore fluid (kg/m^3), in [1, 25000] kg/m^3 (plausibility bounds: below air, above osmium)."""
     gravity: Annotated[float, _quantity("acceleration", 0.0, GRAVITY_LIMIT, include_minimum=False,
                                         why=WHY_GRAVITY)] = 9.81
     """Gravitational acceleration g (m/s^2), acting along -z (the last axis); at most 1e4 m/s^2 (plausibility
@@ -646,8 +656,8 @@ class Erosion(_Section):
     initial_concentration: Fraction = 0.0
     """Initial concentration of fluidised fines C_0 (-), in [0, 1]."""
     solid_density: Density = 2650.0
-    """Intrinsic density of the grains rho_s (kg/m^3), the same for skeleton and fines; at most 25000 kg/m^3
-    (plausibility bound: above osmium)."""
+    """Intrinsic density of the grains rho_s (kg/m^3), the same for skeleton and fines; in [1, 25000] kg/m^3
+    (plausibility bounds: below air, above osmium)."""
     erosion_law: Annotated[str, _choice(EROSION_LAWS, "erosion law")] = "law1"
     """Table 1: "law1" lambda_e (fc - fc_inf)|q|, "law2" lambda_e (1 - phi)(fc - fc_inf)|q|, "law3" lambda_e fc |q|."""
     erosion_coefficient: Annotated[float, _quantity("1/length", 0.0, RATE_COEFFICIENT_LIMIT,
@@ -742,8 +752,8 @@ class Soil(_Section):
     poisson_ratio: PoissonRatio
     """nu (-), in (-1, 0.5)."""
     density: Optional[Density] = None
-    """Density of the soil (kg/m^3), at most 25000 kg/m^3 (plausibility bound: above osmium); simple_shear needs
-    it, consolidation takes its densities from consolidation.solid_density and the porosity."""
+    """Density of the soil (kg/m^3), in [1, 25000] kg/m^3 (plausibility bounds: below air, above osmium);
+    simple_shear needs it, consolidation takes its densities from consolidation.solid_density and the porosity."""
     peak_friction_angle: Angle
     """phi'_pk0 (degrees), the initial (uneroded) peak effective friction angle, in (0, 90)."""
     residual_friction_angle: Angle
@@ -751,11 +761,11 @@ class Soil(_Section):
     peak_cohesion: NonNegativeStress
     """c'_pk0 (Pa), in [0, 1e10] (plausibility bound: above the strength of any rock)."""
     residual_cohesion: NonNegativeStress = 0.0
-    """c'_res (Pa), at most the peak."""
+    """c'_res (Pa), at most the peak (and 1e10 Pa, a plausibility bound)."""
     suction_friction_angle: NonNegativeAngle = 0.0
     """phi_s0 (degrees) of Eq. 53, in [0, 90)."""
     suction_cohesion: NonNegativeStress = 0.0
-    """c_s0 (Pa) of Eq. 54, in [0, 1e10]."""
+    """c_s0 (Pa) of Eq. 54, in [0, 1e10] (plausibility bound: above the strength of any rock)."""
     suction_cohesion_rate: Decay = 0.0
     """B_s (-) of Eq. 54, in [0, 1e4] (plausibility bound: Table 5 uses 200)."""
     softening_rate: Decay = 0.0
@@ -802,7 +812,7 @@ class Shear(_Section):
     """theta (1/s): the ring is driven with v_x = theta (y - y_centre), v_y = 0; at most 1e4 1/s (plausibility
     bound: above impact tests on soil), and shear_rate * time_step at most 1e-3 (the strain of one step)."""
     ring_width: PositiveLength
-    """Width of the driven ring (m), at least one kernel support (2 h)."""
+    """Width of the driven ring (m), at least one kernel support (2 h); at most 1e6 m (plausibility bound)."""
     initial_stress: Stress
     """Isotropic initial effective stress (Pa, compression negative), within +-1e10 Pa (plausibility bound)."""
     suction: NonNegativeStress = 0.0
@@ -827,22 +837,23 @@ class Consolidation(_Section):
     poisson_ratio: PoissonRatio
     """nu (-), in (-1, 0.5)."""
     solid_density: Density
-    """Density of the grains rho_s (kg/m^3), at most 25000 kg/m^3 (plausibility bound: above osmium)."""
+    """Density of the grains rho_s (kg/m^3), in [1, 25000] kg/m^3 (plausibility bounds: below air, above osmium)."""
     momentum: Annotated[str, _choice(MOMENTUM_EQUATIONS, "momentum equation")] = "mixture"
     """"mixture" (Eq. 34) or "solid" (Eq. 36, discretised as Eq. 77)."""
     load: NonNegativeStress = 0.0
     """Normal pressure on the traction face (Pa, compression positive), in [0, 1e10] (plausibility bound)."""
     ramp_duration: Duration = 0.0
-    """The load rises linearly from 0 over this time (s), at most 1e10 s."""
+    """The load rises linearly from 0 over this time (s), at most 1e10 s (plausibility bound: about 317 years)."""
     undrained_duration: Duration = 0.0
-    """End of stage 1 (s): from then on ``drained_boundaries`` replace ``seepage.boundaries``."""
+    """End of stage 1 (s): from then on ``drained_boundaries`` replace ``seepage.boundaries``; at most end_time
+    (and 1e10 s, a plausibility bound)."""
     damping: Annotated[float, _quantity("dimensionless", minimum=0.0, maximum=1.0)] = 0.0
     """theta of the viscous damping of Eq. 86 (-), in [0, 1]: a damping ratio, mu_d = theta sqrt(E / rho_s) / h
     (1 damps the wave of length h critically); the paper uses 0.02 for elastic soil."""
     damping_form: Annotated[str, _choice(("absolute", "relative"), "damping form")] = "absolute"
     """Eq. 86 on the particle velocity ("absolute") or on its difference from the neighbours' ("relative")."""
     damping_duration: Optional[Duration] = None
-    """The damping acts until this time (s); not given: throughout."""
+    """The damping acts until this time (s); not given: throughout. At most 1e10 s (plausibility bound)."""
     artificial_viscosity: Viscosity = 0.0
     """Monaghan's alpha in C_ij (-); 0 for none; in [0, 10] (plausibility bound: the literature uses 0.01-1)."""
     artificial_viscosity_beta: Viscosity = 0.0
@@ -1443,7 +1454,8 @@ def _derived_problems(sections, problem, axes_ok):
     info, domain, time = sections.get("case"), sections.get("domain"), sections.get("time")
     physics = info.physics if info is not None else None
 
-    if domain is not None and axes_ok:
+    spacing_ok = axes_ok and domain.spacing <= min(high - low for low, high in zip(domain.lower, domain.upper)) / 4
+    if spacing_ok:
         largest = max(abs(value) for value in domain.lower + domain.upper)
         if domain.spacing < SPACING_RESOLUTION * largest:
             problem(("domain", "spacing"), f"must be at least {SPACING_RESOLUTION:g} of the largest coordinate "
@@ -1454,7 +1466,8 @@ def _derived_problems(sections, problem, axes_ok):
             counts = lattice_counts(domain)
             if layers and min(counts) < layers:
                 problem(("domain", "spacing"),
-                        f"the box is {min(counts)} particles across on its narrowest axis, fewer than the {layers} "
+                        f"the box is {min(counts)} particle{'s' if min(counts) > 1 else ''} across on its narrowest "
+                        f"axis, fewer than the {layers} "
                         f"ghost layers of {physics} (2 h + skin = {2 + domain.skin_ratio:g} x domain.smoothing_ratio "
                         f"= {domain.smoothing_ratio:g} spacings) need: take a smaller spacing")
             particles = estimated_particles(domain, physics)
@@ -1468,14 +1481,14 @@ def _derived_problems(sections, problem, axes_ok):
                         f"{domain.particle_limit}: take a larger spacing or a smaller box, or raise "
                         "domain.max_particles")
 
-    if time is not None and time.output_times and time.end_time > time.time_step:
-        last = time.output_times[-1]
-        if last < time.end_time and not math.isclose(last, time.end_time, rel_tol=1e-9):
-            problem(("time", "end_time"), f"the last of time.output_times is {last:.10g} s, where the run stops; "
-                                          f"set end_time to {last:.10g} s or add it to output_times")
-        adaptive = physics is not None and _adaptive(physics, time.integration)
+    times = time.output_times if time is not None else ()
+    times_ok = (time is not None and bool(times) and time.end_time > time.time_step
+                and all(0.0 <= value <= time.end_time for value in times)
+                and all(later - earlier >= time.time_step * (1.0 - 1e-9) for earlier, later in zip(times, times[1:])))
+    steps_ok = False
+    if time is not None and time.end_time > time.time_step:
         limit = time.step_limit
-        if adaptive:
+        if physics is not None and _adaptive(physics, time.integration):
             largest_step = time.max_time_step or 100.0 * time.time_step
             fewest = time.end_time / largest_step
             if fewest > limit:
@@ -1486,19 +1499,26 @@ def _derived_problems(sections, problem, axes_ok):
                         f"above time.max_steps = {limit}: take a larger max_time_step or raise time.max_steps")
         else:
             steps = time.end_time / time.time_step
-            if steps > limit:
-                problem(("time", "end_time"),
-                        f"takes end_time / time_step = {steps:.4g} steps of time.time_step = {time.time_step:.6g} s, "
-                        f"above time.max_steps = {limit}: take a larger time_step or a shorter end_time, or raise "
-                        "time.max_steps")
-            else:
-                stored = whole_steps(time.output_times, time.time_step)
-                for index in range(1, stored.size):
-                    if stored[index] <= stored[index - 1]:
-                        problem(("time", "output_times", index),
-                                f"is stored at step {stored[index]}, the step of time.output_times[{index - 1}] "
-                                f"(the nearest whole step of time.time_step = {time.time_step:.6g} s): move it "
-                                "by half a step")
+            steps_ok = steps <= limit
+            if not steps_ok:
+                problem(("time", "time_step"),
+                        f"the run to time.end_time = {time.end_time:.10g} s takes end_time / time_step = {steps:.4g} "
+                        f"steps, above time.max_steps = {limit}: take a larger time_step or a shorter end_time, or "
+                        "raise time.max_steps")
+
+    if times_ok:
+        last = times[-1]
+        if last < time.end_time and not math.isclose(last, time.end_time, rel_tol=1e-9):
+            problem(("time", "end_time"), f"the last of time.output_times is {last:.10g} s, where the run stops; "
+                                          f"set end_time to {last:.10g} s or add it to output_times")
+        if steps_ok:  # a fixed-step mode: no two output times may fall on one whole step
+            stored = whole_steps(times, time.time_step)
+            for index in range(1, stored.size):
+                if stored[index] <= stored[index - 1]:
+                    problem(("time", "output_times", index),
+                            f"is stored at step {stored[index]}, the step of time.output_times[{index - 1}] "
+                            f"(the nearest whole step of time.time_step = {time.time_step:.6g} s): move it "
+                            "by half a step")
 
     advection = sections.get("advection")
     if advection is not None and domain is not None and axes_ok:
@@ -1506,9 +1526,10 @@ def _derived_problems(sections, problem, axes_ok):
         if advection.width > 1000.0 * diagonal:
             problem(("advection", "width"), f"must be at most 1000 box diagonals, {1000.0 * diagonal:.6g} m: wider, "
                                             "the profile is uniform across the box to 5e-7")
-        if advection.profile == "top_hat" and advection.width < 0.5 * domain.spacing:
+        if advection.width < 0.5 * domain.spacing:
             problem(("advection", "width"), f"must be at least half a spacing, {0.5 * domain.spacing:.6g} m: a "
-                                            "narrower top hat may hold no particle")
+                                            "narrower profile is a spike on at most one particle (gaussian) or may "
+                                            "hold no particle (top_hat)")
 
     shear = sections.get("shear")
     if shear is not None and time is not None:
