@@ -492,3 +492,23 @@ def test_the_derived_checks_also_guard_a_case_built_directly():
     with pytest.raises(ValueError, match="where the run stops"):
         schema.Case(case=case.case, domain=case.domain, time=case.time.model_copy(update={"end_time": 100.0}),
                     advection=case.advection)
+
+
+def test_the_advection_step_keeps_the_transport_courant_number():
+    from sph.core.integrate import ADVECTION_COURANT
+
+    assert schema.ADVECTION_COURANT_LIMIT == ADVECTION_COURANT
+    message = error_of(changed("advection_gaussian", ("advection", "velocity"), [1.0e4]))
+    assert ("advection.velocity = [10000.0]: moves the profile 385 smoothing lengths per step of time.time_step = "
+            "0.0005 s, above the transport Courant number 0.5") in message
+
+
+@pytest.mark.parametrize(("name", "shape_a", "suction"), [("seepage_infiltration_1d", 1.0e4, 3.0),
+                                                          ("erosion_column_1d", 1.0e4, 6.0)])
+def test_a_conductivity_that_underflows_at_the_initial_suction_is_refused(name, shape_a, suction):
+    """Gardner's k = k_sat exp(-g_a s) is 0 in float64 beyond g_a s = 745; the run then failed in Eq. 84's step
+    with "porosity, conductivity and fluid_bulk_modulus must be positive"."""
+    message = error_of(changed(name, ("seepage", "shape_a"), shape_a))
+    assert (f"seepage.shape_a = {shape_a!r}: at the largest suction of the initial state and the boundaries, "
+            f"s = {suction:g} m, the conductivity k_sat exp(-g_a s) is 0 k_sat") in message
+    load_case(changed(name, ("seepage", "shape_a"), 100.0))

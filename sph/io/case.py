@@ -799,6 +799,13 @@ class Soil(_Section):
         return self
 
 
+#: Largest Courant number |v| dt / h of the advection case: sph.core.integrate.ADVECTION_COURANT (the transport
+#: loop of sph.solvers.transport does not check it itself).
+ADVECTION_COURANT_LIMIT = 0.5
+#: Smallest relative conductivity k / k_sat at the largest suction of the initial state and the boundaries (-):
+#: beyond it k(h) is zero or subnormal in float64, and Eq. 84's stable step divides by it.
+RELATIVE_CONDUCTIVITY_MINIMUM = 1.0e-300
+
 #: Largest strain increment of a simple-shear step, shear_rate * time_step (-): a soil yields at strains of about
 #: 1e-3 (5 kPa of strength over E = 2 MPa is 2.5e-3), so a larger step passes the elastic range in one update.
 SHEAR_STRAIN_STEP_LIMIT = 1.0e-3
@@ -1531,6 +1538,15 @@ def _derived_problems(sections, problem, axes_ok):
                                             "narrower profile is a spike on at most one particle (gaussian) or may "
                                             "hold no particle (top_hat)")
 
+    if advection is not None and domain is not None and time is not None and axes_ok:
+        speed = math.sqrt(sum(value**2 for value in advection.velocity))
+        courant = speed * time.time_step / (domain.smoothing_ratio * domain.spacing)
+        if courant > ADVECTION_COURANT_LIMIT:
+            problem(("advection", "velocity"),
+                    f"moves the profile {courant:.3g} smoothing lengths per step of time.time_step = "
+                    f"{time.time_step:.6g} s, above the transport Courant number {ADVECTION_COURANT_LIMIT:g}: take a "
+                    "smaller time_step")
+
     shear = sections.get("shear")
     if shear is not None and time is not None:
         strain = shear.shear_rate * time.time_step
@@ -1552,6 +1568,15 @@ def _derived_problems(sections, problem, axes_ok):
         elif seepage.initial_water_table is not None:
             heads.append(seepage.initial_water_table - domain.upper[-1])
         if heads:
+            suction = max(0.0, -min(heads))
+            relative = _relative_conductivity(seepage, suction)
+            if not relative >= RELATIVE_CONDUCTIVITY_MINIMUM:
+                law = ("k_sat exp(-g_a s)" if seepage.conductivity == "gardner"
+                       else "Mualem's k_sat S_e^g_l [1 - (1 - S_e^(1/m))^m]^2")
+                problem(("seepage", "shape_a"),
+                        f"at the largest suction of the initial state and the boundaries, s = {suction:.6g} m, the "
+                        f"conductivity {law} is {relative:.3g} k_sat, below {RELATIVE_CONDUCTIVITY_MINIMUM:g} k_sat "
+                        "(zero in float64; the stable step of Eq. 84 divides by it): take a smaller shape_a")
             lowest = min(heads)
             content = 1.0 + seepage.fluid_density * seepage.gravity * lowest / seepage.fluid_bulk_modulus
             if not content > 0.0:
@@ -1559,6 +1584,27 @@ def _derived_problems(sections, problem, axes_ok):
                         f"with the lowest initial or boundary head, {lowest:.6g} m, the pore water's content "
                         f"1 + gamma_f h / K_f (Eq. 23 linearised) is {content:.3g}, not positive: the fluid is "
                         "too soft for that suction")
+
+
+def _relative_conductivity(seepage, suction):
+    """k / k_sat (-) at ``suction`` s = -h >= 0 (m) by the case's functions (Eqs. 47, 48, 93; the formulas of
+    sph.models.hydraulics): Gardner's exp(-g_a s), or Mualem's on van Genuchten's or Gardner's effective saturation.
+    0 where it underflows, nan where it does not evaluate."""
+    if suction <= 0.0:
+        return 1.0
+    with np.errstate(all="ignore"):
+        if seepage.conductivity == "gardner":
+            return float(np.exp(-seepage.shape_a * suction))
+        if seepage.retention == "gardner":
+            effective = np.exp(-seepage.shape_a * suction)
+        else:
+            exponent = (1.0 - seepage.shape_n) / seepage.shape_n
+            effective = (1.0 + np.float64(seepage.shape_a * suction) ** seepage.shape_n) ** exponent
+        if not effective > 0.0:
+            return 0.0
+        shape_m = (seepage.shape_n - 1.0) / seepage.shape_n
+        inner = 1.0 - (1.0 - effective ** (1.0 / shape_m)) ** shape_m
+        return float(effective ** seepage.mualem_exponent * inner * inner)
 
 
 def _length_reason(count, dimension):
