@@ -62,8 +62,8 @@ EXPECTED = {
 #: numbers of f_c_inf = f_c0 exp(-t^b i^c / a) with t in hours, so that a is in h^b).
 NOT_QUANTITIES = {
     schema.CaseInfo: {"name", "physics", "description"},
-    schema.Domain: {"dimension", "seed"},
-    schema.TimeSettings: {"progress", "integration", "linear_solver"},
+    schema.Domain: {"dimension", "seed", "max_particles"},
+    schema.TimeSettings: {"progress", "integration", "linear_solver", "max_steps"},
     schema.Advection: {"profile", "regularisation_interval", "scheme"},
     schema.FaceBoundary: {"type"},
     schema.HeadProfile: set(),
@@ -314,4 +314,4 @@ def test_bounds_are_checked_in_the_stored_unit():
     data = copy.deepcopy(BASES["erosion"])
     data["seepage"]["fluid_density"] = "-1 g/cm^3"
     message = str(pytest.raises(CaseError, load_case, data).value)
-    assert "seepage.fluid_density = '-1 g/cm^3': must be positive (kg/m^3)" in message
+    assert "seepage.fluid_density = '-1 g/cm^3': must be >= 1 (kg/m^3): plausibility bound, below air" in message
