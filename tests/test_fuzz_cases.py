@@ -21,10 +21,10 @@ from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
 
 from sph.io.case import available_cases
-from verification.mutation import VALUES, classify, key_paths, path_text, set_value, shipped_case, shorten
+from verification.mutation import TEXT_VALUES, VALUES, classify, key_paths, path_text, set_value, shipped_case, shorten
 
 #: Draws per shipped case: 22 cases x 6 draws run in about a minute on two cores once compiled.
-EXAMPLES_PER_CASE = 6
+EXAMPLES_PER_CASE = 15
 
 #: Particle limit of the drawn cases (domain.max_particles): ten times the largest shipped case's lattice is
 #: still a run of seconds, so a draw that refines the spacing is refused by name instead of running for hours.
@@ -34,7 +34,7 @@ PARTICLE_LIMIT = 40_000
 STEP_LIMIT = 200
 
 #: Factors applied to a shipped number: within its range and just outside it.
-FACTORS = (0.0, 1e-6, 0.5, 0.99, 1.01, 2.0, 1e3, -1.0)
+FACTORS = (0.99, 1.01, 0.5, 2.0, 0.0, 1e-6, 1e3, -1.0)
 
 
 def _base(name):
@@ -44,20 +44,33 @@ def _base(name):
     return data
 
 
-def _values_for(original):
-    """Values of the original's type, and of others."""
-    other_types = st.one_of(st.sampled_from(VALUES), st.booleans(), st.text(max_size=6),
+#: How a value is drawn, with the weights that let most draws reach the solver: of the key's own type near
+#: the shipped value (within and just outside its range), of its type anywhere, or of another type.
+DRAW_KINDS = ("near",) * 6 + ("anywhere", "other type")
+
+
+def _values_for(original, kind):
+    """A strategy for a value replacing ``original``, of the given kind of :data:`DRAW_KINDS`."""
+    text = st.text(alphabet=st.characters(blacklist_categories=("Cs",)), max_size=6)
+    other_types = st.one_of(st.sampled_from(VALUES), st.booleans(), text,
                             st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**15, 10**15))
+    if kind == "other type" or original is None:
+        return other_types
     if isinstance(original, bool):
-        return st.one_of(st.booleans(), other_types)
+        return st.booleans()
     if isinstance(original, (int, float)):
-        near = st.sampled_from(FACTORS).map(lambda factor: original * factor if original else factor)
-        return st.one_of(near, st.floats(min_value=-1e12, max_value=1e12), other_types)
+        if kind == "near":
+            return st.sampled_from(FACTORS).map(lambda factor: type(original)(original * factor) if original
+                                                 else type(original)(factor))
+        return st.floats(min_value=-1e12, max_value=1e12) if isinstance(original, float) else st.integers(
+            -10**15, 10**15)
     if isinstance(original, list):
-        return st.one_of(st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=4),
-                         st.lists(st.sampled_from(FACTORS), min_size=len(original), max_size=len(original)),
-                         other_types)
-    return other_types
+        if kind == "near":
+            return st.lists(st.sampled_from(FACTORS), min_size=len(original), max_size=len(original)).map(
+                lambda factors: [item * factor if isinstance(item, (int, float)) and not isinstance(item, bool)
+                                 else item for item, factor in zip(original, factors)])
+        return st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=4)
+    return text if kind == "anywhere" else st.sampled_from(TEXT_VALUES)
 
 
 @pytest.mark.slow
@@ -76,7 +89,8 @@ def test_no_draw_crashes_the_run(name, tmp_path_factory):
         for part in path:
             original = original[part] if isinstance(original, (dict, list)) and (
                 isinstance(original, list) or part in original) else None
-        value = data.draw(_values_for(original), label="value")
+        kind = data.draw(st.sampled_from(DRAW_KINDS), label="kind")
+        value = data.draw(_values_for(original, kind), label="value")
         outcome, message = classify(set_value(base, path, value), tmp_path_factory.mktemp("draw"))
         where = f"{name}: {path_text(path)} = {value!r}"
         assert outcome in ("rejected", "stopped", "completed"), f"{where}: {outcome}: {message}"

@@ -87,9 +87,13 @@ def shipped_case(name):
 
 def shorten(data, steps=SHORT_STEPS):
     """``data`` with its run cut to ``steps`` of its own time step: end_time and output times in s."""
+    import warnings
+
     from sph.io.case import load_case
 
-    case = load_case(data)
+    with warnings.catch_warnings():  # the shipped output times moved to whole steps: not this function's news
+        warnings.simplefilter("ignore")
+        case = load_case(data)
     time_step = case.time.time_step
     short = copy.deepcopy(data)
     short["time"]["time_step"] = time_step
@@ -215,6 +219,19 @@ def _toml_key(key):
     return key if key.replace("_", "").replace("-", "").isalnum() else json.dumps(key)
 
 
+def _toml_string(text):
+    """A TOML basic string: backslash, quote and control characters escaped, other characters as they are."""
+    escaped = []
+    for character in text:
+        if character in '"\\':
+            escaped.append("\\" + character)
+        elif ord(character) < 0x20 or ord(character) == 0x7F:
+            escaped.append(f"\\u{ord(character):04X}")
+        else:
+            escaped.append(character)
+    return '"' + "".join(escaped) + '"'
+
+
 def _toml_value(value):
     if isinstance(value, bool):
         return "true" if value else "false"
@@ -227,7 +244,7 @@ def _toml_value(value):
             return "inf" if value > 0 else "-inf"
         return repr(value)
     if isinstance(value, str):
-        return json.dumps(value)
+        return _toml_string(value)
     if isinstance(value, list):
         return "[" + ", ".join(_toml_value(item) for item in value) + "]"
     if isinstance(value, dict):
