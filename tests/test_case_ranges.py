@@ -66,7 +66,8 @@ def test_every_shipped_case_loads_with_at_most_one_warning():
         assert case.case.name == name
         assert len(caught) <= 1, name
         assert case.domain.max_particles is None and case.time.max_steps is None
-        assert case.domain.particle_limit == schema.DEFAULT_MAX_PARTICLES
+        assert case.particle_limit == schema.default_particle_limit(
+            case.case.physics, case.domain.dimension, case.time.integration, len(case.time.output_times))
         assert case.time.step_limit == schema.DEFAULT_MAX_STEPS
 
 
@@ -79,7 +80,7 @@ def test_shipped_cases_keep_within_the_default_limits():
                                       if case.adaptive_steps else case.time.time_step)
         longest = max(longest, steps)
         particles = schema.estimated_particles(case.domain, case.case.physics)
-        assert particles <= schema.DEFAULT_MAX_PARTICLES / 10, name
+        assert particles <= case.particle_limit / 100, name
     assert longest == pytest.approx(333.0166955 / 1e-7)
     assert schema.DEFAULT_MAX_STEPS >= 3 * longest
 
@@ -304,7 +305,9 @@ def test_too_many_particles_is_refused_with_the_count_and_the_memory():
     message = error_of(changed("seepage_infiltration_2d_strip", ("domain", "spacing"), 1e-4))
     assert "domain.spacing = 0.0001: the box [0.0, 0.0] - [0.2, 3.0] m needs 6.019e+07 particles" in message
     assert "3 ghost layers on every face included" in message
-    assert "GB, above domain.max_particles = 2000000" in message and "raise domain.max_particles" in message
+    limit = schema.default_particle_limit("seepage", 2, "explicit", 5)
+    assert f"GB, above domain.max_particles = {limit} (its default: the particles of seepage in 2D that fit in 8 GB)" \
+        in message and "raise domain.max_particles" in message
     # (2000 + 6) x (30000 + 6) particles, as sph.core.boundaries.box_with_ghosts makes them
     case = load_case(changed("seepage_infiltration_2d_strip", ("domain", "spacing"), 0.02))
     assert schema.estimated_particles(case.domain, "seepage") == (10 + 6) * (150 + 6)
@@ -313,27 +316,40 @@ def test_too_many_particles_is_refused_with_the_count_and_the_memory():
 def test_the_limit_can_be_raised():
     data = changed("seepage_infiltration_2d_strip", ("domain", "spacing"), 1e-4)
     data["domain"]["max_particles"] = 70_000_000
-    assert load_case(data).domain.particle_limit == 70_000_000
+    assert load_case(data).particle_limit == 70_000_000
 
 
 def test_a_huge_box_is_refused_before_its_lattice_is_built():
-    """advection_top_hat on a 1e5 m box: 1e7 particles (it ran on one particle with a 1e300 m box)."""
-    message = error_of(changed("advection_top_hat", ("domain", "upper"), [1.0e5]))
-    assert "domain.spacing = 0.01: the box [0.0] - [100000.0] m needs 1e+07 particles, about" in message
+    """advection_top_hat on a 1e6 m box: 1e8 particles (it ran on one particle with a 1e300 m box)."""
+    message = error_of(changed("advection_top_hat", ("domain", "upper"), [1.0e6]))
+    assert "domain.spacing = 0.01: the box [0.0] - [1000000.0] m needs 1e+08 particles, about 44.2 GB" in message
     assert "ghost" not in message
 
 
 def test_the_memory_estimate_counts_the_snapshots():
-    one = schema.estimated_memory(1000, "seepage", 2, 1)
-    many = schema.estimated_memory(1000, "seepage", 2, 101)
-    assert many - one == pytest.approx(1000 * 100 * 8 * (schema.SNAPSHOT_FIELDS["seepage"] + 2)
-                                       * schema.SNAPSHOT_COPIES)
-    assert schema.estimated_memory(1, "advection", 1, 0) == schema.MEMORY_PER_PARTICLE[("advection", 2)]
+    two = schema.memory_per_particle("seepage", 2, "explicit", 2)
+    many = schema.memory_per_particle("seepage", 2, "explicit", 102)
+    assert two == schema.MEMORY_PER_PARTICLE[("seepage", 2, "explicit")]
+    assert many - two == 100 * 8 * (schema.SNAPSHOT_FIELDS["seepage"] + 2) * schema.SNAPSHOT_COPIES
+    assert schema.memory_per_particle("advection", 1) == schema.MEMORY_PER_PARTICLE[("advection", 2, "explicit")]
+    assert schema.memory_per_particle("consolidation", 2, "implicit") > schema.memory_per_particle("consolidation", 2)
 
 
-def test_the_default_particle_limit_fits_a_24_gb_machine():
-    worst = max(schema.MEMORY_PER_PARTICLE.values())
-    assert schema.DEFAULT_MAX_PARTICLES * worst <= 24e9 / 3
+def test_the_default_particle_limit_keeps_every_physics_within_the_memory_budget():
+    """The default of domain.max_particles: 8 GB of estimated memory, a third of a 24 GB machine."""
+    assert schema.MEMORY_BUDGET <= 24e9 / 3
+    for physics, dimension, integration in schema.MEMORY_PER_PARTICLE:
+        limit = schema.default_particle_limit(physics, dimension, integration)
+        assert limit * schema.memory_per_particle(physics, dimension, integration) <= schema.MEMORY_BUDGET
+        assert limit >= 100_000, (physics, dimension, integration)
+    data = shipped("consolidation_k4_mixture")
+    data["domain"]["spacing"] = 0.0005  # 206 x 2006 particles: within the explicit default, not the implicit one
+    case, _ = loads(data)
+    assert case.particle_limit > 1_000_000
+    data["time"]["integration"] = "implicit"
+    message = error_of(data)
+    assert "domain.spacing = 0.0005: the box [0.0, 0.0] - [0.1, 1.0] m needs 4.132e+05 particles" in message
+    assert "(its default: the particles of consolidation in 2D that fit in 8 GB)" in message
 
 
 # ---------------------------------------------------------------- derived: steps and times

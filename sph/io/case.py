@@ -435,8 +435,6 @@ class CaseInfo(_Section):
     """Free text."""
 
 
-#: Default of ``domain.max_particles``: see :data:`MEMORY_PER_PARTICLE` for why.
-DEFAULT_MAX_PARTICLES = 2_000_000
 #: Largest ``domain.max_particles``: the neighbour lists hold 32-bit particle indices.
 PARTICLE_LIMIT = 2**31 - 1
 #: Default of ``time.max_steps``: three times the longest shipped case (consolidation_k6_*, 3.33e9 steps of 1e-7 s).
@@ -470,14 +468,11 @@ class Domain(_Section):
     """Neighbour-list skin as a fraction of the smoothing length (-), in [0, 1]."""
     max_particles: Optional[Annotated[int, _integer(minimum=1, maximum=PARTICLE_LIMIT,
                                                     why="the neighbour lists hold 32-bit indices")]] = None
-    """Largest number of particles (ghosts included) the case may need; default (not given)
-    :data:`DEFAULT_MAX_PARTICLES`, 2,000,000, safe on a 24 GB machine (see :data:`MEMORY_PER_PARTICLE`). The
-    loader estimates the count and the memory before anything is allocated; raise this to run a larger case."""
-
-    @property
-    def particle_limit(self):
-        """``max_particles``, or its default :data:`DEFAULT_MAX_PARTICLES` when not given."""
-        return DEFAULT_MAX_PARTICLES if self.max_particles is None else self.max_particles
+    """Largest number of particles (ghosts included) the case may have; default (not given): as many as the
+    physics is estimated to hold in :data:`MEMORY_BUDGET`, 8 GB, a third of a 24 GB machine
+    (:attr:`Case.particle_limit`, :data:`MEMORY_PER_PARTICLE`: about 2e7 for 2D advection, 2e6 for 2D seepage
+    in the implicit mode, 4e5 for 2D consolidation in the implicit mode). The loader estimates the count and
+    the memory before anything is allocated; give this to run a larger case."""
 
 
 class TimeSettings(_Section):
@@ -946,6 +941,14 @@ class Case(_Section):
         return getattr(self, PHYSICS_SECTIONS[self.case.physics][-1])
 
     @property
+    def particle_limit(self):
+        """``domain.max_particles``, or its default (:func:`default_particle_limit`) when not given."""
+        if self.domain.max_particles is not None:
+            return self.domain.max_particles
+        return default_particle_limit(self.case.physics, self.domain.dimension, self.time.integration,
+                                      len(self.time.output_times))
+
+    @property
     def adaptive_steps(self):
         """True when the run takes steps of its own length and stops exactly at each output time (the implicit
         mode of seepage and erosion); False in the fixed-step modes (explicit, and consolidation's implicit
@@ -1387,22 +1390,33 @@ def _cross_field_problems(data, sections):
 #: Physics whose particle set has ghost layers round the box (sph.core.boundaries.box_with_ghosts).
 GHOST_PHYSICS = ("seepage", "erosion", "consolidation")
 
-#: Resident memory of a run per particle, ghosts included (bytes): (physics, dimension) -> bytes, the largest
-#: of the explicit and implicit modes (and, for consolidation, with erosion), rounded up. Measured as the peak
-#: resident set a run adds over the same process after a run of 12 particles per axis (imports and compiled
-#: code), sampled from /proc/self/statm every 2 ms, with two snapshots, for 200 and 500 particles per axis in 2D
-#: and 35 and 60 in 3D, dx = 0.01 m, 20 steps:
-#: ``NUMBA_NUM_THREADS=1 python measure.py PHYSICS DIM COUNT [implicit]`` (the script is quoted in
-#: docs/decisions.md D62). 1D takes the 2D figure (fewer neighbours, so less). Snapshots come on top
-#: (:func:`estimated_memory`). The default domain.max_particles, 2,000,000, keeps the largest of these below
-#: 6 GB, a quarter of a 24 GB machine, which leaves room for the other core's run and the result files.
+#: Resident memory of a run per particle, ghosts included (bytes), with two snapshots:
+#: (physics, dimension, "explicit" or "implicit") -> bytes; 1D takes the 2D figure (fewer neighbours, so less).
+#: Measured as the peak resident set a run adds to its process after a run of 12 particles per axis (imports,
+#: compiled code), sampled from /proc/self/statm every 2 ms; dx = 0.01 m, 20 steps of the shipped case's physics
+#: (seepage_infiltration_2d_strip, erosion_column_1d, simple_shear_s00_e00, consolidation_k4_mixture,
+#: coupled_erosion_column_1d for consolidation with erosion), NUMBA_NUM_THREADS=1, 200^2 and 500^2 particles
+#: in 2D, 35^3 and 60^3 (implicit: 50^3) in 3D. Measured per particle (small, large box):
+#: advection 2D 305, 309, 3D 632, 670; seepage 2D 528, 523, 3D 1209, 1220, implicit 2D 3139, 3151,
+#: implicit 3D 5850, 6236; erosion 2D 1049, 1051, 3D 1236, 1305, implicit 2D 3365, 3205, implicit 3D 6005, 6435;
+#: simple_shear 2D 778, 818; consolidation 2D 1273, 1286, with erosion 1539, 1586, implicit 2D 12291, 15147
+#: (the sparse factorisation's fill-in grows with the count), implicit with erosion 12553, 15377. The peaks of
+#: ``/usr/bin/time -v`` ("Maximum resident set size") of the small and large runs give the same slopes within
+#: 5 % (advection 2D 319, seepage 2D 505 bytes). The table is the largest figure times 1.2, rounded; the
+#: implicit consolidation's 20000 holds to about 2e6 particles if its growth (N^0.11) continues.
 MEMORY_PER_PARTICLE = {
-    ("advection", 2): 400, ("advection", 3): 800,
-    ("seepage", 2): 700, ("seepage", 3): 1700,
-    ("erosion", 2): 1500, ("erosion", 3): 3000,
-    ("simple_shear", 2): 1000,
-    ("consolidation", 2): 3000,
+    ("advection", 2, "explicit"): 370, ("advection", 3, "explicit"): 800,
+    ("seepage", 2, "explicit"): 640, ("seepage", 3, "explicit"): 1500,
+    ("seepage", 2, "implicit"): 3800, ("seepage", 3, "implicit"): 7500,
+    ("erosion", 2, "explicit"): 1300, ("erosion", 3, "explicit"): 1600,
+    ("erosion", 2, "implicit"): 4100, ("erosion", 3, "implicit"): 7800,
+    ("simple_shear", 2, "explicit"): 1000,
+    ("consolidation", 2, "explicit"): 1900, ("consolidation", 2, "implicit"): 20000,
 }
+
+#: Memory a case may take under the default ``domain.max_particles`` (bytes): 8 GB, a third of a 24 GB
+#: two-core machine, which leaves room for a second run on the other core, the system and the result files.
+MEMORY_BUDGET = 8.0e9
 
 #: Fields each runner stores per particle and snapshot besides the positions (sph.simulation.field_names; the
 #: largest set, a consolidation with erosion counted at 20 + 2 per axis).
@@ -1410,6 +1424,9 @@ SNAPSHOT_FIELDS = {"advection": 2, "seepage": 8, "erosion": 18, "simple_shear": 
 
 #: Copies of each snapshot a run holds at its end: the runner's list, the arrays of the Result and their copy.
 SNAPSHOT_COPIES = 3
+
+#: Snapshots in the runs of :data:`MEMORY_PER_PARTICLE`; each further one adds its fields to the estimate.
+MEASURED_SNAPSHOTS = 2
 
 
 def ghost_layers(domain, physics):
@@ -1432,12 +1449,21 @@ def estimated_particles(domain, physics):
     return math.prod(count + 2 * layers for count in lattice_counts(domain))
 
 
-def estimated_memory(particles, physics, dimension, snapshots):
-    """Estimated resident memory of a run (bytes): :data:`MEMORY_PER_PARTICLE` and the stored snapshots (8 bytes
-    per field and coordinate, :data:`SNAPSHOT_COPIES` copies)."""
-    per_particle = MEMORY_PER_PARTICLE[(physics, max(dimension, 2))]
+def memory_per_particle(physics, dimension, integration="explicit", snapshots=MEASURED_SNAPSHOTS):
+    """Estimated resident memory of a run per particle (bytes): :data:`MEMORY_PER_PARTICLE` and the snapshots
+    beyond :data:`MEASURED_SNAPSHOTS` (8 bytes per field and coordinate, :data:`SNAPSHOT_COPIES` copies)."""
+    mode = "implicit" if integration == "implicit" else "explicit"
+    per_particle = MEMORY_PER_PARTICLE.get((physics, max(dimension, 2), mode))
+    if per_particle is None:  # a combination the loader refuses anyway (simple_shear in 3D, ...): the largest
+        per_particle = max(value for (name, _, _), value in MEMORY_PER_PARTICLE.items() if name == physics)
     per_snapshot = 8 * (SNAPSHOT_FIELDS[physics] + dimension) * SNAPSHOT_COPIES
-    return float(particles) * (per_particle + per_snapshot * snapshots)
+    return per_particle + per_snapshot * max(snapshots - MEASURED_SNAPSHOTS, 0)
+
+
+def default_particle_limit(physics, dimension, integration="explicit", snapshots=MEASURED_SNAPSHOTS):
+    """The default of ``domain.max_particles``: the particles estimated to fit in :data:`MEMORY_BUDGET`."""
+    return min(PARTICLE_LIMIT, int(MEMORY_BUDGET // memory_per_particle(physics, dimension, integration,
+                                                                       snapshots)))
 
 
 def whole_steps(times, time_step):
@@ -1478,15 +1504,21 @@ def _derived_problems(sections, problem, axes_ok):
                         f"ghost layers of {physics} (2 h + skin = {2 + domain.skin_ratio:g} x domain.smoothing_ratio "
                         f"= {domain.smoothing_ratio:g} spacings) need: take a smaller spacing")
             particles = estimated_particles(domain, physics)
-            snapshots = len(time.output_times) if time is not None else 2
-            if particles > domain.particle_limit:
-                memory = estimated_memory(particles, physics, domain.dimension, snapshots)
+            snapshots = len(time.output_times) if time is not None else MEASURED_SNAPSHOTS
+            integration = time.integration if time is not None else "explicit"
+            per_particle = memory_per_particle(physics, domain.dimension, integration, snapshots)
+            limit = domain.max_particles
+            default = ""
+            if limit is None:
+                limit = default_particle_limit(physics, domain.dimension, integration, snapshots)
+                default = (f" (its default: the particles of {physics} in {domain.dimension}D that fit in "
+                           f"{MEMORY_BUDGET / 1e9:g} GB)")
+            if particles > limit:
                 ghosts = f", {layers} ghost layers on every face included" if layers else ""
                 problem(("domain", "spacing"),
                         f"the box {list(domain.lower)} - {list(domain.upper)} m needs {particles:.4g} particles"
-                        f"{ghosts}, about {memory / 1e9:.3g} GB, above domain.max_particles = "
-                        f"{domain.particle_limit}: take a larger spacing or a smaller box, or raise "
-                        "domain.max_particles")
+                        f"{ghosts}, about {particles * per_particle / 1e9:.3g} GB, above domain.max_particles = "
+                        f"{limit}{default}: take a larger spacing or a smaller box, or raise domain.max_particles")
 
     times = time.output_times if time is not None else ()
     times_ok = (time is not None and bool(times) and time.end_time > time.time_step
