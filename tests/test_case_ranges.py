@@ -528,3 +528,12 @@ def test_a_conductivity_that_underflows_at_the_initial_suction_is_refused(name, 
     assert (f"seepage.shape_a = {shape_a!r}: at the largest suction of the initial state and the boundaries, "
             f"s = {suction:g} m, the conductivity k_sat exp(-g_a s) is 0 k_sat") in message
     load_case(changed(name, ("seepage", "shape_a"), 100.0))
+
+
+def test_a_load_that_closes_the_pores_elastically_is_refused():
+    """coupled_infiltration_1d under 1e10 Pa: the run failed with "porosity, conductivity and fluid_bulk_modulus
+    must be positive" (no key named)."""
+    message = error_of(changed("coupled_infiltration_1d", ("consolidation", "load"), 1.0e10))
+    assert "consolidation.load = 10000000000.0: compresses the skeleton elastically by load / M = 3.37" in message
+    assert "at least the porosity 0.36: the pores would close" in message
+    loads(changed("coupled_infiltration_1d", ("consolidation", "load"), 1.0e8))

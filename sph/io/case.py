@@ -1589,9 +1589,18 @@ def _derived_problems(sections, problem, axes_ok):
                     "shear_rate or time_step")
 
     seepage = sections.get("seepage")
+    consolidation = sections.get("consolidation")
+    if consolidation is not None and seepage is not None and consolidation.load > 0.0:
+        nu = consolidation.poisson_ratio
+        constrained = consolidation.young_modulus * (1.0 - nu) / ((1.0 + nu) * (1.0 - 2.0 * nu))
+        strain = consolidation.load / constrained
+        if strain >= seepage.porosity:
+            problem(("consolidation", "load"),
+                    f"compresses the skeleton elastically by load / M = {strain:.3g} (M = E (1 - nu) / ((1 + nu) "
+                    f"(1 - 2 nu)) = {constrained:.4g} Pa, the constrained modulus), at least the porosity "
+                    f"{seepage.porosity:g}: the pores would close")
     if seepage is not None and domain is not None and axes_ok:
         heads = [condition.head for condition in seepage.boundaries.values() if condition.type == "head"]
-        consolidation = sections.get("consolidation")
         if consolidation is not None:
             heads += [condition.head for condition in consolidation.drained_boundaries.values()
                       if condition.type == "head"]
