@@ -11,6 +11,7 @@ import copy
 import inspect
 import math
 import warnings
+from itertools import pairwise
 from typing import Annotated, get_args, get_origin
 
 import numpy as np
@@ -217,7 +218,7 @@ def test_a_dimensionless_value_given_as_a_string_is_refused():
 def field_docstrings(model):
     """key -> the docstring written under it in the source of the section model."""
     body = ast.parse(inspect.getsource(model)).body[0].body
-    return {node.target.id: following.value.value for node, following in zip(body, body[1:])
+    return {node.target.id: following.value.value for node, following in pairwise(body)
             if isinstance(node, ast.AnnAssign) and isinstance(following, ast.Expr)
             and isinstance(following.value, ast.Constant) and isinstance(following.value.value, str)}
 

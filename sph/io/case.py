@@ -24,6 +24,7 @@ import numbers
 import re
 import warnings
 from collections.abc import Mapping
+from itertools import pairwise
 from pathlib import Path
 from typing import Annotated, Optional, get_args, get_origin
 
@@ -1523,7 +1524,7 @@ def _derived_problems(sections, problem, axes_ok):
     times = time.output_times if time is not None else ()
     times_ok = (time is not None and bool(times) and time.end_time > time.time_step
                 and all(0.0 <= value <= time.end_time for value in times)
-                and all(later - earlier >= time.time_step * (1.0 - 1e-9) for earlier, later in zip(times, times[1:])))
+                and all(later - earlier >= time.time_step * (1.0 - 1e-9) for earlier, later in pairwise(times)))
     steps_ok = False
     if time is not None and time.end_time > time.time_step:
         limit = time.step_limit
