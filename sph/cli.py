@@ -38,9 +38,10 @@ import os
 import signal
 import sys
 import time
+import warnings
 from pathlib import Path
 
-from sph.io.case import CaseError, available_cases, case_path, load_case
+from sph.io.case import CaseError, CaseWarning, available_cases, case_path, load_case
 from sph.io.results import RunInterrupted
 
 #: Exit code for bad input: invalid case file, existing result, bad option.
@@ -111,7 +112,9 @@ def _parser():
 
 
 def resolve_case(text):
-    """Load ``text`` as a case file path, or else as the name of a shipped case; CaseError if neither."""
+    """Load ``text`` as a case file path, or else as the name of a shipped case; CaseError if neither.
+
+    A :class:`sph.io.case.CaseWarning` (output times moved to whole steps) is issued as by load_case."""
     path = Path(text)
     if path.suffix == ".toml" or path.exists() or len(path.parts) > 1:
         return load_case(path)
@@ -125,11 +128,23 @@ def resolve_case(text):
     return load_case(shipped)
 
 
+def _load_quietly(text):
+    """``(case, notes)``: :func:`resolve_case` with its CaseWarnings collected as one-line notes."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", CaseWarning)
+        case = resolve_case(text)
+    notes = [str(item.message) for item in caught if issubclass(item.category, CaseWarning)]
+    for item in caught:  # anything else is shown as it would have been
+        if not issubclass(item.category, CaseWarning):
+            warnings.showwarning(item.message, item.category, item.filename, item.lineno)
+    return case, notes
+
+
 def _command_run(arguments):
     """``sph run``: validate everything, then call :func:`sph.simulation.run`."""
     from sph.io.results import RESULT_FILE, check_output_directory
 
-    case = resolve_case(arguments.case)
+    case, notes = _load_quietly(arguments.case)
     try:
         check_output_directory(arguments.out, overwrite=arguments.overwrite)
     except OSError as error:
@@ -144,6 +159,9 @@ def _command_run(arguments):
 
     from sph.simulation import SimulationError, run
 
+    if not arguments.quiet:  # after the input checks, so that an error stays the only line
+        for note in notes:
+            print(f"note: {note}", file=sys.stderr)
     previous = _stop_on_sigterm()
     started = time.time()
     try:
@@ -193,7 +211,7 @@ def _command_cases(arguments):
     width = max((len(name) for name in names), default=0)
     for name in names:
         try:
-            description = load_case(case_path(name)).case.description
+            description = _load_quietly(str(case_path(name)))[0].case.description
         except CaseError as error:
             description = f"(invalid: {error})"
         print(f"{name:<{width}}  {description}".rstrip())
