@@ -25,6 +25,22 @@ Stable time steps
     combined (Eq. 85): :math:`\Delta t = \min(\Delta t_S, \Delta t_F)`.
     Transport (not in the paper; the usual advective bound):
     :math:`\Delta t \le C^a h / \max|\mathbf{v}|`.
+
+Courant limits of the advection schemes (:data:`ADVECTION_COURANT_LIMITS`)
+    For the whole-step values the predictor above is the two-step Adams-Bashforth method,
+    :math:`\chi_{n+1} = \chi_n + \Delta t\,(\tfrac32 \dot\chi_n - \tfrac12 \dot\chi_{n-1})`, whose
+    amplification g for a rate :math:`\lambda\chi` solves :math:`g^2 - (1 + \tfrac32 z) g + \tfrac12 z = 0`,
+    :math:`z = \lambda\Delta t`. Its stability region meets the real axis in [-1, 0] and the imaginary axis
+    only at 0. The von Neumann symbols of the transport operators of :mod:`sph.solvers.transport` on a uniform
+    lattice with h = 1.3 dx, :math:`\lambda = \mu |\mathbf{v}|/h`, with the Courant number
+    :math:`C = |\mathbf{v}|\Delta t/h` (computed in ``tests/test_integrate.py``):
+
+    * upwind: :math:`\mu` fills a loop in the left half-plane down to Re = -1.96 (1D) and -2.04 (2D along an
+      axis), so :math:`|g| \le 1` up to C = 0.51 (1D), 0.49 (2D, the worst direction): limit 0.45;
+    * central (Eq. 90): :math:`\mu` is imaginary, up to :math:`|\mu|` = 1.03 (1D) and 1.06 (2D). No step is
+      strictly stable; :math:`|g| = 1 + (\mu C)^4/4` per step, which at C = 0.3 makes the shortest waves
+      grow by 1 % per smoothing length travelled (3 % per step at C = 0.5): limit 0.3;
+    * limited: the central scheme where the field is smooth, the upwind state at extrema: the smaller, 0.3.
 """
 
 import numpy as np
@@ -36,6 +52,8 @@ SOLID_COURANT = 0.2
 FLUID_COURANT = 0.1
 #: Courant number for transport by a velocity field (a default, not the paper's).
 ADVECTION_COURANT = 0.5
+#: Largest Courant number |v| dt / h of the advection physics per transport scheme (module docstring).
+ADVECTION_COURANT_LIMITS = {"central": 0.3, "upwind": 0.45, "limited": 0.3}
 
 GRAVITY = 9.81
 WATER_DENSITY = 1000.0
@@ -85,7 +103,7 @@ def fluid_time_step(
 
 
 def advection_time_step(smoothing_length, velocity, courant=ADVECTION_COURANT):
-    """Largest step (s) for transport at ``velocity`` ((n, dim) or (dim,), m/s)."""
+    """Largest step (s) for transport at ``velocity`` ((n, dim) or (dim,), m/s): courant h / max |v|."""
     speed = np.max(np.linalg.norm(np.atleast_2d(velocity), axis=1))
     return np.inf if speed == 0 else courant * smoothing_length / speed
 
@@ -149,3 +167,43 @@ def check_stable_step(time_step, bound, step, what="Eq. 84"):
 
 class StabilityError(RuntimeError):
     """The time step exceeds a stable bound (Eqs. 83-85)."""
+
+
+class NonFiniteError(FloatingPointError):
+    """The solution stopped being finite; ``step`` and ``particle`` say where."""
+
+    def __init__(self, message, step, particle):
+        super().__init__(message)
+        self.step = step
+        self.particle = particle
+
+
+class OutOfBoundsError(NonFiniteError):
+    """A field left its physical bounds (or stopped being finite) at a step: ``field``, ``particle``, ``value``,
+    ``bounds`` (low, high) in the field's units and ``step`` say where."""
+
+    def __init__(self, message, field_name, particle, value, bounds, step):
+        super().__init__(message, step, particle)
+        self.field = field_name
+        self.value = value
+        self.bounds = bounds
+
+
+def out_of_bounds(field_name, particle, value, bounds, step, time, where="particle", reason="", detail=""):
+    """The :class:`OutOfBoundsError` of ``field_name`` = ``value`` at ``where`` ``particle``, outside ``bounds``
+    (low, high) at ``step`` and ``time`` (s); ``reason`` says where the bounds come from, ``detail`` is appended
+    to the message."""
+    low, high = bounds
+    value = float(value)
+    if np.isfinite(value):
+        because = f" ({reason})" if reason else ""
+        outside = f"left its bounds [{low:.6g}, {high:.6g}]{because}"
+    else:
+        outside = "is not finite"
+    return OutOfBoundsError(f"{field_name} = {value!r} at {where} {particle} {outside} at step {step} "
+                            f"(t = {time:.6g} s){detail}", field_name, int(particle), value, (low, high), int(step))
+
+
+#: The largest float64: the upper bound of a field without one, so that the comparison low <= x <= high
+#: still fails for inf and NaN.
+NO_BOUND = float(np.finfo(np.float64).max)

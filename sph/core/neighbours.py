@@ -5,6 +5,8 @@ skin``); every particle gathers, from the cells within two of its own, the parti
 than ``cutoff``. The list stays valid while no particle has moved farther than
 ``skin / 2`` since it was built (two particles then approach by at most
 ``skin``), so :func:`needs_rebuild` tells the time loop when to build again.
+A search refuses positions that are not finite or spread over more than
+:data:`MAX_GRID_CELLS` cells (a blown-up particle set).
 
 The list is stored padded: ``indices[i, :counts[i]]`` are the neighbours of
 ``i`` (itself excluded), in the order of the sorted cells. Each particle
@@ -23,6 +25,10 @@ import numpy as np
 from sph.core.jit import inlined, parallel, prange, serial
 
 _INITIAL_WIDTH = 32
+#: The most cells the grid of a search may have. A particle set spread wider has blown up (a particle flung
+#: away at a huge but finite speed); its cell counts would overflow int64 in the compiled binning and index
+#: outside its arrays (a segmentation fault), so the search refuses it (:func:`_checked_grid`).
+MAX_GRID_CELLS = 2**31
 #: Cells per search radius: cells of edge cutoff/2 and a stencil of two cells
 #: each way scan about 30 % fewer candidates in 2D than cells of edge cutoff.
 _CELLS_PER_CUTOFF = 2
@@ -198,6 +204,25 @@ def _grid(positions, cutoff):
     return origin, shape
 
 
+def _checked_grid(positions, cell_size):
+    """:func:`_grid` of ``positions`` ((n, dim), m) for cells of edge ``cell_size`` (m), after checking that the
+    positions are finite (FloatingPointError) and that the grid has at most MAX_GRID_CELLS cells (ValueError):
+    a NaN or inf would be binned into an edge cell and miss its neighbours, a set spread too wide would
+    overflow the cell count."""
+    finite = np.isfinite(positions).all(axis=1)
+    if not finite.all():
+        bad = int(np.flatnonzero(~finite)[0])
+        raise FloatingPointError(f"positions: particle {bad} at {positions[bad].tolist()} m is not finite: no "
+                                 f"neighbour search")
+    if positions.shape[0]:
+        extent = positions.max(axis=0) - positions.min(axis=0)
+        cells = float(np.prod(np.floor(extent / cell_size) + 1.0))
+        if not cells <= MAX_GRID_CELLS:
+            raise ValueError(f"positions spread over {extent.tolist()} m: {cells:.3g} cells of {cell_size:.3g} m, "
+                             f"more than {MAX_GRID_CELLS}: the particle set has blown up")
+    return _grid(positions, cell_size)
+
+
 def build_neighbour_list(positions, smoothing_length, skin=0.0, width=None):
     """Build the neighbour list of ``positions`` ((n, dim) array, m).
 
@@ -236,7 +261,7 @@ def rebuild_neighbour_list(neighbours, positions, smoothing_length):
         )
     cutoff = 2.0 * smoothing_length + neighbours.skin
     cell_size = cutoff / _CELLS_PER_CUTOFF
-    origin, shape = _grid(positions, cell_size)
+    origin, shape = _checked_grid(positions, cell_size)
     coords = _cell_coordinates(positions, origin, cell_size, shape)
     cell_start, cell_particles = _bin_particles(coords, shape)
     sorted_xyz = _sorted_coordinates(positions, cell_particles)
@@ -283,7 +308,7 @@ def cell_sort_order(positions, cell_size):
     positions = np.ascontiguousarray(positions, dtype=np.float64)
     if not cell_size > 0.0:
         raise ValueError(f"cell_size = {cell_size!r}: must be positive (m)")
-    origin, shape = _grid(positions, cell_size)
+    origin, shape = _checked_grid(positions, cell_size)
     coords = _cell_coordinates(positions, origin, cell_size, shape)
     _, cell_particles = _bin_particles(coords, shape)
     return cell_particles

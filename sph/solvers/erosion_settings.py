@@ -1,12 +1,13 @@
 """Settings and errors shared by the erosion solvers of rigid soil (:mod:`sph.solvers.seepage_erosion`) and of
 deforming soil (:mod:`sph.solvers.coupled_erosion`): the laws and coefficients of erosion, deposition, transport
 and permeability (:class:`ErosionSettings`, SI units), the mixture balances and flow modes, and the error raised
-when a volume fraction leaves [0, 1]."""
+when a volume fraction leaves [0, 1] or a saturation [S_res, S_sat]."""
 
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from sph.core.integrate import OutOfBoundsError
 from sph.models.erosion import (DEPOSITION_LAWS, EROSION_LAWS, R_CRITICAL_GRADIENT, R_DEPOSITION_COEFFICIENT,
                                 R_EROSION_COEFFICIENT, R_SATURATION_THRESHOLD, R_SOLID_DENSITY, R_WATER_DENSITY,
                                 RATE_PARAMETER_COUNT, ULTIMATE_FINES, law_code)
@@ -23,19 +24,17 @@ PAPER_BALANCE = MIXTURE_BALANCES["paper"]
 #: be the steady solution (a saturated rigid specimen with constant k_sat, as in Sterpi's test, Sec. 4.4);
 #: the explicit bound of Eq. 84 does not apply, only the advection bound.
 FLOW_MODES = {"transient": 0, "steady": 1}
-#: Round-off allowed outside [0, 1] before a volume fraction counts as broken.
+#: Round-off allowed outside [0, 1] before a volume fraction counts as broken (and outside [S_res, S_sat]
+#: before a saturation does).
 FRACTION_TOLERANCE = 1.0e-12
 
 
-class VolumeFractionError(FloatingPointError):
-    """A volume fraction left [0, 1]; ``field``, ``particle`` (soil index), ``value``, ``step`` say where."""
+class VolumeFractionError(OutOfBoundsError):
+    """A volume fraction left [0, 1] (a saturation [S_res, S_sat]); ``field``, ``particle`` (soil index),
+    ``value``, ``bounds``, ``step`` say where."""
 
-    def __init__(self, message, field_name, particle, value, step):
-        super().__init__(message)
-        self.field = field_name
-        self.particle = particle
-        self.value = value
-        self.step = step
+    def __init__(self, message, field_name, particle, value, step, bounds=(0.0, 1.0)):
+        super().__init__(message, field_name, particle, value, bounds, step)
 
 
 @dataclass(frozen=True)
