@@ -14,13 +14,23 @@ the particles themselves do not move here, so the neighbour list and the
 renormalisation matrices are built once.
 
 The time loop runs in compiled code (:func:`_advance`) in chunks of 1 % of
-the run; between chunks Python checks that the solution is finite and reports
-progress, and at the output steps it yields the snapshots.
+the run; between chunks Python reports progress, and at the output steps it yields the snapshots.
+
+Bounds: every step checks the whole-step concentration of every particle against
+:func:`concentration_bounds`, [C_low - a R, C_high + a R] with C_low = min(0, min C_0), C_high = max C_0,
+R = C_high - C_low and a = :data:`CONCENTRATION_OVERSHOOT` = 1, and stops at the first step and particle
+outside (or not finite) with :class:`sph.core.integrate.OutOfBoundsError`. The physical range is [C_low,
+C_high] (no new extrema); the margin is there for the central scheme's wiggles, which stay bounded in a
+healthy run: measured on the shipped cases (dx = 0.01 m, h = 1.3 dx, every step of the full run), the
+Gaussian goes down to -0.042 (central) and the top hat to [-0.022, 1.022] with the Shepard filter every 160
+steps, [-0.455, 1.455] without it (the same after three times the distance) and [-0.49, 1.47] at C = 0.3; the
+upwind and limited schemes stay within [-0.15, 1.15]. A run that blows up grows geometrically and passes
+the margin within a few steps of leaving that range.
 """
 
 import numpy as np
 
-from sph.core.integrate import advance_half_step, predict_whole_step
+from sph.core.integrate import NonFiniteError, advance_half_step, out_of_bounds, predict_whole_step  # noqa: F401
 from sph.core.jit import inlined, parallel, prange, serial
 from sph.core.kernels import gradient_shape, normalisation
 from sph.core.neighbours import build_neighbour_list, neighbour_at
@@ -28,13 +38,28 @@ from sph.core.operators import (apply_matrix, gradient_all, raw_gradient_at, ren
                                 shepard_all)
 
 
-class NonFiniteError(FloatingPointError):
-    """The solution stopped being finite; ``step`` and ``particle`` say where."""
+#: The margin of :func:`concentration_bounds` beyond the physical range, in units of that range (module
+#: docstring).
+CONCENTRATION_OVERSHOOT = 1.0
 
-    def __init__(self, message, step, particle):
-        super().__init__(message)
-        self.step = step
-        self.particle = particle
+
+def concentration_bounds(initial_concentration):
+    """(low, high) of the per-step check: [C_low - a R, C_high + a R], C_low = min(0, min C_0), C_high =
+    max C_0, R = C_high - C_low, a = :data:`CONCENTRATION_OVERSHOOT` (module docstring); C in its own unit."""
+    initial = np.asarray(initial_concentration, dtype=np.float64)
+    low = min(0.0, float(initial.min())) if initial.size else 0.0
+    high = max(low, float(initial.max())) if initial.size else 0.0
+    margin = CONCENTRATION_OVERSHOOT * (high - low)
+    return low - margin, high + margin
+
+
+@serial
+def first_outside(values, low, high):
+    """Index of the first entry of ``values`` outside [low, high] or not finite; -1 if none."""
+    for i in range(values.shape[0]):
+        if not low <= values[i] <= high:
+            return i
+    return -1
 
 
 @inlined
@@ -206,11 +231,18 @@ def transport_rates(scheme, concentration, velocity, fixed, positions, volumes, 
 @serial
 def _advance(
     half_step, whole_step, rate, scratch, velocity, fixed, positions, volumes, indices, counts,
-    smoothing_length, renormalisation, time_step, first_step, step_count, regularisation_interval, scheme,
+    smoothing_length, renormalisation, time_step, first_step, step_count, regularisation_interval, scheme, low, high,
 ):
-    """Steps first_step+1 .. first_step+step_count; whole_step ends as C at the last step."""
+    """Steps first_step+1 .. first_step+step_count; whole_step ends as C at the last step.
+
+    Returns (step, particle) of the first step whose whole-step C has a particle outside [low, high] (or not
+    finite), the arrays then holding that step's predicted C; (first_step + step_count, -1) otherwise.
+    """
     for step in range(first_step + 1, first_step + step_count + 1):
         predict_whole_step(half_step, rate, time_step, whole_step)
+        outside = first_outside(whole_step, low, high)
+        if outside >= 0:
+            return step, outside
         transport_rates(
             scheme, whole_step, velocity, fixed, positions, volumes, indices, counts, smoothing_length,
             renormalisation, rate,
@@ -221,6 +253,7 @@ def _advance(
             for i in range(half_step.shape[0]):
                 if not fixed[i]:
                     half_step[i] = scratch[i, 0]
+    return first_step + step_count, -1
 
 
 def iterate_advection(
@@ -236,11 +269,13 @@ def iterate_advection(
     skin=0.0,
     progress=None,
     scheme="central",
+    bounds=None,
 ):
     """Integrate Eq. 90, yielding ``(step, concentration)`` at each of ``output_steps``.
 
     A generator, so that a caller can store each snapshot as it comes and keep
-    it if a later step fails (:class:`NonFiniteError`). The yielded array is
+    it if a later step fails (:class:`sph.core.integrate.OutOfBoundsError`, a :class:`NonFiniteError`, at the
+    first step with a concentration outside ``bounds`` or not finite). The yielded array is
     reused: copy it to keep it.
 
     Parameters
@@ -262,6 +297,8 @@ def iterate_advection(
         "limited" (pairwise MUSCL with minmod: second order where smooth, no wiggles).
     progress : optional callable ``progress(step, last_step)`` called at each snapshot
         and at least every 1 % of the run.
+    bounds : (low, high) of the concentration checked at every step; None: :func:`concentration_bounds` of
+        the initial concentration.
 
     """
     positions = np.ascontiguousarray(positions, dtype=np.float64)
@@ -296,19 +333,22 @@ def iterate_advection(
     whole_step = concentration.copy()
     scratch = np.empty((count, 1))
 
+    low, high = concentration_bounds(concentration) if bounds is None else (float(bounds[0]), float(bounds[1]))
+    reason = "the initial range with the margin of sph.solvers.transport" if bounds is None else "as given"
     last_step = int(output_steps[-1]) if output_steps.size else 0
     chunk = max(1, last_step // 100)
     step = 0
     for target in output_steps:
         while step < target:
             todo = min(chunk, int(target) - step)
-            _advance(
+            step, outside = _advance(
                 half_step, whole_step, rate, scratch, velocity, fixed, positions, volumes, indices, counts,
                 float(smoothing_length), renormalisation, float(time_step), step, todo, int(regularisation_interval),
-                scheme_code,
+                scheme_code, low, high,
             )
-            step += todo
-            _check_finite(whole_step, step)
+            if outside >= 0:
+                raise out_of_bounds("concentration", outside, whole_step[outside], (low, high), step,
+                                    step * time_step, reason=reason)
             if progress is not None:
                 progress(step, last_step)
         yield int(target), (concentration if target == 0 else whole_step)
@@ -326,16 +366,6 @@ def advect(positions, volumes, smoothing_length, velocity, initial_concentration
         )
     ]
     return np.array(snapshots)
-
-
-def _check_finite(values, step):
-    bad = np.flatnonzero(~np.isfinite(values))
-    if bad.size:
-        raise NonFiniteError(
-            f"concentration is not finite at step {step} (first bad particle {bad[0]}, {bad.size} in all)",
-            step,
-            int(bad[0]),
-        )
 
 
 def inflow_particles(positions, velocity, lower, upper, depth):
