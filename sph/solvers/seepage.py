@@ -21,6 +21,16 @@ storage, which is far more restrictive than the diffusivity
 :math:`k(h)/C_r` that governs stability (for Gardner's functions the two
 differ by :math:`e^{g_a |h|}`); the saturated branch is the same.
 
+Bounds, checked at every step (:func:`_advance`): the total head of every soil particle must be finite and,
+where no face prescribes a flux, within the initial and face heads widened by their range (at least
+:data:`HEAD_MARGIN_FLOOR`): :math:`C_r\,\partial H/\partial t = \nabla\cdot(k\nabla H)` with
+:math:`C_r > 0` is parabolic in H (z is fixed on rigid soil), so H keeps to the range of its initial values
+and of the heads prescribed on faces (the weak maximum principle; impervious faces add no extremum). The
+margin is for the corrected Laplacian, whose weights are not all positive; a step above Eq. 84 grows a
+checkerboard geometrically and leaves the range within a few steps. A flux face adds water without a
+bound of this kind (an impervious box filled through its top rises without limit), so there only
+finiteness is checked. A state outside stops the run with :class:`sph.core.integrate.OutOfBoundsError`.
+
 Water balance: the stored water :math:`W = \sum_i V_i \phi S_r(h_i)(1 + \gamma_f h_i / K_f)`
 against what entered through flux faces and the exchange with head faces,
 accumulated every step.
@@ -31,7 +41,15 @@ from collections import namedtuple
 import numpy as np
 
 from sph.core.boundaries import FLUX, HEAD, box_with_ghosts, head_face_ghost
-from sph.core.integrate import FLUID_COURANT, StabilityError, check_stable_step, fluid_time_step, run_plan  # noqa: F401
+from sph.core.integrate import (  # noqa: F401
+    FLUID_COURANT,
+    NO_BOUND,
+    StabilityError,
+    check_stable_step,
+    fluid_time_step,
+    out_of_bounds,
+    run_plan,
+)
 from sph.core.jit import inlined, parallel, prange, serial
 from sph.core.kernels import gradient_shape, normalisation
 from sph.core.neighbours import build_neighbour_list, neighbour_at
@@ -40,6 +58,9 @@ from sph.models.hydraulics import conductivity_of, pore_water_compression, satur
 
 GRAVITY = 9.81
 WATER_DENSITY = 1000.0
+#: Smallest margin (m) of the total-head bounds beyond the range of the initial and face heads (module
+#: docstring): a millimetre of water, 10 Pa; a hydrostatic box has no range, and its round-off must pass.
+HEAD_MARGIN_FLOOR = 1.0e-3
 
 #: The neighbours of the rigid solvers' compiled loops (here and in :mod:`sph.solvers.seepage_erosion`; a
 #: namedtuple, which numba types field by field and caches functions taking, docs/decisions.md D55): the
@@ -339,12 +360,28 @@ def _stored_water(head, interior, volumes, porosity, retention, parameters, unit
 
 
 @serial
-def _advance(time_step, step_count, half_step, whole_step, rate, particles, neighbours, boundary, material):
+def first_head_outside(head, elevation, interior, low, high):
+    """Slot of the first soil particle whose total head h + z (m) lies outside [low, high] or is not finite; -1
+    if none."""
+    for slot in range(interior.shape[0]):
+        i = interior[slot]
+        if not low <= head[i] + elevation[i] <= high:
+            return slot
+    return -1
+
+
+@serial
+def _advance(time_step, step_count, half_step, whole_step, rate, particles, neighbours, boundary, material, low,
+             high):
     """step_count leap-frog steps of length time_step (s) of the pressure head h (m) at the half and the whole
     steps, ``half_step`` and ``whole_step`` (n,), ``rate`` (n,) its rate (m/s); the state in the groups
     :class:`SeepageParticles`, :class:`SeepageNeighbours`, :class:`SeepageBoundary` and
     :class:`SeepageMaterial`; ``boundary.face_volume`` accumulates the exchange with each face (m^dim per unit
-    of the missing dimensions)."""
+    of the missing dimensions).
+
+    Returns (steps, slot): step_count and -1, or, at the first step whose whole-step total head has a soil
+    particle outside [low, high] (m) or not finite, that step's number within the call (1 .. step_count)
+    and the particle's slot; the arrays then hold that step's predicted head."""
     (interior, _is_ghost, positions, volumes, elevation, porosity, saturated_conductivity, total_head, conductivity,
      storage) = particles
     indices, counts, smoothing_length, renormalisation = neighbours
@@ -353,10 +390,13 @@ def _advance(time_step, step_count, half_step, whole_step, rate, particles, neig
     face_flux = np.zeros(face_volume.shape[0])
     face_fines = np.zeros(face_volume.shape[0])
     no_fines = np.zeros(total_head.shape[0])
-    for _ in range(step_count):
+    for done in range(step_count):
         for slot in range(interior.shape[0]):
             i = interior[slot]
             whole_step[i] = half_step[i] + 0.5 * time_step * rate[i]
+        outside = first_head_outside(whole_step, elevation, interior, low, high)
+        if outside >= 0:
+            return done + 1, outside
         hydraulic_state(whole_step, elevation, interior, retention, conductivity_model, parameters,
                          saturated_conductivity, porosity, unit_weight, bulk_modulus, total_head, conductivity, storage)
         update_ghosts(total_head, conductivity, elevation, saturated_conductivity, ghosts, mirror, codes, values,
@@ -370,6 +410,7 @@ def _advance(time_step, step_count, half_step, whole_step, rate, particles, neig
         for slot in range(interior.shape[0]):
             i = interior[slot]
             half_step[i] += time_step * rate[i]
+    return step_count, -1
 
 
 @parallel
@@ -458,10 +499,29 @@ class SeepageColumn:
         self.face_volume = np.zeros(len(lattice.face_names))
         self._state(self.head)
         self.initial_water = self.stored_water(self.head)
+        #: (low, high) of the total head H (m) checked at every step (module docstring)
+        self.total_head_bounds = self._total_head_bounds()
 
     # ------------------------------------------------------------------
     def _codes(self):
         return self.model.codes
+
+    def _total_head_bounds(self):
+        """The maximum principle's range of H (m) with its margin, or no bound with a flux face (module
+        docstring)."""
+        lattice = self.lattice
+        if np.any(lattice.codes == FLUX):
+            return -NO_BOUND, NO_BOUND
+        heads = np.concatenate([self.total_head[self.interior], lattice.values[lattice.codes == HEAD]])
+        low, high = float(heads.min()), float(heads.max())
+        margin = max(high - low, HEAD_MARGIN_FLOOR)
+        return low - margin, high + margin
+
+    def total_head_bounds_reason(self):
+        """Where :attr:`total_head_bounds` come from, for an error message."""
+        if self.total_head_bounds[1] == NO_BOUND:
+            return "a flux face: only finiteness"
+        return "the maximum principle of Eq. 80 on rigid soil: the initial and face heads, widened by their range"
 
     # the state of the compiled loop as named groups; each holds the arrays themselves, so that the loop
     # updates this column's arrays in place
@@ -571,8 +631,9 @@ class SeepageColumn:
         """Yield ``(step, head)`` at each of ``output_steps`` (soil particles only; the array is reused).
 
         Stops with :class:`StabilityError` when ``time_step`` exceeds the bound
-        of Eq. 84 at a check (every 1 % of the run), and with FloatingPointError
-        when the head stops being finite.
+        of Eq. 84 at a check (every 1 % of the run), and with :class:`sph.core.integrate.OutOfBoundsError` (a
+        FloatingPointError) at the first step whose total head leaves :attr:`total_head_bounds` or stops
+        being finite.
 
         Each call counts its steps from 0 and starts the leap-frog from the
         current head. Nothing here depends on the time itself (the boundary
@@ -596,11 +657,13 @@ class SeepageColumn:
                 yield step, current[self.interior]
                 continue
             check_stable_step(time_step, self.stable_time_step(whole_step), step)
-            _advance(float(time_step), todo, half_step, whole_step, self.rate, self._particles(),
-                     self._neighbours(), self._boundary(), self._material())
-            bad = np.flatnonzero(~np.isfinite(whole_step[self.interior]))
-            if bad.size:
-                raise FloatingPointError(f"head is not finite at step {step + todo} (soil particle {bad[0]})"
-                                         f"{self.flux_face_diagnostic()}")
+            low, high = self.total_head_bounds
+            done, outside = _advance(float(time_step), todo, half_step, whole_step, self.rate, self._particles(),
+                                     self._neighbours(), self._boundary(), self._material(), low, high)
+            if outside >= 0:
+                i = self.interior[outside]
+                raise out_of_bounds("total_head", outside, whole_step[i] + self.elevation[i], (low, high),
+                                    step + done, (step + done) * time_step, "soil particle",
+                                    self.total_head_bounds_reason(), self.flux_face_diagnostic())
             if progress is not None:
                 progress(step + todo, last)

@@ -54,9 +54,10 @@ upwind concentration of the ghost pair fluxes
 .. math::
     M_s = \rho_s \sum_i V_i \big[(1 - \phi_i) + C_i S_{r,i}\phi_i\big] + \text{fines out} - \text{fines in}.
 
-Every step checks that :math:`\phi`, :math:`f_c`, :math:`C` and :math:`S_r`
-stay in [0, 1] (:class:`VolumeFractionError` otherwise, naming the field,
-particle, value and step); every check interval (1 % of the run) also
+Every step checks that the head is finite, that :math:`\phi`, :math:`f_c` and :math:`C`
+stay in [0, 1] and :math:`S_r` in :math:`[S_{res}, S_{sat}]`, to :data:`FRACTION_TOLERANCE`
+(:class:`VolumeFractionError` otherwise, :class:`sph.core.integrate.OutOfBoundsError` for the head, naming
+the field, particle, value, bounds and step); every check interval (1 % of the run) also
 checks Eq. 84 and the advection bound.
 """
 
@@ -65,7 +66,8 @@ from collections import namedtuple
 import numpy as np
 
 from sph.core.boundaries import inflow_ghosts, refresh_ghost_concentration
-from sph.core.integrate import ADVECTION_COURANT, FLUID_COURANT, check_stable_step, fluid_time_step, run_plan
+from sph.core.integrate import (ADVECTION_COURANT, FLUID_COURANT, OutOfBoundsError, check_stable_step,
+                                fluid_time_step, run_plan)
 from sph.core.jit import serial
 from sph.core.operators import shepard_all
 from sph.models.erosion import (R_CRITICAL_GRADIENT, R_DEPOSITION_COEFFICIENT, R_EROSION_COEFFICIENT,
@@ -82,8 +84,9 @@ from sph.solvers.transport import transport_rates
 #: Rows of the packed field arrays.
 HEAD, POROSITY, CONCENTRATION, DEPOSIT = range(4)
 FIELD_NAMES = ("head", "porosity", "concentration", "deposited_mass")
-#: Codes of the volume-fraction check.
-_FRACTION_CODES = ("porosity", "fines_content", "concentration", "saturation")
+#: Codes of the volume-fraction check (:func:`_fraction_problem`).
+_FRACTION_CODES = ("porosity", "fines_content", "concentration", "saturation", "head")
+HEAD_NOT_FINITE = _FRACTION_CODES.index("head")
 
 # The state of the compiled loops, in named groups (namedtuples of arrays, as in sph.solvers.coupled_step:
 # numba types them field by field, reads a field by its name at compile time and caches functions that take
@@ -119,10 +122,11 @@ RigidBoundary = namedtuple("RigidBoundary", [
 #: scheme, steady flow) (:meth:`sph.solvers.erosion_settings.ErosionSettings.codes`); erosion_parameters by
 #: the R_ rows of :mod:`sph.models.erosion` (lambda_e 1/m, i_c -, S_r threshold -, lambda_d 1/m or s/m^2,
 #: rho_s and rho_w kg/m^3); ultimate_parameters of the ultimate fines content; permeability_parameters by the
-#: K_ rows of :mod:`sph.models.hydraulics`.
+#: K_ rows of :mod:`sph.models.hydraulics`; saturation_bounds (2,): [S_res, S_sat] widened by
+#: FRACTION_TOLERANCE, the bounds of the per-step check (-).
 RigidMaterial = namedtuple("RigidMaterial", [
     "retention", "conductivity_model", "hydraulic_parameters", "unit_weight", "bulk_modulus", "law_codes",
-    "erosion_parameters", "ultimate_parameters", "permeability_parameters"])
+    "erosion_parameters", "ultimate_parameters", "permeability_parameters", "saturation_bounds"])
 
 
 # --------------------------------------------------------------------------
@@ -145,7 +149,7 @@ def _all_rates(time, fields, rates, particles, neighbours, boundary, material):
                                                 boundary.distances)
     ghost_concentration, ghost_prescribed = boundary.ghost_concentration, boundary.ghost_prescribed
     (retention, conductivity_model, hydraulic_parameters, unit_weight, bulk_modulus, law_codes, erosion_parameters,
-     ultimate_parameters, permeability_parameters) = material
+     ultimate_parameters, permeability_parameters, _saturation_bounds) = material
     erosion_law, ultimate_fines, deposition_law, permeability_model, mixture, scheme, steady = (
         law_codes[0], law_codes[1], law_codes[2], law_codes[3], law_codes[4], law_codes[5], law_codes[6])
     erosion_coefficient = erosion_parameters[R_EROSION_COEFFICIENT]
@@ -202,12 +206,17 @@ def _all_rates(time, fields, rates, particles, neighbours, boundary, material):
 
 
 @serial
-def _fraction_problem(fields, skeleton, saturation, interior):
-    """(code, slot) of the first volume fraction outside [0, 1] (code -1 when all are inside)."""
+def _fraction_problem(fields, skeleton, saturation, interior, saturation_bounds):
+    """(code, slot) of the first soil particle with a head that is not finite (code HEAD_NOT_FINITE), a volume
+    fraction outside [0, 1] or a saturation outside ``saturation_bounds`` (codes of _FRACTION_CODES); code -1
+    when all are inside."""
     low = -FRACTION_TOLERANCE
     high = 1.0 + FRACTION_TOLERANCE
+    saturation_low, saturation_high = saturation_bounds[0], saturation_bounds[1]
     for slot in range(interior.shape[0]):
         i = interior[slot]
+        if not np.isfinite(fields[HEAD, i]):
+            return HEAD_NOT_FINITE, slot
         phi = fields[POROSITY, i]
         if not (0.0 < phi < 1.0):
             return 0, slot
@@ -217,7 +226,7 @@ def _fraction_problem(fields, skeleton, saturation, interior):
         c = fields[CONCENTRATION, i]
         if not (low <= c <= high):
             return 2, slot
-        if not (low <= saturation[i] <= high):
+        if not (saturation_low <= saturation[i] <= saturation_high):
             return 3, slot
     return -1, -1
 
@@ -232,8 +241,8 @@ def _advance(start_time, first_step, step_count, time_step, regularisation_inter
     (:func:`_all_rates`); the Shepard regularisation of C every ``regularisation_interval`` steps (0: never);
     the groups as in :func:`_all_rates`, ``boundary.face_volume`` and ``boundary.face_fines`` accumulating the
     exchange through each face. Returns (-1, -1, step) on success, or (code, slot, step) at the first
-    step whose whole-step state has a volume fraction outside [0, 1]; the
-    arrays then hold that step's state.
+    step whose whole-step state has a head that is not finite, a volume fraction outside [0, 1] or a
+    saturation outside [S_res, S_sat] (:func:`_fraction_problem`); the arrays then hold that step's state.
     """
     interior, scratch = particles.interior, particles.scratch
     skeleton, saturation = particles.skeleton, particles.saturation
@@ -253,7 +262,7 @@ def _advance(start_time, first_step, step_count, time_step, regularisation_inter
             for row in range(rows):
                 whole_step[row, i] = half_step[row, i] + 0.5 * time_step * rates[row, i]
         _all_rates(start_time + step * time_step, whole_step, rates, particles, neighbours, boundary, material)
-        code, slot = _fraction_problem(whole_step, skeleton, saturation, interior)
+        code, slot = _fraction_problem(whole_step, skeleton, saturation, interior, material.saturation_bounds)
         if code >= 0:
             return code, slot, step
         boundary_exchange(total_head, conductivity, whole_step[CONCENTRATION], face_of_particle, pairs, weights,
@@ -335,6 +344,8 @@ class SeepageErosion:
         self._law_codes = np.array(settings.codes(), dtype=np.int64)
         self._erosion_parameters = settings.rate_parameters()
         self._ultimate_parameters = np.asarray(settings.ultimate_parameters, dtype=np.float64)
+        self._saturation_bounds = np.array([hydraulic.residual_saturation - FRACTION_TOLERANCE,
+                                            hydraulic.saturated_saturation + FRACTION_TOLERANCE])
         self._scratch = np.zeros((count, 1))
         self.time = 0.0
         self._evaluate(self.fields, 0.0)
@@ -368,7 +379,27 @@ class SeepageErosion:
         retention, conductivity_model = column.model.codes
         return RigidMaterial(retention, conductivity_model, column.model.parameters, column.unit_weight,
                              column.bulk_modulus, self._law_codes, self._erosion_parameters,
-                             self._ultimate_parameters, self._permeability_parameters)
+                             self._ultimate_parameters, self._permeability_parameters, self._saturation_bounds)
+
+    def _bounds_error(self, code, slot, fields, when, step):
+        """The error of code ``code`` of :func:`_fraction_problem` at soil particle ``slot`` of ``fields``:
+        :class:`VolumeFractionError` for a volume fraction or saturation, OutOfBoundsError for the head;
+        ``when`` names the step and time in the message."""
+        column = self.column
+        name = _FRACTION_CODES[code]
+        value = float(self.snapshot(fields)[name][slot])
+        if code == HEAD_NOT_FINITE:
+            return OutOfBoundsError(f"head = {value!r} at soil particle {slot} is not finite {when}"
+                                    f"{column.flux_face_diagnostic()}", "head", int(slot), value, (-np.inf, np.inf),
+                                    int(step))
+        if name == "saturation":
+            bounds = (float(column.model.residual_saturation), float(column.model.saturated_saturation))
+            interval = f"[S_res, S_sat] = [{bounds[0]:.6g}, {bounds[1]:.6g}]"
+        else:
+            bounds, interval = (0.0, 1.0), "[0, 1]"
+        return VolumeFractionError(
+            f"{name} = {value!r} at soil particle {slot} (z = {column.elevation[column.interior[slot]]:.6g} m) "
+            f"left {interval} {when}", name, int(slot), value, int(step), bounds)
 
     def _evaluate(self, fields, time):
         _all_rates(float(time), fields, self.rates, self._particles(), self._neighbours(), self._boundary(),
@@ -509,14 +540,11 @@ class SeepageErosion:
                         continue
                     new[HEAD] = solved
                 self._evaluate(new, now + length)
-                code, slot = _fraction_problem(new, self.skeleton, self.saturation, interior)
+                code, slot = _fraction_problem(new, self.skeleton, self.saturation, interior,
+                                               self._saturation_bounds)
                 if code >= 0:
-                    name = _FRACTION_CODES[code]
-                    value = self.snapshot(new)[name][slot]
-                    raise VolumeFractionError(
-                        f"{name} = {value!r} at soil particle {slot} (z = {column.elevation[interior[slot]]:.6g} m) "
-                        f"left [0, 1] at t = {now + length:.6g} s (implicit step {steps + 1})",
-                        name, int(slot), float(value), int(steps + 1))
+                    raise self._bounds_error(code, slot, new, f"at t = {now + length:.6g} s (implicit step "
+                                             f"{steps + 1})", steps + 1)
                 boundary_exchange(column.total_head, column.conductivity, new[CONCENTRATION],
                                    column.face_of_particle, column.boundary_pairs, column.boundary_weights,
                                    face_flux, face_fines)
@@ -544,9 +572,10 @@ class SeepageErosion:
         """Yield ``(step, snapshot)`` at each of ``output_steps``.
 
         Stops with :class:`VolumeFractionError` at the first step where a volume
-        fraction leaves [0, 1], with :class:`sph.core.integrate.StabilityError` when
-        the step exceeds Eq. 84 or the advection bound at a check (every 1 %
-        of the run), and with FloatingPointError when the head stops being finite.
+        fraction leaves [0, 1] or a saturation [S_res, S_sat], with :class:`sph.core.integrate.OutOfBoundsError`
+        (a FloatingPointError) at the first where the head stops being finite, and with
+        :class:`sph.core.integrate.StabilityError` when the step exceeds Eq. 84 or the advection bound at a
+        check (every 1 % of the run).
 
         ``output_steps`` and the yielded steps count from this call's start; the clock, ``time`` (s), goes on
         from the call before (the time-dependent law of Sterpi sees the time since the start), and each call
@@ -573,15 +602,7 @@ class SeepageErosion:
                 start_time, step, todo, time_step, int(self.settings.regularisation_interval), half_step,
                 whole_step, self.rates, self._particles(), self._neighbours(), self._boundary(), self._material())
             if code >= 0:
-                name = _FRACTION_CODES[code]
-                value = self.snapshot(whole_step)[name][slot]
-                raise VolumeFractionError(
-                    f"{name} = {value!r} at soil particle {slot} (z = {column.elevation[column.interior[slot]]:.6g} m) "
-                    f"left [0, 1] at step {reached} (t = {start_time + reached * time_step:.6g} s)",
-                    name, int(slot), float(value), int(reached))
-            bad = np.flatnonzero(~np.isfinite(whole_step[HEAD, column.interior]))
-            if bad.size:
-                raise FloatingPointError(f"head is not finite at step {reached} (soil particle {bad[0]})"
-                                         f"{column.flux_face_diagnostic()}")
+                raise self._bounds_error(code, slot, whole_step, f"at step {reached} (t = "
+                                         f"{start_time + reached * time_step:.6g} s)", reached)
             if progress is not None:
                 progress(reached, last)
