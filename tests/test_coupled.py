@@ -14,12 +14,14 @@ import pytest
 
 import sph
 from sph.core.boundaries import FaceCondition
+from sph.core.integrate import OutOfBoundsError
 from sph.core.operators import renormalisation_matrices
 from sph.models.hydraulics import HydraulicModel
 from sph.models.mechanics import (artificial_stress_of, damping_coefficient, elastic_update, lame_constants,
                                   pair_viscosity, plane_elastic_update)
 from sph.solvers.coupled import CoupledColumn, Skeleton
 from sph.solvers.coupled_step import P_DAMPING_END, kinematic_support_split
+from sph.solvers.erosion_settings import VolumeFractionError
 
 E, NU, RHO_S, PHI, LOAD = 2.0e7, 0.33, 2000.0, 0.36, 1.0e4
 
@@ -300,17 +302,18 @@ def test_time_step_above_the_bound_is_refused():
 
 
 @pytest.mark.parametrize("field, value, error, message", [
-    ("head", np.nan, FloatingPointError, r"not finite at soil particle \d+, step 10 "),
-    ("velocity", np.inf, FloatingPointError, r"not finite at soil particle \d+, step 10 "),
+    ("head", np.nan, OutOfBoundsError, r"(head|velocity_z) = nan is not finite at soil particle \d+, step 6 "),
+    ("velocity", np.inf, OutOfBoundsError, r"velocity_z = (inf|nan) is not finite at soil particle \d+, step 6 "),
     # just above 1: the step bound depends on the porosity (it falls by a fifth)
-    ("porosity", 1.0 + 1.0e-9, ValueError, r"porosity = 1\.0+\d* outside \(0, 1\) at soil particle 7, step 10"),
+    ("porosity", 1.0 + 1.0e-9, VolumeFractionError,
+     r"porosity = 1\.0+\d* outside \(0, 1\) at soil particle 7, step 6"),
 ])
 def test_a_state_that_blows_up_stops_the_run(field, value, error, message):
-    # A head, stress or velocity that is not finite, or a porosity outside (0, 1), ends the run at the check
-    # after the chunk of steps in which it appears (here steps 5 to 10), naming a soil particle and the step.
-    # Soil particle 7 is spoilt after step 5. A NaN or inf spreads to its neighbours in the chunk; before
-    # sph.solvers.coupled_step._cut kept NaN, the cut of small heads and velocities turned it into zeros and the run
-    # went on.
+    # A head, stress or velocity that is not finite, or a porosity outside (0, 1), ends the run at the first
+    # step after it appears (checked at every step, inside the compiled loop), naming the field, a soil
+    # particle and the step. Soil particle 7 is spoilt after step 5; the chunk from 5 to 10 stops at step 6.
+    # A NaN or inf spreads to its neighbours within the step; before sph.solvers.coupled_step._cut kept NaN,
+    # the cut of small heads and velocities turned it into zeros and the run went on.
     column = _column(0.05, 2.5e8)
     step = 0.5 * column.stable_time_step()  # below the bound with the spoilt porosity too
     states = column.iterate(step, [5, 10], check_every=5)

@@ -73,8 +73,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from sph.core.boundaries import FACES, HEAD, IMPERVIOUS, FaceCondition, box_with_ghosts
-from sph.core.integrate import (ADVECTION_COURANT, FLUID_COURANT, SOLID_COURANT, check_stable_step, fluid_time_step,
-                                run_plan)
+from sph.core.integrate import (ADVECTION_COURANT, FLUID_COURANT, SOLID_COURANT, OutOfBoundsError, check_stable_step,
+                                fluid_time_step, run_plan)
 from sph.core.jit import serial, set_threads, thread_count
 from sph.core.neighbours import build_neighbour_list, max_displacement, rebuild_neighbour_list
 from sph.core.operators import shepard_all
@@ -83,20 +83,30 @@ from sph.models.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.models.mechanics import MOMENTUM_EQUATIONS, damping_coefficient, lame_constants
 from sph.models.phases import fines_content
 from sph.solvers.coupled_erosion import (F_COARSE, F_CONCENTRATION, F_DEPOSIT, F_DEPOSITION, F_EROSION, F_GRADIENT,
-                                         V_FLUX, V_RELATIVE, erosion_state, first_fraction_problem, no_erosion)
+                                         V_FLUX, V_RELATIVE, erosion_state, no_erosion)
 from sph.solvers.coupled_implicit import CoupledImplicitHead
-from sph.solvers.coupled_step import (ABSOLUTE_DAMPING, CARRIED_COUNT, MOVING_FACE, P_BODY, P_BULK, P_CLOCK, P_DAMPING,
+from sph.solvers.coupled_step import (ABSOLUTE_DAMPING, CARRIED_COUNT, CONCENTRATION_OUTSIDE, FINES_OUTSIDE,
+                                      IN_BOUNDS, MOVING_FACE, NOT_FINITE, P_BODY, P_BULK, P_CLOCK, P_DAMPING,
                                       P_DAMPING_END, P_DAMPING_FORM, P_ELEVATION, P_FLUID_DENSITY, P_GRAVITY,
                                       P_IMPLICIT_HEAD, P_INERTIAL, P_LAMBDA, P_LOAD, P_PLASTIC, P_PLASTICITY, P_RAMP,
-                                      P_SHEAR, P_SOLID_DENSITY, P_SOUND, P_SPACING, P_STRESS_EPSILON, P_STRESS_EXPONENT,
-                                      P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, PARALLEL_MINIMUM, PARAMETER_COUNT, REFLECT,
-                                      RELATIVE_DAMPING, GhostRules, ImplicitMatrices, StepFields, StepMaterial,
-                                      StepPairs, StepScratch, advance_implicit_in, advance_in, divergence_into)
+                                      P_SATURATION_HIGH, P_SATURATION_LOW, P_SHEAR, P_SOLID_DENSITY, P_SOUND,
+                                      P_SPACING, P_SPEED_LIMIT, P_STRESS_EPSILON, P_STRESS_EXPONENT,
+                                      P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, PARALLEL_MINIMUM, PARAMETER_COUNT,
+                                      CONDUCTIVITY_NOT_POSITIVE, POROSITY_OUTSIDE, REFLECT, RELATIVE_DAMPING,
+                                      SATURATION_OUTSIDE, STORAGE_NOT_POSITIVE, TOO_FAST,
+                                      GhostRules, ImplicitMatrices, StepFields, StepMaterial, StepPairs, StepScratch,
+                                      advance_implicit_in, advance_in, divergence_into, first_out_of_bounds)
 from sph.solvers.inertial_seepage import InertialSeepageWarning, resolved_growth_rate, short_wave_growth_rate
-from sph.solvers.erosion_settings import VolumeFractionError
+from sph.solvers.erosion_settings import FRACTION_TOLERANCE, VolumeFractionError
 
 #: Mechanical face conditions.
 FIXED, SLIP, TRACTION = 0, 1, 2
+#: The bound of the soil particles' speed |v_s| checked at every step, in units of the largest undrained
+#: P-wave speed the soil can have, at S_r = 1 (:meth:`CoupledColumn.speed_limit`). A wave carries the particle
+#: speed v = eps c, eps its strain: v = c is a strain of one, which no small-strain skeleton reaches, while a
+#: healthy run stays far below (1e-4 c in the shipped consolidation cases, 10 kPa on E_oed = 29 MPa); a
+#: blow-up grows by a factor per step and passes it within a few steps.
+SPEED_MULTIPLE = 1.0
 MECHANICAL_CODES = {"fixed": FIXED, "slip": SLIP, "traction": TRACTION}
 DAMPING_FORMS = {"absolute": ABSOLUTE_DAMPING, "relative": RELATIVE_DAMPING}
 
@@ -376,6 +386,9 @@ class CoupledColumn:
         self.plastic_strain = np.zeros(count)
         self._damping = self.parameters[P_DAMPING]
         self.parameters[P_SOUND] = self.wave_speed()
+        self.parameters[P_SPEED_LIMIT] = self.speed_limit()
+        self.parameters[[P_SATURATION_LOW, P_SATURATION_HIGH]] = (model.residual_saturation - FRACTION_TOLERANCE,
+                                                                  model.saturated_saturation + FRACTION_TOLERANCE)
         self.momentum = MOMENTUM_EQUATIONS[skeleton.momentum]
         if int(stress_regularisation_interval) < 0:
             raise ValueError(f"stress_regularisation_interval = {stress_regularisation_interval!r}: must be >= 0")
@@ -446,6 +459,16 @@ class CoupledColumn:
         solid, mixture = self.densities()
         density = solid if self.skeleton.momentum == "solid" else mixture
         return float(np.sqrt((self.skeleton.constrained_modulus + self.fluid_stiffness()) / np.min(density)))
+
+    def speed_limit(self):
+        """The bound of |v_s| (m/s) of the per-step check: SPEED_MULTIPLE times the saturated undrained P-wave
+        speed sqrt((E_oed + K_f / phi) / rho) (S_r = 1: C_r = phi gamma_f / K_f), the largest the soil can have,
+        with the smallest porosity and density of the momentum equation's of the soil particles now."""
+        solid, _ = self.densities()
+        saturated = solid + self.porosity[self.interior] * self.fluid_density
+        density = solid if self.skeleton.momentum == "solid" else saturated
+        modulus = self.skeleton.constrained_modulus + self.bulk_modulus / float(np.min(self.porosity[self.interior]))
+        return SPEED_MULTIPLE * float(np.sqrt(modulus / np.min(density)))
 
     def drained_wave_speed(self):
         """Drained P-wave speed sqrt(E_oed / rho) (m/s): the skeleton alone, the head held fixed."""
@@ -572,8 +595,12 @@ class CoupledColumn:
         step bound by Eq. 83 at the drained wave speed; the implicit matrix is factorised every
         ``refresh_interval`` steps (``self.factorisations`` counts them).
 
-        Raises StabilityError when ``time_step`` exceeds the bound, FloatingPointError when a field stops being
-        finite, ValueError when the porosity leaves (0, 1); the state of the last yield is the last good one.
+        Raises StabilityError when ``time_step`` exceeds the bound (checked every chunk), and, at the first step
+        whose state leaves its bounds, :class:`sph.core.integrate.OutOfBoundsError` (a FloatingPointError; head,
+        velocity or stress not finite, speed above :meth:`speed_limit`, storage or conductivity not positive) or
+        its subclass :class:`sph.solvers.erosion_settings.VolumeFractionError` (porosity outside (0, 1),
+        saturation outside [S_res, S_sat], fines content or concentration outside [0, 1]); the state of the last
+        yield is the last good one.
 
         ``output_steps`` count from this call's start, and so do the yielded steps and ``self.step``. The clock,
         ``self.time`` (s), goes on from the call before: the load ramp, the stage switch, the end of the
@@ -625,15 +652,6 @@ class CoupledColumn:
             self.time = start_time + self.step * time_step
             if interval > 0 and self.step % interval == 0:
                 self.regularise_stress()
-            problem, bad = _first_unsound(self.interior, self.head, self.stress, self.velocity, self.porosity)
-            if problem == NOT_FINITE:
-                raise FloatingPointError(f"head, stress or velocity is not finite at soil particle {bad}, step "
-                                         f"{self.step} (t = {self.time:.6g} s)")
-            if problem == POROSITY_OUTSIDE:
-                raise ValueError(f"porosity = {float(self.porosity[self.interior[bad]])!r} outside (0, 1) at soil "
-                                 f"particle {bad}, step {self.step}")
-            if self.erosion.active:
-                self._check_fractions()
             if max_displacement(self.positions, reference) > 0.5 * self.neighbours.skin:
                 self.neighbours = rebuild_neighbour_list(self.neighbours, self.positions, self.smoothing_length)
                 if self._implicit is not None:
@@ -642,17 +660,58 @@ class CoupledColumn:
             if progress is not None:
                 progress(self.step, last)
 
-    def _check_fractions(self):
-        """VolumeFractionError naming the field, particle, value and step when a fines content or a
-        concentration has left [0, 1]."""
-        code, slot = first_fraction_problem(self.interior, self.volumes, self.porosity, self.erosion.fields)
-        if code < 0:
-            return
-        name = ("fines_content", "concentration")[code]
-        value = (float(self.fines_content()[slot]) if code == 0
-                 else float(self.erosion.fields[F_CONCENTRATION, self.interior[slot]]))
-        raise VolumeFractionError(f"{name} = {value!r} outside [0, 1] at soil particle {slot}, step {self.step}",
-                                  name, slot, value, self.step)
+    def check_bounds(self, step, time_step):
+        """Raise the error of :meth:`bounds_error` if the state after ``step`` (this call's count) is outside its
+        bounds (:func:`sph.solvers.coupled_step.first_out_of_bounds`)."""
+        code, slot = first_out_of_bounds(self._fields(), self.erosion.arguments(), self.parameters)
+        if code != IN_BOUNDS:
+            raise self.bounds_error(code, slot, step, time_step)
+
+    def bounds_error(self, code, slot, step, time_step):
+        """The error for code ``code`` of :func:`sph.solvers.coupled_step.first_out_of_bounds` at soil particle
+        ``slot`` after ``step`` of this call: :class:`sph.core.integrate.OutOfBoundsError` naming the field, the
+        particle, its value, the bound and the step and time; :class:`sph.solvers.erosion_settings.VolumeFractionError`
+        (a subclass) for the porosity, saturation, fines content and concentration."""
+        i = self.interior[slot]
+        dim = self.positions.shape[1]
+        axes = ("z",) if dim == 1 else ("x", "z") if dim == 2 else ("x", "y", "z")
+        where = f"at soil particle {slot}, step {step} (t = {self.parameters[P_CLOCK] + step * time_step:.6g} s)"
+        if code == NOT_FINITE:
+            values = [("head", self.head[i])] + [(f"velocity_{axes[a]}", self.velocity[i, a]) for a in range(dim)]
+            values += [(f"effective_stress_{'xyz'[a]}{'xyz'[b]}", self.stress[i, a, b]) for a in range(3)
+                       for b in range(3)]
+            name, value = next((name, float(value)) for name, value in values if not np.isfinite(value))
+            return OutOfBoundsError(f"{name} = {value!r} is not finite {where}", name, int(slot), value,
+                                    (-np.inf, np.inf), int(step))
+        if code == TOO_FAST:
+            largest = float(np.max(np.abs(self.velocity[i])))
+            speed = largest * float(np.linalg.norm(self.velocity[i] / largest))  # no overflow of the squares
+            limit = float(self.parameters[P_SPEED_LIMIT])
+            return OutOfBoundsError(f"speed |v_s| = {speed!r} m/s above its bound {limit:.6g} m/s ({SPEED_MULTIPLE:g} "
+                                    f"times the saturated undrained P-wave speed) {where}", "speed", int(slot), speed,
+                                    (0.0, limit), int(step))
+        if code in (STORAGE_NOT_POSITIVE, CONDUCTIVITY_NOT_POSITIVE):
+            name, array, unit, use = (("storage", self.storage, "1/m", "Eq. 80 divides by it")
+                                      if code == STORAGE_NOT_POSITIVE
+                                      else ("conductivity", self.conductivity, "m/s", "Eqs. 80 and 84 need it"))
+            value = float(array[i])
+            return OutOfBoundsError(f"{name} = {value!r} {unit} is not positive ({use}; head = {float(self.head[i])!r} m) "
+                                    f"{where}", name, int(slot), value, (0.0, np.inf), int(step))
+        if code == POROSITY_OUTSIDE:
+            name, value, bounds, interval = "porosity", float(self.porosity[i]), (0.0, 1.0), "(0, 1)"
+        elif code == SATURATION_OUTSIDE:
+            bounds = (float(self.model.residual_saturation), float(self.model.saturated_saturation))
+            name, value = "saturation", float(self.saturation[i])
+            interval = f"[S_res, S_sat] = [{bounds[0]:.6g}, {bounds[1]:.6g}]"
+        elif code == FINES_OUTSIDE:
+            name, value, bounds, interval = "fines_content", float(self.fines_content()[slot]), (0.0, 1.0), "[0, 1]"
+        elif code == CONCENTRATION_OUTSIDE:
+            name, value = "concentration", float(self.erosion.fields[F_CONCENTRATION, i])
+            bounds, interval = (0.0, 1.0), "[0, 1]"
+        else:
+            raise ValueError(f"code = {code!r}: not a code of first_out_of_bounds")
+        return VolumeFractionError(f"{name} = {value!r} outside {interval} {where}", name, int(slot), value,
+                                   int(step), bounds)
 
     def _load(self, time):
         """The ramped load q(t) (Pa)."""
@@ -682,7 +741,9 @@ class CoupledColumn:
         dense: (inverse, G pointers, G columns, G entries, storage at the factorisation, storage floor) of
         :mod:`sph.solvers.coupled_implicit`: the implicit head steps with that matrix (``P_IMPLICIT_HEAD`` set) and the
         step it stopped before is returned (see :func:`sph.solvers.coupled_step.advance_implicit_in`); None:
-        :func:`sph.solvers.coupled_step.advance_in`, and ``start + count`` is returned.
+        :func:`sph.solvers.coupled_step.advance_in`, and ``start + count`` is returned. Every step but a predictor's
+        is checked (:func:`sph.solvers.coupled_step.first_out_of_bounds`): at the first outside its bounds the
+        error of :meth:`bounds_error` is raised, the state that step's.
         """
         if self.factors.shape != self.neighbours.indices.shape:
             self.factors = np.zeros(self.neighbours.indices.shape)
@@ -694,13 +755,16 @@ class CoupledColumn:
         previous = set_threads(1) if self.interior.size < PARALLEL_MINIMUM else None
         try:
             if dense is None:
-                advance_in(dim)(*arguments)
-                return start + count
-            matrices = ImplicitMatrices(*dense, np.empty(self.interior.size), np.empty(self.interior.size))
-            return advance_implicit_in(dim)(*arguments, matrices)
+                code, slot, reached = advance_in(dim)(*arguments)
+            else:
+                matrices = ImplicitMatrices(*dense, np.empty(self.interior.size), np.empty(self.interior.size))
+                reached, code, slot = advance_implicit_in(dim)(*arguments, matrices)
         finally:
             if previous is not None:
                 set_threads(previous)
+        if code != IN_BOUNDS:
+            raise self.bounds_error(code, slot, reached, time_step)
+        return reached
 
     # the compiled step's state as named groups (sph.solvers.coupled_step); each holds the arrays themselves,
     # so that the step updates this column's fields in place
@@ -725,34 +789,6 @@ class CoupledColumn:
     def _material(self):
         retention, conductivity_model = self.model.codes
         return StepMaterial(self.parameters, retention, conductivity_model, self.model.parameters)
-
-
-#: Results of :func:`_first_unsound`.
-SOUND, NOT_FINITE, POROSITY_OUTSIDE = 0, 1, 2
-
-
-@serial
-def _first_unsound(interior, head, stress, velocity, porosity):
-    """(problem, slot) of the first soil particle whose head, stress or velocity is not finite
-    (NOT_FINITE) or whose porosity lies outside (0, 1) (POROSITY_OUTSIDE); (SOUND, -1) if none.
-
-    One compiled pass without the copies of a NumPy form (fancy indexing, then isfinite): it runs after every
-    chunk of steps.
-    """
-    for slot in range(interior.shape[0]):
-        i = interior[slot]
-        finite = np.isfinite(head[i])
-        for a in range(velocity.shape[1]):
-            finite = finite and np.isfinite(velocity[i, a])
-        for a in range(3):
-            for b in range(3):
-                finite = finite and np.isfinite(stress[i, a, b])
-        if not finite:
-            return NOT_FINITE, slot
-    for slot in range(interior.shape[0]):
-        if not 0.0 < porosity[interior[slot]] < 1.0:
-            return POROSITY_OUTSIDE, slot
-    return SOUND, -1
 
 
 @serial

@@ -306,7 +306,8 @@ class CoupledImplicitHead:
         return storage_ratio_floor(column.interior, column.storage, self._factorised_storage) < STORAGE_RATIO_FLOOR
 
     def _finish(self, step, time_step, codes, values, acceleration_sign, load):
-        """After the predictor of ``step``: solve for the head change, correct, drift."""
+        """After the predictor of ``step``: solve for the head change, correct, drift; then check the state of step
+        + 1 against its bounds (:meth:`sph.solvers.coupled.CoupledColumn.check_bounds`)."""
         column = self.column
         interior = column.interior
         divergence = column.velocity_divergence(codes, values, acceleration_sign, load)
@@ -316,6 +317,7 @@ class CoupledImplicitHead:
                                  self._factorised_storage, column.storage, right_hand_side)
         change = self._solve(right_hand_side)
         if not np.all(np.isfinite(change)):
+            column.check_bounds(step + 1, time_step)  # names the field of the predictor's state that is outside
             raise FloatingPointError(f"the implicit head change is not finite at step {step}")
         retention, conductivity_model = column.model.codes
         coupling = self._coupling
@@ -324,3 +326,4 @@ class CoupledImplicitHead:
                             column.acceleration, column.velocity, column.positions, coupling.indptr,
                             coupling.indices, coupling.data, retention, conductivity_model, column.model.parameters,
                             column.saturated_conductivity, column.unit_weight, column.bulk_modulus)
+        column.check_bounds(step + 1, time_step)

@@ -40,8 +40,9 @@ from sph.models.drucker_prager import INITIAL_FINES_ENTRY, MODEL_PARAMETER_COUNT
 from sph.models.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.models.mechanics import (SOLID, artificial_stress_of, elastic_update, pair_viscosity, plane_elastic_update,
                                   stress_ratio_power)
-from sph.solvers.coupled_erosion import (E_ACTIVE, E_REGULARISATION, EROSION_STEP, fines_content_at,
-                                         regularise_concentration)
+from sph.solvers.coupled_erosion import (E_ACTIVE, E_REGULARISATION, EROSION_STEP, F_CONCENTRATION,
+                                         fines_content_at, regularise_concentration)
+from sph.solvers.erosion_settings import FRACTION_TOLERANCE
 
 #: Below this many soil particles a step runs on one thread: parallel launches cost more than the work of a
 #: 1D column of a few hundred particles (``python -m verification bench`` times the step per thread count).
@@ -76,11 +77,14 @@ ABSOLUTE_DAMPING, RELATIVE_DAMPING = 0, 1
 # rows of the packed scalar parameters of the compiled loop
 # (P_CLOCK: the time (s) at step 0 of the compiled loop's call, so that the load ramp and the erosion laws see
 # the time since the column was built when a simulation runs in several calls)
+# (P_SPEED_LIMIT (m/s), P_SATURATION_LOW, P_SATURATION_HIGH (-): the bounds of the per-step check,
+# :func:`first_out_of_bounds`)
 (P_LAMBDA, P_SHEAR, P_SOLID_DENSITY, P_FLUID_DENSITY, P_GRAVITY, P_BULK, P_DAMPING, P_LOAD, P_RAMP,
  P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, P_SOUND, P_STRESS_EPSILON, P_STRESS_EXPONENT, P_SPACING, P_BODY,
- P_ELEVATION, P_INERTIAL, P_DAMPING_FORM, P_DAMPING_END, P_IMPLICIT_HEAD, P_CLOCK, P_PLASTIC) = range(23)
+ P_ELEVATION, P_INERTIAL, P_DAMPING_FORM, P_DAMPING_END, P_IMPLICIT_HEAD, P_CLOCK, P_PLASTIC, P_SPEED_LIMIT,
+ P_SATURATION_LOW, P_SATURATION_HIGH) = range(26)
 #: From here on, with ``P_PLASTIC`` set, the Drucker-Prager parameters (:attr:`sph.models.drucker_prager.DruckerPrager.vector`)
-P_PLASTICITY = 23
+P_PLASTICITY = 26
 PARAMETER_COUNT = P_PLASTICITY + MODEL_PARAMETER_COUNT
 
 # columns of the per-particle carried state of the momentum pass
@@ -856,8 +860,74 @@ def advance_in(dim):
     hydraulic state stay as they are, ``head_rate`` receives the explicit part of Eq. 80's right-hand side,
     div(k grad H) + inertial term (1/s), and the step ends after the kick with the head of the step before
     (v* of the predictor): no drift.
+
+    Returns (code, slot, step): after every step but a predictor's the state is checked by
+    :func:`first_out_of_bounds`, and the loop stops at the first step outside its bounds with that step's
+    number (the steps count as first_step + 1 ..., the state is that step's); (IN_BOUNDS, -1,
+    first_step + step_count) when every step stayed inside.
     """
     return _ADVANCE[_checked_dimension(dim)]
+
+
+#: Codes of :func:`first_out_of_bounds`, the per-step check of the state.
+(IN_BOUNDS, NOT_FINITE, POROSITY_OUTSIDE, TOO_FAST, SATURATION_OUTSIDE, STORAGE_NOT_POSITIVE,
+ CONDUCTIVITY_NOT_POSITIVE, FINES_OUTSIDE, CONCENTRATION_OUTSIDE) = range(9)
+
+
+@inlined
+def _bounds_code_at(i, dim, head, velocity, stress, porosity, saturation, storage, conductivity, volumes,
+                    erosion_active, erosion_fields, speed_limit, saturation_low, saturation_high):
+    """The first bound that soil particle i breaks (a code of :func:`first_out_of_bounds`), IN_BOUNDS if none."""
+    finite = np.isfinite(head[i])
+    speed_squared = 0.0
+    for a in range(dim):
+        finite = finite and np.isfinite(velocity[i, a])
+        speed_squared += velocity[i, a] * velocity[i, a]
+    for a in range(3):
+        for b in range(3):
+            finite = finite and np.isfinite(stress[i, a, b])
+    if not finite:
+        return NOT_FINITE
+    if not 0.0 < porosity[i] < 1.0:
+        return POROSITY_OUTSIDE
+    if not speed_squared <= speed_limit * speed_limit:
+        return TOO_FAST
+    if not saturation_low <= saturation[i] <= saturation_high:
+        return SATURATION_OUTSIDE
+    if not storage[i] > 0.0:
+        return STORAGE_NOT_POSITIVE
+    if not conductivity[i] > 0.0:
+        return CONDUCTIVITY_NOT_POSITIVE
+    if erosion_active:
+        if not -FRACTION_TOLERANCE <= fines_content_at(erosion_fields, i, volumes, porosity) <= 1.0 + FRACTION_TOLERANCE:
+            return FINES_OUTSIDE
+        if not -FRACTION_TOLERANCE <= erosion_fields[F_CONCENTRATION, i] <= 1.0 + FRACTION_TOLERANCE:
+            return CONCENTRATION_OUTSIDE
+    return IN_BOUNDS
+
+
+@serial
+def first_out_of_bounds(fields, erosion, parameters):
+    """(code, slot) of the first soil particle outside its bounds: head, velocity or effective stress not finite
+    (NOT_FINITE), porosity outside (0, 1) (POROSITY_OUTSIDE), speed |v_s| above ``parameters[P_SPEED_LIMIT]``
+    (TOO_FAST), saturation outside [P_SATURATION_LOW, P_SATURATION_HIGH] (SATURATION_OUTSIDE), a storage C_r
+    or a conductivity k that is not positive (STORAGE_NOT_POSITIVE, CONDUCTIVITY_NOT_POSITIVE: Eq. 80 divides
+    by C_r, Eq. 84 by k; both underflow to zero where the head is far below any physical suction) and, with
+    erosion, fines content or concentration outside [0, 1] by more than FRACTION_TOLERANCE (FINES_OUTSIDE,
+    CONCENTRATION_OUTSIDE); (IN_BOUNDS, -1) if none. It only reads the state (:class:`StepFields`,
+    :class:`sph.solvers.coupled_erosion.ErosionArrays`, the P_ rows)."""
+    interior = fields.interior
+    dim = fields.positions.shape[1]
+    erosion_active = erosion.codes[E_ACTIVE] != 0
+    speed_limit = parameters[P_SPEED_LIMIT]
+    saturation_low, saturation_high = parameters[P_SATURATION_LOW], parameters[P_SATURATION_HIGH]
+    for slot in range(interior.shape[0]):
+        code = _bounds_code_at(interior[slot], dim, fields.head, fields.velocity, fields.stress, fields.porosity,
+                               fields.saturation, fields.storage, fields.conductivity, fields.volumes, erosion_active,
+                               erosion.fields, speed_limit, saturation_low, saturation_high)
+        if code != IN_BOUNDS:
+            return code, slot
+    return IN_BOUNDS, -1
 
 
 def _checked_dimension(dim):
@@ -873,9 +943,17 @@ def _advance_in(dim):
         # the neighbour list is fixed within a call
         plain_slots, near_slots = kinematic_support_split(fields.interior, fields.is_kinematic, pairs.indices,
                                                           pairs.counts)
+        parameters = material.parameters
+        # the predictor of the implicit head leaves the state half done: its caller checks after the corrector
+        checked = parameters[P_IMPLICIT_HEAD] == 0.0
         for step in range(first_step, first_step + step_count):
             _STEP[dim](step, time_step, momentum, smoothing_length, chunks, plain_slots, near_slots, fields, pairs,
                        scratch, rules, material, erosion)
+            if checked:
+                code, slot = first_out_of_bounds(fields, erosion, parameters)
+                if code != IN_BOUNDS:
+                    return code, slot, step + 1
+        return IN_BOUNDS, -1, first_step + step_count
 
     return advance
 
@@ -1019,7 +1097,7 @@ def _advance_implicit_in(dim):
                                                           pairs.counts)
         for step in range(first_step, first_step + step_count):
             if storage_ratio_floor(interior, storage, factorised_storage) < storage_floor:
-                return step
+                return step, IN_BOUNDS, -1
             _STEP[dim](step, time_step, momentum, smoothing_length, chunks, plain_slots, near_slots, fields, pairs,
                        scratch, rules, material, erosion)
             now = parameters[P_CLOCK] + (step + 1) * time_step
@@ -1036,7 +1114,10 @@ def _advance_implicit_in(dim):
                                 storage, porosity, acceleration, velocity, positions, coupling_pointers,
                                 coupling_columns, coupling_entries, retention, conductivity_model, hydraulic,
                                 saturated_conductivity, unit_weight, bulk)
-        return first_step + step_count
+            code, slot = first_out_of_bounds(fields, erosion, parameters)
+            if code != IN_BOUNDS:
+                return step + 1, code, slot
+        return first_step + step_count, IN_BOUNDS, -1
 
     return advance_implicit
 
@@ -1051,8 +1132,9 @@ def advance_implicit_in(dim):
     then the inverse of the implicit matrix (n_soil, n_soil), G in CSR form (n_soil dim rows), the storage
     C_r (1/m) of the soil particles when the matrix was factorised, the smallest ratio C_r / C_r,f the matrix
     may serve (:data:`sph.solvers.coupled_implicit.STORAGE_RATIO_FLOOR`) and two (n_soil,) scratch arrays; up to
-    step_count steps of the implicit head of :mod:`sph.solvers.coupled_implicit`. Returns the step it stopped before:
-    first_step + step_count, or an earlier step whose start found the storage below the floor (the caller
-    factorises again).
+    step_count steps of the implicit head of :mod:`sph.solvers.coupled_implicit`. Returns (step, code, slot): the step
+    it stopped before, first_step + step_count, or an earlier step whose start found the storage below the floor
+    (the caller factorises again), with (IN_BOUNDS, -1); or, at the first step whose corrected state is outside
+    its bounds (:func:`first_out_of_bounds`), that step's number (first_step + 1 ...), code and slot.
     """
     return _ADVANCE_IMPLICIT[_checked_dimension(dim)]
