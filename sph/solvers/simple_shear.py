@@ -22,17 +22,49 @@ driven ring fixes the volume of the block).
 
 Output: the volume-averaged stress of the free particles against the
 engineering shear strain :math:`\gamma = \vartheta t`.
+
+Bounds. The test is quasi-static: the driven ring's largest speed, :math:`\vartheta` times half the box
+height, must stay below :data:`DRIVEN_SPEED_FRACTION` of the P-wave speed
+:math:`c_P = \sqrt{(K + 4G/3)/\rho}` (:meth:`SimpleShear.iterate` refuses a faster ring). The ring shears
+the block by :math:`\vartheta L/c_P` = (driven speed / c_P) per wave crossing of the half box L, so the
+free block follows it, in equilibrium, only where that strain increment is small; at a tenth of c_P
+the block lags the ring by a shear strain of 0.1 per crossing, and at 1e8 1/s the free particles never
+see the ring (the shear stress stays zero). Every step checks that every particle's speed stays below
+:data:`SPEED_MULTIPLE` c_P (a strain of one in a wave, v = eps c) and its stress is finite, and stops at
+the first step outside with :class:`sph.core.integrate.OutOfBoundsError`.
 """
 
 import numpy as np
 
-from sph.core.integrate import SOLID_COURANT
+from sph.core.integrate import SOLID_COURANT, out_of_bounds
 from sph.core.jit import parallel, prange, serial
 from sph.core.kernels import gradient_shape, normalisation
 from sph.core.neighbours import build_neighbour_list, max_displacement, neighbour_at, rebuild_neighbour_list
 from sph.core.operators import divergence_all, renormalisation_all, separation
 from sph.models.drucker_prager import update_stresses
 from sph.models.mechanics import velocity_gradient_at
+
+#: The largest driven speed, in units of the P-wave speed, of a quasi-static test (module docstring).
+DRIVEN_SPEED_FRACTION = 0.1
+#: The bound of every particle's speed checked at every step, in units of the P-wave speed (module docstring).
+SPEED_MULTIPLE = 1.0
+
+
+@serial
+def first_unbounded(velocity, stresses, speed_limit):
+    """Index of the first particle whose speed |v| (m/s) exceeds ``speed_limit`` or whose velocity or stress
+    is not finite; -1 if none."""
+    for i in range(velocity.shape[0]):
+        speed_squared = 0.0
+        finite = True
+        for a in range(velocity.shape[1]):
+            speed_squared += velocity[i, a] * velocity[i, a]
+        for a in range(3):
+            for b in range(3):
+                finite = finite and np.isfinite(stresses[i, a, b])
+        if not (finite and speed_squared <= speed_limit * speed_limit):
+            return i
+    return -1
 
 
 @parallel
@@ -78,11 +110,15 @@ def _artificial_viscosity(velocity, positions, masses, densities, indices, count
 @serial
 def _advance(step_count, time_step, positions, velocity, acceleration, driven, shear_rate, volumes, masses, densities,
              indices, counts, smoothing_length, renormalisation, gradients, stresses, in_plane, states, parameters,
-             modes, divergence, viscosity, sound_speed):
+             modes, divergence, viscosity, sound_speed, speed_limit):
+    """step_count kick-drift-kick steps (module docstring); returns (steps, particle): step_count and -1, or the
+    number of the first step (1 ..) after which a particle is faster than ``speed_limit`` (m/s) or has a
+    stress that is not finite (:func:`first_unbounded`), and that particle; the arrays then hold that step's
+    state."""
     dim = positions.shape[1]
     count = positions.shape[0]
     active = np.ones(count, dtype=np.bool_)
-    for _ in range(step_count):
+    for done in range(step_count):
         for i in range(count):
             if driven[i]:
                 velocity[i, 0] = shear_rate * positions[i, 1]
@@ -111,6 +147,10 @@ def _advance(step_count, time_step, positions, velocity, acceleration, driven, s
             for a in range(dim):
                 acceleration[i, a] = divergence[i, a] / densities[i]
                 velocity[i, a] += 0.5 * time_step * acceleration[i, a]
+        outside = first_unbounded(velocity, stresses, speed_limit)
+        if outside >= 0:
+            return done + 1, outside
+    return step_count, -1
 
 
 class SimpleShear:
@@ -172,9 +212,29 @@ class SimpleShear:
         #: Eq. 83 with the P-wave speed (s)
         self.stable_time_step = SOLID_COURANT * smoothing_length / wave_speed
         self.sound_speed = float(wave_speed)
+        #: the driven ring's largest speed, theta times half the box height (m/s)
+        self.driven_speed = abs(self.shear_rate) * 0.5 * float(upper[1] - lower[1])
+        #: the largest quasi-static driven speed, DRIVEN_SPEED_FRACTION c_P (m/s), and its shear rate (1/s)
+        self.driven_speed_bound = DRIVEN_SPEED_FRACTION * self.sound_speed
+        self.shear_rate_bound = self.driven_speed_bound / (0.5 * float(upper[1] - lower[1]))
+        #: the bound of every particle's speed checked at every step, SPEED_MULTIPLE c_P (m/s)
+        self.speed_limit = SPEED_MULTIPLE * self.sound_speed
         if not artificial_viscosity >= 0.0:
             raise ValueError(f"artificial_viscosity = {artificial_viscosity!r}: must be non-negative")
         self.artificial_viscosity = float(artificial_viscosity)
+
+    def _bounds_error(self, particle, step, time_step):
+        """The OutOfBoundsError of particle ``particle`` after ``step``: its stress not finite, or its speed."""
+        time = step * time_step
+        for a in range(3):
+            for b in range(3):
+                if not np.isfinite(self.stresses[particle, a, b]):
+                    return out_of_bounds(f"stress_{'xyz'[a]}{'xyz'[b]}", particle, self.stresses[particle, a, b],
+                                         (-np.inf, np.inf), step, time)
+        largest = np.max(np.abs(self.velocity[particle]))
+        speed = largest * np.linalg.norm(self.velocity[particle] / largest)  # no overflow of the squares
+        return out_of_bounds("speed", particle, speed, (0.0, self.speed_limit), step, time,
+                             reason=f"{SPEED_MULTIPLE:g} times the P-wave speed {self.sound_speed:.6g} m/s")
 
     def free_average(self):
         """Volume average of the free particles' stress (3x3, Pa) and plastic strain (-)."""
@@ -192,14 +252,21 @@ class SimpleShear:
         }
 
     def iterate(self, time_step, output_steps, progress=None):
-        """Yield ``(step, snapshot)`` at each of ``output_steps``; FloatingPointError if the stress stops being finite.
+        """Yield ``(step, snapshot)`` at each of ``output_steps``; :class:`sph.core.integrate.OutOfBoundsError` (a
+        FloatingPointError) at the first step with a particle faster than :attr:`speed_limit` or a stress that is
+        not finite.
 
-        ``time_step`` above the elastic bound of Eq. 83 raises ValueError.
+        ``time_step`` above the elastic bound of Eq. 83, or a driven ring faster than :attr:`driven_speed_bound`,
+        raises ValueError.
         """
         time_step = float(time_step)
         if time_step > self.stable_time_step * (1.0 + 1e-12):
             raise ValueError(f"time_step = {time_step:.6g} s exceeds the stable bound of Eq. 83, "
                              f"{self.stable_time_step:.6g} s")
+        if not self.driven_speed <= self.driven_speed_bound:
+            raise ValueError(f"shear_rate = {self.shear_rate:.6g} 1/s drives the ring at {self.driven_speed:.6g} m/s, "
+                             f"above {DRIVEN_SPEED_FRACTION:g} of the P-wave speed ({self.driven_speed_bound:.6g} m/s):"
+                             f" not quasi-static")
         reference = self.positions.copy()
         speed = np.max(np.abs(self.velocity)) + 1e-300
         rebuild_every = max(1, int(0.5 * self.skin / (speed * time_step)))
@@ -209,17 +276,18 @@ class SimpleShear:
         for target in output_steps:
             while step < target:
                 todo = min(rebuild_every, int(target) - step)
-                _advance(todo, time_step, self.positions, self.velocity, self.acceleration, self.driven,
-                         self.shear_rate, self.volumes, self.masses, self.densities, self.neighbours.indices,
-                         self.neighbours.counts, self.smoothing_length, self.renormalisation, self.gradients,
-                         self.stresses, self.in_plane, self.states, self.parameters, self.modes, self.divergence,
-                         self.artificial_viscosity, self.sound_speed)
-                step += todo
+                done, outside = _advance(
+                    todo, time_step, self.positions, self.velocity, self.acceleration, self.driven, self.shear_rate,
+                    self.volumes, self.masses, self.densities, self.neighbours.indices, self.neighbours.counts,
+                    self.smoothing_length, self.renormalisation, self.gradients, self.stresses, self.in_plane,
+                    self.states, self.parameters, self.modes, self.divergence, self.artificial_viscosity,
+                    self.sound_speed, self.speed_limit)
+                step += done
+                if outside >= 0:
+                    raise self._bounds_error(outside, step, time_step)
                 if max_displacement(self.positions, reference) > 0.5 * self.skin:
                     self.neighbours = rebuild_neighbour_list(self.neighbours, self.positions, self.smoothing_length)
                     reference = self.positions.copy()
-                if not np.all(np.isfinite(self.stresses)):
-                    raise FloatingPointError(f"stress is not finite at step {step}")
                 if progress is not None:
                     progress(step, last)
             yield int(target), self.snapshot()
