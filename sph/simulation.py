@@ -1,21 +1,27 @@
 """Run a validated case: ``sph.run(case)``.
 
-The physics named in the case file picks a runner from :data:`RUNNERS`; each
-runner builds the particle set, calls the compiled time loop of its physics
-module and yields snapshots. Snapshots go to an in-memory
-:class:`~sph.io.results.Result` and, when ``out`` is given, to HDF5 and VTK as
-they are produced, so a run that fails keeps its last good output.
+The physics named in the case file picks a setup from :data:`SETUPS`; each
+setup builds the particle set and the solver of its physics module and returns a
+:class:`PreparedRun`: the time step's stability bounds (and other bounds of the
+built material) and a generator that calls the compiled time loop and yields
+snapshots. :func:`prepare` refuses a case whose time step or driven speed is
+above its bound (:class:`~sph.io.units.CaseError`) before :func:`run` creates
+any file. Snapshots go to an in-memory :class:`~sph.io.results.Result` and,
+when ``out`` is given, to HDF5 and VTK as they are produced, so a run that
+fails keeps its last good output.
 """
 
 import time
+from collections import namedtuple
 
 import numpy as np
 
 from sph.core.boundaries import FaceCondition
-from sph.core.integrate import StabilityError
+from sph.core.integrate import ADVECTION_COURANT, ADVECTION_COURANT_LIMITS, StabilityError
 from sph.core.neighbours import cell_sort_order
 from sph.core.particles import apply_order, lattice
 from sph.io.results import Result, ResultWriter
+from sph.io.units import CaseError
 from sph.models.drucker_prager import DruckerPrager
 from sph.models.hydraulics import HydraulicModel
 from sph.solvers.coupled import CoupledColumn, Skeleton
@@ -23,12 +29,27 @@ from sph.solvers.implicit_head import ImplicitHead
 from sph.solvers.seepage import SeepageColumn
 from sph.solvers.erosion_settings import ErosionSettings
 from sph.solvers.seepage_erosion import SeepageErosion
-from sph.solvers.simple_shear import SimpleShear
+from sph.solvers.simple_shear import DRIVEN_SPEED_FRACTION, SimpleShear
 from sph.solvers.transport import NonFiniteError, inflow_particles, iterate_advection
 
 
 class SimulationError(RuntimeError):
-    """A run stopped: non-finite values, a CFL breach or a volume fraction outside [0, 1]."""
+    """A run stopped: a field outside its physical bounds or not finite (the message names the field, particle,
+    value, bound and step), a CFL breach during the run, or a volume fraction outside [0, 1]."""
+
+
+#: A bound that :func:`prepare` checks before the run: the case key, its value and the bound (both in
+#: ``unit``), and what the bound is ("the stability bound 0.2 s of ...").
+PreRunLimit = namedtuple("PreRunLimit", ["key", "value", "bound", "unit", "kind", "what"])
+
+#: A case built for running: ``limits`` (:class:`PreRunLimit`, checked by :func:`prepare`) and ``snapshots``,
+#: a function ``snapshots(progress, summary)`` returning the generator of (time, positions, fields).
+PreparedRun = namedtuple("PreparedRun", ["limits", "snapshots"])
+
+
+def time_step_limit(case, bound, what):
+    """The :class:`PreRunLimit` of ``time.time_step`` against ``bound`` (s), the stability bound of ``what``."""
+    return PreRunLimit("time.time_step", float(case.time.time_step), float(bound), "s", "stability", what)
 
 
 def _output_steps(output_times, time_step):
@@ -52,30 +73,45 @@ def initial_concentration(positions, advection):
     return np.where(np.all(np.abs(offset) <= advection.width, axis=1), advection.amplitude, 0.0)
 
 
-def _run_advection(case, progress, summary):
-    """Eq. 90 on a fixed lattice; the particles within 2 h of an inflow face keep C0 (the inflow condition)."""
+def _setup_advection(case):
+    """Eq. 90 on a fixed lattice; the particles within 2 h of an inflow face keep C0 (the inflow condition).
+
+    The time step is bound by the Courant condition |v| dt / h <= C of the scheme
+    (:data:`sph.core.integrate.ADVECTION_COURANT_LIMITS`, derived in :mod:`sph.core.integrate`).
+    """
     positions, volumes, smoothing_length = _particles(case.domain)
     concentration = initial_concentration(positions, case.advection)
-    steps = _output_steps(case.time.output_times, case.time.time_step)
-    snapshots = iterate_advection(
-        positions,
-        volumes,
-        smoothing_length,
-        np.asarray(case.advection.velocity),
-        concentration,
-        case.time.time_step,
-        steps,
-        case.advection.regularisation_interval,
-        fixed=inflow_particles(
-            positions, case.advection.velocity, case.domain.lower, case.domain.upper, 2.0 * smoothing_length
-        ),
-        skin=case.domain.skin_ratio * smoothing_length,
-        progress=progress,
-        scheme=case.advection.scheme,
-    )
-    for step, values in snapshots:
-        yield step * case.time.time_step, positions, {"concentration": values, "volume": volumes}
-        summary["steps"] = int(step)
+    velocity = np.asarray(case.advection.velocity, dtype=np.float64)
+    scheme = case.advection.scheme
+    courant = ADVECTION_COURANT_LIMITS[scheme]
+    speed = float(np.linalg.norm(velocity))
+    limits = []
+    if speed > 0.0:
+        limits.append(time_step_limit(case, courant * smoothing_length / speed,
+                                      f"the advection Courant condition |v| dt / h <= {courant:g} of the {scheme} "
+                                      f"scheme (Eq. 90 with the leap-frog of sph.core.integrate)"))
+
+    def snapshots(progress, summary):
+        steps = _output_steps(case.time.output_times, case.time.time_step)
+        states = iterate_advection(
+            positions,
+            volumes,
+            smoothing_length,
+            velocity,
+            concentration,
+            case.time.time_step,
+            steps,
+            case.advection.regularisation_interval,
+            fixed=inflow_particles(positions, velocity, case.domain.lower, case.domain.upper, 2.0 * smoothing_length),
+            skin=case.domain.skin_ratio * smoothing_length,
+            progress=progress,
+            scheme=scheme,
+        )
+        for step, values in states:
+            yield step * case.time.time_step, positions, {"concentration": values, "volume": volumes}
+            summary["steps"] = int(step)
+
+    return PreparedRun(limits, snapshots)
 
 
 def _initial_head(settings, vertical):
@@ -119,54 +155,66 @@ def _seepage_column(case):
     return column, model
 
 
-def _run_seepage(case, progress, summary):
-    """Eq. 80 on rigid soil with ghost boundaries (sph.solvers.seepage); writes the water balance into ``summary``."""
+def _setup_seepage(case):
+    """Eq. 80 on rigid soil with ghost boundaries (sph.solvers.seepage); writes the water balance into ``summary``.
+
+    The explicit head is bound by Eq. 84 at the initial state (the loop checks it again as the soil wets); the
+    implicit one by nothing."""
     column, model = _seepage_column(case)
     vertical = case.domain.dimension - 1
     positions = column.positions[column.interior]
     volumes = column.volumes[column.interior]
     axes = AXIS_NAMES[case.domain.dimension]
-    if case.time.integration == "implicit":
-        max_step = case.time.max_time_step or 100.0 * case.time.time_step
-        integrator = ImplicitHead(column, max_step, tolerance=case.time.picard_tolerance,
-                                  linear_solver=case.time.linear_solver)
-        snapshots = ((elapsed, head, steps) for elapsed, head, steps in
-                     integrator.iterate(case.time.output_times, case.time.time_step, progress))
-        summary["integration"] = "implicit"
-        summary["linear_solver"] = integrator.linear_solver  # "auto" resolved
-    else:
-        steps = _output_steps(case.time.output_times, case.time.time_step)
-        snapshots = ((step * case.time.time_step, head, step) for step, head in
-                     column.iterate(case.time.time_step, steps, progress))
-    try:
-        for elapsed, head, step in snapshots:
-            velocity = column.darcy_velocity(column.head)
-            fields = {
-                "head": head,
-                "total_head": head + positions[:, vertical],
-                "saturation": model.saturation(head),
-                "conductivity": column.conductivity[column.interior],
-                "volume": volumes,
-            }
-            fields.update({f"darcy_velocity_{axis}": velocity[:, k] for k, axis in enumerate(axes)})
-            yield elapsed, positions, fields
-            stored = column.stored_water(column.head) - column.initial_water
-            exchanged = dict(zip(column.lattice.face_names, column.face_volume.tolist()))
-            prescribed = column.prescribed_inflow(elapsed)
-            if case.time.integration == "implicit":
-                summary["direct_fallbacks"] = integrator.direct_fallbacks
-            summary.update(
-                {
-                    "steps": int(step),
-                    "water_prescribed_inflow": prescribed,
-                    "water_stored_change": stored,
-                    "water_net_boundary_exchange": float(column.face_volume.sum()),
-                    **{f"water_exchange_{face}": value for face, value in exchanged.items()},
-                    "water_balance_error": column.water_balance_error(elapsed),
+    implicit = case.time.integration == "implicit"
+    limits = [] if implicit else [time_step_limit(case, column.stable_time_step(),
+                                                  "Eq. 84 (the pressure-head equation at the initial state)")]
+
+    def snapshots(progress, summary):
+        if implicit:
+            max_step = case.time.max_time_step or 100.0 * case.time.time_step
+            integrator = ImplicitHead(column, max_step, tolerance=case.time.picard_tolerance,
+                                      linear_solver=case.time.linear_solver)
+            states = ((elapsed, head, steps) for elapsed, head, steps in
+                      integrator.iterate(case.time.output_times, case.time.time_step, progress))
+            summary["integration"] = "implicit"
+            summary["linear_solver"] = integrator.linear_solver  # "auto" resolved
+        else:
+            steps = _output_steps(case.time.output_times, case.time.time_step)
+            states = ((step * case.time.time_step, head, step) for step, head in
+                      column.iterate(case.time.time_step, steps, progress))
+        try:
+            for elapsed, head, step in states:
+                velocity = column.darcy_velocity(column.head)
+                fields = {
+                    "head": head,
+                    "total_head": head + positions[:, vertical],
+                    "saturation": model.saturation(head),
+                    "conductivity": column.conductivity[column.interior],
+                    "volume": volumes,
                 }
-            )
-    except (StabilityError, FloatingPointError) as error:
-        raise NonFiniteError(str(error), -1, -1) from error
+                fields.update({f"darcy_velocity_{axis}": velocity[:, k] for k, axis in enumerate(axes)})
+                yield elapsed, positions, fields
+                stored = column.stored_water(column.head) - column.initial_water
+                exchanged = dict(zip(column.lattice.face_names, column.face_volume.tolist()))
+                prescribed = column.prescribed_inflow(elapsed)
+                if implicit:
+                    summary["direct_fallbacks"] = integrator.direct_fallbacks
+                summary.update(
+                    {
+                        "steps": int(step),
+                        "water_prescribed_inflow": prescribed,
+                        "water_stored_change": stored,
+                        "water_net_boundary_exchange": float(column.face_volume.sum()),
+                        **{f"water_exchange_{face}": value for face, value in exchanged.items()},
+                        "water_balance_error": column.water_balance_error(elapsed),
+                    }
+                )
+        except NonFiniteError:
+            raise
+        except (StabilityError, FloatingPointError) as error:
+            raise NonFiniteError(str(error), -1, -1) from error
+
+    return PreparedRun(limits, snapshots)
 
 
 def erosion_settings(case):
@@ -201,8 +249,11 @@ EROSION_FIELDS = ("head", "total_head", "pressure", "saturation", "porosity", "f
                   "net_exchange", "hydraulic_gradient", "volume")
 
 
-def _run_erosion(case, progress, summary):
-    """Seepage with erosion, deposition and fines transport (sph.solvers.seepage_erosion); audits in ``summary``."""
+def _setup_erosion(case):
+    """Seepage with erosion, deposition and fines transport (sph.solvers.seepage_erosion); audits in ``summary``.
+
+    The explicit run is bound by Eq. 84 and the fines' advection Courant condition at the initial state (the
+    loop checks both again); the implicit one limits its own steps to the advection bound."""
     column, _ = _seepage_column(case)
     settings = erosion_settings(case)
     soil = SeepageErosion(column, settings, case.erosion.initial_fines, case.erosion.initial_concentration)
@@ -210,42 +261,52 @@ def _run_erosion(case, progress, summary):
     positions = column.positions[column.interior]
     volumes = column.volumes[column.interior]
     axes = AXIS_NAMES[case.domain.dimension]
-    if case.time.integration == "implicit":
-        max_step = case.time.max_time_step or 100.0 * case.time.time_step
-        snapshots = soil.iterate_implicit(case.time.output_times, case.time.time_step, max_step,
-                                          case.time.picard_tolerance, progress, case.time.linear_solver)
-        summary["integration"] = "implicit"
-    else:
-        steps = _output_steps(case.time.output_times, case.time.time_step)
-        snapshots = ((step * case.time.time_step, state, step) for step, state in
-                     soil.iterate(case.time.time_step, steps, progress))
-    try:
-        for elapsed, state, step in snapshots:
-            flux = state.pop("darcy_flux")
-            fields = {name: state[name] for name in EROSION_FIELDS if name in state}
-            fields["total_head"] = state["head"] + positions[:, vertical]
-            fields["volume"] = volumes
-            fields.update({f"darcy_velocity_{axis}": flux[:, k] for k, axis in enumerate(axes)})
-            yield elapsed, positions, {name: fields[name] for name in field_names(case)}
-            if case.time.integration == "implicit":
-                summary["linear_solver"] = soil.implicit_head.linear_solver  # "auto" resolved
-                summary["direct_fallbacks"] = soil.implicit_head.direct_fallbacks
-            fines = dict(zip(column.lattice.face_names, (settings.solid_density * soil.face_fines).tolist()))
-            summary.update(
-                {
-                    "steps": int(step),
-                    "solid_mass": soil.solid_mass(),
-                    "solid_mass_initial": soil.initial_solids,
-                    "solid_audit_drift": soil.solid_audit(),
-                    **{f"fines_mass_in_{face}": value for face, value in fines.items()},
-                    "eroded_volume": soil.eroded_volume(),
-                    "water_stored_change": soil.stored_water() - soil.initial_water,
-                    "water_net_boundary_exchange": float(column.face_volume.sum()),
-                    "water_balance_error": soil.water_balance_error(),
-                }
-            )
-    except (StabilityError, FloatingPointError) as error:
-        raise NonFiniteError(str(error), -1, -1) from error
+    implicit = case.time.integration == "implicit"
+    limits = [] if implicit else [time_step_limit(
+        case, soil.stable_time_step(), f"Eq. 84 and the fines' advection Courant condition |q / (S_r phi)| dt / h "
+                                       f"<= {ADVECTION_COURANT:g} at the initial state")]
+
+    def snapshots(progress, summary):
+        if implicit:
+            max_step = case.time.max_time_step or 100.0 * case.time.time_step
+            states = soil.iterate_implicit(case.time.output_times, case.time.time_step, max_step,
+                                           case.time.picard_tolerance, progress, case.time.linear_solver)
+            summary["integration"] = "implicit"
+        else:
+            steps = _output_steps(case.time.output_times, case.time.time_step)
+            states = ((step * case.time.time_step, state, step) for step, state in
+                      soil.iterate(case.time.time_step, steps, progress))
+        try:
+            for elapsed, state, step in states:
+                flux = state.pop("darcy_flux")
+                fields = {name: state[name] for name in EROSION_FIELDS if name in state}
+                fields["total_head"] = state["head"] + positions[:, vertical]
+                fields["volume"] = volumes
+                fields.update({f"darcy_velocity_{axis}": flux[:, k] for k, axis in enumerate(axes)})
+                yield elapsed, positions, {name: fields[name] for name in field_names(case)}
+                if implicit:
+                    summary["linear_solver"] = soil.implicit_head.linear_solver  # "auto" resolved
+                    summary["direct_fallbacks"] = soil.implicit_head.direct_fallbacks
+                fines = dict(zip(column.lattice.face_names, (settings.solid_density * soil.face_fines).tolist()))
+                summary.update(
+                    {
+                        "steps": int(step),
+                        "solid_mass": soil.solid_mass(),
+                        "solid_mass_initial": soil.initial_solids,
+                        "solid_audit_drift": soil.solid_audit(),
+                        **{f"fines_mass_in_{face}": value for face, value in fines.items()},
+                        "eroded_volume": soil.eroded_volume(),
+                        "water_stored_change": soil.stored_water() - soil.initial_water,
+                        "water_net_boundary_exchange": float(column.face_volume.sum()),
+                        "water_balance_error": soil.water_balance_error(),
+                    }
+                )
+        except NonFiniteError:
+            raise
+        except (StabilityError, FloatingPointError) as error:
+            raise NonFiniteError(str(error), -1, -1) from error
+
+    return PreparedRun(limits, snapshots)
 
 
 def soil_model(section):
@@ -266,29 +327,44 @@ SHEAR_FIELDS = ("stress_xx", "stress_yy", "stress_zz", "stress_xy", "plastic_str
                 "velocity_y", "volume")
 
 
-def _run_simple_shear(case, progress, summary):
-    """The simple-shear test of Sec. 4.1 (sph.solvers.simple_shear); the free element's mean stresses go into ``summary``."""
+def _setup_simple_shear(case):
+    """The simple-shear test of Sec. 4.1 (sph.solvers.simple_shear); the free element's mean stresses go into ``summary``.
+
+    Bound by Eq. 83 (P-wave speed) and by the quasi-static driven speed: the ring's shear_rate times half the
+    box at most DRIVEN_SPEED_FRACTION of the P-wave speed."""
     soil, shear = case.soil, case.shear
     model = soil_model(soil)
     test = SimpleShear(model, case.domain.lower, case.domain.upper, shear.ring_width, case.domain.spacing,
                        case.domain.smoothing_ratio, soil.density, shear.shear_rate, shear.suction,
                        soil.initial_fines * (1.0 - shear.erosion_degree), shear.initial_stress,
                        skin_ratio=max(case.domain.skin_ratio, 0.05), artificial_viscosity=shear.artificial_viscosity)
-    steps = _output_steps(case.time.output_times, case.time.time_step)
-    strains, shear_stress = [], []
-    try:
-        for step, fields in test.iterate(case.time.time_step, steps, progress):
-            fields["volume"] = test.volumes
-            average, plastic = test.free_average()
-            strains.append(step * case.time.time_step * shear.shear_rate)
-            shear_stress.append(float(average[0, 1]))
-            summary.update({"steps": int(step), "shear_strain": strains[-1], "free_shear_stress": shear_stress[-1],
-                            "free_plastic_strain": plastic, "peak_free_shear_stress": max(shear_stress)})
-            yield step * case.time.time_step, test.positions + test.centre, fields
-    except ValueError as error:
-        raise NonFiniteError(str(error), -1, -1) from error
-    except FloatingPointError as error:
-        raise NonFiniteError(str(error), -1, -1) from error
+    limits = [
+        time_step_limit(case, test.stable_time_step * (1.0 + 1e-12),
+                        f"Eq. 83 with the P-wave speed {test.sound_speed:.6g} m/s"),
+        PreRunLimit("shear.shear_rate", test.shear_rate, test.shear_rate_bound, "1/s", "quasi-static",
+                    f"a driven ring speed (shear_rate times half the box, {test.driven_speed:.6g} m/s) of at most "
+                    f"{DRIVEN_SPEED_FRACTION:g} of the P-wave speed {test.sound_speed:.6g} m/s"),
+    ]
+
+    def snapshots(progress, summary):
+        steps = _output_steps(case.time.output_times, case.time.time_step)
+        strains, shear_stress = [], []
+        try:
+            for step, fields in test.iterate(case.time.time_step, steps, progress):
+                fields["volume"] = test.volumes
+                average, plastic = test.free_average()
+                strains.append(step * case.time.time_step * shear.shear_rate)
+                shear_stress.append(float(average[0, 1]))
+                summary.update({"steps": int(step), "shear_strain": strains[-1],
+                                "free_shear_stress": shear_stress[-1], "free_plastic_strain": plastic,
+                                "peak_free_shear_stress": max(shear_stress)})
+                yield step * case.time.time_step, test.positions + test.centre, fields
+        except NonFiniteError:
+            raise
+        except (ValueError, FloatingPointError) as error:
+            raise NonFiniteError(str(error), -1, -1) from error
+
+    return PreparedRun(limits, snapshots)
 
 
 #: Points per metre of the vertical integration of the weight in :func:`equilibrium_stress` (at least 1001).
@@ -373,35 +449,44 @@ def coupled_column(case):
     return column
 
 
-def _run_consolidation(case, progress, summary):
+def _setup_consolidation(case):
     """The skeleton (elastic, or Drucker-Prager with a [soil] section) coupled to the head (sph.solvers.coupled): stage 1
     with seepage.boundaries, then drained_boundaries.
 
     ``summary`` gets the surface displacement (m, positive upward, extrapolated to the traction face) at every
-    snapshot, the stage-switch time, the undrained wave speed and the stable step.
+    snapshot, the stage-switch time, the undrained wave speed and the stable step. Bound by Eqs. 83-85 at the
+    initial state (explicit head), or Eq. 83 at the drained wave speed (implicit head); the loop checks again.
     """
     coupled = case.consolidation
     column = coupled_column(case)
-    traction = [face for face, kind in coupled.boundaries.items() if kind == "traction"]
-    steps = _output_steps(case.time.output_times, case.time.time_step)
-    surface = []
     implicit = case.time.integration == "implicit"
-    summary.update({"stage_time_s": coupled.undrained_duration, "wave_speed_m_per_s": column.wave_speed(),
-                    "stable_time_step_s": column.stable_time_step(implicit), "particles": int(column.interior.size),
-                    "integration": case.time.integration})
-    try:
-        for step, fields in column.iterate(case.time.time_step, steps, progress, implicit_head=implicit):
-            if implicit:
-                summary["factorisations"] = column._implicit.factorisations
-            if traction:
-                surface.append(column.surface_displacement(traction[0]))
-                summary["surface_displacement"] = list(surface)
-            summary["steps"] = int(step)
-            yield step * case.time.time_step, column.positions[column.interior], fields
-    except (StabilityError, FloatingPointError) as error:
-        raise NonFiniteError(str(error), -1, -1) from error
-    except ValueError as error:
-        raise NonFiniteError(str(error), -1, -1) from error
+    stable_step = column.stable_time_step(implicit)
+    limits = [time_step_limit(case, stable_step, "Eq. 83 at the drained wave speed (the implicit head)" if implicit
+                              else "Eqs. 83-85 (the undrained P-wave speed and the pressure-head equation) at the "
+                                   "initial state")]
+
+    def snapshots(progress, summary):
+        traction = [face for face, kind in coupled.boundaries.items() if kind == "traction"]
+        steps = _output_steps(case.time.output_times, case.time.time_step)
+        surface = []
+        summary.update({"stage_time_s": coupled.undrained_duration, "wave_speed_m_per_s": column.wave_speed(),
+                        "stable_time_step_s": stable_step, "particles": int(column.interior.size),
+                        "integration": case.time.integration})
+        try:
+            for step, fields in column.iterate(case.time.time_step, steps, progress, implicit_head=implicit):
+                if implicit:
+                    summary["factorisations"] = column._implicit.factorisations
+                if traction:
+                    surface.append(column.surface_displacement(traction[0]))
+                    summary["surface_displacement"] = list(surface)
+                summary["steps"] = int(step)
+                yield step * case.time.time_step, column.positions[column.interior], fields
+        except NonFiniteError:
+            raise
+        except (StabilityError, FloatingPointError, ValueError) as error:
+            raise NonFiniteError(str(error), -1, -1) from error
+
+    return PreparedRun(limits, snapshots)
 
 
 def _consolidation_fields(dimension):
@@ -422,9 +507,21 @@ COUPLED_EROSION_FIELDS = ("fines_content", "concentration", "deposited_mass", "s
 #: Axis names by dimension; the last axis is vertical.
 AXIS_NAMES = {1: ("z",), 2: ("x", "z"), 3: ("x", "y", "z")}
 
-#: physics name -> runner(case, progress, summary) yielding (time, positions, fields).
-RUNNERS = {"advection": _run_advection, "seepage": _run_seepage, "erosion": _run_erosion,
-           "simple_shear": _run_simple_shear, "consolidation": _run_consolidation}
+#: physics name -> setup(case) returning its :class:`PreparedRun`.
+SETUPS = {"advection": _setup_advection, "seepage": _setup_seepage, "erosion": _setup_erosion,
+          "simple_shear": _setup_simple_shear, "consolidation": _setup_consolidation}
+
+
+def prepare(case):
+    """Build the solver of ``case`` and check its time step (and the other bounds of :class:`PreRunLimit`) before
+    anything runs or is written: a :class:`PreparedRun`, or :class:`~sph.io.units.CaseError` naming the key,
+    its value, the bound and the equation."""
+    prepared = SETUPS[case.case.physics](case)
+    for limit in prepared.limits:
+        if not limit.value <= limit.bound:
+            raise CaseError(f"{case.case.name}: {limit.key} = {limit.value:.6g} {limit.unit}: above the {limit.kind} "
+                            f"bound {limit.bound:.6g} {limit.unit} of {limit.what}")
+    return prepared
 
 
 def field_names(case):
@@ -452,8 +549,13 @@ def run(case, out=None, overwrite=False, progress=False):
 
     ``out``: directory for ``result.h5`` and ``vtk/`` (nothing written when None).
     ``progress``: show a progress bar on stderr.
+
+    A case whose time step (or driven speed) is above its bound raises :class:`~sph.io.units.CaseError` before
+    anything is written (:func:`prepare`); a run that leaves the physical bounds of its fields stops with
+    :class:`SimulationError` and keeps its last good snapshot.
     """
-    runner = RUNNERS[case.case.physics]
+    # pre-run step: the solver built and its time step checked against its bounds (CaseError), before any file
+    prepared = prepare(case)
     bar = None
     if progress:
         from tqdm import tqdm
@@ -473,7 +575,7 @@ def run(case, out=None, overwrite=False, progress=False):
         # created only now, after the case was validated; refuses to overwrite
         writer = ResultWriter(out, case, field_names(case), case.domain.dimension, overwrite=overwrite)
     try:
-        for snapshot_time, snapshot_positions, snapshot_fields in runner(case, report, summary):
+        for snapshot_time, snapshot_positions, snapshot_fields in prepared.snapshots(report, summary):
             times.append(snapshot_time)
             positions.append(snapshot_positions.copy())
             for name, values in snapshot_fields.items():
