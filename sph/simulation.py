@@ -20,6 +20,7 @@ from sph.core.boundaries import FaceCondition
 from sph.core.integrate import ADVECTION_COURANT, ADVECTION_COURANT_LIMITS, StabilityError
 from sph.core.neighbours import cell_sort_order
 from sph.core.particles import apply_order, lattice
+from sph.io.case import load_case
 from sph.io.results import Result, ResultWriter
 from sph.io.units import CaseError
 from sph.models.drucker_prager import DruckerPrager
@@ -545,7 +546,9 @@ def field_names(case):
 
 
 def run(case, out=None, overwrite=False, progress=False):
-    """Run ``case`` (from :func:`sph.load_case`) and return a :class:`~sph.io.results.Result`.
+    """Run ``case`` (a :class:`~sph.io.case.Case` from :func:`sph.load_case`, or a path or dict it accepts) and
+    return a :class:`~sph.io.results.Result`; the result's attributes carry ``output_time_note`` when output
+    times were moved to whole steps (:meth:`~sph.io.case.Case.output_time_note`).
 
     ``out``: directory for ``result.h5`` and ``vtk/`` (nothing written when None); its ``status`` ends
     "completed", "failed: <why>", or "interrupted: <why>" for KeyboardInterrupt and SystemExit.
@@ -556,13 +559,10 @@ def run(case, out=None, overwrite=False, progress=False):
     anything is written (:func:`prepare`); a run that leaves the physical bounds of its fields stops with
     :class:`SimulationError` and keeps its last good snapshot.
     """
+    case = load_case(case)  # a Case is returned as it is; a path or a dict is loaded and checked
     # pre-run step: the solver built and its time step checked against its bounds (CaseError), before any file
     prepared = prepare(case)
     bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(desc=case.case.name, unit="step", leave=False)
 
     def report(step, last_step):
         if bar is not None:
@@ -578,6 +578,13 @@ def run(case, out=None, overwrite=False, progress=False):
     if out is not None:
         writer = ResultWriter(out, case, field_names(case), case.domain.dimension, overwrite=overwrite)
     # --- end of the writer's creation ---
+    if progress:  # after the checks, so that a refused case prints no empty bar
+        from tqdm import tqdm
+
+        bar = tqdm(desc=case.case.name, unit="step", leave=False)
+    note = case.output_time_note()
+    if note is not None:
+        summary["output_time_note"] = note
     try:
         for snapshot_time, snapshot_positions, snapshot_fields in prepared.snapshots(report, summary):
             times.append(snapshot_time)

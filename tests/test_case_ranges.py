@@ -511,15 +511,6 @@ def test_the_derived_checks_also_guard_a_case_built_directly():
                     advection=case.advection)
 
 
-def test_the_advection_step_keeps_the_transport_courant_number():
-    from sph.core.integrate import ADVECTION_COURANT
-
-    assert schema.ADVECTION_COURANT_LIMIT == ADVECTION_COURANT
-    message = error_of(changed("advection_gaussian", ("advection", "velocity"), [1.0e4]))
-    assert ("advection.velocity = [10000.0]: moves the profile 385 smoothing lengths per step of time.time_step = "
-            "0.0005 s, above the transport Courant number 0.5") in message
-
-
 @pytest.mark.parametrize(("name", "shape_a", "suction"), [("seepage_infiltration_1d", 1.0e4, 3.0),
                                                           ("erosion_column_1d", 1.0e4, 6.0)])
 def test_a_conductivity_that_underflows_at_the_initial_suction_is_refused(name, shape_a, suction):

@@ -795,9 +795,6 @@ class Soil(_Section):
         return self
 
 
-#: Largest Courant number |v| dt / h of the advection case: sph.core.integrate.ADVECTION_COURANT (the transport
-#: loop of sph.solvers.transport does not check it itself).
-ADVECTION_COURANT_LIMIT = 0.5
 #: Smallest relative conductivity k / k_sat at the largest suction of the initial state and the boundaries (-):
 #: beyond it k(h) is zero or subnormal in float64, and Eq. 84's stable step divides by it.
 RELATIVE_CONDUCTIVITY_MINIMUM = 1.0e-300
@@ -1570,15 +1567,6 @@ def _derived_problems(sections, problem, axes_ok):
             problem(("advection", "width"), f"must be at least half a spacing, {0.5 * domain.spacing:.6g} m: a "
                                             "narrower profile is a spike on at most one particle (gaussian) or may "
                                             "hold no particle (top_hat)")
-
-    if advection is not None and domain is not None and time is not None and axes_ok:
-        speed = math.sqrt(sum(value**2 for value in advection.velocity))
-        courant = speed * time.time_step / (domain.smoothing_ratio * domain.spacing)
-        if courant > ADVECTION_COURANT_LIMIT:
-            problem(("advection", "velocity"),
-                    f"moves the profile {courant:.3g} smoothing lengths per step of time.time_step = "
-                    f"{time.time_step:.6g} s, above the transport Courant number {ADVECTION_COURANT_LIMIT:g}: take a "
-                    "smaller time_step")
 
     shear = sections.get("shear")
     if shear is not None and time is not None:
