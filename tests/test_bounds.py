@@ -361,10 +361,14 @@ def test_huge_artificial_viscosity_stops_the_run_instead_of_crashing(tmp_path):
     # before the per-step bounds, the viscous force flung particles to huge but finite positions within a chunk,
     # and the neighbour search after it overflowed its cell count (a segmentation fault)
     data = _one_dimensional_consolidation(time_step=1.0e-5, end_time=0.01, output_times=[0.0, 0.005, 0.01])
-    data["consolidation"]["artificial_viscosity"] = 1e300
+    case = sph.load_case(data)
+    # the case schema refuses this value (above 10, D62); a copy without validation puts it past the schema to
+    # show that the run itself still stops
+    consolidation = case.consolidation.model_copy(update={"artificial_viscosity": 1e300})
+    case = case.model_copy(update={"consolidation": consolidation})
     stopped = r"(speed \|v_s\| = [\d.e+]+ m/s above|is not finite|not positive|outside).* at soil particle \d+, step \d "
     with pytest.raises(SimulationError, match=stopped):
-        sph.run(sph.load_case(data), out=tmp_path / "run")
+        sph.run(case, out=tmp_path / "run")
     assert "failed" in sph.open_result(tmp_path / "run").status
 
 
