@@ -391,9 +391,13 @@ def _shear_test(data):
                        artificial_viscosity=shear.artificial_viscosity)
 
 
-@pytest.mark.parametrize("shear_rate", [1e8, 1e300])
+# within the case schema's plausibility bound (1e4 1/s, D62), far above the quasi-static bound of this soil; the
+# step small enough for the schema's strain per step (<= 1e-3)
+@pytest.mark.parametrize("shear_rate", [1e3, 1e4])
 def test_a_driven_ring_above_the_quasi_static_speed_is_refused_before_any_file(shear_rate, tmp_path):
-    message = _refused_before_any_file(_shear_data(shear_rate=shear_rate), tmp_path,
+    data = _shear_data(shear_rate=shear_rate)
+    data["time"].update(time_step=5e-8, output_times=[0.0, 0.002, 0.004])
+    message = _refused_before_any_file(data, tmp_path,
                                        f"shear.shear_rate = {shear_rate:.6g} 1/s: above the quasi-static bound",
                                        "of the P-wave speed")
     assert "time.time_step" not in message
@@ -401,12 +405,15 @@ def test_a_driven_ring_above_the_quasi_static_speed_is_refused_before_any_file(s
 
 def test_simple_shear_above_eq_83_is_refused_before_any_file(tmp_path):
     data = _shear_data()
-    data["time"]["time_step"] = 1e-3
-    _refused_before_any_file(data, tmp_path, "time.time_step = 0.001 s: above the stability bound", "Eq. 83")
+    # about twice the bound of Eq. 83 (6.9e-5 s), with a strain per step (7.5e-4) the case schema accepts
+    data["time"]["time_step"] = 1.5e-4
+    _refused_before_any_file(data, tmp_path, "time.time_step = 0.00015 s: above the stability bound", "Eq. 83")
 
 
 def test_a_ring_driven_far_too_fast_stops_at_the_first_step():
-    test = _shear_test(_shear_data(shear_rate=1e300))
+    data = _shear_data(shear_rate=1e4)  # the case schema's largest, with a step for its strain per step
+    data["time"].update(time_step=5e-8, output_times=[0.0, 0.002, 0.004])
+    test = _shear_test(data)
     with pytest.raises(ValueError, match="not quasi-static"):
         next(test.iterate(1e-5, [0, 10]))
     test.driven_speed_bound = np.inf  # the bypass: the ring's speed alone then breaks the bound at step 1

@@ -478,11 +478,11 @@ def test_unwritable_and_read_only_places_refused(tmp_path, case, monkeypatch):
 def test_run_records_interrupt_and_failure(tmp_path, case, monkeypatch, error, status):
     import sph.simulation
 
-    def runner(case, progress, summary):
+    def snapshots(progress, summary):
         yield 0.0, np.array([[0.1], [0.2]]), {"concentration": np.ones(2), "volume": np.ones(2)}
         raise error
 
-    monkeypatch.setitem(sph.simulation.RUNNERS, "advection", runner)
+    monkeypatch.setitem(sph.simulation.SETUPS, "advection", lambda case: sph.simulation.PreparedRun([], snapshots))
     with pytest.raises(type(error)):
         sph.simulation.run(case, out=tmp_path / "out")
     result = open_result(tmp_path / "out")
