@@ -19,6 +19,7 @@ import pytest
 
 from sph.core.boundaries import box_with_ghosts
 from sph.io import case as schema
+from sph.io import case_checks, quantities
 from sph.io.case import CaseError, CaseWarning, available_cases, case_path, load_case
 
 
@@ -67,9 +68,9 @@ def test_every_shipped_case_loads_with_at_most_one_warning():
         assert case.case.name == name
         assert len(caught) <= 1, name
         assert case.domain.max_particles is None and case.time.max_steps is None
-        assert case.particle_limit == schema.default_particle_limit(
+        assert case.particle_limit == case_checks.default_particle_limit(
             case.case.physics, case.domain.dimension, case.time.integration, len(case.time.output_times))
-        assert case.time.step_limit == schema.DEFAULT_MAX_STEPS
+        assert case.time.step_limit == quantities.DEFAULT_MAX_STEPS
 
 
 def test_shipped_cases_keep_within_the_default_limits():
@@ -80,10 +81,10 @@ def test_shipped_cases_keep_within_the_default_limits():
         steps = case.time.end_time / (case.time.max_time_step or 100 * case.time.time_step
                                       if case.adaptive_steps else case.time.time_step)
         longest = max(longest, steps)
-        particles = schema.estimated_particles(case.domain, case.case.physics)
+        particles = case_checks.estimated_particles(case.domain, case.case.physics)
         assert particles <= case.particle_limit / 100, name
     assert longest == pytest.approx(333.0166955 / 1e-7)
-    assert schema.DEFAULT_MAX_STEPS >= 3 * longest
+    assert quantities.DEFAULT_MAX_STEPS >= 3 * longest
 
 
 # ---------------------------------------------------------------- ranges of scalars
@@ -306,12 +307,12 @@ def test_too_many_particles_is_refused_with_the_count_and_the_memory():
     message = error_of(changed("seepage_infiltration_2d_strip", ("domain", "spacing"), 1e-4))
     assert "domain.spacing = 0.0001: the box [0.0, 0.0] - [0.2, 3.0] m needs 6.019e+07 particles" in message
     assert "3 ghost layers on every face included" in message
-    limit = schema.default_particle_limit("seepage", 2, "explicit", 5)
+    limit = case_checks.default_particle_limit("seepage", 2, "explicit", 5)
     assert f"GB, above domain.max_particles = {limit} (its default: the particles of seepage in 2D that fit in 8 GB)" \
         in message and "raise domain.max_particles" in message
     # (2000 + 6) x (30000 + 6) particles, as sph.core.boundaries.box_with_ghosts makes them
     case = load_case(changed("seepage_infiltration_2d_strip", ("domain", "spacing"), 0.02))
-    assert schema.estimated_particles(case.domain, "seepage") == (10 + 6) * (150 + 6)
+    assert case_checks.estimated_particles(case.domain, "seepage") == (10 + 6) * (150 + 6)
 
 
 def test_the_limit_can_be_raised():
@@ -328,20 +329,20 @@ def test_a_huge_box_is_refused_before_its_lattice_is_built():
 
 
 def test_the_memory_estimate_counts_the_snapshots():
-    two = schema.memory_per_particle("seepage", 2, "explicit", 2)
-    many = schema.memory_per_particle("seepage", 2, "explicit", 102)
-    assert two == schema.MEMORY_PER_PARTICLE[("seepage", 2, "explicit")]
-    assert many - two == 100 * 8 * (schema.SNAPSHOT_FIELDS["seepage"] + 2) * schema.SNAPSHOT_COPIES
-    assert schema.memory_per_particle("advection", 1) == schema.MEMORY_PER_PARTICLE[("advection", 2, "explicit")]
-    assert schema.memory_per_particle("consolidation", 2, "implicit") > schema.memory_per_particle("consolidation", 2)
+    two = case_checks.memory_per_particle("seepage", 2, "explicit", 2)
+    many = case_checks.memory_per_particle("seepage", 2, "explicit", 102)
+    assert two == case_checks.MEMORY_PER_PARTICLE[("seepage", 2, "explicit")]
+    assert many - two == 100 * 8 * (case_checks.SNAPSHOT_FIELDS["seepage"] + 2) * case_checks.SNAPSHOT_COPIES
+    assert case_checks.memory_per_particle("advection", 1) == case_checks.MEMORY_PER_PARTICLE[("advection", 2, "explicit")]
+    assert case_checks.memory_per_particle("consolidation", 2, "implicit") > case_checks.memory_per_particle("consolidation", 2)
 
 
 def test_the_default_particle_limit_keeps_every_physics_within_the_memory_budget():
     """The default of domain.max_particles: 8 GB of estimated memory, a third of a 24 GB machine."""
-    assert schema.MEMORY_BUDGET <= 24e9 / 3
-    for physics, dimension, integration in schema.MEMORY_PER_PARTICLE:
-        limit = schema.default_particle_limit(physics, dimension, integration)
-        assert limit * schema.memory_per_particle(physics, dimension, integration) <= schema.MEMORY_BUDGET
+    assert case_checks.MEMORY_BUDGET <= 24e9 / 3
+    for physics, dimension, integration in case_checks.MEMORY_PER_PARTICLE:
+        limit = case_checks.default_particle_limit(physics, dimension, integration)
+        assert limit * case_checks.memory_per_particle(physics, dimension, integration) <= case_checks.MEMORY_BUDGET
         assert limit >= 100_000, (physics, dimension, integration)
     data = shipped("consolidation_k4_mixture")
     data["domain"]["spacing"] = 0.0005  # 206 x 2006 particles: within the explicit default, not the implicit one

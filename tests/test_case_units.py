@@ -14,7 +14,8 @@ from collections.abc import Mapping
 import pytest
 
 from sph.io import case as schema
-from sph.io.case import CaseError, load_case, unit_kinds
+from sph.io.case import CaseError, load_case
+from sph.io.quantities import unit_kinds
 from sph.io.units import KINDS, SI_UNITS, UNITS, convert
 
 #: Section model -> key -> kind of quantity (for a list or a table, of its entries). "dimensionless" only for

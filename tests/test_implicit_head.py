@@ -12,7 +12,7 @@ import scipy.sparse as sparse
 import scipy.sparse.linalg as sparse_linalg
 
 import sph
-import sph.io.case
+import sph.io.quantities
 import sph.solvers.implicit_head as implicit_head
 from sph.core.boundaries import FaceCondition
 from sph.models.hydraulics import HydraulicModel
@@ -180,7 +180,7 @@ def test_auto_solver_choice(dimension, unknowns, expected):
 
 
 def test_case_file_names_the_solvers_of_the_module():
-    assert sph.io.case.LINEAR_SOLVERS == implicit_head.LINEAR_SOLVERS
+    assert sph.io.quantities.LINEAR_SOLVERS == implicit_head.LINEAR_SOLVERS
 
 
 @pytest.mark.parametrize("solver", ["gmres", "amg"])
