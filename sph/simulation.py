@@ -219,7 +219,8 @@ def _setup_seepage(case):
 
 
 def erosion_settings(case):
-    """:class:`sph.solvers.erosion_settings.ErosionSettings` from a validated case's [erosion] and [seepage] sections."""
+    """:class:`sph.solvers.erosion_settings.ErosionSettings` from a validated case's [erosion] and
+    [seepage] sections."""
     section = case.erosion
     return ErosionSettings(
         erosion_law=section.erosion_law,
@@ -329,7 +330,8 @@ SHEAR_FIELDS = ("stress_xx", "stress_yy", "stress_zz", "stress_xy", "plastic_str
 
 
 def _setup_simple_shear(case):
-    """The simple-shear test of Sec. 4.1 (sph.solvers.simple_shear); the free element's mean stresses go into ``summary``.
+    """The simple-shear test of Sec. 4.1 (sph.solvers.simple_shear); the free element's mean stresses go into
+    ``summary``.
 
     Bound by Eq. 83 (P-wave speed) and by the quasi-static driven speed: the ring's shear_rate times half the
     box at most DRIVEN_SPEED_FRACTION of the P-wave speed."""
@@ -451,8 +453,8 @@ def coupled_column(case):
 
 
 def _setup_consolidation(case):
-    """The skeleton (elastic, or Drucker-Prager with a [soil] section) coupled to the head (sph.solvers.coupled): stage 1
-    with seepage.boundaries, then drained_boundaries.
+    """The skeleton (elastic, or Drucker-Prager with a [soil] section) coupled to the head (sph.solvers.coupled):
+    stage 1 with seepage.boundaries, then drained_boundaries.
 
     ``summary`` gets the surface displacement (m, positive upward, extrapolated to the traction face) at every
     snapshot, the stage-switch time, the undrained wave speed and the stable step. Bound by Eqs. 83-85 at the

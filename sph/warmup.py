@@ -28,9 +28,9 @@ DEFAULT_DIMENSIONS = (1, 2)
 
 
 def compile_dimension(dim):
-    """Run a few steps of a small coupled column of ``dim`` dimensions (1 or 2: :class:`sph.solvers.coupled.CoupledColumn`
-    refuses 3D boxes) with erosion fields, in both head modes, so that every compiled loop of the coupled
-    solver for ``dim`` is in numba's cache."""
+    """Run a few steps of a small coupled column of ``dim`` dimensions (1 or 2:
+    :class:`sph.solvers.coupled.CoupledColumn` refuses 3D boxes) with erosion fields, in both head modes, so that every
+    compiled loop of the coupled solver for ``dim`` is in numba's cache."""
     from sph.core.boundaries import FaceCondition
     from sph.models.hydraulics import HydraulicModel
     from sph.solvers.coupled import CoupledColumn, Skeleton

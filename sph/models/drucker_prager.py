@@ -7,7 +7,8 @@ inside (the case file takes degrees).
 Strength
     Erosion (Eqs. 57-58): :math:`r = (f_c - f_{c\infty})/(f_{c0} - f_{c\infty})` clipped to [0, 1],
     :math:`\varphi'_{peak} = \varphi'_{res} + (\varphi'_{pk0} - \varphi'_{res}) r`, the same for :math:`c'`.
-    Softening (Eqs. 55-56): :math:`\varphi' = \varphi'_{res} + (\varphi'_{peak} - \varphi'_{res}) e^{-\eta\varepsilon^{eq}_p}`, the same for :math:`c'`.
+    Softening (Eqs. 55-56): :math:`\varphi' = \varphi'_{res} +
+    (\varphi'_{peak} - \varphi'_{res}) e^{-\eta\varepsilon^{eq}_p}`, the same for :math:`c'`.
     Suction (Eqs. 53-54), :math:`\hat p_s = \max(p_s, 0)`: :math:`\varphi_s = \varphi_{s0}\hat p_s/p_{atm}`,
     :math:`c_s = c_{s0}[1 - e^{-B_s \hat p_s/p_{atm}}]`.
     Totals (Eqs. 51-52): :math:`\varphi = \min(\varphi' + \varphi_s, \varphi_{cap})` (Eq. 53 grows without
@@ -29,10 +30,12 @@ Stress update (Table 2, semi-implicit)
     (:math:`\dot\sigma = W\sigma - \sigma W + \ldots`), whose printed :math:`-d\omega\cdot\sigma + \sigma\cdot d\omega`
     is this with :math:`d\omega = -W dt`. The rotation is applied exactly (Rodrigues) rather than as the
     first-order increment :math:`(W\sigma - \sigma W)dt`, which grows the stress norm by
-    :math:`(W dt)^2` per step; the two agree to first order, and a rigid rotation keeps the invariants. Strength at the step's suction and fines content (Table 2's
+    :math:`(W dt)^2` per step; the two agree to first order, and a rigid rotation keeps the invariants.
+    Strength at the step's suction and fines content (Table 2's
     :math:`\partial y/\partial p_s\, dp_s + \partial y/\partial f_c\, df_c` terms, taken exactly).
-    If :math:`y^{tr} > 0`: the corrector :math:`\sigma = \sigma^{tr} - d\lambda\,\mathbf{D}^e:\partial g/\partial\sigma|_{tr}`
-    with the flow direction fixed at the trial state (the "semi-implicit" part), and
+    If :math:`y^{tr} > 0`: the corrector
+    :math:`\sigma = \sigma^{tr} - d\lambda\,\mathbf{D}^e:\partial g/\partial\sigma|_{tr}` with the flow direction
+    fixed at the trial state (the "semi-implicit" part), and
     :math:`d\lambda` from Table 2's formula, repeated on the updated strength until
     :math:`|y| \le 10^{-10}(k_c + |\alpha_\varphi I_1|)` (the first pass is Table 2's single corrector; the
     repeats remove its drift off the surface when the strength softens). Where the return would
@@ -163,7 +166,8 @@ def strength(parameters, plastic_strain, suction, fines_content):
     c_peak = parameters[_C_RES] + (parameters[_C_PEAK] - parameters[_C_RES]) * ratio
     decay = np.exp(-parameters[_ETA] * plastic_strain)
     pressure_ratio = max(suction, 0.0) / parameters[_P_ATM]
-    friction = parameters[_PHI_RES] + (phi_peak - parameters[_PHI_RES]) * decay + parameters[_PHI_SUCTION] * pressure_ratio
+    friction = (parameters[_PHI_RES] + (phi_peak - parameters[_PHI_RES]) * decay
+                + parameters[_PHI_SUCTION] * pressure_ratio)
     d_friction = -parameters[_ETA] * (phi_peak - parameters[_PHI_RES]) * decay
     if friction >= parameters[_PHI_CAP]:
         friction = parameters[_PHI_CAP]

@@ -187,9 +187,8 @@ class HydraulicModel:
 
     def storage(self, head, porosity, fluid_bulk_modulus, fluid_unit_weight=9810.0):
         """C_r of Eq. 46 (1/m) at ``head`` (m), porosity (-), K_f (Pa), gamma_f (N/m^3)."""
-        return self.saturation(head) * porosity * fluid_unit_weight / fluid_bulk_modulus + porosity * self.saturation_slope(
-            head
-        )
+        return (self.saturation(head) * porosity * fluid_unit_weight / fluid_bulk_modulus
+                + porosity * self.saturation_slope(head))
 
 
 _SATURATION, _SLOPE, _CONDUCTIVITY = range(3)
@@ -233,7 +232,8 @@ def saturated_conductivity_of(model, parameters, porosity, concentration, deposi
         return (initial_conductivity * (1.0 - initial_porosity) ** 2 / initial_porosity**3
                 * porosity**3 / (1.0 - porosity) ** 2)
     permeability_exponent = parameters[K_PERMEABILITY_EXPONENT]
-    clogging_coefficient, residual_permeability = parameters[K_CLOGGING_COEFFICIENT], parameters[K_RESIDUAL_PERMEABILITY]
+    clogging_coefficient, residual_permeability = (parameters[K_CLOGGING_COEFFICIENT],
+                                                   parameters[K_RESIDUAL_PERMEABILITY])
     clogging = min(max(1.0 - clogging_coefficient * deposited_mass, 0.0), 1.0)
     base = (1.0 - clogging) * residual_permeability + clogging * porosity / initial_porosity
     return initial_conductivity * base**permeability_exponent / (1.0 + 2.5 * concentration)
@@ -254,7 +254,8 @@ def kozeny_carman(porosity, initial_porosity, initial_conductivity):
 
 
 def modified_kozeny_carman(
-    porosity, concentration, deposited_mass, initial_porosity, initial_conductivity, permeability_exponent, clogging_coefficient, residual_permeability
+    porosity, concentration, deposited_mass, initial_porosity, initial_conductivity, permeability_exponent,
+    clogging_coefficient, residual_permeability
 ):
     """Eq. 94: k_sat (m/s) with clogging by deposited fines and the fluid's concentration.
 
@@ -266,7 +267,8 @@ def modified_kozeny_carman(
     _check_porosity(porosity, "porosity")
     clogging = np.clip(1.0 - clogging_coefficient * np.asarray(deposited_mass, dtype=np.float64), 0.0, 1.0)
     base = (1.0 - clogging) * residual_permeability + clogging * porosity / initial_porosity
-    return initial_conductivity * base**permeability_exponent / (1.0 + 2.5 * np.asarray(concentration, dtype=np.float64))
+    return initial_conductivity * base**permeability_exponent / (1.0 + 2.5 * np.asarray(concentration,
+                                                                                        dtype=np.float64))
 
 
 def _check_porosity(value, name):

@@ -156,7 +156,8 @@ def plane_elastic_update(stress, i, gradients, slot, time_step, lame_lambda, she
 
 @inlined
 def artificial_stress_of(stress, density, dim, coefficient):
-    """R_i (xx, zz-in-plane yy, xy) of Gray, Monaghan & Swift for the in-plane stress (Pa) of one particle (m^5/kg s^2... per rho^2)."""
+    """R_i (xx, zz-in-plane yy, xy) of Gray, Monaghan & Swift for the in-plane stress (Pa) of one particle
+    (m^5/kg s^2... per rho^2)."""
     if coefficient == 0.0:
         return 0.0, 0.0, 0.0
     inverse = coefficient / (density * density)

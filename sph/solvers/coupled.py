@@ -121,14 +121,14 @@ class Skeleton:
     (alpha, beta) and artificial stress (epsilon, exponent n) of C_ij; self_weight: gravity acts on the
     mixture and in H = h + z; inertial_seepage: the solid-acceleration terms of Eqs. 79-80 (they make the
     equations themselves grow where M phi rho_w > K_f (rho_t - rho_w), a stiff skeleton in a soft pore fluid:
-    :mod:`sph.solvers.inertial_seepage`, docs/errata.md E21, docs/findings.md F5; construction warns there); damping_form
-    "absolute" (on v) or "relative" (on v minus its Shepard average); damping_duration (s): the damping
+    :mod:`sph.solvers.inertial_seepage`, docs/errata.md E21, docs/findings.md F5; construction warns there);
+    damping_form "absolute" (on v) or "relative" (on v minus its Shepard average); damping_duration (s): the damping
     acts until then (None: throughout), as the paper does for elastoplastic soil (Sec. 3.4.1). Eq. 86's
     mu_d = theta sqrt(E / rho_s) / h grows as 1/h: on a slow (quasi-static) motion its force rho mu_d v is a
     bias that grows at each finer spacing, so stop it once the transient it is there for has gone when the
     slow phase is what is measured (docs/findings.md F3);
-    plasticity: a :class:`sph.models.drucker_prager.DruckerPrager` with the same young_modulus and poisson_ratio, for the
-    suction- and erosion-dependent Drucker-Prager skeleton of Sec. 2.8 (Table 2's corrector on the elastic
+    plasticity: a :class:`sph.models.drucker_prager.DruckerPrager` with the same young_modulus and poisson_ratio,
+    for the suction- and erosion-dependent Drucker-Prager skeleton of Sec. 2.8 (Table 2's corrector on the elastic
     trial stress of each step); None: elastic.
     """
 
@@ -152,7 +152,8 @@ class Skeleton:
     def __post_init__(self):
         if self.plasticity is not None:
             if not isinstance(self.plasticity, DruckerPrager):
-                raise TypeError(f"plasticity = {self.plasticity!r}: give an sph.models.drucker_prager.DruckerPrager or None")
+                raise TypeError(f"plasticity = {self.plasticity!r}: give an "
+                                f"sph.models.drucker_prager.DruckerPrager or None")
             for name in ("young_modulus", "poisson_ratio"):
                 if getattr(self.plasticity, name) != getattr(self, name):
                     raise ValueError(f"plasticity.{name} = {getattr(self.plasticity, name)!r} differs from the "
@@ -548,7 +549,8 @@ class CoupledColumn:
         return fields
 
     def fines_content(self):
-        """f_c (-) of the soil particles, from their constant coarse-grain volume (:mod:`sph.solvers.coupled_erosion`)."""
+        """f_c (-) of the soil particles, from their constant coarse-grain volume
+        (:mod:`sph.solvers.coupled_erosion`)."""
         interior = self.interior
         coarse = self.erosion.fields[F_COARSE, interior]
         return fines_content.py_func(coarse, self.volumes[interior], self.porosity[interior])
@@ -695,8 +697,9 @@ class CoupledColumn:
                                       if code == STORAGE_NOT_POSITIVE
                                       else ("conductivity", self.conductivity, "m/s", "Eqs. 80 and 84 need it"))
             value = float(array[i])
-            return OutOfBoundsError(f"{name} = {value!r} {unit} is not positive ({use}; head = {float(self.head[i])!r} m) "
-                                    f"{where}", name, int(slot), value, (0.0, np.inf), int(step))
+            return OutOfBoundsError(f"{name} = {value!r} {unit} is not positive ({use}; "
+                                    f"head = {float(self.head[i])!r} m) {where}", name, int(slot), value,
+                                    (0.0, np.inf), int(step))
         if code == POROSITY_OUTSIDE:
             name, value, bounds, interval = "porosity", float(self.porosity[i]), (0.0, 1.0), "(0, 1)"
         elif code == SATURATION_OUTSIDE:

@@ -1,4 +1,5 @@
-r"""Implicit pressure head for the deforming soil of :mod:`sph.solvers.coupled`: pressure and velocity coupled in one solve.
+r"""Implicit pressure head for the deforming soil of :mod:`sph.solvers.coupled`: pressure and velocity
+coupled in one solve.
 
 The explicit coupled step is bound twice: by Eq. 84 (head diffusion) and by the undrained P-wave speed
 :math:`\sqrt{(E_{oed} + S_r^2\gamma_f/C_r)/\rho}`, because the head answers each step's volume change with
@@ -15,8 +16,8 @@ only the skeleton's own stiffness, explicit, bounds the step (Eq. 83 at the drai
 
    .. math:: \Big(\frac{C_r}{\Delta t} - A - \Delta t\, S_r D G\Big)\,\delta = F - S_r D\mathbf{v}^*,
 
-   A the Laplacian of Eq. 73 (:func:`sph.solvers.implicit_head.assemble_head_matrix`), D the velocity divergence of Eq. 71
-   (the trace of the corrected velocity gradient over the kinematic support) and G the head's share of
+   A the Laplacian of Eq. 73 (:func:`sph.solvers.implicit_head.assemble_head_matrix`), D the velocity divergence
+   of Eq. 71 (the trace of the corrected velocity gradient over the kinematic support) and G the head's share of
    the momentum equation, :math:`-\partial\dot{\mathbf{v}}/\partial h`: the pressure part of the stress
    divergence of Eq. 72 and, for Eq. 77, the drag and buoyancy. D and G fold the ghosts into their
    mirrors (velocity parities, head scales; the traction ghosts carry a fixed total stress);
@@ -216,9 +217,10 @@ class CoupledImplicitHead:
         columns = np.empty_like(rows)
         entries = np.empty(soil * (width + 1))
         constant = np.empty(soil)
-        written = assemble_head_matrix(column.total_head, column.conductivity, slot_of, mirror_of, ghost_scale, interior,
-                            column.positions, column.volumes, column.neighbours.indices, column.neighbours.counts,
-                            column.smoothing_length, column.full_renormalisation, rows, columns, entries, constant)
+        written = assemble_head_matrix(column.total_head, column.conductivity, slot_of, mirror_of, ghost_scale,
+                                       interior, column.positions, column.volumes, column.neighbours.indices,
+                                       column.neighbours.counts, column.smoothing_length, column.full_renormalisation,
+                                       rows, columns, entries, constant)
         laplacian = sparse.csr_matrix((entries[:written], (rows[:written], columns[:written])), shape=(soil, soil))
         size = soil * dim * (2 * width + 2)
         d_rows, d_columns = np.empty(size, dtype=np.int64), np.empty(size, dtype=np.int64)

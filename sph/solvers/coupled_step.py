@@ -83,7 +83,8 @@ ABSOLUTE_DAMPING, RELATIVE_DAMPING = 0, 1
  P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, P_SOUND, P_STRESS_EPSILON, P_STRESS_EXPONENT, P_SPACING, P_BODY,
  P_ELEVATION, P_INERTIAL, P_DAMPING_FORM, P_DAMPING_END, P_IMPLICIT_HEAD, P_CLOCK, P_PLASTIC, P_SPEED_LIMIT,
  P_SATURATION_LOW, P_SATURATION_HIGH) = range(26)
-#: From here on, with ``P_PLASTIC`` set, the Drucker-Prager parameters (:attr:`sph.models.drucker_prager.DruckerPrager.vector`)
+#: From here on, with ``P_PLASTIC`` set, the Drucker-Prager parameters
+#: (:attr:`sph.models.drucker_prager.DruckerPrager.vector`)
 P_PLASTICITY = 26
 PARAMETER_COUNT = P_PLASTICITY + MODEL_PARAMETER_COUNT
 
@@ -141,7 +142,8 @@ def refresh_ghosts(fields, rules, material, load):
     positions, velocity, acceleration, stress = fields.positions, fields.velocity, fields.acceleration, fields.stress
     head, total_head, saturation, conductivity = fields.head, fields.total_head, fields.saturation, fields.conductivity
     porosity, volumes, kinematic_volumes = fields.porosity, fields.volumes, fields.kinematic_volumes
-    is_kinematic, elevation, saturated_conductivity = fields.is_kinematic, fields.elevation, fields.saturated_conductivity
+    is_kinematic, elevation, saturated_conductivity = (fields.is_kinematic, fields.elevation,
+                                                       fields.saturated_conductivity)
     ghosts, mirror, position_mode, position_value, anchors = (rules.ghosts, rules.mirror, rules.position_mode,
                                                               rules.position_value, rules.anchors)
     velocity_sign, acceleration_sign, stress_sign = rules.velocity_sign, rules.acceleration_sign, rules.stress_sign
@@ -899,7 +901,8 @@ def _bounds_code_at(i, dim, head, velocity, stress, porosity, saturation, storag
     if not conductivity[i] > 0.0:
         return CONDUCTIVITY_NOT_POSITIVE
     if erosion_active:
-        if not -FRACTION_TOLERANCE <= fines_content_at(erosion_fields, i, volumes, porosity) <= 1.0 + FRACTION_TOLERANCE:
+        if not -FRACTION_TOLERANCE <= fines_content_at(erosion_fields, i, volumes,
+                                                       porosity) <= 1.0 + FRACTION_TOLERANCE:
             return FINES_OUTSIDE
         if not -FRACTION_TOLERANCE <= erosion_fields[F_CONCENTRATION, i] <= 1.0 + FRACTION_TOLERANCE:
             return CONCENTRATION_OUTSIDE

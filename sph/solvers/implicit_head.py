@@ -1,7 +1,8 @@
 r"""Implicit integration of the pressure-head equation on rigid soil (Eq. 80 without solid terms).
 
-The explicit leap-frog of :mod:`sph.solvers.seepage` is bound by Eq. 84, :math:`\Delta t \propto \phi h^2 \gamma_f/(K_f k)`
-where the soil is saturated: 1e-8 h steps at the paper's K_f = 2e9 Pa. Here the same SPH operator is
+The explicit leap-frog of :mod:`sph.solvers.seepage` is bound by Eq. 84,
+:math:`\Delta t \propto \phi h^2 \gamma_f/(K_f k)` where the soil is saturated: 1e-8 h steps at the paper's
+K_f = 2e9 Pa. Here the same SPH operator is
 assembled as a sparse matrix and the equation is integrated in its mixed (mass-conservative) form,
 
 .. math:: \frac{d W_i}{dt} = \nabla\cdot(k\nabla H)_i, \qquad W(h) = \phi S_r(h)\,(1 + \gamma_f h/K_f),
@@ -58,8 +59,8 @@ from sph.solvers.seepage import boundary_exchange, update_ghosts
 
 
 @serial
-def assemble_head_matrix(total_head, conductivity, slot_of, mirror_of, ghost_scale, interior, positions, volumes, indices,
-              counts, smoothing_length, renormalisation, rows, columns, entries, constant):
+def assemble_head_matrix(total_head, conductivity, slot_of, mirror_of, ghost_scale, interior, positions, volumes,
+                         indices, counts, smoothing_length, renormalisation, rows, columns, entries, constant):
     """COO entries of A (interior x interior) and the constant part b so that div(k grad H) = A H + b.
 
     Returns the number of entries written. ``slot_of[p]`` is the interior slot of a soil particle (-1 for
@@ -280,10 +281,10 @@ class ImplicitHead:
         """(A, b) with div(k grad H) = A H_soil + b at ``head`` (full array, m); A sparse (1/s)."""
         column = self.column
         self._state(head)
-        written = assemble_head_matrix(column.total_head, column.conductivity, self.slot_of, self.mirror_of, self.ghost_scale,
-                            column.interior, column.positions, column.volumes, column.neighbours.indices,
-                            column.neighbours.counts, column.smoothing_length, column.renormalisation, self.rows,
-                            self.columns, self.entries, self.constant)
+        written = assemble_head_matrix(column.total_head, column.conductivity, self.slot_of, self.mirror_of,
+                                       self.ghost_scale, column.interior, column.positions, column.volumes,
+                                       column.neighbours.indices, column.neighbours.counts, column.smoothing_length,
+                                       column.renormalisation, self.rows, self.columns, self.entries, self.constant)
         size = column.interior.size
         matrix = sparse.csr_matrix((self.entries[:written], (self.rows[:written], self.columns[:written])),
                                    shape=(size, size))

@@ -15,8 +15,8 @@ whose total head is reset from their mirrors at every step.
 
 Time integration: the leap-frog of :mod:`sph.core.integrate`, the loop
 between two checks (every 1 % of the run by default) compiled. Stability: Eq. 84 in the form
-:math:`\Delta t \le C^f \phi \max(dS_r/dh, \gamma_f/K_f) h_{sml}^2 / k` (:func:`sph.core.integrate.fluid_time_step`), with the particle's current
-:math:`k(h)`: Eq. 84 as printed uses :math:`k_{sat}` with the unsaturated
+:math:`\Delta t \le C^f \phi \max(dS_r/dh, \gamma_f/K_f) h_{sml}^2 / k` (:func:`sph.core.integrate.fluid_time_step`),
+with the particle's current :math:`k(h)`: Eq. 84 as printed uses :math:`k_{sat}` with the unsaturated
 storage, which is far more restrictive than the diffusivity
 :math:`k(h)/C_r` that governs stability (for Gardner's functions the two
 differ by :math:`e^{g_a |h|}`); the saturated branch is the same.
@@ -609,7 +609,8 @@ class SeepageColumn:
                 name = lattice.face_names[2 * axis + side]
                 ghosts_of_face = (lattice.face_of_ghost == 2 * axis + side) & (lattice.codes[:, axis] == FLUX)
                 if np.any(ghosts_of_face):
-                    total += lattice.values[ghosts_of_face, axis][0] * lattice.face_area[lattice.face_names.index(name)] * duration
+                    total += (lattice.values[ghosts_of_face, axis][0]
+                              * lattice.face_area[lattice.face_names.index(name)] * duration)
         return total
 
     def flux_face_diagnostic(self):

@@ -472,9 +472,9 @@ class SeepageErosion:
         column = self.column
         i = column.interior
         slope = column.model.saturation_slope(fields[HEAD, i])
-        seepage = np.inf if self.settings.flow == "steady" else fluid_time_step(column.smoothing_length, fields[POROSITY, i],
-                                  np.maximum(column.conductivity[i], 1e-300), slope, column.bulk_modulus,
-                                  column.unit_weight, FLUID_COURANT)
+        seepage = np.inf if self.settings.flow == "steady" else fluid_time_step(column.smoothing_length,
+                                  fields[POROSITY, i], np.maximum(column.conductivity[i], 1e-300), slope,
+                                  column.bulk_modulus, column.unit_weight, FLUID_COURANT)
         speed = np.max(np.linalg.norm(self.velocity[i], axis=1)) if i.size else 0.0
         advection = np.inf if speed == 0.0 else ADVECTION_COURANT * column.smoothing_length / speed
         return min(seepage, advection)
