@@ -241,11 +241,8 @@ def run_coupled_pass_benchmark(sizes, threads, repeats=10, steps=50, check_every
             indices, counts = box.neighbours.indices, box.neighbours.counts
             plain_slots, near_slots = kinematic_support_split(box.interior, box.is_kinematic, indices, counts)
             gravity, inertial_factor = box.parameters[P_GRAVITY], box.parameters[P_INERTIAL]
-            rates_arguments = (box.interior, box.positions, box.velocity, box.acceleration, box.total_head,
-                               box.conductivity, box.saturation, box.storage, box.volumes, box.kinematic_volumes,
-                               indices, counts, 1.0 / h, scale, box.factors, box.full_renormalisation,
-                               box.kinematic_renormalisation, gravity, inertial_factor, False, box.gradients,
-                               box.head_rate, box.seepage_flux)
+            state, pairs, scratch, rules, _, erosion_arrays = box.step_state(0, time_step)
+            rates_arguments = (state, pairs, scratch, 1.0 / h, scale, gravity, inertial_factor, False)
             momentum_gradients = np.empty_like(box.gradients)
 
             def first_pass():
@@ -255,18 +252,12 @@ def run_coupled_pass_benchmark(sizes, threads, repeats=10, steps=50, check_every
                 NEAR_RATES[2](near_slots, *rates_arguments)
 
             def erosion():
-                erosion_step(2)(box.parameters[P_CLOCK], time_step, False, inertial_factor, gravity, box.interior,
-                                box.positions, box.volumes, box.porosity, box.total_head, box.conductivity,
-                                box.saturation, box.storage, box.acceleration, box.saturated_conductivity, indices,
-                                counts, box.factors, h, box.full_renormalisation, box.head_rate, box.seepage_flux,
-                                box.lattice.is_ghost, box.lattice.ghosts, box.lattice.mirror,
-                                *box.erosion.arguments())
+                erosion_step(2)(box.parameters[P_CLOCK], time_step, False, inertial_factor, gravity, h, state, pairs,
+                                scratch, rules, erosion_arrays)
 
             def momentum():
-                PLAIN_MOMENTUM[2](box.momentum == SOLID, box.interior, box.positions, box.velocity,
-                                   box.acceleration, box.head, box.total_head, box.saturation, box.conductivity,
-                                   box.porosity, box.volumes, box.is_kinematic, indices, counts, box.factors,
-                                   box.carried, h, box.parameters, momentum_gradients)
+                PLAIN_MOMENTUM[2](box.momentum == SOLID, state, pairs, box.carried, h, box.parameters,
+                                  momentum_gradients)
 
             def step():
                 for _ in column.iterate(time_step, [steps], check_every=check_every):

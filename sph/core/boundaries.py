@@ -18,6 +18,7 @@ Faces are named by axis, the last axis being vertical (z, upwards):
 3D adds ``front``/``back`` (y).
 """
 
+from collections import namedtuple
 from dataclasses import dataclass
 
 import numpy as np
@@ -151,15 +152,21 @@ def head_face_ghost(face_total_head, total_head):
     return 2.0 * face_total_head - total_head
 
 
+#: The affine ghost heads of :func:`affine_ghost_maps`: slot_of (the soil slot of each particle, -1 for a
+#: ghost), mirror_of (the soil slot of each ghost's mirror, -1 for a soil particle) and ghost_scale s (-).
+AffineGhostMap = namedtuple("AffineGhostMap", ["slot_of", "mirror_of", "ghost_scale"])
+
+
 def affine_ghost_maps(count, interior, ghosts, mirror, codes):
     """The ghost head rules of the implicit heads, affine in the mirror's: H_g = s_g H_m + t_g.
 
     Beyond impervious and flux faces s_g = 1, beyond each head face the sign flips
     (:func:`head_face_ghost`), so s_g = (-1)^(number of head faces the ghost lies beyond). ``count`` the
     number of particles, ``interior`` the indices of the soil particles, ``ghosts``, ``mirror`` and
-    ``codes`` (ghosts, dim) as in :class:`GhostLattice` (or a stage's codes). Returns ``(slot_of, mirror_of,
-    ghost_scale)``, each (count,): the soil slot of each particle (-1 for a ghost), the soil slot of each
-    ghost's mirror (-1 for a soil particle) and s (1 for a soil particle). Raises ValueError where a ghost
+    ``codes`` (ghosts, dim) as in :class:`GhostLattice` (or a stage's codes). Returns the
+    :class:`AffineGhostMap` ``(slot_of, mirror_of, ghost_scale)``, each (count,): the soil slot of each
+    particle (-1 for a ghost), the soil slot of each ghost's mirror (-1 for a soil particle) and s (1 for a
+    soil particle). Raises ValueError where a ghost
     mirrors another ghost.
     """
     slot_of = np.full(count, -1, dtype=np.int64)
@@ -170,7 +177,7 @@ def affine_ghost_maps(count, interior, ghosts, mirror, codes):
     mirror_of[ghosts] = slot_of[mirror]
     ghost_scale = np.ones(count)
     ghost_scale[ghosts] = (-1.0) ** np.sum(codes == HEAD, axis=1)
-    return slot_of, mirror_of, ghost_scale
+    return AffineGhostMap(slot_of, mirror_of, ghost_scale)
 
 
 def inflow_ghosts(lattice, interior, inflow_concentration, key="inflow_concentration"):

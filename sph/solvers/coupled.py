@@ -769,6 +769,22 @@ class CoupledColumn:
             raise self.bounds_error(code, slot, reached, time_step)
         return reached
 
+    def step_arrays(self):
+        """The groups of the compiled step's state that do not depend on the stage: (``StepFields``,
+        ``StepPairs``, ``StepScratch``, ``StepMaterial``) of :mod:`sph.solvers.coupled_step`, holding this
+        column's arrays themselves."""
+        return self._fields(), self._pairs(), self._scratch(), self._material()
+
+    def step_state(self, step, time_step):
+        """The compiled step's state at ``step`` (under the hydraulic conditions then in force; ``time_step`` in
+        s): (``StepFields``, ``StepPairs``, ``StepScratch``, ``GhostRules``, ``StepMaterial``, ``ErosionArrays``)
+        of :mod:`sph.solvers.coupled_step`, holding this column's arrays themselves (a pass called with them
+        updates the column in place). For a caller that runs one pass alone, e.g.
+        :func:`verification.bench.run_coupled_pass_benchmark`."""
+        codes, values, acceleration_sign = self._stage(step, time_step)
+        return (self._fields(), self._pairs(), self._scratch(), self._ghost_rules(codes, values, acceleration_sign),
+                self._material(), self.erosion.arguments())
+
     # the compiled step's state as named groups (sph.solvers.coupled_step); each holds the arrays themselves,
     # so that the step updates this column's fields in place
     def _fields(self):

@@ -169,18 +169,24 @@ def erosion_state(settings, lattice, interior, volumes, porosity, saturated_cond
 
 
 @inlined
-def _erosion_rates_at(dim, slot, i, time, positions, volumes, porosity, total_head, conductivity, saturation,
-                      indices, counts, factors, renormalisation, seepage_flux, codes, rates, ultimate_parameters,
-                      fields, vectors, inertial_factor, acceleration, gravity):
+def _erosion_rates_at(dim, slot, i, time, state, pairs, scratch, erosion, inertial_factor, gravity):
     """For soil particle i (``slot`` in ``interior``), in one loop over its neighbours with the pair factors F_ij
     of this step's first pass: the Darcy flux of Eq. 79 into vectors[V_FLUX, i], |grad H| into
     fields[F_GRADIENT, i], n_e and n_d (1/s), the relative velocity q / (S_r phi) and the central transport
     rate -v_r . grad C (Eq. 90) into fields[F_CONCENTRATION_RATE, i]. Each raw sum is renormalised once after
-    the loop (Eq. 71, full support).
+    the loop (Eq. 71, full support). ``state``, ``pairs``, ``scratch``: the step's
+    :class:`~sph.solvers.coupled_step.StepFields`, ``StepPairs`` and ``StepScratch``; ``erosion``: the
+    :class:`ErosionArrays`; ``gravity`` in m/s^2.
 
     The flux's -k grad H part is the first pass's (``seepage_flux[slot]``, the same sum with the same k_ij):
     summed here a second time it would take one more load, a division and three sums per pair.
     """
+    positions, volumes, porosity, total_head = state.positions, state.volumes, state.porosity, state.total_head
+    conductivity, saturation, acceleration = state.conductivity, state.saturation, state.acceleration
+    indices, counts, factors = pairs.indices, pairs.counts, pairs.factors
+    renormalisation, seepage_flux = scratch.full_renormalisation, scratch.seepage_flux
+    codes, rates, ultimate_parameters = erosion.codes, erosion.rate_parameters, erosion.ultimate_parameters
+    fields, vectors = erosion.fields, erosion.vectors
     head_i = total_head[i]
     k_i = conductivity[i]
     c_i = fields[F_CONCENTRATION, i]
@@ -245,18 +251,20 @@ def _erosion_step_in(dim):
     """:func:`erosion_step` compiled for ``dim`` dimensions (a constant, as in :mod:`sph.solvers.coupled_step`)."""
 
     @parallel
-    def erosion_step(time, time_step, implicit, inertial_factor, gravity, interior, positions, volumes, porosity,
-                     total_head, conductivity, saturation, storage, acceleration, saturated_conductivity, indices,
-                     counts, factors, smoothing_length, renormalisation, head_rate, seepage_flux, is_ghost, ghosts,
-                     mirror, codes, rates, ultimate_parameters, permeability_parameters, fields, vectors,
-                     ghost_concentration, ghost_prescribed):
+    def erosion_step(time, time_step, implicit, inertial_factor, gravity, smoothing_length, state, pairs, scratch,
+                     rules, erosion):
+        interior, positions, volumes, porosity = state.interior, state.positions, state.volumes, state.porosity
+        saturation, storage, saturated_conductivity = state.saturation, state.storage, state.saturated_conductivity
+        indices, counts, renormalisation = pairs.indices, pairs.counts, scratch.full_renormalisation
+        head_rate, is_ghost = scratch.head_rate, state.is_ghost
+        codes, rates, permeability_parameters = erosion.codes, erosion.rate_parameters, erosion.permeability_parameters
+        fields, vectors = erosion.fields, erosion.vectors
         soil_count = interior.shape[0]
         concentration = fields[F_CONCENTRATION]
-        refresh_ghost_concentration(concentration, ghosts, mirror, ghost_concentration, ghost_prescribed)
+        refresh_ghost_concentration(concentration, rules.ghosts, rules.mirror, erosion.ghost_concentration,
+                                    erosion.ghost_prescribed)
         for slot in prange(soil_count):
-            _erosion_rates_at(dim, slot, interior[slot], time, positions, volumes, porosity, total_head,
-                              conductivity, saturation, indices, counts, factors, renormalisation, seepage_flux,
-                              codes, rates, ultimate_parameters, fields, vectors, inertial_factor, acceleration,
+            _erosion_rates_at(dim, slot, interior[slot], time, state, pairs, scratch, erosion, inertial_factor,
                               gravity)
         if codes[E_SCHEME] != CENTRAL_SCHEME:
             transport_rates(codes[E_SCHEME], concentration, vectors[V_RELATIVE], is_ghost, positions, volumes,
@@ -288,7 +296,10 @@ EROSION_STEP = (None, _erosion_step_in(1), _erosion_step_in(2), _erosion_step_in
 
 
 def erosion_step(dim):
-    """The erosion part of one coupled step for ``dim`` dimensions: ``erosion_step(dim)(time, ...)``.
+    """The erosion part of one coupled step for ``dim`` dimensions: ``erosion_step(dim)(time, time_step, implicit,
+    inertial_factor, gravity, smoothing_length, state, pairs, scratch, rules, erosion)``, the groups those of
+    :mod:`sph.solvers.coupled_step` (``StepFields``, ``StepPairs``, ``StepScratch``, ``GhostRules``) and
+    :class:`ErosionArrays`; ``time``, ``time_step`` in s, ``gravity`` m/s^2, ``smoothing_length`` m.
 
     Called by :mod:`sph.solvers.coupled_step` after its first pass, at ``time`` (s), the step's start, before the state
     update. From the state of the step's start (ghosts refreshed; ``factors`` the pair factors F_ij and

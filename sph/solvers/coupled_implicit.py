@@ -57,7 +57,7 @@ from sph.core.operators import apply_matrix, harmonic_ratio, separation
 from sph.models.mechanics import SOLID
 from sph.solvers.coupled_step import (C_DENSITY, C_MASS, P_CLOCK, P_FLUID_DENSITY, P_GRAVITY, implicit_correction,
                                       implicit_right_hand_side, storage_ratio_floor)
-from sph.solvers.implicit_head import DIRECT_ORDERING, assemble_head_matrix
+from sph.solvers.implicit_head import DIRECT_ORDERING, CooEntries, assemble_head_matrix
 
 #: The factorised matrix serves while every soil particle's storage C_r is at least this fraction of its C_r,f
 #: at the factorisation; below, the matrix is factorised again. The rescaled rows weaken the implicit terms by
@@ -76,21 +76,31 @@ DENSE_LIMIT = 400
 
 
 def ghost_maps(column, codes):
-    """(slot_of, mirror_of, ghost_scale) of the soil slots and the affine ghost heads H_g = s H_m + t."""
+    """The :class:`sph.core.boundaries.AffineGhostMap` of the soil slots and the affine ghost heads H_g = s H_m + t."""
     return affine_ghost_maps(column.positions.shape[0], column.interior, column.lattice.ghosts,
                              column.lattice.mirror, codes)
 
 
 @serial
-def _assemble_coupling(momentum, interior, slot_of, mirror_of, ghost_scale, velocity_scale, traction_of, positions,
-                       volumes, kinematic_volumes, porosity, saturation, conductivity, carried, indices, counts,
-                       factors, kinematic, parameters, d_rows, d_columns, d_entries, g_rows, g_columns,
-                       g_entries):
-    """COO entries of D (n_soil x n_soil dim, 1/m) and G (n_soil dim x n_soil, m/s^2 per m of head).
+def _assemble_coupling(momentum, state, pairs, scratch, ghost_map, velocity_scale, traction_of, parameters,
+                       d_coo, g_coo):
+    """COO entries of D (n_soil x n_soil dim, 1/m) into ``d_coo`` and G (n_soil dim x n_soil, m/s^2 per m of
+    head) into ``g_coo`` (:class:`sph.solvers.implicit_head.CooEntries`).
 
-    Returns (entries of D, entries of G). ``velocity_scale[p, a]`` is the parity of a ghost's velocity
+    Returns (entries of D, entries of G). ``state``, ``pairs``, ``scratch``: the step's groups
+    (:class:`sph.solvers.coupled_step.StepFields`, ``StepPairs``, ``StepScratch``: the pair factors, the
+    kinematic M^-1 and the carried state of the last step); ``ghost_map`` the
+    :class:`sph.core.boundaries.AffineGhostMap`. ``velocity_scale[p, a]`` is the parity of a ghost's velocity
     component (1 for soil particles); ``traction_of[p]`` the traction axis of a ghost (-1 otherwise).
     """
+    interior, positions, volumes = state.interior, state.positions, state.volumes
+    kinematic_volumes, porosity, saturation, conductivity = (state.kinematic_volumes, state.porosity,
+                                                             state.saturation, state.conductivity)
+    indices, counts, factors = pairs.indices, pairs.counts, pairs.factors
+    carried, kinematic = scratch.carried, scratch.kinematic_renormalisation
+    slot_of, mirror_of, ghost_scale = ghost_map.slot_of, ghost_map.mirror_of, ghost_map.ghost_scale
+    d_rows, d_columns, d_entries = d_coo.rows, d_coo.columns, d_coo.entries
+    g_rows, g_columns, g_entries = g_coo.rows, g_coo.columns, g_coo.entries
     dim = positions.shape[1]
     unit_weight = parameters[P_FLUID_DENSITY] * parameters[P_GRAVITY]
     gravity = parameters[P_GRAVITY]
@@ -211,27 +221,25 @@ class CoupledImplicitHead:
         interior = column.interior
         soil = interior.size
         dim = column.positions.shape[1]
-        slot_of, mirror_of, ghost_scale = ghost_maps(column, codes)
+        ghost_map = ghost_maps(column, codes)
         width = column.neighbours.indices.shape[1]
         rows = np.empty(soil * (width + 1), dtype=np.int64)
         columns = np.empty_like(rows)
         entries = np.empty(soil * (width + 1))
         constant = np.empty(soil)
-        written = assemble_head_matrix(column.total_head, column.conductivity, slot_of, mirror_of, ghost_scale,
-                                       interior, column.positions, column.volumes, column.neighbours.indices,
-                                       column.neighbours.counts, column.smoothing_length, column.full_renormalisation,
-                                       rows, columns, entries, constant)
+        written = assemble_head_matrix(column.total_head, column.conductivity, ghost_map, interior, column.positions,
+                                       column.volumes, column.neighbours.indices, column.neighbours.counts,
+                                       column.smoothing_length, column.full_renormalisation,
+                                       CooEntries(rows, columns, entries), constant)
         laplacian = sparse.csr_matrix((entries[:written], (rows[:written], columns[:written])), shape=(soil, soil))
         size = soil * dim * (2 * width + 2)
         d_rows, d_columns = np.empty(size, dtype=np.int64), np.empty(size, dtype=np.int64)
         g_rows, g_columns = np.empty(size, dtype=np.int64), np.empty(size, dtype=np.int64)
         d_entries, g_entries = np.empty(size), np.empty(size)
+        state, pairs, scratch, _ = column.step_arrays()
         written_d, written_g = _assemble_coupling(
-            column.momentum, interior, slot_of, mirror_of, ghost_scale, self._velocity_scale, self._traction_of,
-            column.positions, column.volumes, column.kinematic_volumes, column.porosity, column.saturation,
-            column.conductivity, column.carried, column.neighbours.indices, column.neighbours.counts, column.factors,
-            column.kinematic_renormalisation, column.parameters, d_rows, d_columns,
-            d_entries, g_rows, g_columns, g_entries)
+            column.momentum, state, pairs, scratch, ghost_map, self._velocity_scale, self._traction_of,
+            column.parameters, CooEntries(d_rows, d_columns, d_entries), CooEntries(g_rows, g_columns, g_entries))
         divergence = sparse.csr_matrix((d_entries[:written_d], (d_rows[:written_d], d_columns[:written_d])),
                                        shape=(soil, soil * dim))
         coupling = sparse.csr_matrix((g_entries[:written_g], (g_rows[:written_g], g_columns[:written_g])),
@@ -321,11 +329,8 @@ class CoupledImplicitHead:
         if not np.all(np.isfinite(change)):
             column.check_bounds(step + 1, time_step)  # names the field of the predictor's state that is outside
             raise FloatingPointError(f"the implicit head change is not finite at step {step}")
-        retention, conductivity_model = column.model.codes
         coupling = self._coupling
-        implicit_correction(interior, change, time_step, column.head, column.total_head, column.elevation,
-                            column.saturation, column.conductivity, column.storage, column.porosity,
-                            column.acceleration, column.velocity, column.positions, coupling.indptr,
-                            coupling.indices, coupling.data, retention, conductivity_model, column.model.parameters,
-                            column.saturated_conductivity, column.unit_weight, column.bulk_modulus)
+        state, _, _, material = column.step_arrays()
+        implicit_correction(change, time_step, state, coupling.indptr, coupling.indices, coupling.data, material,
+                            column.unit_weight, column.bulk_modulus)
         column.check_bounds(step + 1, time_step)

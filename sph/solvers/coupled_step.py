@@ -207,12 +207,13 @@ def _row(values, i, dim):
 
 
 @inlined
-def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity, volumes, kinematic_volumes,
-              indices, counts, inverse_h, scale, factors, full, kinematic, gravity, with_inertia, separate,
-              gradients, flux, slot):
-    """Pass 1 for particle i (``slot`` in ``interior``): returns (div(k grad H)_i, inertial term) in 1/s, and
-    writes flux[slot, :dim] <- -k grad H (m/s), the Darcy flux of Eq. 79 without its inertial part (the
-    gradient of Eq. 71 with the pair conductivities k_ij of the Laplacian), for the erosion pass.
+def _rates_at(dim, i, slot, state, pairs, scratch, inverse_h, scale, gravity, with_inertia, separate):
+    """Pass 1 for particle i (``slot`` in ``interior``), from the groups ``state`` (:class:`StepFields`),
+    ``pairs`` (:class:`StepPairs`) and ``scratch`` (:class:`StepScratch`; full, kinematic, gradients and flux
+    below are its full_renormalisation, kinematic_renormalisation, gradients and seepage_flux): returns
+    (div(k grad H)_i, inertial term) in 1/s, and writes flux[slot, :dim] <- -k grad H (m/s), the Darcy flux of
+    Eq. 79 without its inertial part (the gradient of Eq. 71 with the pair conductivities k_ij of the
+    Laplacian), for the erosion pass.
 
     Two loops over the neighbours. The first, on the kinematics: the pair factors factors[i, pair] <- F_ij,
     the renormalisations full[i] <- M_i^-1 over the full support and kinematic[i] <- M_i^-1 over the
@@ -235,6 +236,12 @@ def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivit
     The gradient is written through (``gradients``, ``slot``), not a view ``gradients[slot]``: a view
     argument keeps numba from vectorising the neighbour loop.
     """
+    positions, velocity, acceleration = state.positions, state.velocity, state.acceleration
+    total_head, conductivity, volumes, kinematic_volumes = (state.total_head, state.conductivity, state.volumes,
+                                                            state.kinematic_volumes)
+    indices, counts, factors = pairs.indices, pairs.counts, pairs.factors
+    full, kinematic = scratch.full_renormalisation, scratch.kinematic_renormalisation
+    gradients, flux = scratch.gradients, scratch.seepage_flux
     m00 = m01 = m02 = m11 = m12 = m22 = 0.0  # M over the full support
     n00 = n01 = n02 = n11 = n12 = n22 = 0.0  # M over the kinematic support
     g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
@@ -375,22 +382,18 @@ def _store_head_rate(slot, i, seepage, inertial, inertial_factor, implicit, satu
 
 
 @inlined
-def _head_rate_into(dim, slot, interior, positions, velocity, acceleration, total_head, conductivity, saturation,
-                    storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
-                    gravity, inertial_factor, implicit, with_inertia, gradients, head_rate, flux):
+def _head_rate_into(dim, slot, state, pairs, scratch, inverse_h, scale, gravity, inertial_factor, implicit,
+                    with_inertia):
     """Pass 1 for soil particle ``slot`` whose kinematic support is its full support (:func:`_rates_at`), then
     its head rate (:func:`_store_head_rate`)."""
-    i = interior[slot]
+    i = state.interior[slot]
     # the inertial switch as a constant in each copy of the pass
     if with_inertia:
-        seepage, inertial = _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity, volumes,
-                                      kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
-                                      gravity, True, False, gradients, flux, slot)
+        seepage, inertial = _rates_at(dim, i, slot, state, pairs, scratch, inverse_h, scale, gravity, True, False)
     else:
-        seepage, inertial = _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity, volumes,
-                                      kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
-                                      gravity, False, False, gradients, flux, slot)
-    _store_head_rate(slot, i, seepage, inertial, inertial_factor, implicit, saturation, storage, gradients, head_rate)
+        seepage, inertial = _rates_at(dim, i, slot, state, pairs, scratch, inverse_h, scale, gravity, False, False)
+    _store_head_rate(slot, i, seepage, inertial, inertial_factor, implicit, state.saturation, state.storage,
+                     scratch.gradients, scratch.head_rate)
 
 
 def _plain_rates_in(dim):
@@ -401,15 +404,11 @@ def _plain_rates_in(dim):
     when it is first called)."""
 
     @parallel
-    def plain_rates(slots, interior, positions, velocity, acceleration, total_head, conductivity, saturation,
-                    storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
-                    gravity, inertial_factor, implicit, gradients, head_rate, flux):
+    def plain_rates(slots, state, pairs, scratch, inverse_h, scale, gravity, inertial_factor, implicit):
         with_inertia = inertial_factor != 0.0
         for k in prange(slots.shape[0]):
-            _head_rate_into(dim, slots[k], interior, positions, velocity, acceleration, total_head, conductivity,
-                            saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale,
-                            factors, full, kinematic, gravity, inertial_factor, implicit, with_inertia, gradients,
-                            head_rate, flux)
+            _head_rate_into(dim, slots[k], state, pairs, scratch, inverse_h, scale, gravity, inertial_factor,
+                            implicit, with_inertia)
 
     return plain_rates
 
@@ -428,18 +427,15 @@ def _near_rates_in(dim):
     """
 
     @serial
-    def near_rates(near_slots, interior, positions, velocity, acceleration, total_head, conductivity, saturation,
-                   storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
-                   gravity, inertial_factor, implicit, gradients, head_rate, flux):
+    def near_rates(near_slots, state, pairs, scratch, inverse_h, scale, gravity, inertial_factor, implicit):
         with_inertia = inertial_factor != 0.0
         for k in range(near_slots.shape[0]):
             slot = near_slots[k]
-            i = interior[slot]
-            seepage, inertial = _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity,
-                                          volumes, kinematic_volumes, indices, counts, inverse_h, scale, factors,
-                                          full, kinematic, gravity, with_inertia, True, gradients, flux, slot)
-            _store_head_rate(slot, i, seepage, inertial, inertial_factor, implicit, saturation, storage, gradients,
-                             head_rate)
+            i = state.interior[slot]
+            seepage, inertial = _rates_at(dim, i, slot, state, pairs, scratch, inverse_h, scale, gravity,
+                                          with_inertia, True)
+            _store_head_rate(slot, i, seepage, inertial, inertial_factor, implicit, state.saturation, state.storage,
+                             scratch.gradients, scratch.head_rate)
 
     return near_rates
 
@@ -478,12 +474,18 @@ def kinematic_support_split(interior, is_kinematic, indices, counts):
 
 
 @inlined
-def _state_update_at(slot, i, time_step, implicit, momentum, stress, head, total_head, saturation, conductivity,
-                     storage, porosity, volumes, kinematic_volumes, elevation, gradients, head_rate, parameters,
-                     retention, conductivity_model, hydraulic, saturated_conductivity, unit_weight, bulk, dim,
-                     carried):
+def _state_update_at(slot, i, time_step, implicit, momentum, state, scratch, material, unit_weight, bulk, dim):
     """After the stress update of soil particle i: porosity (Eq. 75), volume, head (Eq. 80) and hydraulic state
-    (unless ``implicit``), and the carried stresses of the momentum pass."""
+    (unless ``implicit``), and the carried stresses of the momentum pass. ``state``, ``scratch``, ``material``:
+    the :class:`StepFields`, :class:`StepScratch` and :class:`StepMaterial`; ``unit_weight`` gamma_f (N/m^3),
+    ``bulk`` K_f (Pa)."""
+    stress, head, total_head, saturation = state.stress, state.head, state.total_head, state.saturation
+    conductivity, storage, porosity, volumes = state.conductivity, state.storage, state.porosity, state.volumes
+    kinematic_volumes, elevation, saturated_conductivity = (state.kinematic_volumes, state.elevation,
+                                                            state.saturated_conductivity)
+    gradients, head_rate, carried = scratch.gradients, scratch.head_rate, scratch.carried
+    parameters, retention, conductivity_model, hydraulic = (material.parameters, material.retention,
+                                                            material.conductivity_model, material.hydraulic)
     divergence = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
     # dV/dt = V div v and Eq. 75 in the form that keeps the solid volume (1 - phi) V of the step exactly:
     # phi += dt (1 - phi) div v / (1 + dt div v), Eq. 75 to first order (the plain update lost O(dt^2) a step)
@@ -542,10 +544,11 @@ def _carried_at(p, momentum, stress, head, saturation, porosity, volumes, parame
 
 
 @inlined
-def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, total_head, saturation,
-                 conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried, smoothing_length,
-                 parameters, gradients, slot):
+def _momentum_at(dim, solid, plain, i, slot, state, pairs, carried, smoothing_length, parameters, gradients):
     """Pass 2 for soil particle i: acceleration (m/s^2) into gradients[slot, 0, :dim] by Eq. 34 or 77, C_ij, damping.
+
+    ``state``: the :class:`StepFields`; ``pairs``: the :class:`StepPairs` (F_ij of pass 1); ``carried`` the
+    carried per-particle state (C_ rows); ``smoothing_length`` in m; ``parameters`` the P_ rows.
 
     ``solid``: Eq. 77 (drag and buoyancy) instead of Eq. 34. ``plain``: no artificial stress and the damping on
     the absolute velocity, which leaves the pair loop without a branch, so numba vectorises it. With
@@ -555,6 +558,11 @@ def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, 
     only where they are switched on.
     (``gradients``, ``slot``) rather than a view, as in :func:`_rates_at`.
     """
+    positions, velocity, acceleration, head = state.positions, state.velocity, state.acceleration, state.head
+    total_head, saturation, conductivity = state.total_head, state.saturation, state.conductivity
+    porosity = state.porosity
+    volumes, is_kinematic = state.volumes, state.is_kinematic
+    indices, counts, factors = pairs.indices, pairs.counts, pairs.factors
     inverse_h = 1.0 / smoothing_length
     fluid_density = parameters[P_FLUID_DENSITY]
     gravity = parameters[P_GRAVITY]
@@ -673,13 +681,11 @@ def _general_momentum_in(dim):
     """
 
     @parallel
-    def general_momentum(solid, interior, positions, velocity, acceleration, head, total_head, saturation,
-                         conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
-                         smoothing_length, parameters, gradients):
+    def general_momentum(solid, state, pairs, carried, smoothing_length, parameters, gradients):
+        interior = state.interior
         for slot in prange(interior.shape[0]):
-            _momentum_at(dim, solid, False, interior[slot], positions, velocity, acceleration, head, total_head,
-                         saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
-                         carried, smoothing_length, parameters, gradients, slot)
+            _momentum_at(dim, solid, False, interior[slot], slot, state, pairs, carried, smoothing_length,
+                         parameters, gradients)
 
     return general_momentum
 
@@ -695,18 +701,15 @@ def _plain_momentum_in(dim):
     the step's compilation shorter (docs/decisions.md D53)."""
 
     @parallel
-    def plain_momentum(solid, interior, positions, velocity, acceleration, head, total_head, saturation,
-                       conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
-                       smoothing_length, parameters, gradients):
+    def plain_momentum(solid, state, pairs, carried, smoothing_length, parameters, gradients):
+        interior = state.interior
         for slot in prange(interior.shape[0]):
             if solid:
-                _momentum_at(dim, True, True, interior[slot], positions, velocity, acceleration, head, total_head,
-                             saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
-                             carried, smoothing_length, parameters, gradients, slot)
+                _momentum_at(dim, True, True, interior[slot], slot, state, pairs, carried, smoothing_length,
+                             parameters, gradients)
             else:
-                _momentum_at(dim, False, True, interior[slot], positions, velocity, acceleration, head, total_head,
-                             saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
-                             carried, smoothing_length, parameters, gradients, slot)
+                _momentum_at(dim, False, True, interior[slot], slot, state, pairs, carried, smoothing_length,
+                             parameters, gradients)
 
     return plain_momentum
 
@@ -762,26 +765,15 @@ def _step_in(dim):
         # a constant in each (see _rates_at)
         # (inlined here rather than a call of PLAIN_RATES, which is not faster; docs/performance.md P4)
         for k in prange(plain_slots.shape[0]):
-            _head_rate_into(dim, plain_slots[k], interior, positions, velocity, acceleration, total_head,
-                            conductivity, saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h,
-                            scale, factors, full_renormalisation, kinematic_renormalisation, gravity, inertial_factor,
-                            implicit, with_inertia, gradients, head_rate, seepage_flux)
+            _head_rate_into(dim, plain_slots[k], fields, pairs, scratch, inverse_h, scale, gravity, inertial_factor,
+                            implicit, with_inertia)
         # the particles next to a traction ghost, a layer along the loaded face (1 % of them in the 200 x 200
         # benchmark box, one in a 1D column), on one thread: a parallel loop costs more to start
-        NEAR_RATES[dim](near_slots, interior, positions, velocity, acceleration, total_head, conductivity,
-                         saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale, factors,
-                         full_renormalisation, kinematic_renormalisation, gravity, inertial_factor, implicit,
-                         gradients, head_rate, seepage_flux)
+        NEAR_RATES[dim](near_slots, fields, pairs, scratch, inverse_h, scale, gravity, inertial_factor, implicit)
         if erosion_active:
             # a pass of its own (sph.solvers.coupled_erosion), so that the vectorised passes stay as they are
             EROSION_STEP[dim](parameters[P_CLOCK] + step * time_step, time_step, implicit, inertial_factor, gravity,
-                               interior,
-                               positions, volumes, porosity, total_head, conductivity, saturation, storage,
-                               acceleration, saturated_conductivity, indices, counts, factors, smoothing_length,
-                               full_renormalisation, head_rate, seepage_flux, is_ghost, ghosts, mirror,
-                               erosion_codes,
-                               erosion_rates, ultimate_parameters, permeability_parameters, erosion_fields,
-                               erosion_vectors, ghost_concentration, ghost_prescribed)
+                              smoothing_length, fields, pairs, scratch, rules, erosion)
         # the stress update: in the plane (1D, 2D) per particle without scratch; in 3D in blocks with one each;
         # with plasticity the elastic update is the trial state of Table 2
         if dim < 3:
@@ -790,23 +782,18 @@ def _step_in(dim):
                 if plastic:
                     _plastic_at(interior[slot], stress, head, volumes, porosity, erosion_active, erosion_fields,
                                 unit_weight, parameters, plastic_strain)
-                _state_update_at(slot, interior[slot], time_step, implicit, momentum, stress, head, total_head,
-                                 saturation, conductivity, storage, porosity, volumes, kinematic_volumes, elevation,
-                                 gradients, head_rate, parameters, retention, conductivity_model, hydraulic,
-                                 saturated_conductivity, unit_weight, bulk, dim, carried)
+                _state_update_at(slot, interior[slot], time_step, implicit, momentum, fields, scratch, material,
+                                 unit_weight, bulk, dim)
         else:
             for chunk in prange(chunks):
-                scratch = np.empty((3, 3, 3))
+                work = np.empty((3, 3, 3))
                 for slot in range(chunk * soil_count // chunks, (chunk + 1) * soil_count // chunks):
-                    elastic_update(stress[interior[slot]], gradients[slot], time_step, lame, shear, scratch)
+                    elastic_update(stress[interior[slot]], gradients[slot], time_step, lame, shear, work)
                     if plastic:
                         _plastic_at(interior[slot], stress, head, volumes, porosity, erosion_active,
                                     erosion_fields, unit_weight, parameters, plastic_strain)
-                    _state_update_at(slot, interior[slot], time_step, implicit, momentum, stress, head,
-                                     total_head, saturation, conductivity, storage, porosity, volumes,
-                                     kinematic_volumes, elevation, gradients, head_rate, parameters, retention,
-                                     conductivity_model, hydraulic, saturated_conductivity, unit_weight, bulk, dim,
-                                     carried)
+                    _state_update_at(slot, interior[slot], time_step, implicit, momentum, fields, scratch,
+                                     material, unit_weight, bulk, dim)
         refresh_ghosts(fields, rules, material, load)
         for g in prange(ghosts.shape[0]):
             _carried_at(ghosts[g], momentum, stress, head, saturation, porosity, volumes, parameters, dim, carried)
@@ -816,13 +803,9 @@ def _step_in(dim):
         plain = (dim < 3 and parameters[P_STRESS_EPSILON] <= 0.0
                  and not (parameters[P_DAMPING] > 0.0 and parameters[P_DAMPING_FORM] == RELATIVE_DAMPING))
         if plain:
-            PLAIN_MOMENTUM[dim](solid, interior, positions, velocity, acceleration, head, total_head, saturation,
-                                 conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
-                                 smoothing_length, parameters, gradients)
+            PLAIN_MOMENTUM[dim](solid, fields, pairs, carried, smoothing_length, parameters, gradients)
         else:
-            _GENERAL_MOMENTUM[dim](solid, interior, positions, velocity, acceleration, head, total_head,
-                                   saturation, conductivity, porosity, volumes, is_kinematic, indices, counts,
-                                   factors, carried, smoothing_length, parameters, gradients)
+            _GENERAL_MOMENTUM[dim](solid, fields, pairs, carried, smoothing_length, parameters, gradients)
         for slot in prange(soil_count):
             i = interior[slot]
             for a in range(dim):
@@ -1051,13 +1034,18 @@ def storage_ratio_floor(interior, storage, factorised_storage):
 
 
 @parallel
-def implicit_correction(interior, change, time_step, head, total_head, elevation, saturation, conductivity, storage,
-                        porosity, acceleration, velocity, positions, coupling_pointers, coupling_columns,
-                        coupling_entries, retention, conductivity_model, hydraulic, saturated_conductivity,
+def implicit_correction(change, time_step, state, coupling_pointers, coupling_columns, coupling_entries, material,
                         unit_weight, bulk):
     """The corrector of the implicit head (:mod:`sph.solvers.coupled_implicit`) for the head change ``change`` (m) per
     soil slot: h += change and the hydraulic state; with G in CSR form (rows slot * dim + a),
-    a -= G change, v -= dt G change, then the drift x += dt v. Each slot writes only its own particle."""
+    a -= G change, v -= dt G change, then the drift x += dt v. Each slot writes only its own particle.
+    ``state``: the :class:`StepFields`; ``material``: the :class:`StepMaterial`; ``time_step`` in s,
+    ``unit_weight`` gamma_f (N/m^3), ``bulk`` K_f (Pa)."""
+    interior, positions, velocity, acceleration = state.interior, state.positions, state.velocity, state.acceleration
+    head, total_head, elevation, saturation = state.head, state.total_head, state.elevation, state.saturation
+    conductivity, storage, porosity = state.conductivity, state.storage, state.porosity
+    saturated_conductivity = state.saturated_conductivity
+    retention, conductivity_model, hydraulic = material.retention, material.conductivity_model, material.hydraulic
     dim = positions.shape[1]
     for slot in prange(interior.shape[0]):
         i = interior[slot]
@@ -1081,11 +1069,7 @@ def _advance_implicit_in(dim):
     @serial
     def advance_implicit(first_step, step_count, time_step, momentum, smoothing_length, chunks, fields, pairs,
                          scratch, rules, material, erosion, dense):
-        interior, positions, velocity, acceleration = (fields.interior, fields.positions, fields.velocity,
-                                                       fields.acceleration)
-        head, total_head, elevation, saturation = fields.head, fields.total_head, fields.elevation, fields.saturation
-        conductivity, storage, porosity = fields.conductivity, fields.storage, fields.porosity
-        saturated_conductivity = fields.saturated_conductivity
+        interior, saturation, storage = fields.interior, fields.saturation, fields.storage
         head_rate = scratch.head_rate
         parameters, retention, conductivity_model, hydraulic = material
         (inverse, coupling_pointers, coupling_columns, coupling_entries, factorised_storage, storage_floor,
@@ -1113,10 +1097,8 @@ def _advance_implicit_in(dim):
                 for col in range(soil_count):
                     total += inverse[row, col] * divergence[col]
                 change[row] = total
-            implicit_correction(interior, change, time_step, head, total_head, elevation, saturation, conductivity,
-                                storage, porosity, acceleration, velocity, positions, coupling_pointers,
-                                coupling_columns, coupling_entries, retention, conductivity_model, hydraulic,
-                                saturated_conductivity, unit_weight, bulk)
+            implicit_correction(change, time_step, fields, coupling_pointers, coupling_columns, coupling_entries,
+                                material, unit_weight, bulk)
             code, slot = first_out_of_bounds(fields, erosion, parameters)
             if code != IN_BOUNDS:
                 return step + 1, code, slot

@@ -45,6 +45,8 @@ that fails to converge in ``max_iterations`` is redone at half the step. Steps e
 times.
 """
 
+from collections import namedtuple
+
 import numpy as np
 import scipy.sparse as sparse
 import scipy.sparse.linalg as sparse_linalg
@@ -58,15 +60,23 @@ from sph.models.hydraulics import (conductivity_of, pore_water_compression, satu
 from sph.solvers.seepage import boundary_exchange, update_ghosts
 
 
-@serial
-def assemble_head_matrix(total_head, conductivity, slot_of, mirror_of, ghost_scale, interior, positions, volumes,
-                         indices, counts, smoothing_length, renormalisation, rows, columns, entries, constant):
-    """COO entries of A (interior x interior) and the constant part b so that div(k grad H) = A H + b.
+#: Entries of a sparse matrix in coordinate form: rows and columns (int64) and the values, written up to a count.
+CooEntries = namedtuple("CooEntries", ["rows", "columns", "entries"])
 
-    Returns the number of entries written. ``slot_of[p]`` is the interior slot of a soil particle (-1 for
-    ghosts); for a ghost, ``mirror_of[p]`` is its mirror's slot and H_p = ghost_scale[p] H_mirror + t_p
-    with t_p = H_p - ghost_scale[p] H_mirror at the current iterate.
+
+@serial
+def assemble_head_matrix(total_head, conductivity, ghost_map, interior, positions, volumes, indices, counts,
+                         smoothing_length, renormalisation, coo, constant):
+    """COO entries of A (interior x interior) into ``coo`` (:class:`CooEntries`) and the constant part b (1/s)
+    into ``constant`` so that div(k grad H) = A H + b.
+
+    Returns the number of entries written. ``ghost_map``: the :class:`sph.core.boundaries.AffineGhostMap`;
+    ``slot_of[p]`` is the interior slot of a soil particle (-1 for ghosts); for a ghost, ``mirror_of[p]`` is
+    its mirror's slot and H_p = ghost_scale[p] H_mirror + t_p with t_p = H_p - ghost_scale[p] H_mirror at the
+    current iterate. ``renormalisation`` M^-1 (n, dim, dim); ``smoothing_length`` in m.
     """
+    slot_of, mirror_of, ghost_scale = ghost_map.slot_of, ghost_map.mirror_of, ghost_map.ghost_scale
+    rows, columns, entries = coo.rows, coo.columns, coo.entries
     dim = positions.shape[1]
     scale = normalisation(smoothing_length, dim) / smoothing_length**2
     inverse_h = 1.0 / smoothing_length
@@ -253,8 +263,7 @@ class ImplicitHead:
         lattice = column.lattice
         count = column.positions.shape[0]
         interior = column.interior
-        self.slot_of, self.mirror_of, self.ghost_scale = affine_ghost_maps(count, interior, lattice.ghosts,
-                                                                           lattice.mirror, lattice.codes)
+        self.ghost_map = affine_ghost_maps(count, interior, lattice.ghosts, lattice.mirror, lattice.codes)
         capacity = int(interior.size + column.neighbours.counts[interior].sum())
         self.rows = np.zeros(capacity, dtype=np.int64)
         self.columns = np.zeros(capacity, dtype=np.int64)
@@ -281,10 +290,10 @@ class ImplicitHead:
         """(A, b) with div(k grad H) = A H_soil + b at ``head`` (full array, m); A sparse (1/s)."""
         column = self.column
         self._state(head)
-        written = assemble_head_matrix(column.total_head, column.conductivity, self.slot_of, self.mirror_of,
-                                       self.ghost_scale, column.interior, column.positions, column.volumes,
-                                       column.neighbours.indices, column.neighbours.counts, column.smoothing_length,
-                                       column.renormalisation, self.rows, self.columns, self.entries, self.constant)
+        written = assemble_head_matrix(column.total_head, column.conductivity, self.ghost_map, column.interior,
+                                       column.positions, column.volumes, column.neighbours.indices,
+                                       column.neighbours.counts, column.smoothing_length, column.renormalisation,
+                                       CooEntries(self.rows, self.columns, self.entries), self.constant)
         size = column.interior.size
         matrix = sparse.csr_matrix((self.entries[:written], (self.rows[:written], self.columns[:written])),
                                    shape=(size, size))
