@@ -150,6 +150,8 @@ OUT_OF_RANGE = [
     ("erosion_column_1d", ("erosion", "clogging_coefficient"), 1e3, "must be <= 100 (m^3/kg)"),
     ("erosion_column_1d", ("erosion", "permeability_exponent"), 100.0, "must be <= 20"),
     ("erosion_column_1d", ("erosion", "residual_permeability"), 2.0, "must lie in [0, 1]"),
+    # a pore fluid softer than air (1e-300 Pa made the growth rates of Eqs. 79-80 infinite: a traceback in the sweep)
+    ("consolidation_k4_mixture", ("seepage", "fluid_bulk_modulus"), 1e-300, "must be >= 1000 (Pa): plausibility bound"),
     # the soil model's coefficients
     ("simple_shear_s00_e00", ("soil", "suction_cohesion_rate"), 1e5, "must be <= 10000: plausibility bound"),
     ("simple_shear_s00_e00", ("soil", "softening_rate"), 1e300, "must be <= 10000"),

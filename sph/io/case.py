@@ -27,24 +27,24 @@ from typing import Annotated, Optional, get_args, get_origin
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationError, model_validator
 
-from sph.io.units import CaseError, convert
 from sph.io.case_checks import cross_field_problems, default_particle_limit, format_key, is_adaptive, whole_steps
-from sph.io.quantities import (Angle, boolean_value, CASE_NAME_PATTERN, case_name_value, choice_field, CLOGGING_LIMIT,
-                               CONDITION_KINDS, Conductivity, CONDUCTIVITY_MODELS, COORDINATE_LIMIT, Decay,
-                               DEFAULT_MAX_STEPS, Density, DEPOSITION_KINDS, DEPOSITION_LAWS, Duration, EROSION_LAWS,
-                               EXTRA_SECTIONS, Flux, Fraction, GRADIENT_LIMIT, GRAVITY_LIMIT, Head, INITIAL_STATES,
-                               integer_field, INTEGRATION_MODES, Interval, Length, LINEAR_SOLVERS, MECHANICAL_KINDS,
-                               MIXTURE_BALANCES, Modulus, MOMENTUM_EQUATIONS, MUALEM_LIMIT, NonNegativeAngle,
-                               NonNegativeStress, number_field, PARTICLE_LIMIT, PERMEABILITY_EXPONENT_LIMIT,
-                               PERMEABILITY_MODELS, PHYSICS, PHYSICS_SECTIONS, PICARD_TOLERANCE_RANGE, PoissonRatio,
-                               PositiveLength, PositiveStress, PositiveTime, PROFILES, QUADRATIC_COEFFICIENT_LIMIT,
-                               quantity_by_field, quantity_field, RATE_COEFFICIENT_LIMIT, RETENTION_MODELS, SEED_LIMIT,
-                               SHAPE_A_LIMIT, SHAPE_N_LIMIT, SHEAR_RATE_LIMIT, SPACING_MINIMUM, STEP_LIMIT,
-                               STERPI_A_LIMIT, STERPI_EXPONENT_LIMIT, Stress, STRESS_EXPONENT_LIMIT, text_value, Time,
-                               TRANSPORT_SCHEMES, ULTIMATE_FINES, Velocity, Viscosity, WHY_CLOGGING, WHY_COORDINATE,
+from sph.io.quantities import (CASE_NAME_PATTERN, CLOGGING_LIMIT, CONDITION_KINDS, CONDUCTIVITY_MODELS,
+                               COORDINATE_LIMIT, DEFAULT_MAX_STEPS, DEPOSITION_KINDS, DEPOSITION_LAWS, EROSION_LAWS,
+                               EXTRA_SECTIONS, GRADIENT_LIMIT, GRAVITY_LIMIT, INITIAL_STATES, INTEGRATION_MODES,
+                               LINEAR_SOLVERS, MECHANICAL_KINDS, MIXTURE_BALANCES, MOMENTUM_EQUATIONS, MUALEM_LIMIT,
+                               PARTICLE_LIMIT, PERMEABILITY_EXPONENT_LIMIT, PERMEABILITY_MODELS, PHYSICS,
+                               PHYSICS_SECTIONS, PICARD_TOLERANCE_RANGE, PROFILES, QUADRATIC_COEFFICIENT_LIMIT,
+                               RATE_COEFFICIENT_LIMIT, RETENTION_MODELS, SEED_LIMIT, SHAPE_A_LIMIT, SHAPE_N_LIMIT,
+                               SHEAR_RATE_LIMIT, SPACING_MINIMUM, STEP_LIMIT, STERPI_A_LIMIT, STERPI_EXPONENT_LIMIT,
+                               STRESS_EXPONENT_LIMIT, TRANSPORT_SCHEMES, ULTIMATE_FINES, WHY_CLOGGING, WHY_COORDINATE,
                                WHY_EXPONENT, WHY_GRADIENT, WHY_GRAVITY, WHY_MUALEM, WHY_RATE_COEFFICIENT, WHY_SEED,
                                WHY_SHAPE_A, WHY_SHAPE_N, WHY_SHEAR_RATE, WHY_SPACING, WHY_STERPI_A, WHY_STERPI_EXPONENT,
-                               WHY_STRESS_EXPONENT)
+                               WHY_STRESS_EXPONENT, Angle, Conductivity, Decay, Density, Duration, FluidModulus, Flux,
+                               Fraction, Head, Interval, Length, Modulus, NonNegativeAngle, NonNegativeStress,
+                               PoissonRatio, PositiveLength, PositiveStress, PositiveTime, Stress, Time, Velocity,
+                               Viscosity, boolean_value, case_name_value, choice_field, integer_field, number_field,
+                               quantity_by_field, quantity_field, text_value)
+from sph.io.units import CaseError, convert
 
 try:
     import tomllib
@@ -264,8 +264,9 @@ class Seepage(_Section):
     porosity: Annotated[float, quantity_field("dimensionless", minimum=0.0, maximum=1.0, include_minimum=False,
                                               include_maximum=False)]
     """Porosity phi (-), in (0, 1)."""
-    fluid_bulk_modulus: Modulus = 2.0e9
-    """Bulk modulus of the pore fluid K_f (Pa), at most 2e12 Pa (plausibility bound: above diamond)."""
+    fluid_bulk_modulus: FluidModulus = 2.0e9
+    """Bulk modulus of the pore fluid K_f (Pa), in [1e3, 2e12] Pa (plausibility bounds: a hundredth of air's at
+    atmospheric pressure, above diamond)."""
     fluid_density: Density = 1000.0
     """Density of the pore fluid (kg/m^3), in [1, 25000] kg/m^3 (plausibility bounds: below air, above osmium)."""
     gravity: Annotated[float, quantity_field("acceleration", 0.0, GRAVITY_LIMIT, include_minimum=False,

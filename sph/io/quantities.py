@@ -264,6 +264,10 @@ DENSITY_MINIMUM = 1.0
 GRAVITY_LIMIT = 1.0e4
 #: Largest elastic or bulk modulus (Pa): above diamond (Young's modulus about 1.1e12 Pa).
 MODULUS_LIMIT = 2.0e12
+#: Smallest bulk modulus of the pore fluid (Pa): a hundredth of that of air at atmospheric pressure (about 1.4e5
+#: Pa), the softest pore fluid there is; below it the storage and the wave speeds leave float64 (a K_f of 1e-300
+#: Pa made the growth rates of Eqs. 79-80 infinite).
+FLUID_MODULUS_MINIMUM = 1.0e3
 #: Largest magnitude of a stress, cohesion, suction or load (Pa): 10 GPa, above the strength of any rock.
 STRESS_LIMIT = 1.0e10
 #: Largest hydraulic conductivity or flux (m/s): above open gravel (about 1 m/s).
@@ -319,6 +323,7 @@ WHY_DENSITY = "plausibility bound, above osmium (22590 kg/m^3)"
 FLOOR_DENSITY = "plausibility bound, below air (1.2 kg/m^3)"
 WHY_GRAVITY = "plausibility bound, about 1000 g, above geotechnical centrifuges"
 WHY_MODULUS = "plausibility bound, above diamond (Young's modulus about 1.1e12 Pa)"
+FLOOR_FLUID_MODULUS = "plausibility bound, a hundredth of the bulk modulus of air at atmospheric pressure"
 WHY_STRESS = "plausibility bound, 10 GPa, above the strength of any rock"
 WHY_CONDUCTIVITY = "plausibility bound, above open gravel (about 1 m/s)"
 WHY_SPEED = "plausibility bound, above the speed of sound in water"
@@ -353,6 +358,8 @@ Conductivity = Annotated[float, quantity_field("velocity", 0.0, CONDUCTIVITY_LIM
 Density = Annotated[float, quantity_field("density", DENSITY_MINIMUM, DENSITY_LIMIT, why=WHY_DENSITY,
                                      floor=FLOOR_DENSITY)]
 Modulus = Annotated[float, quantity_field("pressure", 0.0, MODULUS_LIMIT, include_minimum=False, why=WHY_MODULUS)]
+FluidModulus = Annotated[float, quantity_field("pressure", FLUID_MODULUS_MINIMUM, MODULUS_LIMIT, why=WHY_MODULUS,
+                                               floor=FLOOR_FLUID_MODULUS)]
 PoissonRatio = Annotated[float, quantity_field("dimensionless", minimum=-1.0, maximum=0.5, include_minimum=False,
                                           include_maximum=False)]
 Stress = Annotated[float, quantity_field("pressure", -STRESS_LIMIT, STRESS_LIMIT, why=WHY_STRESS)]
