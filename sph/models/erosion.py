@@ -29,6 +29,8 @@ Net exchange (Eq. 50 with the sign of deposition corrected)
     deposition law positive, which would make deposition erode.
 """
 
+from collections import namedtuple
+
 import numpy as np
 
 from sph.core.jit import inlined, serial
@@ -100,27 +102,31 @@ def erosion_active(gradient, saturation, critical_gradient, saturation_threshold
     return gradient > critical_gradient * (1.0 + GATE_TOLERANCE) and saturation >= saturation_threshold
 
 
+#: An erosion law as the compiled loops take it: ``law`` (a code of :data:`EROSION_LAWS`), ``coefficient``
+#: lambda_e (1/m), ``ultimate`` (a code of :data:`ULTIMATE_FINES`) with its ``ultimate_parameters`` (see
+#: :func:`ultimate_fines_content`), ``critical_gradient`` i_c (-) and ``saturation_threshold`` (-) of the gate.
+ErosionLaw = namedtuple("ErosionLaw", ["law", "coefficient", "ultimate", "ultimate_parameters", "critical_gradient",
+                                       "saturation_threshold"])
+
+
 @inlined
-def gated_erosion_rate(time, porosity, fines_content, darcy_speed, gradient, saturation, erosion_law,
-                       erosion_coefficient, ultimate_fines, ultimate_parameters, critical_gradient,
-                       saturation_threshold):
-    r"""The erosion rate :math:`\hat n_e` (1/s) at a particle: :func:`erosion_rate` of law ``erosion_law``
-    with :math:`f_{c\infty}` of :func:`ultimate_fines_content`, where the gate :func:`erosion_active` is open
-    (:math:`|\nabla H| > i_c`, :math:`S_r` at or above the threshold), else 0 (Table 1, Sec. 2.1 (b)).
+def gated_erosion_rate(time, porosity, fines_content, darcy_speed, gradient, saturation, erosion):
+    r"""The erosion rate :math:`\hat n_e` (1/s) at a particle: :func:`erosion_rate` of the :class:`ErosionLaw`
+    ``erosion`` with :math:`f_{c\infty}` of :func:`ultimate_fines_content`, where the gate
+    :func:`erosion_active` is open (:math:`|\nabla H| > i_c`, :math:`S_r` at or above the threshold), else 0
+    (Table 1, Sec. 2.1 (b)).
 
     ``time`` (s), ``porosity``, ``fines_content``, ``saturation`` (-), ``darcy_speed`` :math:`|\mathbf{q}|`
-    (m/s), ``gradient`` :math:`|\nabla H|` (-); ``erosion_coefficient`` :math:`\lambda_e` (1/m),
-    ``critical_gradient`` :math:`i_c` (-).
+    (m/s), ``gradient`` :math:`|\nabla H|` (-).
     """
-    if not erosion_active(gradient, saturation, critical_gradient, saturation_threshold):
+    if not erosion_active(gradient, saturation, erosion.critical_gradient, erosion.saturation_threshold):
         return 0.0
-    ultimate = ultimate_fines_content(ultimate_fines, ultimate_parameters, darcy_speed, gradient, time)
-    return erosion_rate(erosion_law, erosion_coefficient, porosity, fines_content, ultimate, darcy_speed)
+    ultimate = ultimate_fines_content(erosion.ultimate, erosion.ultimate_parameters, darcy_speed, gradient, time)
+    return erosion_rate(erosion.law, erosion.coefficient, porosity, fines_content, ultimate, darcy_speed)
 
 
 @inlined
-def exchange_rates(time, porosity, fines_content, concentration, darcy_speed, gradient, saturation, erosion_law,
-                   erosion_coefficient, ultimate_fines, ultimate_parameters, critical_gradient, saturation_threshold,
+def exchange_rates(time, porosity, fines_content, concentration, darcy_speed, gradient, saturation, erosion,
                    deposition_law, deposition_coefficient):
     r"""The exchange rates :math:`(\hat n_e, \hat n_d)` (1/s) at a particle, whose net
     :math:`\hat n^{ex} = \hat n_e - \hat n_d` drives Eqs. 19, 20, 75, 76 and 80: the gated erosion of
@@ -128,9 +134,7 @@ def exchange_rates(time, porosity, fines_content, concentration, darcy_speed, gr
     ``deposition_coefficient`` :math:`\lambda_d` in 1/m, s/m^2 for law 3) at the concentration C (-).
     The other arguments as in :func:`gated_erosion_rate`.
     """
-    eroded = gated_erosion_rate(time, porosity, fines_content, darcy_speed, gradient, saturation, erosion_law,
-                                erosion_coefficient, ultimate_fines, ultimate_parameters, critical_gradient,
-                                saturation_threshold)
+    eroded = gated_erosion_rate(time, porosity, fines_content, darcy_speed, gradient, saturation, erosion)
     deposited = deposition_rate(deposition_law, deposition_coefficient, porosity, concentration, darcy_speed)
     return eroded, deposited
 
@@ -171,27 +175,24 @@ def law_code(table, name, key):
 
 
 @serial
-def _local_rates(time, porosity, fines, speed, gradient, saturation, erosion_law, erosion_coefficient, ultimate_fines,
-                 ultimate_parameters, critical_gradient, saturation_threshold):
-    exchange = gated_erosion_rate(time, porosity, fines, speed, gradient, saturation, erosion_law, erosion_coefficient,
-                                  ultimate_fines, ultimate_parameters, critical_gradient, saturation_threshold)
+def _local_rates(time, porosity, fines, speed, gradient, saturation, erosion):
+    exchange = gated_erosion_rate(time, porosity, fines, speed, gradient, saturation, erosion)
     return porosity_rate(exchange), fines_content_rate(exchange, porosity, fines)
 
 
 @serial
-def _integrate_local(porosity, fines, speed, gradient, saturation, erosion_law, erosion_coefficient, ultimate_fines,
-                     ultimate_parameters, critical_gradient, saturation_threshold, time_step, output_steps,
-                     porosity_out, fines_out):
-    """Leap-frog (sph.core.integrate's half-step predictor) of Eqs. 19-20 at every particle, flow held fixed."""
+def _integrate_local(porosity, fines, speed, gradient, saturation, erosion, time_step, output_steps, porosity_out,
+                     fines_out):
+    """Leap-frog (sph.core.integrate's half-step predictor) of Eqs. 19-20 at every particle, flow held fixed, under
+    the :class:`ErosionLaw` ``erosion``."""
     count = porosity.shape[0]
     half_porosity = np.empty(count)
     half_fines = np.empty(count)
     rate_porosity = np.empty(count)
     rate_fines = np.empty(count)
     for i in range(count):
-        rate_porosity[i], rate_fines[i] = _local_rates(
-            0.0, porosity[i], fines[i], speed[i], gradient[i], saturation[i], erosion_law, erosion_coefficient,
-            ultimate_fines, ultimate_parameters, critical_gradient, saturation_threshold)
+        rate_porosity[i], rate_fines[i] = _local_rates(0.0, porosity[i], fines[i], speed[i], gradient[i], saturation[i],
+                                                       erosion)
         half_porosity[i] = porosity[i] + 0.5 * time_step * rate_porosity[i]
         half_fines[i] = fines[i] + 0.5 * time_step * rate_fines[i]
     output = 0
@@ -205,9 +206,8 @@ def _integrate_local(porosity, fines, speed, gradient, saturation, erosion_law, 
         for i in range(count):
             whole_porosity = half_porosity[i] + 0.5 * time_step * rate_porosity[i]
             whole_fines = half_fines[i] + 0.5 * time_step * rate_fines[i]
-            rate_porosity[i], rate_fines[i] = _local_rates(
-                time, whole_porosity, whole_fines, speed[i], gradient[i], saturation[i], erosion_law,
-                erosion_coefficient, ultimate_fines, ultimate_parameters, critical_gradient, saturation_threshold)
+            rate_porosity[i], rate_fines[i] = _local_rates(time, whole_porosity, whole_fines, speed[i], gradient[i],
+                                                           saturation[i], erosion)
             half_porosity[i] += time_step * rate_porosity[i]
             half_fines[i] += time_step * rate_fines[i]
             if output < output_steps.shape[0] and step == output_steps[output]:
@@ -241,10 +241,11 @@ def integrate_local_erosion(porosity, fines_content, darcy_speed, hydraulic_grad
         raise ValueError(f"output_steps = {steps.tolist()}: must be increasing and non-negative")
     porosity_out = np.empty((steps.size, count))
     fines_out = np.empty((steps.size, count))
-    _integrate_local(*arrays, law_code(EROSION_LAWS, erosion_law, "erosion_law"), float(erosion_coefficient),
-                     law_code(ULTIMATE_FINES, ultimate_fines, "ultimate_fines"),
-                     np.asarray(ultimate_parameters, dtype=np.float64), float(critical_gradient),
-                     float(saturation_threshold), float(time_step), steps, porosity_out, fines_out)
+    erosion = ErosionLaw(law_code(EROSION_LAWS, erosion_law, "erosion_law"), float(erosion_coefficient),
+                         law_code(ULTIMATE_FINES, ultimate_fines, "ultimate_fines"),
+                         np.asarray(ultimate_parameters, dtype=np.float64), float(critical_gradient),
+                         float(saturation_threshold))
+    _integrate_local(*arrays, erosion, float(time_step), steps, porosity_out, fines_out)
     bad = (porosity_out <= 0) | (porosity_out >= 1) | (fines_out < 0) | (fines_out > 1)
     if np.any(bad):
         snapshot, particle = np.argwhere(bad)[0]

@@ -52,7 +52,7 @@ from sph.core.neighbours import neighbour_at
 from sph.core.operators import apply_matrix, shepard_all
 from sph.models.erosion import (DEPOSITION_LAWS, EROSION_LAWS, R_CRITICAL_GRADIENT, R_DEPOSITION_COEFFICIENT,
                                 R_EROSION_COEFFICIENT, R_SATURATION_THRESHOLD, R_SOLID_DENSITY, R_WATER_DENSITY,
-                                RATE_PARAMETER_COUNT, ULTIMATE_FINES, exchange_rates, exchange_sources)
+                                RATE_PARAMETER_COUNT, ULTIMATE_FINES, ErosionLaw, exchange_rates, exchange_sources)
 from sph.models.hydraulics import PERMEABILITY_MODELS, PERMEABILITY_PARAMETER_COUNT, saturated_conductivity_of
 from sph.models.phases import fines_content, mixture_factor
 from sph.solvers.erosion_settings import FRACTION_TOLERANCE, MIXTURE_BALANCES, PAPER_BALANCE, ErosionSettings
@@ -231,10 +231,10 @@ def _erosion_rates_at(dim, slot, i, time, state, pairs, scratch, erosion, inerti
     phi = porosity[i]
     sr = saturation[i]
     fines = fines_content_at(fields, i, volumes, porosity)
-    eroded, deposited = exchange_rates(time, phi, fines, c_i, speed, gradient, sr, codes[E_EROSION_LAW],
-                                       rates[R_EROSION_COEFFICIENT], codes[E_ULTIMATE], ultimate_parameters,
-                                       rates[R_CRITICAL_GRADIENT], rates[R_SATURATION_THRESHOLD],
-                                       codes[E_DEPOSITION_LAW], rates[R_DEPOSITION_COEFFICIENT])
+    law = ErosionLaw(codes[E_EROSION_LAW], rates[R_EROSION_COEFFICIENT], codes[E_ULTIMATE], ultimate_parameters,
+                     rates[R_CRITICAL_GRADIENT], rates[R_SATURATION_THRESHOLD])
+    eroded, deposited = exchange_rates(time, phi, fines, c_i, speed, gradient, sr, law, codes[E_DEPOSITION_LAW],
+                                       rates[R_DEPOSITION_COEFFICIENT])
     fields[F_EROSION, i] = eroded
     fields[F_DEPOSITION, i] = deposited
     pore_water = sr * phi

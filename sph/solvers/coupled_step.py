@@ -860,9 +860,11 @@ def advance_in(dim):
 
 
 @inlined
-def _bounds_code_at(i, dim, head, velocity, stress, porosity, saturation, storage, conductivity, volumes,
-                    erosion_active, erosion_fields, speed_limit, saturation_low, saturation_high):
-    """The first bound that soil particle i breaks (a code of :func:`first_out_of_bounds`), IN_BOUNDS if none."""
+def _bounds_code_at(i, dim, fields, erosion_active, erosion_fields, speed_limit, saturation_low, saturation_high):
+    """The first bound that soil particle i breaks (a code of :func:`first_out_of_bounds`), IN_BOUNDS if none;
+    ``fields`` the :class:`StepFields`, ``erosion_fields`` the F_ rows, ``speed_limit`` in m/s."""
+    head, velocity, stress, porosity = fields.head, fields.velocity, fields.stress, fields.porosity
+    saturation, storage, conductivity, volumes = fields.saturation, fields.storage, fields.conductivity, fields.volumes
     finite = np.isfinite(head[i])
     speed_squared = 0.0
     for a in range(dim):
@@ -908,9 +910,8 @@ def first_out_of_bounds(fields, erosion, parameters):
     speed_limit = parameters[P_SPEED_LIMIT]
     saturation_low, saturation_high = parameters[P_SATURATION_LOW], parameters[P_SATURATION_HIGH]
     for slot in range(interior.shape[0]):
-        code = _bounds_code_at(interior[slot], dim, fields.head, fields.velocity, fields.stress, fields.porosity,
-                               fields.saturation, fields.storage, fields.conductivity, fields.volumes, erosion_active,
-                               erosion.fields, speed_limit, saturation_low, saturation_high)
+        code = _bounds_code_at(interior[slot], dim, fields, erosion_active, erosion.fields, speed_limit, saturation_low,
+                               saturation_high)
         if code != IN_BOUNDS:
             return code, slot
     return IN_BOUNDS, -1

@@ -18,6 +18,11 @@ from sph.solvers.transport import SCHEMES
 
 #: Balances of the erosion sources: "volume" (beta = 1, Eqs. 16-17) or "paper" (beta = rho_s / rho_f as printed).
 MIXTURE_BALANCES = {"volume": 0, "paper": 1}
+
+#: Rows of :meth:`ErosionSettings.codes`, the law codes of the rigid-soil loop: erosion law, ultimate fines
+#: content, deposition law, permeability model, mixture balance, transport scheme, flow mode.
+(L_EROSION_LAW, L_ULTIMATE, L_DEPOSITION_LAW, L_PERMEABILITY, L_MIXTURE, L_SCHEME, L_FLOW) = range(7)
+
 #: The code of the paper's mixture balance, a compiled constant.
 PAPER_BALANCE = MIXTURE_BALANCES["paper"]
 #: "transient": the head follows Eq. 80. "steady": the head is held at its initial profile, which must then
@@ -119,6 +124,7 @@ class ErosionSettings:
         return values
 
     def codes(self):
+        """The law codes by the L_ rows above."""
         return (EROSION_LAWS[self.erosion_law], ULTIMATE_FINES[self.ultimate_fines],
                 DEPOSITION_LAWS[self.deposition_law], PERMEABILITY_MODELS[self.permeability],
                 MIXTURE_BALANCES[self.mixture_balance], SCHEMES[self.scheme], FLOW_MODES[self.flow])

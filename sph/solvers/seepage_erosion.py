@@ -71,11 +71,12 @@ from sph.core.integrate import (ADVECTION_COURANT, FLUID_COURANT, OutOfBoundsErr
 from sph.core.jit import serial
 from sph.core.operators import shepard_all
 from sph.models.erosion import (R_CRITICAL_GRADIENT, R_DEPOSITION_COEFFICIENT, R_EROSION_COEFFICIENT,
-                                R_SATURATION_THRESHOLD, R_SOLID_DENSITY, R_WATER_DENSITY, exchange_rates,
+                                R_SATURATION_THRESHOLD, R_SOLID_DENSITY, R_WATER_DENSITY, ErosionLaw, exchange_rates,
                                 exchange_sources)
 from sph.models.hydraulics import pore_water_compression, saturated_conductivity_of, saturation_of
 from sph.models.phases import fines_content, fluid_density, mixture_factor
-from sph.solvers.erosion_settings import FRACTION_TOLERANCE, PAPER_BALANCE, VolumeFractionError
+from sph.solvers.erosion_settings import (FRACTION_TOLERANCE, L_DEPOSITION_LAW, L_EROSION_LAW, L_FLOW, L_MIXTURE,
+                                         L_PERMEABILITY, L_SCHEME, L_ULTIMATE, PAPER_BALANCE, VolumeFractionError)
 from sph.solvers.implicit_head import ImplicitHead, next_step
 from sph.solvers.seepage import (SeepageNeighbours, boundary_exchange, darcy_flux_all, head_rates, hydraulic_state,
                                   update_ghosts)
@@ -150,12 +151,16 @@ def _all_rates(time, fields, rates, particles, neighbours, boundary, material):
     ghost_concentration, ghost_prescribed = boundary.ghost_concentration, boundary.ghost_prescribed
     (retention, conductivity_model, hydraulic_parameters, unit_weight, bulk_modulus, law_codes, erosion_parameters,
      ultimate_parameters, permeability_parameters, _saturation_bounds) = material
-    erosion_law, ultimate_fines, deposition_law, permeability_model, mixture, scheme, steady = (
-        law_codes[0], law_codes[1], law_codes[2], law_codes[3], law_codes[4], law_codes[5], law_codes[6])
+    erosion_law, ultimate_fines, deposition_law = (law_codes[L_EROSION_LAW], law_codes[L_ULTIMATE],
+                                                   law_codes[L_DEPOSITION_LAW])
+    permeability_model, mixture, scheme, steady = (law_codes[L_PERMEABILITY], law_codes[L_MIXTURE],
+                                                   law_codes[L_SCHEME], law_codes[L_FLOW])
     erosion_coefficient = erosion_parameters[R_EROSION_COEFFICIENT]
     critical_gradient = erosion_parameters[R_CRITICAL_GRADIENT]
     threshold = erosion_parameters[R_SATURATION_THRESHOLD]
     deposition_coefficient = erosion_parameters[R_DEPOSITION_COEFFICIENT]
+    erosion = ErosionLaw(erosion_law, erosion_coefficient, ultimate_fines, ultimate_parameters, critical_gradient,
+                         threshold)
     solid_density, water_density = erosion_parameters[R_SOLID_DENSITY], erosion_parameters[R_WATER_DENSITY]
     head = fields[HEAD]
     porosity = fields[POROSITY]
@@ -179,8 +184,7 @@ def _all_rates(time, fields, rates, particles, neighbours, boundary, material):
         speed = np.sqrt(speed)
         fines = fines_content(skeleton[i], 1.0, porosity[i])
         eroded, deposited = exchange_rates(time, porosity[i], fines, concentration[i], speed, gradient_norm[i], sr,
-                                           erosion_law, erosion_coefficient, ultimate_fines, ultimate_parameters,
-                                           critical_gradient, threshold, deposition_law, deposition_coefficient)
+                                           erosion, deposition_law, deposition_coefficient)
         exchange[0, i] = eroded
         exchange[1, i] = deposited
         pore_water = sr * porosity[i]
@@ -505,7 +509,7 @@ class SeepageErosion:
         now, step, steps = self.time, min(float(initial_step), float(max_step)), 0
         face_flux = np.zeros(column.face_volume.shape[0])
         face_fines = np.zeros_like(face_flux)
-        mixture_paper = self._law_codes[4] == 1
+        mixture_paper = self._law_codes[L_MIXTURE] == PAPER_BALANCE
         interval = int(self.settings.regularisation_interval)
         self._evaluate(self.fields, now)
         for target in output_times:
@@ -526,7 +530,7 @@ class SeepageErosion:
                     beta = self.settings.solid_density / fluid_density.py_func(
                         old[CONCENTRATION, interior], self.settings.water_density, self.settings.solid_density)
                 column.porosity = new[POROSITY]
-                _saturated_conductivities(new, interior, self._law_codes[3], self._permeability_parameters,
+                _saturated_conductivities(new, interior, self._law_codes[L_PERMEABILITY], self._permeability_parameters,
                                           column.saturated_conductivity)
                 iterations = 0
                 if not steady:

@@ -34,6 +34,8 @@ see the ring (the shear stress stays zero). Every step checks that every particl
 the first step outside with :class:`sph.core.integrate.OutOfBoundsError`.
 """
 
+from collections import namedtuple
+
 import numpy as np
 
 from sph.core.integrate import SOLID_COURANT, out_of_bounds
@@ -48,6 +50,20 @@ from sph.models.mechanics import velocity_gradient_at
 DRIVEN_SPEED_FRACTION = 0.1
 #: The bound of every particle's speed checked at every step, in units of the P-wave speed (module docstring).
 SPEED_MULTIPLE = 1.0
+
+#: The state of the compiled loop (SI units): positions (m), velocity (m/s), acceleration (m/s^2), each (n, dim);
+#: driven (bool, the ring), volumes (m^3), masses (kg), densities (kg/m^3), each (n,); stresses (n, 3, 3) (Pa)
+#: and the Drucker-Prager states of :func:`sph.models.drucker_prager.update_stresses`.
+ShearParticles = namedtuple("ShearParticles", [
+    "positions", "velocity", "acceleration", "driven", "volumes", "masses", "densities", "stresses", "states"])
+
+#: Work arrays of a step: M^-1 (n, dim, dim), velocity gradients (n, 3, 3), the in-plane stresses (n, dim, dim)
+#: and the stress divergence (n, dim).
+ShearScratch = namedtuple("ShearScratch", ["renormalisation", "gradients", "in_plane", "divergence"])
+
+#: The drive and its controls: the ring's shear rate (1/s), Monaghan's alpha (-), the sound speed (m/s) of the
+#: viscosity and the bound of every particle's speed (m/s).
+ShearControls = namedtuple("ShearControls", ["shear_rate", "viscosity", "sound_speed", "speed_limit"])
 
 
 @serial
@@ -108,13 +124,21 @@ def _artificial_viscosity(velocity, positions, masses, densities, indices, count
 
 
 @serial
-def _advance(step_count, time_step, positions, velocity, acceleration, driven, shear_rate, volumes, masses, densities,
-             indices, counts, smoothing_length, renormalisation, gradients, stresses, in_plane, states, parameters,
-             modes, divergence, viscosity, sound_speed, speed_limit):
-    """step_count kick-drift-kick steps (module docstring); returns (steps, particle): step_count and -1, or the
-    number of the first step (1 ..) after which a particle is faster than ``speed_limit`` (m/s) or has a
+def _advance(step_count, time_step, particles, indices, counts, smoothing_length, scratch, parameters, modes,
+             controls):
+    """step_count kick-drift-kick steps (module docstring) of ``time_step`` (s) on the :class:`ShearParticles`,
+    with the :class:`ShearScratch` and :class:`ShearControls`; returns (steps, particle): step_count and -1, or
+    the number of the first step (1 ..) after which a particle is faster than ``speed_limit`` (m/s) or has a
     stress that is not finite (:func:`first_unbounded`), and that particle; the arrays then hold that step's
     state."""
+    positions, velocity, acceleration, driven = (particles.positions, particles.velocity, particles.acceleration,
+                                                 particles.driven)
+    volumes, masses, densities = particles.volumes, particles.masses, particles.densities
+    stresses, states = particles.stresses, particles.states
+    renormalisation, gradients, in_plane, divergence = (scratch.renormalisation, scratch.gradients, scratch.in_plane,
+                                                        scratch.divergence)
+    shear_rate, viscosity = controls.shear_rate, controls.viscosity
+    sound_speed, speed_limit = controls.sound_speed, controls.speed_limit
     dim = positions.shape[1]
     count = positions.shape[0]
     active = np.ones(count, dtype=np.bool_)
@@ -272,16 +296,18 @@ class SimpleShear:
         rebuild_every = max(1, int(0.5 * self.skin / (speed * time_step)))
         output_steps = np.asarray(output_steps, dtype=np.int64)
         last = int(output_steps[-1]) if output_steps.size else 0
+        particles = ShearParticles(self.positions, self.velocity, self.acceleration, self.driven, self.volumes,
+                                   self.masses, self.densities, self.stresses, self.states)
+        scratch = ShearScratch(self.renormalisation, self.gradients, self.in_plane, self.divergence)
+        controls = ShearControls(float(self.shear_rate), float(self.artificial_viscosity), float(self.sound_speed),
+                                 float(self.speed_limit))
         step = 0
         for target in output_steps:
             while step < target:
                 todo = min(rebuild_every, int(target) - step)
-                done, outside = _advance(
-                    todo, time_step, self.positions, self.velocity, self.acceleration, self.driven, self.shear_rate,
-                    self.volumes, self.masses, self.densities, self.neighbours.indices, self.neighbours.counts,
-                    self.smoothing_length, self.renormalisation, self.gradients, self.stresses, self.in_plane,
-                    self.states, self.parameters, self.modes, self.divergence, self.artificial_viscosity,
-                    self.sound_speed, self.speed_limit)
+                done, outside = _advance(todo, time_step, particles, self.neighbours.indices,
+                                         self.neighbours.counts, self.smoothing_length, scratch, self.parameters,
+                                         self.modes, controls)
                 step += done
                 if outside >= 0:
                     raise self._bounds_error(outside, step, time_step)

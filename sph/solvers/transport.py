@@ -28,6 +28,8 @@ upwind and limited schemes stay within [-0.15, 1.15]. A run that blows up grows 
 the margin within a few steps of leaving that range.
 """
 
+from collections import namedtuple
+
 import numpy as np
 
 from sph.core.integrate import NonFiniteError, advance_half_step, out_of_bounds, predict_whole_step  # noqa: F401
@@ -228,16 +230,31 @@ def transport_rates(scheme, concentration, velocity, fixed, positions, volumes, 
                          renormalisation, rate)
 
 
+#: The concentrations of the leap-frog (-): C at the half steps and the whole steps, the rate dC/dt (1/s), each
+#: (n,), and a (n, 1) work array of the regularisation.
+AdvectionState = namedtuple("AdvectionState", ["half_step", "whole_step", "rate", "scratch"])
+
+#: The particles and the flow: velocity (m/s) as :func:`transport_rates` takes it, fixed (bool, n: the inflow
+#: particles that keep C0), positions (m), volumes (m^3), the renormalisation M^-1 (n, dim, dim).
+AdvectionParticles = namedtuple("AdvectionParticles", ["velocity", "fixed", "positions", "volumes", "renormalisation"])
+
+#: The scheme's code (:data:`SCHEMES`), the steps between regularisations (0: none) and the bounds of C (-).
+AdvectionControls = namedtuple("AdvectionControls", ["scheme", "regularisation_interval", "low", "high"])
+
+
 @serial
-def _advance(
-    half_step, whole_step, rate, scratch, velocity, fixed, positions, volumes, indices, counts,
-    smoothing_length, renormalisation, time_step, first_step, step_count, regularisation_interval, scheme, low, high,
-):
-    """Steps first_step+1 .. first_step+step_count; whole_step ends as C at the last step.
+def _advance(state, particles, indices, counts, smoothing_length, time_step, first_step, step_count, controls):
+    """Steps first_step+1 .. first_step+step_count of ``time_step`` (s) on the :class:`AdvectionState` and
+    :class:`AdvectionParticles` with the :class:`AdvectionControls`; whole_step ends as C at the last step.
 
     Returns (step, particle) of the first step whose whole-step C has a particle outside [low, high] (or not
     finite), the arrays then holding that step's predicted C; (first_step + step_count, -1) otherwise.
     """
+    half_step, whole_step, rate, scratch = state.half_step, state.whole_step, state.rate, state.scratch
+    velocity, fixed, positions, volumes = particles.velocity, particles.fixed, particles.positions, particles.volumes
+    renormalisation = particles.renormalisation
+    scheme, regularisation_interval, low, high = (controls.scheme, controls.regularisation_interval, controls.low,
+                                                  controls.high)
     for step in range(first_step + 1, first_step + step_count + 1):
         predict_whole_step(half_step, rate, time_step, whole_step)
         outside = first_outside(whole_step, low, high)
@@ -341,11 +358,10 @@ def iterate_advection(
     for target in output_steps:
         while step < target:
             todo = min(chunk, int(target) - step)
-            step, outside = _advance(
-                half_step, whole_step, rate, scratch, velocity, fixed, positions, volumes, indices, counts,
-                float(smoothing_length), renormalisation, float(time_step), step, todo, int(regularisation_interval),
-                scheme_code, low, high,
-            )
+            step, outside = _advance(AdvectionState(half_step, whole_step, rate, scratch),
+                                     AdvectionParticles(velocity, fixed, positions, volumes, renormalisation), indices,
+                                     counts, float(smoothing_length), float(time_step), step, todo,
+                                     AdvectionControls(scheme_code, int(regularisation_interval), low, high))
             if outside >= 0:
                 raise out_of_bounds("concentration", outside, whole_step[outside], (low, high), step,
                                     step * time_step, reason=reason)
