@@ -186,6 +186,17 @@ def harmonic_ratio(k_i, k_j):
 
 
 @inlined
+def corrected_laplacian(dim, pair_sum, correction, normaliser):
+    """Eq. 73 with d/K_i from its sums at a particle: d (pair_sum - correction) / K_i, K_i = normaliser / 2 =
+    -1/2 sum_j V_j r_ij^2 F_ij; ``correction`` the first-moment term (M^-1 sum_j V_j k_ij df_ij grad W) .
+    (sum_j V_j x_ji F_ij). 0 where K_i <= 0 (an isolated particle). The matrix form of the implicit heads
+    (:func:`sph.solvers.implicit_head.assemble_head_matrix`) multiplies each pair by d / K_i instead."""
+    if normaliser <= 0.0:
+        return 0.0
+    return dim * (pair_sum - correction) / (0.5 * normaliser)
+
+
+@inlined
 def diffusion_at(dim, i, field, conductivity, positions, volumes, indices, counts, smoothing_length, scale,
                   renormalisation):
     """div(k grad f) at particle i by the corrected Laplacian (Eq. 73 with d/K_i)."""
@@ -218,7 +229,7 @@ def diffusion_at(dim, i, field, conductivity, positions, volumes, indices, count
     if normaliser <= 0.0:
         return 0.0
     cx, cy, cz = apply_matrix(renormalisation, i, dim, gx, gy, gz)
-    return dim * (pair_sum - (cx * mx + cy * my + cz * mz)) / (0.5 * normaliser)
+    return corrected_laplacian(dim, pair_sum, cx * mx + cy * my + cz * mz, normaliser)
 
 
 # --------------------------------------------------------------------------

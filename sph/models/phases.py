@@ -62,6 +62,14 @@ def mixture_factor(paper, concentration, water_density, solid_density):
     return 1.0
 
 
+@inlined
+def pore_velocity_factor(saturation, porosity):
+    """1 / (S_r phi) (-), the factor that turns the Darcy flux q into the velocity of the pore water relative to
+    the skeleton, v_r = q / (S_r phi) (Eqs. 76, 90); 0 where the pores hold no water."""
+    pore_water = saturation * porosity
+    return 1.0 / pore_water if pore_water > 0.0 else 0.0
+
+
 def volume_fractions(porosity, fines_content, concentration, saturation):
     """Eq. 2: dict phase -> volume fraction (-), arrays broadcast together."""
     porosity, fines_content, concentration, saturation = np.broadcast_arrays(

@@ -54,7 +54,7 @@ from sph.models.erosion import (DEPOSITION_LAWS, EROSION_LAWS, R_CRITICAL_GRADIE
                                 R_EROSION_COEFFICIENT, R_SATURATION_THRESHOLD, R_SOLID_DENSITY, R_WATER_DENSITY,
                                 RATE_PARAMETER_COUNT, ULTIMATE_FINES, ErosionLaw, exchange_rates, exchange_sources)
 from sph.models.hydraulics import PERMEABILITY_MODELS, PERMEABILITY_PARAMETER_COUNT, saturated_conductivity_of
-from sph.models.phases import fines_content, mixture_factor
+from sph.models.phases import fines_content, mixture_factor, pore_velocity_factor
 from sph.solvers.erosion_settings import FRACTION_TOLERANCE, MIXTURE_BALANCES, PAPER_BALANCE, ErosionSettings
 from sph.solvers.transport import SCHEMES, transport_rates
 
@@ -237,8 +237,7 @@ def _erosion_rates_at(dim, slot, i, time, state, pairs, scratch, erosion, inerti
                                        rates[R_DEPOSITION_COEFFICIENT])
     fields[F_EROSION, i] = eroded
     fields[F_DEPOSITION, i] = deposited
-    pore_water = sr * phi
-    inverse = 1.0 / pore_water if pore_water > 0.0 else 0.0
+    inverse = pore_velocity_factor(sr, phi)
     vectors[V_RELATIVE, i, 0] = qx * inverse
     if dim > 1:
         vectors[V_RELATIVE, i, 1] = qy * inverse

@@ -35,7 +35,8 @@ from sph.core.boundaries import HEAD, head_face_ghost
 from sph.core.jit import inlined, parallel, prange, serial
 from sph.core.kernels import gradient_shape, normalisation, value_shape
 from sph.core.neighbours import neighbour_at
-from sph.core.operators import apply_matrix, harmonic_mean, harmonic_ratio, separation, store_inverse
+from sph.core.operators import (apply_matrix, corrected_laplacian, harmonic_mean, harmonic_ratio, separation,
+                                store_inverse)
 from sph.models.drucker_prager import INITIAL_FINES_ENTRY, MODEL_PARAMETER_COUNT, plastic_return
 from sph.models.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.models.mechanics import (SOLID, artificial_stress_of, elastic_update, pair_viscosity, plane_elastic_update,
@@ -356,9 +357,7 @@ def _rates_at(dim, i, slot, state, pairs, scratch, inverse_h, scale, gravity, wi
         flux[slot, 1] = -cy
     if dim > 2:
         flux[slot, 2] = -cz
-    seepage = 0.0
-    if normaliser > 0.0:
-        seepage = dim * (pair_sum - (cx * mx + cy * my + cz * mz)) / (0.5 * normaliser)
+    seepage = corrected_laplacian(dim, pair_sum, cx * mx + cy * my + cz * mz, normaliser)
     inertial = 0.0
     if with_inertia:
         inertial = full[i, 0, 0] * q00

@@ -74,7 +74,7 @@ from sph.models.erosion import (R_CRITICAL_GRADIENT, R_DEPOSITION_COEFFICIENT, R
                                 R_SATURATION_THRESHOLD, R_SOLID_DENSITY, R_WATER_DENSITY, ErosionLaw, exchange_rates,
                                 exchange_sources)
 from sph.models.hydraulics import pore_water_compression, saturated_conductivity_of, saturation_of
-from sph.models.phases import fines_content, fluid_density, mixture_factor
+from sph.models.phases import fines_content, fluid_density, mixture_factor, pore_velocity_factor
 from sph.solvers.erosion_settings import (FRACTION_TOLERANCE, L_DEPOSITION_LAW, L_EROSION_LAW, L_FLOW, L_MIXTURE,
                                          L_PERMEABILITY, L_SCHEME, L_ULTIMATE, PAPER_BALANCE, VolumeFractionError)
 from sph.solvers.implicit_head import ImplicitHead, next_step
@@ -187,9 +187,9 @@ def _all_rates(time, fields, rates, particles, neighbours, boundary, material):
                                            erosion, deposition_law, deposition_coefficient)
         exchange[0, i] = eroded
         exchange[1, i] = deposited
-        pore_water = sr * porosity[i]
+        inverse = pore_velocity_factor(sr, porosity[i])
         for axis in range(dim):
-            velocity[i, axis] = flux[i, axis] / pore_water if pore_water > 0.0 else 0.0
+            velocity[i, axis] = flux[i, axis] * inverse
     transport_rates(scheme, concentration, velocity, is_ghost, positions, volumes, indices, counts,
                      smoothing_length, renormalisation, rates[CONCENTRATION])
     head_rates(total_head, conductivity, storage, interior, positions, volumes, indices, counts, smoothing_length,
