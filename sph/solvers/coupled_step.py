@@ -474,16 +474,19 @@ def kinematic_support_split(interior, is_kinematic, indices, counts):
 
 
 @inlined
-def _state_update_at(slot, i, time_step, implicit, momentum, state, scratch, material, unit_weight, bulk, dim):
+def _state_update_at(slot, i, time_step, implicit, momentum, state, scratch, material, unit_weight, bulk, dim,
+                     carried):
     """After the stress update of soil particle i: porosity (Eq. 75), volume, head (Eq. 80) and hydraulic state
     (unless ``implicit``), and the carried stresses of the momentum pass. ``state``, ``scratch``, ``material``:
     the :class:`StepFields`, :class:`StepScratch` and :class:`StepMaterial`; ``unit_weight`` gamma_f (N/m^3),
-    ``bulk`` K_f (Pa)."""
+    ``bulk`` K_f (Pa). ``carried`` is ``scratch.carried``, passed on its own: read from the group inside the
+    step's parallel loop, numba lost the writes of :func:`_carried_at` into it (the momentum pass then divided
+    by a zero density; docs/findings.md F30)."""
     stress, head, total_head, saturation = state.stress, state.head, state.total_head, state.saturation
     conductivity, storage, porosity, volumes = state.conductivity, state.storage, state.porosity, state.volumes
     kinematic_volumes, elevation, saturated_conductivity = (state.kinematic_volumes, state.elevation,
                                                             state.saturated_conductivity)
-    gradients, head_rate, carried = scratch.gradients, scratch.head_rate, scratch.carried
+    gradients, head_rate = scratch.gradients, scratch.head_rate
     parameters, retention, conductivity_model, hydraulic = (material.parameters, material.retention,
                                                             material.conductivity_model, material.hydraulic)
     divergence = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
@@ -783,7 +786,7 @@ def _step_in(dim):
                     _plastic_at(interior[slot], stress, head, volumes, porosity, erosion_active, erosion_fields,
                                 unit_weight, parameters, plastic_strain)
                 _state_update_at(slot, interior[slot], time_step, implicit, momentum, fields, scratch, material,
-                                 unit_weight, bulk, dim)
+                                 unit_weight, bulk, dim, carried)
         else:
             for chunk in prange(chunks):
                 work = np.empty((3, 3, 3))
@@ -793,7 +796,7 @@ def _step_in(dim):
                         _plastic_at(interior[slot], stress, head, volumes, porosity, erosion_active,
                                     erosion_fields, unit_weight, parameters, plastic_strain)
                     _state_update_at(slot, interior[slot], time_step, implicit, momentum, fields, scratch,
-                                     material, unit_weight, bulk, dim)
+                                     material, unit_weight, bulk, dim, carried)
         refresh_ghosts(fields, rules, material, load)
         for g in prange(ghosts.shape[0]):
             _carried_at(ghosts[g], momentum, stress, head, saturation, porosity, volumes, parameters, dim, carried)
