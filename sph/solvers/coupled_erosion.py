@@ -169,24 +169,18 @@ def erosion_state(settings, lattice, interior, volumes, porosity, saturated_cond
 
 
 @inlined
-def _erosion_rates_at(dim, slot, i, time, state, pairs, scratch, erosion, inertial_factor, gravity):
+def _erosion_rates_at(dim, slot, i, time, positions, volumes, porosity, total_head, conductivity, saturation,
+                      indices, counts, factors, renormalisation, seepage_flux, codes, rates, ultimate_parameters,
+                      fields, vectors, inertial_factor, acceleration, gravity):
     """For soil particle i (``slot`` in ``interior``), in one loop over its neighbours with the pair factors F_ij
     of this step's first pass: the Darcy flux of Eq. 79 into vectors[V_FLUX, i], |grad H| into
     fields[F_GRADIENT, i], n_e and n_d (1/s), the relative velocity q / (S_r phi) and the central transport
     rate -v_r . grad C (Eq. 90) into fields[F_CONCENTRATION_RATE, i]. Each raw sum is renormalised once after
-    the loop (Eq. 71, full support). ``state``, ``pairs``, ``scratch``: the step's
-    :class:`~sph.solvers.coupled_step.StepFields`, ``StepPairs`` and ``StepScratch``; ``erosion``: the
-    :class:`ErosionArrays`; ``gravity`` in m/s^2.
+    the loop (Eq. 71, full support).
 
     The flux's -k grad H part is the first pass's (``seepage_flux[slot]``, the same sum with the same k_ij):
     summed here a second time it would take one more load, a division and three sums per pair.
     """
-    positions, volumes, porosity, total_head = state.positions, state.volumes, state.porosity, state.total_head
-    conductivity, saturation, acceleration = state.conductivity, state.saturation, state.acceleration
-    indices, counts, factors = pairs.indices, pairs.counts, pairs.factors
-    renormalisation, seepage_flux = scratch.full_renormalisation, scratch.seepage_flux
-    codes, rates, ultimate_parameters = erosion.codes, erosion.rate_parameters, erosion.ultimate_parameters
-    fields, vectors = erosion.fields, erosion.vectors
     head_i = total_head[i]
     k_i = conductivity[i]
     c_i = fields[F_CONCENTRATION, i]
@@ -262,8 +256,13 @@ def _erosion_step_in(dim):
         concentration = fields[F_CONCENTRATION]
         refresh_ghost_concentration(concentration, rules.ghosts, rules.mirror, erosion.ghost_concentration,
                                     erosion.ghost_prescribed)
+        # the arrays, not the groups, inside the parallel loop (see sph.solvers.coupled_step._rate_fields)
+        total_head, conductivity, acceleration = state.total_head, state.conductivity, state.acceleration
+        factors, seepage_flux, ultimate_parameters = pairs.factors, scratch.seepage_flux, erosion.ultimate_parameters
         for slot in prange(soil_count):
-            _erosion_rates_at(dim, slot, interior[slot], time, state, pairs, scratch, erosion, inertial_factor,
+            _erosion_rates_at(dim, slot, interior[slot], time, positions, volumes, porosity, total_head,
+                              conductivity, saturation, indices, counts, factors, renormalisation, seepage_flux,
+                              codes, rates, ultimate_parameters, fields, vectors, inertial_factor, acceleration,
                               gravity)
         if codes[E_SCHEME] != CENTRAL_SCHEME:
             transport_rates(codes[E_SCHEME], concentration, vectors[V_RELATIVE], is_ghost, positions, volumes,

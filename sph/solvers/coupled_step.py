@@ -208,13 +208,12 @@ def _row(values, i, dim):
 
 
 @inlined
-def _rates_at(dim, i, slot, state, pairs, scratch, inverse_h, scale, gravity, with_inertia, separate):
-    """Pass 1 for particle i (``slot`` in ``interior``), from the groups ``state`` (:class:`StepFields`),
-    ``pairs`` (:class:`StepPairs`) and ``scratch`` (:class:`StepScratch`; full, kinematic, gradients and flux
-    below are its full_renormalisation, kinematic_renormalisation, gradients and seepage_flux): returns
-    (div(k grad H)_i, inertial term) in 1/s, and writes flux[slot, :dim] <- -k grad H (m/s), the Darcy flux of
-    Eq. 79 without its inertial part (the gradient of Eq. 71 with the pair conductivities k_ij of the
-    Laplacian), for the erosion pass.
+def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity, volumes, kinematic_volumes,
+              indices, counts, inverse_h, scale, factors, full, kinematic, gravity, with_inertia, separate,
+              gradients, flux, slot):
+    """Pass 1 for particle i (``slot`` in ``interior``): returns (div(k grad H)_i, inertial term) in 1/s, and
+    writes flux[slot, :dim] <- -k grad H (m/s), the Darcy flux of Eq. 79 without its inertial part (the
+    gradient of Eq. 71 with the pair conductivities k_ij of the Laplacian), for the erosion pass.
 
     Two loops over the neighbours. The first, on the kinematics: the pair factors factors[i, pair] <- F_ij,
     the renormalisations full[i] <- M_i^-1 over the full support and kinematic[i] <- M_i^-1 over the
@@ -237,12 +236,6 @@ def _rates_at(dim, i, slot, state, pairs, scratch, inverse_h, scale, gravity, wi
     The gradient is written through (``gradients``, ``slot``), not a view ``gradients[slot]``: a view
     argument keeps numba from vectorising the neighbour loop.
     """
-    positions, velocity, acceleration = state.positions, state.velocity, state.acceleration
-    total_head, conductivity, volumes, kinematic_volumes = (state.total_head, state.conductivity, state.volumes,
-                                                            state.kinematic_volumes)
-    indices, counts, factors = pairs.indices, pairs.counts, pairs.factors
-    full, kinematic = scratch.full_renormalisation, scratch.kinematic_renormalisation
-    gradients, flux = scratch.gradients, scratch.seepage_flux
     m00 = m01 = m02 = m11 = m12 = m22 = 0.0  # M over the full support
     n00 = n01 = n02 = n11 = n12 = n22 = 0.0  # M over the kinematic support
     g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
@@ -381,18 +374,39 @@ def _store_head_rate(slot, i, seepage, inertial, inertial_factor, implicit, satu
 
 
 @inlined
-def _head_rate_into(dim, slot, state, pairs, scratch, inverse_h, scale, gravity, inertial_factor, implicit,
-                    with_inertia):
+def _head_rate_into(dim, slot, interior, positions, velocity, acceleration, total_head, conductivity, saturation,
+                    storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
+                    gravity, inertial_factor, implicit, with_inertia, gradients, head_rate, flux):
     """Pass 1 for soil particle ``slot`` whose kinematic support is its full support (:func:`_rates_at`), then
     its head rate (:func:`_store_head_rate`)."""
-    i = state.interior[slot]
+    i = interior[slot]
     # the inertial switch as a constant in each copy of the pass
     if with_inertia:
-        seepage, inertial = _rates_at(dim, i, slot, state, pairs, scratch, inverse_h, scale, gravity, True, False)
+        seepage, inertial = _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity, volumes,
+                                      kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
+                                      gravity, True, False, gradients, flux, slot)
     else:
-        seepage, inertial = _rates_at(dim, i, slot, state, pairs, scratch, inverse_h, scale, gravity, False, False)
-    _store_head_rate(slot, i, seepage, inertial, inertial_factor, implicit, state.saturation, state.storage,
-                     scratch.gradients, scratch.head_rate)
+        seepage, inertial = _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity, volumes,
+                                      kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
+                                      gravity, False, False, gradients, flux, slot)
+    _store_head_rate(slot, i, seepage, inertial, inertial_factor, implicit, saturation, storage, gradients, head_rate)
+
+
+# Inside a parallel loop numba loses the writes into an array read from a namedtuple's attribute (numba issues
+# 5872, 7135, 10338, open in 0.68.1; docs/findings.md F30): the per-particle kernels called in the step's
+# parallel loops take the arrays themselves, unpacked from the groups before the loop.
+@inlined
+def _rate_fields(state):
+    """The fields pass 1 reads and writes, from the :class:`StepFields`, in the order of :func:`_head_rate_into`."""
+    return (state.interior, state.positions, state.velocity, state.acceleration, state.total_head, state.conductivity,
+            state.saturation, state.storage, state.volumes, state.kinematic_volumes)
+
+
+@inlined
+def _rate_scratch(scratch):
+    """(full, kinematic, gradients, head_rate, flux) of pass 1, from the :class:`StepScratch`."""
+    return (scratch.full_renormalisation, scratch.kinematic_renormalisation, scratch.gradients, scratch.head_rate,
+            scratch.seepage_flux)
 
 
 def _plain_rates_in(dim):
@@ -405,9 +419,15 @@ def _plain_rates_in(dim):
     @parallel
     def plain_rates(slots, state, pairs, scratch, inverse_h, scale, gravity, inertial_factor, implicit):
         with_inertia = inertial_factor != 0.0
+        (interior, positions, velocity, acceleration, total_head, conductivity, saturation, storage, volumes,
+         kinematic_volumes) = _rate_fields(state)
+        indices, counts, factors = pairs
+        full, kinematic, gradients, head_rate, flux = _rate_scratch(scratch)
         for k in prange(slots.shape[0]):
-            _head_rate_into(dim, slots[k], state, pairs, scratch, inverse_h, scale, gravity, inertial_factor,
-                            implicit, with_inertia)
+            _head_rate_into(dim, slots[k], interior, positions, velocity, acceleration, total_head, conductivity,
+                            saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale,
+                            factors, full, kinematic, gravity, inertial_factor, implicit, with_inertia, gradients,
+                            head_rate, flux)
 
     return plain_rates
 
@@ -428,13 +448,18 @@ def _near_rates_in(dim):
     @serial
     def near_rates(near_slots, state, pairs, scratch, inverse_h, scale, gravity, inertial_factor, implicit):
         with_inertia = inertial_factor != 0.0
+        (interior, positions, velocity, acceleration, total_head, conductivity, saturation, storage, volumes,
+         kinematic_volumes) = _rate_fields(state)
+        indices, counts, factors = pairs
+        full, kinematic, gradients, head_rate, flux = _rate_scratch(scratch)
         for k in range(near_slots.shape[0]):
             slot = near_slots[k]
-            i = state.interior[slot]
-            seepage, inertial = _rates_at(dim, i, slot, state, pairs, scratch, inverse_h, scale, gravity,
-                                          with_inertia, True)
-            _store_head_rate(slot, i, seepage, inertial, inertial_factor, implicit, state.saturation, state.storage,
-                             scratch.gradients, scratch.head_rate)
+            i = interior[slot]
+            seepage, inertial = _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivity,
+                                          volumes, kinematic_volumes, indices, counts, inverse_h, scale, factors,
+                                          full, kinematic, gravity, with_inertia, True, gradients, flux, slot)
+            _store_head_rate(slot, i, seepage, inertial, inertial_factor, implicit, saturation, storage, gradients,
+                             head_rate)
 
     return near_rates
 
@@ -473,21 +498,12 @@ def kinematic_support_split(interior, is_kinematic, indices, counts):
 
 
 @inlined
-def _state_update_at(slot, i, time_step, implicit, momentum, state, scratch, material, unit_weight, bulk, dim,
+def _state_update_at(slot, i, time_step, implicit, momentum, stress, head, total_head, saturation, conductivity,
+                     storage, porosity, volumes, kinematic_volumes, elevation, gradients, head_rate, parameters,
+                     retention, conductivity_model, hydraulic, saturated_conductivity, unit_weight, bulk, dim,
                      carried):
     """After the stress update of soil particle i: porosity (Eq. 75), volume, head (Eq. 80) and hydraulic state
-    (unless ``implicit``), and the carried stresses of the momentum pass. ``state``, ``scratch``, ``material``:
-    the :class:`StepFields`, :class:`StepScratch` and :class:`StepMaterial`; ``unit_weight`` gamma_f (N/m^3),
-    ``bulk`` K_f (Pa). ``carried`` is ``scratch.carried``, passed on its own: read from the group inside the
-    step's parallel loop, numba lost the writes of :func:`_carried_at` into it (the momentum pass then divided
-    by a zero density; docs/findings.md F30)."""
-    stress, head, total_head, saturation = state.stress, state.head, state.total_head, state.saturation
-    conductivity, storage, porosity, volumes = state.conductivity, state.storage, state.porosity, state.volumes
-    kinematic_volumes, elevation, saturated_conductivity = (state.kinematic_volumes, state.elevation,
-                                                            state.saturated_conductivity)
-    gradients, head_rate = scratch.gradients, scratch.head_rate
-    parameters, retention, conductivity_model, hydraulic = (material.parameters, material.retention,
-                                                            material.conductivity_model, material.hydraulic)
+    (unless ``implicit``), and the carried stresses of the momentum pass."""
     divergence = gradients[slot, 0, 0] + gradients[slot, 1, 1] + gradients[slot, 2, 2]
     # dV/dt = V div v and Eq. 75 in the form that keeps the solid volume (1 - phi) V of the step exactly:
     # phi += dt (1 - phi) div v / (1 + dt div v), Eq. 75 to first order (the plain update lost O(dt^2) a step)
@@ -546,11 +562,10 @@ def _carried_at(p, momentum, stress, head, saturation, porosity, volumes, parame
 
 
 @inlined
-def _momentum_at(dim, solid, plain, i, slot, state, pairs, carried, smoothing_length, parameters, gradients):
+def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, total_head, saturation,
+                 conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried, smoothing_length,
+                 parameters, gradients, slot):
     """Pass 2 for soil particle i: acceleration (m/s^2) into gradients[slot, 0, :dim] by Eq. 34 or 77, C_ij, damping.
-
-    ``state``: the :class:`StepFields`; ``pairs``: the :class:`StepPairs` (F_ij of pass 1); ``carried`` the
-    carried per-particle state (C_ rows); ``smoothing_length`` in m; ``parameters`` the P_ rows.
 
     ``solid``: Eq. 77 (drag and buoyancy) instead of Eq. 34. ``plain``: no artificial stress and the damping on
     the absolute velocity, which leaves the pair loop without a branch, so numba vectorises it. With
@@ -560,11 +575,6 @@ def _momentum_at(dim, solid, plain, i, slot, state, pairs, carried, smoothing_le
     only where they are switched on.
     (``gradients``, ``slot``) rather than a view, as in :func:`_rates_at`.
     """
-    positions, velocity, acceleration, head = state.positions, state.velocity, state.acceleration, state.head
-    total_head, saturation, conductivity = state.total_head, state.saturation, state.conductivity
-    porosity = state.porosity
-    volumes, is_kinematic = state.volumes, state.is_kinematic
-    indices, counts, factors = pairs.indices, pairs.counts, pairs.factors
     inverse_h = 1.0 / smoothing_length
     fluid_density = parameters[P_FLUID_DENSITY]
     gravity = parameters[P_GRAVITY]
@@ -674,6 +684,14 @@ def _momentum_at(dim, solid, plain, i, slot, state, pairs, carried, smoothing_le
                 gradients[slot, 0, a] -= damping * velocity[i, a]
 
 
+@inlined
+def _momentum_fields(state):
+    """The fields pass 2 reads, from the :class:`StepFields`, in the order of :func:`_momentum_at` (unpacked before
+    the parallel loop, as :func:`_rate_fields`)."""
+    return (state.interior, state.positions, state.velocity, state.acceleration, state.head, state.total_head,
+            state.saturation, state.conductivity, state.porosity, state.volumes, state.is_kinematic)
+
+
 def _general_momentum_in(dim):
     """Pass 2 of the step with the artificial stress or the relative damping on, or in 3D, for ``dim``
     dimensions (a constant of the compiled code; see :func:`_step_in`).
@@ -684,10 +702,13 @@ def _general_momentum_in(dim):
 
     @parallel
     def general_momentum(solid, state, pairs, carried, smoothing_length, parameters, gradients):
-        interior = state.interior
+        (interior, positions, velocity, acceleration, head, total_head, saturation, conductivity, porosity, volumes,
+         is_kinematic) = _momentum_fields(state)
+        indices, counts, factors = pairs
         for slot in prange(interior.shape[0]):
-            _momentum_at(dim, solid, False, interior[slot], slot, state, pairs, carried, smoothing_length,
-                         parameters, gradients)
+            _momentum_at(dim, solid, False, interior[slot], positions, velocity, acceleration, head, total_head,
+                         saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
+                         carried, smoothing_length, parameters, gradients, slot)
 
     return general_momentum
 
@@ -704,14 +725,18 @@ def _plain_momentum_in(dim):
 
     @parallel
     def plain_momentum(solid, state, pairs, carried, smoothing_length, parameters, gradients):
-        interior = state.interior
+        (interior, positions, velocity, acceleration, head, total_head, saturation, conductivity, porosity, volumes,
+         is_kinematic) = _momentum_fields(state)
+        indices, counts, factors = pairs
         for slot in prange(interior.shape[0]):
             if solid:
-                _momentum_at(dim, True, True, interior[slot], slot, state, pairs, carried, smoothing_length,
-                             parameters, gradients)
+                _momentum_at(dim, True, True, interior[slot], positions, velocity, acceleration, head, total_head,
+                             saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
+                             carried, smoothing_length, parameters, gradients, slot)
             else:
-                _momentum_at(dim, False, True, interior[slot], slot, state, pairs, carried, smoothing_length,
-                             parameters, gradients)
+                _momentum_at(dim, False, True, interior[slot], positions, velocity, acceleration, head, total_head,
+                             saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
+                             carried, smoothing_length, parameters, gradients, slot)
 
     return plain_momentum
 
@@ -767,8 +792,10 @@ def _step_in(dim):
         # a constant in each (see _rates_at)
         # (inlined here rather than a call of PLAIN_RATES, which is not faster; docs/performance.md P4)
         for k in prange(plain_slots.shape[0]):
-            _head_rate_into(dim, plain_slots[k], fields, pairs, scratch, inverse_h, scale, gravity, inertial_factor,
-                            implicit, with_inertia)
+            _head_rate_into(dim, plain_slots[k], interior, positions, velocity, acceleration, total_head,
+                            conductivity, saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h,
+                            scale, factors, full_renormalisation, kinematic_renormalisation, gravity, inertial_factor,
+                            implicit, with_inertia, gradients, head_rate, seepage_flux)
         # the particles next to a traction ghost, a layer along the loaded face (1 % of them in the 200 x 200
         # benchmark box, one in a 1D column), on one thread: a parallel loop costs more to start
         NEAR_RATES[dim](near_slots, fields, pairs, scratch, inverse_h, scale, gravity, inertial_factor, implicit)
@@ -784,8 +811,10 @@ def _step_in(dim):
                 if plastic:
                     _plastic_at(interior[slot], stress, head, volumes, porosity, erosion_active, erosion_fields,
                                 unit_weight, parameters, plastic_strain)
-                _state_update_at(slot, interior[slot], time_step, implicit, momentum, fields, scratch, material,
-                                 unit_weight, bulk, dim, carried)
+                _state_update_at(slot, interior[slot], time_step, implicit, momentum, stress, head, total_head,
+                                 saturation, conductivity, storage, porosity, volumes, kinematic_volumes, elevation,
+                                 gradients, head_rate, parameters, retention, conductivity_model, hydraulic,
+                                 saturated_conductivity, unit_weight, bulk, dim, carried)
         else:
             for chunk in prange(chunks):
                 work = np.empty((3, 3, 3))
@@ -794,8 +823,11 @@ def _step_in(dim):
                     if plastic:
                         _plastic_at(interior[slot], stress, head, volumes, porosity, erosion_active,
                                     erosion_fields, unit_weight, parameters, plastic_strain)
-                    _state_update_at(slot, interior[slot], time_step, implicit, momentum, fields, scratch,
-                                     material, unit_weight, bulk, dim, carried)
+                    _state_update_at(slot, interior[slot], time_step, implicit, momentum, stress, head,
+                                     total_head, saturation, conductivity, storage, porosity, volumes,
+                                     kinematic_volumes, elevation, gradients, head_rate, parameters, retention,
+                                     conductivity_model, hydraulic, saturated_conductivity, unit_weight, bulk, dim,
+                                     carried)
         refresh_ghosts(fields, rules, material, load)
         for g in prange(ghosts.shape[0]):
             _carried_at(ghosts[g], momentum, stress, head, saturation, porosity, volumes, parameters, dim, carried)
