@@ -6,7 +6,10 @@ with stale densities and reached NaN at its first step. The interpreted run exec
 written, so the compiled one must agree with it up to the round-off of fast-math (``reassoc``, ``contract``:
 sums reordered), which stays far below the tolerance here; a lost write changes a field by O(1).
 
-The column is the one :mod:`sph.warmup` compiles (1D and 2D, erosion fields, a traction top, damping and
+The column is saturated everywhere. Where the head is zero the comparison cannot work: Gardner's storage C_r
+jumps there from phi gamma_w / K_f (1.8e-5 1/m) to phi a (0.36 1/m), so the round-off of fast-math puts a head
+of +-1e-17 m on either branch, and the explicit head rates of the two runs then differ 2e4-fold at that particle
+(docs/findings.md F28). Otherwise the column is the one :mod:`sph.warmup` compiles (1D and 2D, erosion fields, a traction top, damping and
 artificial viscosity), six steps of each head mode after two steps that set the motion going.
 """
 
@@ -44,9 +47,12 @@ skeleton = Skeleton(2.0e7, 0.33, 2000.0, load=1.0e4, ramp_duration=0.01, damping
 model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, 1.0e-4)
 erosion = ErosionSettings(erosion_law="law1", erosion_coefficient=50.0, ultimate_parameters=(0.05,),
                           critical_gradient=0.0, solid_density=2000.0, inflow_concentration={"top": 0.0})
-drained = {"top": FaceCondition("head", 0.0), "bottom": FaceCondition("head", 0.3)}  # an upward flow that erodes
+# saturated throughout (h >= 0.5 m), with an upward flow that erodes: at h = 0 Gardner's storage jumps from
+# phi gamma_w / K_f to phi a, 2e4 times larger, and a head of +-1e-17 m takes either branch (see the docstring)
+drained = {"top": FaceCondition("head", 0.5), "bottom": FaceCondition("head", 0.8)}
 column = CoupledColumn(lower, upper, spacing, 1.3 * spacing, skeleton, model, 0.36, 2.0e8, mechanical, {}, drained,
-                       0.0, skin=0.13 * spacing, erosion=erosion, initial_fines=0.2)
+                       0.0, skin=0.13 * spacing, erosion=erosion, initial_fines=0.2,
+                       initial_head=lambda points: 0.8 - 0.6 * points[:, -1])
 time_step = 0.5 * column.stable_time_step()
 for _ in column.iterate(time_step, [steps], implicit_head=implicit):
     pass

@@ -48,6 +48,12 @@ def parallel(function):
     return numba.njit(parallel=True, **JIT_OPTIONS)(function)
 
 
+def python_function(compiled):
+    """The plain Python function behind a compiled kernel (numba's ``py_func``), for numpy arrays at Python
+    level; the function itself when compilation is switched off (``NUMBA_DISABLE_JIT=1``)."""
+    return getattr(compiled, "py_func", compiled)
+
+
 def set_threads(count):
     """Set the number of threads used by parallel drivers (1 up to the core count).
 

@@ -96,7 +96,8 @@ def pore_water_compression(head, fluid_unit_weight, fluid_bulk_modulus):
     the compressibility of Eq. 23 linearised, whose derivative gives the :math:`S_r\phi\gamma_f/K_f` of the
     storage of Eq. 46. The stored water is :math:`W = \phi S_r (1 + \gamma_f h / K_f)`. ``head`` h (m),
     ``fluid_unit_weight`` :math:`\gamma_f` (N/m^3), ``fluid_bulk_modulus`` :math:`K_f` (Pa); evaluated as
-    ``1.0 + fluid_unit_weight * head / fluid_bulk_modulus``; ``pore_water_compression.py_func`` takes numpy arrays.
+    ``1.0 + fluid_unit_weight * head / fluid_bulk_modulus``; ``sph.core.jit.python_function(pore_water_compression)``
+    takes numpy arrays.
     """
     return 1.0 + fluid_unit_weight * head / fluid_bulk_modulus
 

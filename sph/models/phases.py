@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sph.core.jit import inlined
+from sph.core.jit import inlined, python_function
 
 PHASES = ("solid_skeleton", "erodible_fines", "water", "fluidised_fines", "air")
 
@@ -34,7 +34,7 @@ def fines_content(skeleton_volume, volume, porosity):
     ``skeleton_volume`` :math:`V_{ss}` the volume of the coarse grains (which neither erode nor deform) in
     the volume ``volume`` :math:`V` (both m^dim, or volume fractions with ``volume = 1.0``), ``porosity``
     :math:`\phi` (-). Evaluated as ``1.0 - skeleton_volume / (volume * (1.0 - porosity))``. Compiled and
-    inlined into the solvers' loops; ``fines_content.py_func`` takes numpy arrays.
+    inlined into the solvers' loops; ``python_function(fines_content)`` takes numpy arrays.
     """
     return 1.0 - skeleton_volume / (volume * (1.0 - porosity))
 
@@ -44,7 +44,7 @@ def fluid_density(concentration, water_density, solid_density):
     r"""Eq. 4: intrinsic density of the fluid mixture, :math:`\rho_f = (1 - C)\rho_w + C\rho_s` (kg/m^3).
 
     Evaluated as ``(1.0 - concentration) * water_density + concentration * solid_density``;
-    ``fluid_density.py_func`` takes numpy arrays.
+    ``python_function(fluid_density)`` takes numpy arrays.
     """
     return (1.0 - concentration) * water_density + concentration * solid_density
 
@@ -113,7 +113,7 @@ class Densities:
     def fluid(self, concentration):
         """Eq. 4: intrinsic density of the fluid mixture, (1 - C) rho_w + C rho_s."""
         concentration = np.asarray(concentration, dtype=np.float64)
-        return fluid_density.py_func(concentration, self.water, self.solid)
+        return python_function(fluid_density)(concentration, self.water, self.solid)
 
     def partial(self, porosity, fines_content, concentration, saturation):
         """Eqs. 3-5: dict with solid, fluid, air and total partial densities (kg/m^3)."""

@@ -75,7 +75,7 @@ import numpy as np
 from sph.core.boundaries import FACES, HEAD, IMPERVIOUS, FaceCondition, box_with_ghosts
 from sph.core.integrate import (ADVECTION_COURANT, FLUID_COURANT, SOLID_COURANT, OutOfBoundsError, check_stable_step,
                                 fluid_time_step, run_plan)
-from sph.core.jit import serial, set_threads, thread_count
+from sph.core.jit import python_function, serial, set_threads, thread_count
 from sph.core.neighbours import build_neighbour_list, max_displacement, rebuild_neighbour_list
 from sph.core.operators import shepard_all
 from sph.models.drucker_prager import DruckerPrager
@@ -553,7 +553,7 @@ class CoupledColumn:
         (:mod:`sph.solvers.coupled_erosion`)."""
         interior = self.interior
         coarse = self.erosion.fields[F_COARSE, interior]
-        return fines_content.py_func(coarse, self.volumes[interior], self.porosity[interior])
+        return python_function(fines_content)(coarse, self.volumes[interior], self.porosity[interior])
 
     def erosion_snapshot(self):
         """The erosion fields of the soil particles (SI): fines content, concentration, deposited mass (kg/m^3),

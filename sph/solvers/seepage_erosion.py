@@ -68,7 +68,7 @@ import numpy as np
 from sph.core.boundaries import inflow_ghosts, refresh_ghost_concentration
 from sph.core.integrate import (ADVECTION_COURANT, FLUID_COURANT, OutOfBoundsError, check_stable_step,
                                 fluid_time_step, run_plan)
-from sph.core.jit import serial
+from sph.core.jit import python_function, serial
 from sph.core.operators import shepard_all
 from sph.models.erosion import (R_CRITICAL_GRADIENT, R_DEPOSITION_COEFFICIENT, R_EROSION_COEFFICIENT,
                                 R_SATURATION_THRESHOLD, R_SOLID_DENSITY, R_WATER_DENSITY, ErosionLaw, exchange_rates,
@@ -422,7 +422,7 @@ class SeepageErosion:
         fields = self.fields if fields is None else fields
         column = self.column
         i = column.interior
-        compression = pore_water_compression.py_func(fields[HEAD, i], column.unit_weight, column.bulk_modulus)
+        compression = python_function(pore_water_compression)(fields[HEAD, i], column.unit_weight, column.bulk_modulus)
         return float(np.sum(column.volumes[i] * fields[POROSITY, i] * self.saturation[i] * compression))
 
     def eroded_volume(self, fields=None):
@@ -458,7 +458,7 @@ class SeepageErosion:
             "pressure": column.unit_weight * fields[HEAD, i],
             "saturation": self.saturation[i].copy(),
             "porosity": porosity,
-            "fines_content": fines_content.py_func(self.skeleton[i], 1.0, porosity),
+            "fines_content": python_function(fines_content)(self.skeleton[i], 1.0, porosity),
             "concentration": fields[CONCENTRATION, i].copy(),
             "deposited_mass": fields[DEPOSIT, i].copy(),
             "conductivity": column.conductivity[i].copy(),
@@ -527,7 +527,7 @@ class SeepageErosion:
                 net = self.exchange[0, interior] - self.exchange[1, interior]
                 beta = np.ones(interior.size)
                 if mixture_paper:
-                    beta = self.settings.solid_density / fluid_density.py_func(
+                    beta = self.settings.solid_density / python_function(fluid_density)(
                         old[CONCENTRATION, interior], self.settings.water_density, self.settings.solid_density)
                 column.porosity = new[POROSITY]
                 _saturated_conductivities(new, interior, self._law_codes[L_PERMEABILITY], self._permeability_parameters,
