@@ -75,7 +75,7 @@ import numpy as np
 from sph.core.boundaries import FACES, HEAD, IMPERVIOUS, FaceCondition, box_with_ghosts
 from sph.core.integrate import (ADVECTION_COURANT, FLUID_COURANT, SOLID_COURANT, OutOfBoundsError, check_stable_step,
                                 fluid_time_step, run_plan)
-from sph.core.jit import serial, set_threads, thread_count
+from sph.core.jit import python_function, serial, set_threads, thread_count
 from sph.core.neighbours import build_neighbour_list, max_displacement, rebuild_neighbour_list
 from sph.core.operators import shepard_all
 from sph.models.drucker_prager import DruckerPrager
@@ -121,14 +121,14 @@ class Skeleton:
     (alpha, beta) and artificial stress (epsilon, exponent n) of C_ij; self_weight: gravity acts on the
     mixture and in H = h + z; inertial_seepage: the solid-acceleration terms of Eqs. 79-80 (they make the
     equations themselves grow where M phi rho_w > K_f (rho_t - rho_w), a stiff skeleton in a soft pore fluid:
-    :mod:`sph.solvers.inertial_seepage`, docs/errata.md E21, docs/findings.md F5; construction warns there); damping_form
-    "absolute" (on v) or "relative" (on v minus its Shepard average); damping_duration (s): the damping
+    :mod:`sph.solvers.inertial_seepage`, docs/errata.md E21, docs/findings.md F5; construction warns there);
+    damping_form "absolute" (on v) or "relative" (on v minus its Shepard average); damping_duration (s): the damping
     acts until then (None: throughout), as the paper does for elastoplastic soil (Sec. 3.4.1). Eq. 86's
     mu_d = theta sqrt(E / rho_s) / h grows as 1/h: on a slow (quasi-static) motion its force rho mu_d v is a
     bias that grows at each finer spacing, so stop it once the transient it is there for has gone when the
     slow phase is what is measured (docs/findings.md F3);
-    plasticity: a :class:`sph.models.drucker_prager.DruckerPrager` with the same young_modulus and poisson_ratio, for the
-    suction- and erosion-dependent Drucker-Prager skeleton of Sec. 2.8 (Table 2's corrector on the elastic
+    plasticity: a :class:`sph.models.drucker_prager.DruckerPrager` with the same young_modulus and poisson_ratio,
+    for the suction- and erosion-dependent Drucker-Prager skeleton of Sec. 2.8 (Table 2's corrector on the elastic
     trial stress of each step); None: elastic.
     """
 
@@ -152,7 +152,8 @@ class Skeleton:
     def __post_init__(self):
         if self.plasticity is not None:
             if not isinstance(self.plasticity, DruckerPrager):
-                raise TypeError(f"plasticity = {self.plasticity!r}: give an sph.models.drucker_prager.DruckerPrager or None")
+                raise TypeError(f"plasticity = {self.plasticity!r}: give an "
+                                f"sph.models.drucker_prager.DruckerPrager or None")
             for name in ("young_modulus", "poisson_ratio"):
                 if getattr(self.plasticity, name) != getattr(self, name):
                     raise ValueError(f"plasticity.{name} = {getattr(self.plasticity, name)!r} differs from the "
@@ -548,10 +549,11 @@ class CoupledColumn:
         return fields
 
     def fines_content(self):
-        """f_c (-) of the soil particles, from their constant coarse-grain volume (:mod:`sph.solvers.coupled_erosion`)."""
+        """f_c (-) of the soil particles, from their constant coarse-grain volume
+        (:mod:`sph.solvers.coupled_erosion`)."""
         interior = self.interior
         coarse = self.erosion.fields[F_COARSE, interior]
-        return fines_content.py_func(coarse, self.volumes[interior], self.porosity[interior])
+        return python_function(fines_content)(coarse, self.volumes[interior], self.porosity[interior])
 
     def erosion_snapshot(self):
         """The erosion fields of the soil particles (SI): fines content, concentration, deposited mass (kg/m^3),
@@ -695,8 +697,9 @@ class CoupledColumn:
                                       if code == STORAGE_NOT_POSITIVE
                                       else ("conductivity", self.conductivity, "m/s", "Eqs. 80 and 84 need it"))
             value = float(array[i])
-            return OutOfBoundsError(f"{name} = {value!r} {unit} is not positive ({use}; head = {float(self.head[i])!r} m) "
-                                    f"{where}", name, int(slot), value, (0.0, np.inf), int(step))
+            return OutOfBoundsError(f"{name} = {value!r} {unit} is not positive ({use}; "
+                                    f"head = {float(self.head[i])!r} m) {where}", name, int(slot), value,
+                                    (0.0, np.inf), int(step))
         if code == POROSITY_OUTSIDE:
             name, value, bounds, interval = "porosity", float(self.porosity[i]), (0.0, 1.0), "(0, 1)"
         elif code == SATURATION_OUTSIDE:
@@ -765,6 +768,22 @@ class CoupledColumn:
         if code != IN_BOUNDS:
             raise self.bounds_error(code, slot, reached, time_step)
         return reached
+
+    def step_arrays(self):
+        """The groups of the compiled step's state that do not depend on the stage: (``StepFields``,
+        ``StepPairs``, ``StepScratch``, ``StepMaterial``) of :mod:`sph.solvers.coupled_step`, holding this
+        column's arrays themselves."""
+        return self._fields(), self._pairs(), self._scratch(), self._material()
+
+    def step_state(self, step, time_step):
+        """The compiled step's state at ``step`` (under the hydraulic conditions then in force; ``time_step`` in
+        s): (``StepFields``, ``StepPairs``, ``StepScratch``, ``GhostRules``, ``StepMaterial``, ``ErosionArrays``)
+        of :mod:`sph.solvers.coupled_step`, holding this column's arrays themselves (a pass called with them
+        updates the column in place). For a caller that runs one pass alone, e.g.
+        :func:`verification.bench.run_coupled_pass_benchmark`."""
+        codes, values, acceleration_sign = self._stage(step, time_step)
+        return (self._fields(), self._pairs(), self._scratch(), self._ghost_rules(codes, values, acceleration_sign),
+                self._material(), self.erosion.arguments())
 
     # the compiled step's state as named groups (sph.solvers.coupled_step); each holds the arrays themselves,
     # so that the step updates this column's fields in place

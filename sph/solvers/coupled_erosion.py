@@ -52,9 +52,9 @@ from sph.core.neighbours import neighbour_at
 from sph.core.operators import apply_matrix, shepard_all
 from sph.models.erosion import (DEPOSITION_LAWS, EROSION_LAWS, R_CRITICAL_GRADIENT, R_DEPOSITION_COEFFICIENT,
                                 R_EROSION_COEFFICIENT, R_SATURATION_THRESHOLD, R_SOLID_DENSITY, R_WATER_DENSITY,
-                                RATE_PARAMETER_COUNT, ULTIMATE_FINES, exchange_rates, exchange_sources)
+                                RATE_PARAMETER_COUNT, ULTIMATE_FINES, ErosionLaw, exchange_rates, exchange_sources)
 from sph.models.hydraulics import PERMEABILITY_MODELS, PERMEABILITY_PARAMETER_COUNT, saturated_conductivity_of
-from sph.models.phases import fines_content, mixture_factor
+from sph.models.phases import fines_content, mixture_factor, pore_velocity_factor
 from sph.solvers.erosion_settings import FRACTION_TOLERANCE, MIXTURE_BALANCES, PAPER_BALANCE, ErosionSettings
 from sph.solvers.transport import SCHEMES, transport_rates
 
@@ -225,14 +225,13 @@ def _erosion_rates_at(dim, slot, i, time, positions, volumes, porosity, total_he
     phi = porosity[i]
     sr = saturation[i]
     fines = fines_content_at(fields, i, volumes, porosity)
-    eroded, deposited = exchange_rates(time, phi, fines, c_i, speed, gradient, sr, codes[E_EROSION_LAW],
-                                       rates[R_EROSION_COEFFICIENT], codes[E_ULTIMATE], ultimate_parameters,
-                                       rates[R_CRITICAL_GRADIENT], rates[R_SATURATION_THRESHOLD],
-                                       codes[E_DEPOSITION_LAW], rates[R_DEPOSITION_COEFFICIENT])
+    law = ErosionLaw(codes[E_EROSION_LAW], rates[R_EROSION_COEFFICIENT], codes[E_ULTIMATE], ultimate_parameters,
+                     rates[R_CRITICAL_GRADIENT], rates[R_SATURATION_THRESHOLD])
+    eroded, deposited = exchange_rates(time, phi, fines, c_i, speed, gradient, sr, law, codes[E_DEPOSITION_LAW],
+                                       rates[R_DEPOSITION_COEFFICIENT])
     fields[F_EROSION, i] = eroded
     fields[F_DEPOSITION, i] = deposited
-    pore_water = sr * phi
-    inverse = 1.0 / pore_water if pore_water > 0.0 else 0.0
+    inverse = pore_velocity_factor(sr, phi)
     vectors[V_RELATIVE, i, 0] = qx * inverse
     if dim > 1:
         vectors[V_RELATIVE, i, 1] = qy * inverse
@@ -245,14 +244,21 @@ def _erosion_step_in(dim):
     """:func:`erosion_step` compiled for ``dim`` dimensions (a constant, as in :mod:`sph.solvers.coupled_step`)."""
 
     @parallel
-    def erosion_step(time, time_step, implicit, inertial_factor, gravity, interior, positions, volumes, porosity,
-                     total_head, conductivity, saturation, storage, acceleration, saturated_conductivity, indices,
-                     counts, factors, smoothing_length, renormalisation, head_rate, seepage_flux, is_ghost, ghosts,
-                     mirror, codes, rates, ultimate_parameters, permeability_parameters, fields, vectors,
-                     ghost_concentration, ghost_prescribed):
+    def erosion_step(time, time_step, implicit, inertial_factor, gravity, smoothing_length, state, pairs, scratch,
+                     rules, erosion):
+        interior, positions, volumes, porosity = state.interior, state.positions, state.volumes, state.porosity
+        saturation, storage, saturated_conductivity = state.saturation, state.storage, state.saturated_conductivity
+        indices, counts, renormalisation = pairs.indices, pairs.counts, scratch.full_renormalisation
+        head_rate, is_ghost = scratch.head_rate, state.is_ghost
+        codes, rates, permeability_parameters = erosion.codes, erosion.rate_parameters, erosion.permeability_parameters
+        fields, vectors = erosion.fields, erosion.vectors
         soil_count = interior.shape[0]
         concentration = fields[F_CONCENTRATION]
-        refresh_ghost_concentration(concentration, ghosts, mirror, ghost_concentration, ghost_prescribed)
+        refresh_ghost_concentration(concentration, rules.ghosts, rules.mirror, erosion.ghost_concentration,
+                                    erosion.ghost_prescribed)
+        # the arrays, not the groups, inside the parallel loop (see sph.solvers.coupled_step._rate_fields)
+        total_head, conductivity, acceleration = state.total_head, state.conductivity, state.acceleration
+        factors, seepage_flux, ultimate_parameters = pairs.factors, scratch.seepage_flux, erosion.ultimate_parameters
         for slot in prange(soil_count):
             _erosion_rates_at(dim, slot, interior[slot], time, positions, volumes, porosity, total_head,
                               conductivity, saturation, indices, counts, factors, renormalisation, seepage_flux,
@@ -288,7 +294,10 @@ EROSION_STEP = (None, _erosion_step_in(1), _erosion_step_in(2), _erosion_step_in
 
 
 def erosion_step(dim):
-    """The erosion part of one coupled step for ``dim`` dimensions: ``erosion_step(dim)(time, ...)``.
+    """The erosion part of one coupled step for ``dim`` dimensions: ``erosion_step(dim)(time, time_step, implicit,
+    inertial_factor, gravity, smoothing_length, state, pairs, scratch, rules, erosion)``, the groups those of
+    :mod:`sph.solvers.coupled_step` (``StepFields``, ``StepPairs``, ``StepScratch``, ``GhostRules``) and
+    :class:`ErosionArrays`; ``time``, ``time_step`` in s, ``gravity`` m/s^2, ``smoothing_length`` m.
 
     Called by :mod:`sph.solvers.coupled_step` after its first pass, at ``time`` (s), the step's start, before the state
     update. From the state of the step's start (ghosts refreshed; ``factors`` the pair factors F_ij and

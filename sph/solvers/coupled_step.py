@@ -35,7 +35,8 @@ from sph.core.boundaries import HEAD, head_face_ghost
 from sph.core.jit import inlined, parallel, prange, serial
 from sph.core.kernels import gradient_shape, normalisation, value_shape
 from sph.core.neighbours import neighbour_at
-from sph.core.operators import apply_matrix, harmonic_mean, harmonic_ratio, separation, store_inverse
+from sph.core.operators import (apply_matrix, corrected_laplacian, harmonic_mean, harmonic_ratio, separation,
+                                store_inverse)
 from sph.models.drucker_prager import INITIAL_FINES_ENTRY, MODEL_PARAMETER_COUNT, plastic_return
 from sph.models.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.models.mechanics import (SOLID, artificial_stress_of, elastic_update, pair_viscosity, plane_elastic_update,
@@ -83,7 +84,8 @@ ABSOLUTE_DAMPING, RELATIVE_DAMPING = 0, 1
  P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, P_SOUND, P_STRESS_EPSILON, P_STRESS_EXPONENT, P_SPACING, P_BODY,
  P_ELEVATION, P_INERTIAL, P_DAMPING_FORM, P_DAMPING_END, P_IMPLICIT_HEAD, P_CLOCK, P_PLASTIC, P_SPEED_LIMIT,
  P_SATURATION_LOW, P_SATURATION_HIGH) = range(26)
-#: From here on, with ``P_PLASTIC`` set, the Drucker-Prager parameters (:attr:`sph.models.drucker_prager.DruckerPrager.vector`)
+#: From here on, with ``P_PLASTIC`` set, the Drucker-Prager parameters
+#: (:attr:`sph.models.drucker_prager.DruckerPrager.vector`)
 P_PLASTICITY = 26
 PARAMETER_COUNT = P_PLASTICITY + MODEL_PARAMETER_COUNT
 
@@ -141,7 +143,8 @@ def refresh_ghosts(fields, rules, material, load):
     positions, velocity, acceleration, stress = fields.positions, fields.velocity, fields.acceleration, fields.stress
     head, total_head, saturation, conductivity = fields.head, fields.total_head, fields.saturation, fields.conductivity
     porosity, volumes, kinematic_volumes = fields.porosity, fields.volumes, fields.kinematic_volumes
-    is_kinematic, elevation, saturated_conductivity = fields.is_kinematic, fields.elevation, fields.saturated_conductivity
+    is_kinematic, elevation, saturated_conductivity = (fields.is_kinematic, fields.elevation,
+                                                       fields.saturated_conductivity)
     ghosts, mirror, position_mode, position_value, anchors = (rules.ghosts, rules.mirror, rules.position_mode,
                                                               rules.position_value, rules.anchors)
     velocity_sign, acceleration_sign, stress_sign = rules.velocity_sign, rules.acceleration_sign, rules.stress_sign
@@ -347,9 +350,7 @@ def _rates_at(dim, i, positions, velocity, acceleration, total_head, conductivit
         flux[slot, 1] = -cy
     if dim > 2:
         flux[slot, 2] = -cz
-    seepage = 0.0
-    if normaliser > 0.0:
-        seepage = dim * (pair_sum - (cx * mx + cy * my + cz * mz)) / (0.5 * normaliser)
+    seepage = corrected_laplacian(dim, pair_sum, cx * mx + cy * my + cz * mz, normaliser)
     inertial = 0.0
     if with_inertia:
         inertial = full[i, 0, 0] * q00
@@ -391,6 +392,23 @@ def _head_rate_into(dim, slot, interior, positions, velocity, acceleration, tota
     _store_head_rate(slot, i, seepage, inertial, inertial_factor, implicit, saturation, storage, gradients, head_rate)
 
 
+# Inside a parallel loop numba loses the writes into an array read from a namedtuple's attribute (numba issues
+# 5872, 7135, 10338, open in 0.68.1; docs/findings.md F30): the per-particle kernels called in the step's
+# parallel loops take the arrays themselves, unpacked from the groups before the loop.
+@inlined
+def _rate_fields(state):
+    """The fields pass 1 reads and writes, from the :class:`StepFields`, in the order of :func:`_head_rate_into`."""
+    return (state.interior, state.positions, state.velocity, state.acceleration, state.total_head, state.conductivity,
+            state.saturation, state.storage, state.volumes, state.kinematic_volumes)
+
+
+@inlined
+def _rate_scratch(scratch):
+    """(full, kinematic, gradients, head_rate, flux) of pass 1, from the :class:`StepScratch`."""
+    return (scratch.full_renormalisation, scratch.kinematic_renormalisation, scratch.gradients, scratch.head_rate,
+            scratch.seepage_flux)
+
+
 def _plain_rates_in(dim):
     """Pass 1 for the soil particles whose kinematic support is their full support (``slots`` of
     ``interior``), compiled for ``dim`` dimensions: one vectorised copy of :func:`_rates_at` per value of the
@@ -399,10 +417,12 @@ def _plain_rates_in(dim):
     when it is first called)."""
 
     @parallel
-    def plain_rates(slots, interior, positions, velocity, acceleration, total_head, conductivity, saturation,
-                    storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
-                    gravity, inertial_factor, implicit, gradients, head_rate, flux):
+    def plain_rates(slots, state, pairs, scratch, inverse_h, scale, gravity, inertial_factor, implicit):
         with_inertia = inertial_factor != 0.0
+        (interior, positions, velocity, acceleration, total_head, conductivity, saturation, storage, volumes,
+         kinematic_volumes) = _rate_fields(state)
+        indices, counts, factors = pairs
+        full, kinematic, gradients, head_rate, flux = _rate_scratch(scratch)
         for k in prange(slots.shape[0]):
             _head_rate_into(dim, slots[k], interior, positions, velocity, acceleration, total_head, conductivity,
                             saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale,
@@ -426,10 +446,12 @@ def _near_rates_in(dim):
     """
 
     @serial
-    def near_rates(near_slots, interior, positions, velocity, acceleration, total_head, conductivity, saturation,
-                   storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale, factors, full, kinematic,
-                   gravity, inertial_factor, implicit, gradients, head_rate, flux):
+    def near_rates(near_slots, state, pairs, scratch, inverse_h, scale, gravity, inertial_factor, implicit):
         with_inertia = inertial_factor != 0.0
+        (interior, positions, velocity, acceleration, total_head, conductivity, saturation, storage, volumes,
+         kinematic_volumes) = _rate_fields(state)
+        indices, counts, factors = pairs
+        full, kinematic, gradients, head_rate, flux = _rate_scratch(scratch)
         for k in range(near_slots.shape[0]):
             slot = near_slots[k]
             i = interior[slot]
@@ -662,6 +684,14 @@ def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, 
                 gradients[slot, 0, a] -= damping * velocity[i, a]
 
 
+@inlined
+def _momentum_fields(state):
+    """The fields pass 2 reads, from the :class:`StepFields`, in the order of :func:`_momentum_at` (unpacked before
+    the parallel loop, as :func:`_rate_fields`)."""
+    return (state.interior, state.positions, state.velocity, state.acceleration, state.head, state.total_head,
+            state.saturation, state.conductivity, state.porosity, state.volumes, state.is_kinematic)
+
+
 def _general_momentum_in(dim):
     """Pass 2 of the step with the artificial stress or the relative damping on, or in 3D, for ``dim``
     dimensions (a constant of the compiled code; see :func:`_step_in`).
@@ -671,9 +701,10 @@ def _general_momentum_in(dim):
     """
 
     @parallel
-    def general_momentum(solid, interior, positions, velocity, acceleration, head, total_head, saturation,
-                         conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
-                         smoothing_length, parameters, gradients):
+    def general_momentum(solid, state, pairs, carried, smoothing_length, parameters, gradients):
+        (interior, positions, velocity, acceleration, head, total_head, saturation, conductivity, porosity, volumes,
+         is_kinematic) = _momentum_fields(state)
+        indices, counts, factors = pairs
         for slot in prange(interior.shape[0]):
             _momentum_at(dim, solid, False, interior[slot], positions, velocity, acceleration, head, total_head,
                          saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
@@ -693,9 +724,10 @@ def _plain_momentum_in(dim):
     the step's compilation shorter (docs/decisions.md D53)."""
 
     @parallel
-    def plain_momentum(solid, interior, positions, velocity, acceleration, head, total_head, saturation,
-                       conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
-                       smoothing_length, parameters, gradients):
+    def plain_momentum(solid, state, pairs, carried, smoothing_length, parameters, gradients):
+        (interior, positions, velocity, acceleration, head, total_head, saturation, conductivity, porosity, volumes,
+         is_kinematic) = _momentum_fields(state)
+        indices, counts, factors = pairs
         for slot in prange(interior.shape[0]):
             if solid:
                 _momentum_at(dim, True, True, interior[slot], positions, velocity, acceleration, head, total_head,
@@ -766,20 +798,11 @@ def _step_in(dim):
                             implicit, with_inertia, gradients, head_rate, seepage_flux)
         # the particles next to a traction ghost, a layer along the loaded face (1 % of them in the 200 x 200
         # benchmark box, one in a 1D column), on one thread: a parallel loop costs more to start
-        NEAR_RATES[dim](near_slots, interior, positions, velocity, acceleration, total_head, conductivity,
-                         saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale, factors,
-                         full_renormalisation, kinematic_renormalisation, gravity, inertial_factor, implicit,
-                         gradients, head_rate, seepage_flux)
+        NEAR_RATES[dim](near_slots, fields, pairs, scratch, inverse_h, scale, gravity, inertial_factor, implicit)
         if erosion_active:
             # a pass of its own (sph.solvers.coupled_erosion), so that the vectorised passes stay as they are
             EROSION_STEP[dim](parameters[P_CLOCK] + step * time_step, time_step, implicit, inertial_factor, gravity,
-                               interior,
-                               positions, volumes, porosity, total_head, conductivity, saturation, storage,
-                               acceleration, saturated_conductivity, indices, counts, factors, smoothing_length,
-                               full_renormalisation, head_rate, seepage_flux, is_ghost, ghosts, mirror,
-                               erosion_codes,
-                               erosion_rates, ultimate_parameters, permeability_parameters, erosion_fields,
-                               erosion_vectors, ghost_concentration, ghost_prescribed)
+                              smoothing_length, fields, pairs, scratch, rules, erosion)
         # the stress update: in the plane (1D, 2D) per particle without scratch; in 3D in blocks with one each;
         # with plasticity the elastic update is the trial state of Table 2
         if dim < 3:
@@ -794,9 +817,9 @@ def _step_in(dim):
                                  saturated_conductivity, unit_weight, bulk, dim, carried)
         else:
             for chunk in prange(chunks):
-                scratch = np.empty((3, 3, 3))
+                work = np.empty((3, 3, 3))
                 for slot in range(chunk * soil_count // chunks, (chunk + 1) * soil_count // chunks):
-                    elastic_update(stress[interior[slot]], gradients[slot], time_step, lame, shear, scratch)
+                    elastic_update(stress[interior[slot]], gradients[slot], time_step, lame, shear, work)
                     if plastic:
                         _plastic_at(interior[slot], stress, head, volumes, porosity, erosion_active,
                                     erosion_fields, unit_weight, parameters, plastic_strain)
@@ -814,13 +837,9 @@ def _step_in(dim):
         plain = (dim < 3 and parameters[P_STRESS_EPSILON] <= 0.0
                  and not (parameters[P_DAMPING] > 0.0 and parameters[P_DAMPING_FORM] == RELATIVE_DAMPING))
         if plain:
-            PLAIN_MOMENTUM[dim](solid, interior, positions, velocity, acceleration, head, total_head, saturation,
-                                 conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried,
-                                 smoothing_length, parameters, gradients)
+            PLAIN_MOMENTUM[dim](solid, fields, pairs, carried, smoothing_length, parameters, gradients)
         else:
-            _GENERAL_MOMENTUM[dim](solid, interior, positions, velocity, acceleration, head, total_head,
-                                   saturation, conductivity, porosity, volumes, is_kinematic, indices, counts,
-                                   factors, carried, smoothing_length, parameters, gradients)
+            _GENERAL_MOMENTUM[dim](solid, fields, pairs, carried, smoothing_length, parameters, gradients)
         for slot in prange(soil_count):
             i = interior[slot]
             for a in range(dim):
@@ -875,9 +894,11 @@ def advance_in(dim):
 
 
 @inlined
-def _bounds_code_at(i, dim, head, velocity, stress, porosity, saturation, storage, conductivity, volumes,
-                    erosion_active, erosion_fields, speed_limit, saturation_low, saturation_high):
-    """The first bound that soil particle i breaks (a code of :func:`first_out_of_bounds`), IN_BOUNDS if none."""
+def _bounds_code_at(i, dim, fields, erosion_active, erosion_fields, speed_limit, saturation_low, saturation_high):
+    """The first bound that soil particle i breaks (a code of :func:`first_out_of_bounds`), IN_BOUNDS if none;
+    ``fields`` the :class:`StepFields`, ``erosion_fields`` the F_ rows, ``speed_limit`` in m/s."""
+    head, velocity, stress, porosity = fields.head, fields.velocity, fields.stress, fields.porosity
+    saturation, storage, conductivity, volumes = fields.saturation, fields.storage, fields.conductivity, fields.volumes
     finite = np.isfinite(head[i])
     speed_squared = 0.0
     for a in range(dim):
@@ -899,7 +920,8 @@ def _bounds_code_at(i, dim, head, velocity, stress, porosity, saturation, storag
     if not conductivity[i] > 0.0:
         return CONDUCTIVITY_NOT_POSITIVE
     if erosion_active:
-        if not -FRACTION_TOLERANCE <= fines_content_at(erosion_fields, i, volumes, porosity) <= 1.0 + FRACTION_TOLERANCE:
+        if not -FRACTION_TOLERANCE <= fines_content_at(erosion_fields, i, volumes,
+                                                       porosity) <= 1.0 + FRACTION_TOLERANCE:
             return FINES_OUTSIDE
         if not -FRACTION_TOLERANCE <= erosion_fields[F_CONCENTRATION, i] <= 1.0 + FRACTION_TOLERANCE:
             return CONCENTRATION_OUTSIDE
@@ -922,9 +944,8 @@ def first_out_of_bounds(fields, erosion, parameters):
     speed_limit = parameters[P_SPEED_LIMIT]
     saturation_low, saturation_high = parameters[P_SATURATION_LOW], parameters[P_SATURATION_HIGH]
     for slot in range(interior.shape[0]):
-        code = _bounds_code_at(interior[slot], dim, fields.head, fields.velocity, fields.stress, fields.porosity,
-                               fields.saturation, fields.storage, fields.conductivity, fields.volumes, erosion_active,
-                               erosion.fields, speed_limit, saturation_low, saturation_high)
+        code = _bounds_code_at(interior[slot], dim, fields, erosion_active, erosion.fields, speed_limit, saturation_low,
+                               saturation_high)
         if code != IN_BOUNDS:
             return code, slot
     return IN_BOUNDS, -1
@@ -1048,13 +1069,18 @@ def storage_ratio_floor(interior, storage, factorised_storage):
 
 
 @parallel
-def implicit_correction(interior, change, time_step, head, total_head, elevation, saturation, conductivity, storage,
-                        porosity, acceleration, velocity, positions, coupling_pointers, coupling_columns,
-                        coupling_entries, retention, conductivity_model, hydraulic, saturated_conductivity,
+def implicit_correction(change, time_step, state, coupling_pointers, coupling_columns, coupling_entries, material,
                         unit_weight, bulk):
     """The corrector of the implicit head (:mod:`sph.solvers.coupled_implicit`) for the head change ``change`` (m) per
     soil slot: h += change and the hydraulic state; with G in CSR form (rows slot * dim + a),
-    a -= G change, v -= dt G change, then the drift x += dt v. Each slot writes only its own particle."""
+    a -= G change, v -= dt G change, then the drift x += dt v. Each slot writes only its own particle.
+    ``state``: the :class:`StepFields`; ``material``: the :class:`StepMaterial`; ``time_step`` in s,
+    ``unit_weight`` gamma_f (N/m^3), ``bulk`` K_f (Pa)."""
+    interior, positions, velocity, acceleration = state.interior, state.positions, state.velocity, state.acceleration
+    head, total_head, elevation, saturation = state.head, state.total_head, state.elevation, state.saturation
+    conductivity, storage, porosity = state.conductivity, state.storage, state.porosity
+    saturated_conductivity = state.saturated_conductivity
+    retention, conductivity_model, hydraulic = material.retention, material.conductivity_model, material.hydraulic
     dim = positions.shape[1]
     for slot in prange(interior.shape[0]):
         i = interior[slot]
@@ -1078,11 +1104,7 @@ def _advance_implicit_in(dim):
     @serial
     def advance_implicit(first_step, step_count, time_step, momentum, smoothing_length, chunks, fields, pairs,
                          scratch, rules, material, erosion, dense):
-        interior, positions, velocity, acceleration = (fields.interior, fields.positions, fields.velocity,
-                                                       fields.acceleration)
-        head, total_head, elevation, saturation = fields.head, fields.total_head, fields.elevation, fields.saturation
-        conductivity, storage, porosity = fields.conductivity, fields.storage, fields.porosity
-        saturated_conductivity = fields.saturated_conductivity
+        interior, saturation, storage = fields.interior, fields.saturation, fields.storage
         head_rate = scratch.head_rate
         parameters, retention, conductivity_model, hydraulic = material
         (inverse, coupling_pointers, coupling_columns, coupling_entries, factorised_storage, storage_floor,
@@ -1110,10 +1132,8 @@ def _advance_implicit_in(dim):
                 for col in range(soil_count):
                     total += inverse[row, col] * divergence[col]
                 change[row] = total
-            implicit_correction(interior, change, time_step, head, total_head, elevation, saturation, conductivity,
-                                storage, porosity, acceleration, velocity, positions, coupling_pointers,
-                                coupling_columns, coupling_entries, retention, conductivity_model, hydraulic,
-                                saturated_conductivity, unit_weight, bulk)
+            implicit_correction(change, time_step, fields, coupling_pointers, coupling_columns, coupling_entries,
+                                material, unit_weight, bulk)
             code, slot = first_out_of_bounds(fields, erosion, parameters)
             if code != IN_BOUNDS:
                 return step + 1, code, slot
