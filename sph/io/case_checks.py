@@ -15,6 +15,18 @@ from sph.io.quantities import (EXTRA_SECTIONS, OPTIONAL_SECTIONS, PARTICLE_LIMIT
                                RELATIVE_CONDUCTIVITY_MINIMUM, SHEAR_STRAIN_STEP_LIMIT, SPACING_RESOLUTION)
 
 
+#: The faces of a box of each dimension, as the case file names them.
+BOX_FACES = {1: ("bottom", "top"), 2: ("left", "right", "bottom", "top"),
+             3: ("left", "right", "front", "back", "bottom", "top")}
+
+
+def _unknown_faces(key, faces, dimension):
+    """A problem line for each face in ``faces`` that a box of ``dimension`` does not have."""
+    known = BOX_FACES[dimension]
+    return [f"{key}.{face}: unknown face of a {dimension}D box (use {', '.join(known)})" for face in faces
+            if face not in known]
+
+
 def format_key(location):
     """Dotted key with list indices, e.g. ('domain', 'lower', 0) -> 'domain.lower[0]'."""
     text = ""
@@ -138,13 +150,7 @@ def cross_field_problems(data, sections):
                 f"must be below seepage.saturated_saturation = {seepage.saturated_saturation:.10g}",
             )
         if domain is not None:
-            faces = {1: ("bottom", "top"), 2: ("left", "right", "bottom", "top"),
-                     3: ("left", "right", "front", "back", "bottom", "top")}[domain.dimension]
-            for face in seepage.boundaries:
-                if face not in faces:
-                    problems.append(
-                        f"seepage.boundaries.{face}: unknown face of a {domain.dimension}D box (use {', '.join(faces)})"
-                    )
+            problems.extend(_unknown_faces("seepage.boundaries", seepage.boundaries, domain.dimension))
             if axes_ok:
                 # the rule of sph.core.boundaries.box_with_ghosts (np.allclose) and a millionth of a spacing
                 extents = [high - low for low, high in zip(domain.lower, domain.upper)]
@@ -180,13 +186,8 @@ def cross_field_problems(data, sections):
         problem(("domain", "dimension"), "must be 1 or 2 for consolidation (the coupled momentum pass has no "
                                          "third component yet)")
     if consolidation is not None and domain is not None:
-        faces = {1: ("bottom", "top"), 2: ("left", "right", "bottom", "top"),
-                 3: ("left", "right", "front", "back", "bottom", "top")}[domain.dimension]
         for key in ("boundaries", "drained_boundaries"):
-            for face in getattr(consolidation, key):
-                if face not in faces:
-                    problems.append(f"consolidation.{key}.{face}: unknown face of a {domain.dimension}D box "
-                                    f"(use {', '.join(faces)})")
+            problems.extend(_unknown_faces(f"consolidation.{key}", getattr(consolidation, key), domain.dimension))
         if consolidation.load > 0.0 and "traction" not in consolidation.boundaries.values():
             problem(("consolidation", "load"),
                     "needs a face with the condition \"traction\" in consolidation.boundaries")
@@ -214,14 +215,8 @@ def cross_field_problems(data, sections):
             problem(("erosion", "solid_density"),
                     f"must equal consolidation.solid_density = {consolidation.solid_density:.10g} kg/m^3 (one grain)")
     if erosion is not None and domain is not None:
-        faces = {1: ("bottom", "top"), 2: ("left", "right", "bottom", "top"),
-                 3: ("left", "right", "front", "back", "bottom", "top")}[domain.dimension]
-        for face in erosion.inflow_concentration:
-            if face not in faces:
-                problems.append(
-                    f"erosion.inflow_concentration.{face}: unknown face of a {domain.dimension}D box "
-                    f"(use {', '.join(faces)})"
-                )
+        problems.extend(_unknown_faces("erosion.inflow_concentration", erosion.inflow_concentration,
+                                       domain.dimension))
     _derived_problems(sections, problem, axes_ok)
     return problems
 

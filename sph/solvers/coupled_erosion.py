@@ -256,7 +256,7 @@ def _erosion_step_in(dim):
         concentration = fields[F_CONCENTRATION]
         refresh_ghost_concentration(concentration, rules.ghosts, rules.mirror, erosion.ghost_concentration,
                                     erosion.ghost_prescribed)
-        # the arrays, not the groups, inside the parallel loop (see sph.solvers.coupled_step._rate_fields)
+        # the arrays, not the groups, inside the parallel loop (see sph.solvers.coupled_step._rate_arrays)
         total_head, conductivity, acceleration = state.total_head, state.conductivity, state.acceleration
         factors, seepage_flux, ultimate_parameters = pairs.factors, scratch.seepage_flux, erosion.ultimate_parameters
         for slot in prange(soil_count):

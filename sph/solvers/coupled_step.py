@@ -396,17 +396,15 @@ def _head_rate_into(dim, slot, interior, positions, velocity, acceleration, tota
 # 5872, 7135, 10338, open in 0.68.1; docs/findings.md F30): the per-particle kernels called in the step's
 # parallel loops take the arrays themselves, unpacked from the groups before the loop.
 @inlined
-def _rate_fields(state):
-    """The fields pass 1 reads and writes, from the :class:`StepFields`, in the order of :func:`_head_rate_into`."""
+def _rate_arrays(state, pairs, scratch):
+    """The arrays pass 1 reads and writes, from the :class:`StepFields`, :class:`StepPairs` and
+    :class:`StepScratch`, in the order of :func:`_head_rate_into`: interior, positions, velocity, acceleration,
+    total_head, conductivity, saturation, storage, volumes, kinematic_volumes, indices, counts, factors, full,
+    kinematic, gradients, head_rate, flux."""
     return (state.interior, state.positions, state.velocity, state.acceleration, state.total_head, state.conductivity,
-            state.saturation, state.storage, state.volumes, state.kinematic_volumes)
-
-
-@inlined
-def _rate_scratch(scratch):
-    """(full, kinematic, gradients, head_rate, flux) of pass 1, from the :class:`StepScratch`."""
-    return (scratch.full_renormalisation, scratch.kinematic_renormalisation, scratch.gradients, scratch.head_rate,
-            scratch.seepage_flux)
+            state.saturation, state.storage, state.volumes, state.kinematic_volumes, pairs.indices, pairs.counts,
+            pairs.factors, scratch.full_renormalisation, scratch.kinematic_renormalisation, scratch.gradients,
+            scratch.head_rate, scratch.seepage_flux)
 
 
 def _plain_rates_in(dim):
@@ -420,9 +418,8 @@ def _plain_rates_in(dim):
     def plain_rates(slots, state, pairs, scratch, inverse_h, scale, gravity, inertial_factor, implicit):
         with_inertia = inertial_factor != 0.0
         (interior, positions, velocity, acceleration, total_head, conductivity, saturation, storage, volumes,
-         kinematic_volumes) = _rate_fields(state)
-        indices, counts, factors = pairs
-        full, kinematic, gradients, head_rate, flux = _rate_scratch(scratch)
+         kinematic_volumes, indices, counts, factors, full, kinematic, gradients, head_rate, flux) = _rate_arrays(
+            state, pairs, scratch)
         for k in prange(slots.shape[0]):
             _head_rate_into(dim, slots[k], interior, positions, velocity, acceleration, total_head, conductivity,
                             saturation, storage, volumes, kinematic_volumes, indices, counts, inverse_h, scale,
@@ -449,9 +446,8 @@ def _near_rates_in(dim):
     def near_rates(near_slots, state, pairs, scratch, inverse_h, scale, gravity, inertial_factor, implicit):
         with_inertia = inertial_factor != 0.0
         (interior, positions, velocity, acceleration, total_head, conductivity, saturation, storage, volumes,
-         kinematic_volumes) = _rate_fields(state)
-        indices, counts, factors = pairs
-        full, kinematic, gradients, head_rate, flux = _rate_scratch(scratch)
+         kinematic_volumes, indices, counts, factors, full, kinematic, gradients, head_rate, flux) = _rate_arrays(
+            state, pairs, scratch)
         for k in range(near_slots.shape[0]):
             slot = near_slots[k]
             i = interior[slot]
@@ -687,7 +683,7 @@ def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, 
 @inlined
 def _momentum_fields(state):
     """The fields pass 2 reads, from the :class:`StepFields`, in the order of :func:`_momentum_at` (unpacked before
-    the parallel loop, as :func:`_rate_fields`)."""
+    the parallel loop, as :func:`_rate_arrays`)."""
     return (state.interior, state.positions, state.velocity, state.acceleration, state.head, state.total_head,
             state.saturation, state.conductivity, state.porosity, state.volumes, state.is_kinematic)
 
