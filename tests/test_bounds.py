@@ -293,12 +293,13 @@ def test_saturation_bounds_are_the_retention_range():
 # --------------------------------------------------------------------------------------------------------------
 # consolidation (the coupled solver)
 # --------------------------------------------------------------------------------------------------------------
-def _coupled_column(viscosity=0.1):
+def _coupled_column(viscosity=0.1, erosion=None):
     skeleton = Skeleton(2.0e7, 0.33, 2000.0, load=1.0e4, ramp_duration=0.01, damping=0.02, viscosity_alpha=viscosity,
                         self_weight=False)
     model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, 1.0e-4)
     return CoupledColumn([0.0], [1.0], 0.05, 0.065, skeleton, model, 0.36, 2.5e8, {"bottom": "fixed", "top": "traction"},
-                         {}, {"top": FaceCondition("head", 0.0)}, 10.0, skin=0.0065)
+                         {}, {"top": FaceCondition("head", 0.0)}, 10.0, skin=0.0065, erosion=erosion,
+                         initial_fines=0.0 if erosion is None else 0.2)
 
 
 def _one_dimensional_consolidation(**time):
@@ -345,6 +346,39 @@ def test_unstable_consolidation_stops_at_the_first_step_out_of_bounds(monkeypatc
     free = [_coupled_state(state) for _, state in free_column.iterate(time_step, np.arange(error.step))]
     for (_, state), unchecked in zip(yielded, free):
         assert all(np.array_equal(state[name], unchecked[name]) for name in state)
+
+
+@pytest.mark.parametrize(("field", "value", "code"), [
+    ("head", np.nan, "NOT_FINITE"), ("velocity", np.inf, "NOT_FINITE"), ("stress", -np.inf, "NOT_FINITE"),
+    ("stress", 1e308, "IN_BOUNDS"), ("porosity", 1.0, "POROSITY_OUTSIDE"), ("porosity", 0.0, "POROSITY_OUTSIDE"),
+    ("velocity", 1e6, "TOO_FAST"), ("saturation", 1.5, "SATURATION_OUTSIDE"),
+    ("storage", 0.0, "STORAGE_NOT_POSITIVE"),
+    ("conductivity", -1.0, "CONDUCTIVITY_NOT_POSITIVE"), ("concentration", 1.1, "CONCENTRATION_OUTSIDE"),
+    ("concentration", -0.1, "CONCENTRATION_OUTSIDE"), ("coarse", -1.0, "FINES_OUTSIDE"),
+])
+def test_the_per_step_check_finds_each_bound_at_its_particle(field, value, code):
+    # the branch-free pass over all particles (sph.solvers.coupled_step._all_in_bounds) and the per-particle
+    # scan behind it: the code and the slot of the one particle spoilt, or none for a large finite stress
+    import sph.solvers.coupled_step as step
+    from sph.solvers.coupled_erosion import F_COARSE, F_CONCENTRATION
+    from sph.solvers.erosion_settings import ErosionSettings
+
+    column = _coupled_column(erosion=ErosionSettings(erosion_law="law1", erosion_coefficient=1.0,
+                                                     ultimate_parameters=(0.05,), solid_density=2000.0,
+                                                     inflow_concentration={"top": 0.0}))
+    time_step = column.stable_time_step()
+    slot = 5
+    i = column.interior[slot]
+    if field in ("concentration", "coarse"):
+        column.erosion.fields[F_CONCENTRATION if field == "concentration" else F_COARSE, i] = value
+    elif field in ("velocity", "stress"):
+        getattr(column, field)[i].flat[0] = value
+    else:
+        getattr(column, field)[i] = value
+    state, _, _, _, _, erosion = column.step_state(0, time_step)
+    found, where = step.first_out_of_bounds(state, erosion, column.parameters)
+    assert found == getattr(step, code)
+    assert where == (-1 if code == "IN_BOUNDS" else slot)
 
 
 def test_a_spoilt_state_stops_the_implicit_head_at_the_next_step():

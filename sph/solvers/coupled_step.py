@@ -925,6 +925,47 @@ def _bounds_code_at(i, dim, fields, erosion_active, erosion_fields, speed_limit,
 
 
 @serial
+def _all_in_bounds(fields, erosion_active, erosion_fields, speed_limit, saturation_low, saturation_high):
+    """Whether every soil particle is inside the bounds of :func:`_bounds_code_at`, in one pass without branches.
+
+    A value x is finite if and only if 0 * x is 0 (0 * inf and 0 * NaN are NaN; the fast-math flags leave out
+    ``nnan`` and ``ninf``, so the product is not folded away): the sum of 0 * x over the head, velocity and
+    stress of every particle is 0 exactly when all are finite, and it cannot overflow. The other bounds are
+    counted as comparisons. The per-particle scan with its branches costs about a fifth of a coupled step;
+    it runs only where this pass finds a particle outside (docs/performance.md P23).
+    """
+    interior, head, velocity, stress = fields.interior, fields.head, fields.velocity, fields.stress
+    porosity, saturation = fields.porosity, fields.saturation
+    storage, conductivity = fields.storage, fields.conductivity
+    volumes = fields.volumes
+    dim = velocity.shape[1]
+    speed_limit_squared = speed_limit * speed_limit
+    nonfinite = 0.0
+    outside = 0
+    for slot in range(interior.shape[0]):
+        i = interior[slot]
+        products = 0.0 * head[i]
+        speed_squared = 0.0
+        for a in range(dim):
+            products += 0.0 * velocity[i, a]
+            speed_squared += velocity[i, a] * velocity[i, a]
+        for a in range(3):
+            for b in range(3):
+                products += 0.0 * stress[i, a, b]
+        nonfinite += products
+        inside = ((0.0 < porosity[i]) & (porosity[i] < 1.0) & (speed_squared <= speed_limit_squared)
+                  & (saturation_low <= saturation[i]) & (saturation[i] <= saturation_high) & (storage[i] > 0.0)
+                  & (conductivity[i] > 0.0))
+        if erosion_active:
+            fines = fines_content_at(erosion_fields, i, volumes, porosity)
+            concentration = erosion_fields[F_CONCENTRATION, i]
+            inside = (inside & (-FRACTION_TOLERANCE <= fines) & (fines <= 1.0 + FRACTION_TOLERANCE)
+                      & (-FRACTION_TOLERANCE <= concentration) & (concentration <= 1.0 + FRACTION_TOLERANCE))
+        outside += 0 if inside else 1
+    return nonfinite == 0.0 and outside == 0
+
+
+@serial
 def first_out_of_bounds(fields, erosion, parameters):
     """(code, slot) of the first soil particle outside its bounds: head, velocity or effective stress not finite
     (NOT_FINITE), porosity outside (0, 1) (POROSITY_OUTSIDE), speed |v_s| above ``parameters[P_SPEED_LIMIT]``
@@ -939,6 +980,8 @@ def first_out_of_bounds(fields, erosion, parameters):
     erosion_active = erosion.codes[E_ACTIVE] != 0
     speed_limit = parameters[P_SPEED_LIMIT]
     saturation_low, saturation_high = parameters[P_SATURATION_LOW], parameters[P_SATURATION_HIGH]
+    if _all_in_bounds(fields, erosion_active, erosion.fields, speed_limit, saturation_low, saturation_high):
+        return IN_BOUNDS, -1
     for slot in range(interior.shape[0]):
         code = _bounds_code_at(interior[slot], dim, fields, erosion_active, erosion.fields, speed_limit, saturation_low,
                                saturation_high)
