@@ -6,10 +6,12 @@
     python -m verification bench [--sizes 10000 40000 160000] [--threads 1 2]
     python -m verification kill-test [--trials 20] [--case NAME] [--seed 0] [--out DIR]
     python -m verification sweep [CASE ...] [--timeout 60] [--jobs 2] [--out FILE]
+    python -m verification compare OLD_DIR NEW_DIR [--tolerance 1e-10] [--cases NAME ...]
 
 ``run`` exits with status 1 when any comparison or order check fails, so it
 can gate a pipeline, and 2 on bad arguments; ``kill-test`` (verification.faults)
-exits with status 1 when a killed run's result is not truthful.
+exits with status 1 when a killed run's result is not truthful; ``compare`` (verification.compare) with
+status 1 when a check that passed in OLD_DIR fails in NEW_DIR.
 """
 
 import argparse
@@ -109,6 +111,18 @@ def _sweep(arguments):
     return 1 if bad else 0
 
 
+def _compare(arguments):
+    from verification.compare import compare_runs, format_comparison
+
+    try:
+        result = compare_runs(arguments.old, arguments.new, arguments.tolerance, arguments.cases)
+    except ValueError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(format_comparison(result, arguments.most))
+    return 1 if result.newly_failing else 0
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m verification", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
@@ -141,6 +155,14 @@ def main(argv=None):
     mutation.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     mutation.add_argument("--out", help="JSON lines file of every record")
     mutation.set_defaults(handler=_sweep)
+    compare = commands.add_parser("compare", help="what moved between two stored runs: numbers and verdicts")
+    compare.add_argument("old", help="the --out of the earlier run")
+    compare.add_argument("new", help="the --out of the later run")
+    compare.add_argument("--tolerance", type=float, default=1e-10,
+                         help="relative change below which a number counts as unchanged (default 1e-10)")
+    compare.add_argument("--cases", nargs="+", help="only these cases")
+    compare.add_argument("--most", type=int, default=20, help="moved numbers listed per case (default 20)")
+    compare.set_defaults(handler=_compare)
     arguments = parser.parse_args(argv)
     if getattr(arguments, "jobs", 1) < 1:
         parser.error(f"--jobs = {arguments.jobs}: must be at least 1")
