@@ -75,7 +75,7 @@ def main(argv=None):
         sys.stdout.flush()  # a closed pipe shows here rather than at exit
         return code
     except BrokenPipeError:
-        return _closed_stdout()
+        return closed_stdout()
     except CaseError as error:
         return _fail(error, EXIT_BAD_INPUT)
     except RunInterrupted as error:
@@ -267,7 +267,7 @@ def _os_message(error):
     return str(error)
 
 
-def _closed_stdout():
+def closed_stdout():
     """Stdout's reader went away (``| head``): drop the rest quietly and return EXIT_BROKEN_PIPE.
 
     Python's recipe (documentation of the signal module, note on SIGPIPE): point stdout at devnull, so

@@ -1,8 +1,8 @@
 """The compiled coupled step against the same code run as plain Python (``NUMBA_DISABLE_JIT=1``).
 
-A guard against miscompiled parallel loops. numba 0.68 loses the writes into an array read from a namedtuple's
-attribute inside a ``prange`` loop (numba issues 5872, 7135, 10338; docs/findings.md F30): the step then ran
-with stale densities and reached NaN at its first step. The interpreted run executes every kernel as
+A guard against miscompiled parallel loops. numba 0.68 loses the writes into an array read from a
+namedtuple's attribute inside a ``prange`` loop (numba issues 5872, 7135, 10338; docs/findings.md F30): the step
+then ran with stale densities and reached NaN at its first step. The interpreted run executes every kernel as
 written, so the compiled one must agree with it up to the round-off of fast-math (``reassoc``, ``contract``:
 sums reordered), which stays far below the tolerance here; a lost write changes a field by O(1).
 
@@ -58,8 +58,11 @@ for _ in column.iterate(time_step, [steps], implicit_head=implicit):
     pass
 soil = column.interior
 fields = {"positions": column.positions[soil], "velocity": column.velocity[soil], "stress": column.stress[soil],
-          "head": column.head[soil], "porosity": column.porosity[soil], "volumes": column.volumes[soil],
-          "carried": column.carried, "erosion": column.erosion.fields[:, soil]}
+          "acceleration": column.acceleration[soil], "head": column.head[soil], "porosity": column.porosity[soil],
+          "volumes": column.volumes[soil], "saturation": column.saturation[soil],
+          "conductivity": column.conductivity[soil], "storage": column.storage[soil],
+          "saturated_conductivity": column.saturated_conductivity[soil], "carried": column.carried,
+          "erosion": column.erosion.fields[:, soil], "erosion_vectors": column.erosion.vectors[:, soil]}
 print(json.dumps({name: np.asarray(value).tolist() for name, value in fields.items()}))
 """
 

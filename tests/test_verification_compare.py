@@ -49,14 +49,42 @@ def test_moved_numbers_arrays_and_verdicts_are_listed(tmp_path):
     assert ("case", True, False) in case.verdicts
     assert ("comparison head (L2, rung 0)", True, False) in case.verdicts
     paths = {path for path, *_ in case.numbers}
-    assert {"/comparisons[0]/value", "/rungs[0]/errors/head/L2", "/tables[0]/rows[0][1]", "/notes[0]"} <= paths
+    value = "/comparisons/comparison head (L2, rung 0)/value"
+    assert {value, "/rungs[0]/errors/head/L2", "/tables[0]/rows[0][1]", "/notes[0]"} <= paths
     moved = {path: change for path, _, _, change in case.numbers}
-    assert moved["/comparisons[0]/value"] == pytest.approx(2.0 / 3.0)
+    assert moved[value] == pytest.approx(2.0 / 3.0)
     assert [name for name, _ in case.arrays] == ["x"] and case.arrays[0][1] == pytest.approx(1e-6 / 2.000001)
-    assert result.newly_failing == [("case_a", "case"), ("case_a", "comparison head (L2, rung 0)")]
+    # a case that passed and has no result now counts as failing
+    assert result.newly_failing == [("case_a", "case"), ("case_a", "comparison head (L2, rung 0)"), ("gone", "case")]
     text = format_comparison(result)
     assert "verdict  comparison head (L2, rung 0): pass -> FAIL" in text
-    assert "2 check(s) passed before and fail now" in text
+    assert "3 check(s) passed before and fail now" in text
+
+
+def test_an_array_that_turns_nan_or_infinite_has_moved_and_equal_infinities_have_not(tmp_path):
+    before = {"x": np.array([1.0, 2.0, np.inf, np.nan])}
+    old = _run(tmp_path / "old", {"case_a": (_metrics(), before)})
+    for changed in ([1.0, np.nan, np.inf, np.nan], [1.0, 2.0, -np.inf, np.nan], [np.inf, 2.0, np.inf, np.nan]):
+        new = _run(tmp_path / f"new{len(list(tmp_path.iterdir()))}", {"case_a": (_metrics(), {"x": np.array(changed)})})
+        assert compare_runs(old, new).cases[0].arrays == [("x", np.inf)]
+    same = _run(tmp_path / "same", {"case_a": (_metrics(), before)})
+    assert not compare_runs(old, same, tolerance=0.0).cases[0].changed
+
+
+def test_checks_are_matched_by_their_labels(tmp_path):
+    twice = _metrics()
+    twice["comparisons"].append(dict(twice["comparisons"][0], tolerance=1.0e-4, passed=False))
+    old = _run(tmp_path / "old", {"case_a": (twice, {})})
+    # the loose one of the two like-named checks fails now too, and a check is inserted in front of them
+    changed = _metrics()
+    changed["comparisons"] = ([{"quantity": "flux", "norm": "L2", "rung": 0, "value": 1.0, "passed": True}]
+                              + [dict(twice["comparisons"][0], passed=False), twice["comparisons"][1]])
+    new = _run(tmp_path / "new", {"case_a": (changed, {})})
+    case = compare_runs(old, new).cases[0]
+    assert case.verdicts == [("comparison head (L2, rung 0)", True, False)]
+    assert case.only_new == ["/comparisons/comparison flux (L2, rung 0)"]
+    assert not case.numbers  # nothing moved: the checks were matched by label, not by position
+    assert ("comparison head (L2, rung 0)", True, False) in case.verdicts
 
 
 def test_a_change_below_the_tolerance_is_unchanged(tmp_path):
@@ -75,3 +103,13 @@ def test_the_command_exits_1_on_a_newly_failing_check_and_2_on_a_bad_directory(t
     assert main(["compare", str(old), str(tmp_path / "empty")]) == 2
     assert "no */metrics.json" in capsys.readouterr().err
     assert main(["compare", str(old), str(new), "--cases", "nonsense"]) == 2
+
+
+def test_a_missing_array_file_and_a_changed_switch_are_listed(tmp_path):
+    old = _run(tmp_path / "old", {"case_a": (dict(_metrics(), parameters={"self_weight": True}), {"x": np.ones(2)})})
+    new = tmp_path / "new" / "case_a"
+    new.mkdir(parents=True)
+    (new / "metrics.json").write_text(json.dumps(dict(_metrics(), parameters={"self_weight": False})))
+    case = compare_runs(old, tmp_path / "new").cases[0]
+    assert case.arrays == [("arrays.npz", "in one run only")]
+    assert ("/parameters/self_weight", True, False, None) in case.numbers

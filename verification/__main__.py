@@ -166,7 +166,14 @@ def main(argv=None):
     arguments = parser.parse_args(argv)
     if getattr(arguments, "jobs", 1) < 1:
         parser.error(f"--jobs = {arguments.jobs}: must be at least 1")
-    return arguments.handler(arguments)
+    try:
+        code = arguments.handler(arguments)
+        sys.stdout.flush()  # a closed pipe (| head) shows here rather than at exit
+        return code
+    except BrokenPipeError:
+        from sph.cli import closed_stdout
+
+        return closed_stdout()
 
 
 if __name__ == "__main__":

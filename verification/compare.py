@@ -73,9 +73,15 @@ class RunComparison:
     only_old: list = field(default_factory=list)
     only_new: list = field(default_factory=list)
 
+    #: cases that passed in the old run and have no result in the new one
+    vanished: list = field(default_factory=list)
+
     @property
     def newly_failing(self):
-        return [(case.name, check) for case in self.cases for check in case.newly_failing]
+        """(case, check) of every check that passed before and fails now; a case that passed and has no
+        result in the new run counts as (case, "case")."""
+        return ([(case.name, check) for case in self.cases for check in case.newly_failing]
+                + [(name, "case") for name in self.vanished])
 
 
 def _case_names(directory):
@@ -95,8 +101,25 @@ def _without_timing_columns(table):
                 rows=[[row[k] for k in keep if k < len(row)] for row in table.get("rows", [])])
 
 
+def _labelled(entries):
+    """A list of checks (dicts with a "quantity") keyed by :func:`_check_label`, repeats numbered."""
+    keyed = {}
+    for entry in entries:
+        label = _check_label(entry)
+        count = sum(1 for key in keyed if key == label or key.startswith(label + " #"))
+        keyed[label if count == 0 else f"{label} #{count + 1}"] = entry
+    return keyed
+
+
+def _is_check_list(values):
+    return bool(values) and all(isinstance(value, dict) and "quantity" in value for value in values)
+
+
 def _numbers(old, new, path, tolerance, out, only_old, only_new):
-    """Walk two JSON values side by side; record moved numbers and keys one of them lacks."""
+    """Walk two JSON values side by side; record moved numbers and keys one of them lacks. Lists of checks
+    are matched by their labels, not by position, so that a check added or removed shows as such."""
+    if isinstance(old, list) and isinstance(new, list) and (_is_check_list(old) or _is_check_list(new)):
+        old, new = _labelled(old), _labelled(new)
     if isinstance(old, dict) and isinstance(new, dict):
         if "columns" in old and "rows" in old and "columns" in new and "rows" in new:
             old, new = _without_timing_columns(old), _without_timing_columns(new)
@@ -105,6 +128,8 @@ def _numbers(old, new, path, tolerance, out, only_old, only_new):
                 continue
             if key not in new:
                 only_old.append(f"{path}/{key}")
+            elif key == "passed":
+                continue  # a verdict, listed as such (_checks)
             else:
                 _numbers(old[key], new[key], f"{path}/{key}", tolerance, out, only_old, only_new)
         only_new.extend(f"{path}/{key}" for key in new if key not in old and not _is_timing(key))
@@ -119,27 +144,45 @@ def _numbers(old, new, path, tolerance, out, only_old, only_new):
         change = math.inf if math.isnan(old) or math.isnan(new) else _relative_change(old, new)
         if change > tolerance:
             out.append((path, old, new, change))
-    elif old != new and not (isinstance(old, bool) or isinstance(new, bool)):
-        out.append((path, old, new, None))  # a text or a type that changed
+    elif old != new:
+        out.append((path, old, new, None))  # a text, a switch or a type that changed
 
 
 def _is_number(value):
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
+def _check_label(entry):
+    """How a check is named: a comparison by quantity, norm and rung, an order check by quantity and norm."""
+    if "rung" in entry:
+        return f"comparison {entry.get('quantity')} ({entry.get('norm')}, rung {entry.get('rung')})"
+    return f"order {entry.get('quantity')} ({entry.get('norm')})"
+
+
 def _checks(metrics):
-    """The verdicts of a case: check label -> passed."""
+    """The verdicts of a case: check label -> passed; a label that repeats is numbered (#2, #3, ...)."""
     checks = {"case": metrics.get("passed")}
-    for comparison in metrics.get("comparisons", []):
-        label = f"comparison {comparison.get('quantity')} ({comparison.get('norm')}, rung {comparison.get('rung')})"
-        checks[label] = comparison.get("passed")
-    for order in metrics.get("orders", []):
-        checks[f"order {order.get('quantity')} ({order.get('norm')})"] = order.get("passed")
+    for entries in (metrics.get("comparisons", []), metrics.get("orders", [])):
+        checks.update({label: entry.get("passed") for label, entry in _labelled(entries).items()})
     return checks
 
 
+def _array_change(a, b):
+    """The largest relative change between two float arrays: 0 where both are NaN or both the same infinity,
+    inf where one side alone is NaN or infinite (a blow-up shows), else |b - a| / max(|a|, |b|)."""
+    same = (a == b) | (np.isnan(a) & np.isnan(b))
+    finite = np.isfinite(a) & np.isfinite(b)
+    scale = np.where(finite, np.maximum(np.abs(a), np.abs(b)), 1.0)
+    with np.errstate(invalid="ignore"):
+        relative = np.where(finite, np.abs(b - a) / np.where(scale > 0.0, scale, 1.0), np.inf)
+    relative = np.where(same, 0.0, relative)
+    return float(relative.max()) if relative.size else 0.0
+
+
 def _arrays(old_path, new_path, tolerance):
-    if not old_path.exists() or not new_path.exists():
+    if old_path.exists() != new_path.exists():
+        return [("arrays.npz", "in one run only")]
+    if not old_path.exists():
         return []
     changes = []
     with np.load(old_path) as old, np.load(new_path) as new:
@@ -151,12 +194,7 @@ def _arrays(old_path, new_path, tolerance):
             if a.shape != b.shape:
                 changes.append((name, f"shape {a.shape} -> {b.shape}"))
             elif a.dtype.kind in "fc":
-                scale = np.maximum(np.abs(a), np.abs(b))
-                both_nan = np.isnan(a) & np.isnan(b)
-                with np.errstate(invalid="ignore", divide="ignore"):
-                    relative = np.where(scale > 0.0, np.abs(a - b) / np.where(scale > 0.0, scale, 1.0), 0.0)
-                relative = np.where(both_nan, 0.0, np.where(np.isnan(relative), np.inf, relative))
-                largest = float(relative.max()) if relative.size else 0.0
+                largest = _array_change(a, b)
                 if largest > tolerance:
                     changes.append((name, largest))
             elif not np.array_equal(a, b):
@@ -182,6 +220,9 @@ def compare_runs(old, new, tolerance=DEFAULT_TOLERANCE, cases=None):
         names_new &= set(cases)
     result = RunComparison(old, new, tolerance, only_old=sorted(names_old - names_new),
                            only_new=sorted(names_new - names_old))
+    for name in result.only_old:
+        if json.loads((old / name / "metrics.json").read_text()).get("passed") is True:
+            result.vanished.append(name)
     for name in sorted(names_old & names_new):
         metrics_old = json.loads((old / name / "metrics.json").read_text())
         metrics_new = json.loads((new / name / "metrics.json").read_text())

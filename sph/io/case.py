@@ -832,11 +832,3 @@ def _suggest(word, candidates):
     """'; did you mean 'x'?' for a near miss, else ''."""
     close = difflib.get_close_matches(str(word), candidates, n=1)
     return f"; did you mean {close[0]!r}?" if close else ""
-
-
-
-
-
-
-
-

@@ -481,4 +481,3 @@ def _length_reason(count, dimension):
     """Reason for a list with the wrong number of entries."""
     entries = "entry" if dimension == 1 else "entries"
     return f"expected {dimension} {entries} (domain.dimension = {dimension}), got {count}"
-

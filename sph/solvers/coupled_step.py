@@ -756,14 +756,13 @@ def _step_in(dim):
     def one_step(step, time_step, momentum, smoothing_length, chunks, plain_slots, near_slots, fields, pairs,
                  scratch, rules, material, erosion):
         (interior, positions, velocity, acceleration, stress, head, total_head, saturation, conductivity, storage,
-         porosity, volumes, kinematic_volumes, is_kinematic, elevation, saturated_conductivity, is_ghost,
-         plastic_strain) = fields
+         porosity, volumes, kinematic_volumes, _, elevation, saturated_conductivity, _, plastic_strain) = fields
         indices, counts, factors = pairs
         carried, full_renormalisation, kinematic_renormalisation, gradients, head_rate, seepage_flux = scratch
         ghosts, mirror = rules.ghosts, rules.mirror
         parameters, retention, conductivity_model, hydraulic = material
-        (erosion_codes, erosion_rates, ultimate_parameters, permeability_parameters, erosion_fields,
-         erosion_vectors, ghost_concentration, ghost_prescribed) = erosion
+        erosion_codes, erosion_fields = erosion.codes, erosion.fields
+        ghost_concentration, ghost_prescribed = erosion.ghost_concentration, erosion.ghost_prescribed
         soil_count = interior.shape[0]
         scale = normalisation(smoothing_length, dim) / smoothing_length**2
         inverse_h = 1.0 / smoothing_length
@@ -860,16 +859,15 @@ _STEP = (None, _step_in(1), _step_in(2), _step_in(3))
 def advance_in(dim):
     """The compiled time loop for ``dim`` dimensions: ``advance_in(dim)(first_step, step_count, ...)``.
 
-    Arguments of the returned function: first_step, step_count, time_step, then the state listed in
-    :meth:`sph.solvers.coupled.CoupledColumn._advance`; step_count steps of Eqs. 81-82, all arrays updated in place.
-    ``factors`` has the shape of ``indices``; ``carried`` is (n, CARRIED_COUNT); ``gradients`` (n_soil, 3, 3)
-    and ``head_rate`` (n_soil,) are scratch, ``seepage_flux`` (n_soil, dim) receives -k grad H (m/s);
-    ``saturated_conductivity`` k_sat (m/s) per particle; ``chunks``: the number of blocks of the 3D stress
-    update (each with its own scratch), a few per thread; then the arrays of
-    :meth:`sph.solvers.coupled_erosion.ErosionState.arguments` and ``is_ghost``: with erosion on, each step runs
-    :func:`sph.solvers.coupled_erosion.erosion_step` after the first pass (it reuses that pass's pair factors); last
-    ``plastic_strain`` (n,), the accumulated equivalent plastic strain (-), updated where
-    ``parameters[P_PLASTIC]`` is set (the Drucker-Prager model's parameters from ``P_PLASTICITY`` on).
+    Arguments of the returned function: first_step, step_count, time_step (s), momentum, smoothing_length (m),
+    chunks (the number of blocks of the 3D stress update, each with its own scratch, a few per thread), then
+    the groups :class:`StepFields`, :class:`StepPairs`, :class:`StepScratch`, :class:`GhostRules`,
+    :class:`StepMaterial` and :class:`sph.solvers.coupled_erosion.ErosionArrays` (built by
+    :meth:`sph.solvers.coupled.CoupledColumn.step_state`); step_count steps of Eqs. 81-82, every array updated in
+    place. With erosion on, each step runs :func:`sph.solvers.coupled_erosion.erosion_step` after the first pass
+    (it reuses that pass's pair factors); ``plastic_strain`` (the accumulated equivalent plastic strain, -) is
+    updated where ``parameters[P_PLASTIC]`` is set (the Drucker-Prager model's parameters from ``P_PLASTICITY``
+    on).
 
     With ``parameters[P_IMPLICIT_HEAD]`` set (the predictor of :mod:`sph.solvers.coupled_implicit`), the head and the
     hydraulic state stay as they are, ``head_rate`` receives the explicit part of Eq. 80's right-hand side,
@@ -1078,7 +1076,8 @@ _DIVERGENCE = (None, _divergence_in(1), _divergence_in(2), _divergence_in(3))
 
 def divergence_into(dim):
     """The compiled velocity divergence of the implicit head for ``dim`` dimensions:
-    ``divergence_into(dim)(interior, ..., out)``, out[slot] <- div v_s (1/s) of the current velocities by
+    ``divergence_into(dim)(fields, pairs, kinematic_renormalisation, rules, material, load, out)``, out[slot] <-
+    div v_s (1/s) of the current velocities by
     Eq. 71 over the kinematic support.
 
     The ghosts are refreshed first. ``factors`` and ``kinematic_renormalisation`` are those of the last step
@@ -1145,7 +1144,7 @@ def _advance_implicit_in(dim):
                          scratch, rules, material, erosion, dense):
         interior, saturation, storage = fields.interior, fields.saturation, fields.storage
         head_rate = scratch.head_rate
-        parameters, retention, conductivity_model, hydraulic = material
+        parameters = material.parameters
         (inverse, coupling_pointers, coupling_columns, coupling_entries, factorised_storage, storage_floor,
          divergence, change) = dense
         soil_count = interior.shape[0]
