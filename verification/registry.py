@@ -93,14 +93,16 @@ class VerificationCase:
         return list(self.ladder[level])
 
 
-#: Factor from an error measured on the ladder to its tolerance: Roache's
-#: safety factor for three-grid studies, so that a tolerance is "what was
-#: measured, with the margin a grid study allows", never a widened number.
+#: Factor from an error measured on the ladder to its tolerance: a band of 25 % above the value measured on
+#: the given date. Such a tolerance is a regression baseline (it fails when the result gets worse), not an
+#: accuracy target fixed before the run. It is not Roache's safety factor either, which multiplies a
+#: grid-convergence estimate of an unknown error; separating the two kinds of check is issue 29.
 TOLERANCE_FACTOR = 1.25
 
 
 def measured_comparison(quantity, norm, measured, where, scale, rung=-1, date="2026-12-13"):
-    """A :class:`Comparison` with tolerance TOLERANCE_FACTOR x the error ``measured`` per level.
+    """A :class:`Comparison` with tolerance TOLERANCE_FACTOR x the error ``measured`` per level: a regression
+    baseline (see :data:`TOLERANCE_FACTOR`).
 
     ``measured`` and ``where`` map each level to the measured value and to
     where it was measured (for example "dx = 0.005 m"); ``date``: when.

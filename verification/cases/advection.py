@@ -15,7 +15,7 @@ profile norms of a smeared or wiggling profile may not resolve. The time step is
 rung: its error (v dt / dx < 1e-3) is far below the spatial error, so the
 ladder measures the spatial order.
 
-Tolerances: 1.25 (Roache's safety factor) times the error measured on the
+Tolerances: 1.25 times the error measured on the
 ladder on 2026-12-13 (commit of the foundation issue), at the rung compared.
 Orders: the smooth profile must show the corrected gradient's second order
 (at least 1.5 over the ladder). A discontinuous profile converges slower in

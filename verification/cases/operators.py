@@ -19,7 +19,7 @@ stays first-order consistent (exact for linear fields), so its error falls
 like dx. The Laplacian of Eq. 73 has no such guarantee on a disordered set:
 its order there is reported as measured, not asserted.
 
-Tolerances: 1.25 (Roache's safety factor) times the error measured on
+Tolerances: 1.25 times the error measured on
 2026-12-13 at the rung compared.
 """
 
