@@ -58,6 +58,13 @@ def _output_steps(output_times, time_step):
     return np.rint(np.asarray(output_times) / time_step).astype(np.int64)
 
 
+def _fixed_step_states(iterate, case, progress):
+    """(time, state, step) at the case's output steps of a fixed-step loop ``iterate(time_step, steps, progress)``
+    that yields (step, state); time = step * time_step (s)."""
+    steps = _output_steps(case.time.output_times, case.time.time_step)
+    return ((step * case.time.time_step, state, step) for step, state in iterate(case.time.time_step, steps, progress))
+
+
 def _particles(domain):
     positions, volumes = lattice(domain.lower, domain.upper, domain.spacing, domain.jitter, domain.seed)
     smoothing_length = domain.smoothing_ratio * domain.spacing
@@ -180,9 +187,7 @@ def _setup_seepage(case):
             summary["integration"] = "implicit"
             summary["linear_solver"] = integrator.linear_solver  # "auto" resolved
         else:
-            steps = _output_steps(case.time.output_times, case.time.time_step)
-            states = ((step * case.time.time_step, head, step) for step, head in
-                      column.iterate(case.time.time_step, steps, progress))
+            states = _fixed_step_states(column.iterate, case, progress)
         try:
             for elapsed, head, step in states:
                 velocity = column.darcy_velocity(column.head)
@@ -275,9 +280,7 @@ def _setup_erosion(case):
                                            case.time.picard_tolerance, progress, case.time.linear_solver)
             summary["integration"] = "implicit"
         else:
-            steps = _output_steps(case.time.output_times, case.time.time_step)
-            states = ((step * case.time.time_step, state, step) for step, state in
-                      soil.iterate(case.time.time_step, steps, progress))
+            states = _fixed_step_states(soil.iterate, case, progress)
         try:
             for elapsed, state, step in states:
                 flux = state.pop("darcy_flux")

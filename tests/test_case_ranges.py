@@ -21,6 +21,7 @@ from sph.core.boundaries import box_with_ghosts
 from sph.io import case as schema
 from sph.io import case_checks, quantities
 from sph.io.case import CaseError, CaseWarning, available_cases, case_path, load_case
+from verification.mutation import set_value
 
 
 def shipped(name):
@@ -32,12 +33,7 @@ def shipped(name):
 
 def changed(name, path, value):
     """The shipped case with the value at ``path`` (keys and list indices) replaced."""
-    data = shipped(name)
-    table = data
-    for part in path[:-1]:
-        table = table[part]
-    table[path[-1]] = value
-    return data
+    return set_value(shipped(name), path, value)
 
 
 def error_of(data):

@@ -167,23 +167,15 @@ def replacement_values(original):
 
 def mutations(name):
     """Yield ``(path, value, data)`` for every mutation of the shortened shipped case ``name``."""
+    from sph.io.case_checks import raw_value
+
     base = shorten(shipped_case(name))
     for path in key_paths(base):
-        original = _get(base, path)
+        original = raw_value(base, path)
         for value in replacement_values(original):
             if isinstance(value, type(original)) and not isinstance(value, float) and value == original:
                 continue
             yield path, value, set_value(base, path, value)
-
-
-def _get(data, path):
-    """The value at ``path`` of ``data``, or None where the key is absent."""
-    for part in path:
-        try:
-            data = data[part]
-        except (KeyError, IndexError, TypeError):
-            return None
-    return data
 
 
 def set_value(data, path, value):
