@@ -53,10 +53,18 @@ def advection_metrics():
         "parameters": {"flow": {"speed": 0.01}, "kernel": "cubic"},
         "parameter_hash": "0" * 64,
         "ladder": [0.02, 0.01, 0.005],
+        "paper_section": "3.4.3",
+        "reference": "exact C0(x - v t)",
         "comparisons": [
-            {"quantity": "concentration", "norm": "L2", "rung": 2, "spacing": 0.005,
+            {"label": "accuracy: concentration (L2)", "kind": "accuracy", "basis": "physical scale",
+             "quantity": "concentration", "norm": "L2", "rung": 2, "spacing": 0.005,
              "value": 1.2e-3, "scale": "peak of C0 (1.0)", "tolerance": 5e-3,
-             "tolerance_source": "measured ladder", "passed": True},
+             "tolerance_source": "half a percent of the peak", "passed": True},
+            {"label": "regression: centroid (relative)", "kind": "regression", "quantity": "centroid",
+             "norm": "relative", "rung": 2, "spacing": 0.005, "value": 1e-7, "scale": "distance travelled",
+             "tolerance": 3.3e-7, "measured": 2.6e-7, "measured_where": "dx = 0.005 m",
+             "baseline_date": "2026-12-13", "baseline_commit": "a1e556f", "moved": True,
+             "tolerance_source": "regression: 1.25 x measured", "passed": True},
         ],
         "orders": [
             {"quantity": "concentration", "norm": "L2", "observed": 1.93, "expected": 2.0,
@@ -180,10 +188,61 @@ def test_case_without_metrics_is_flagged(rendered):
     assert "crashed_case" in html and "is missing" in html
 
 
-def test_summary_lists_orders_without_comparison(rendered):
-    html = rendered[2]
-    summary = html.split('id="summary"')[1].split("</section>")[0]
-    assert "mass" in summary and "Linf" in summary
+def test_first_page_has_one_row_per_case(rendered):
+    summary = rendered[2].split('id="summary"')[1].split("</section>")[0]
+    rows = summary.split("<tbody>")[1].split("</tbody>")[0]
+    assert rows.count("<tr>") == 3
+    assert "3.4.3" in rows and "exact C0(x - v t)" in rows
+    assert "1.93 (\u2265 1.5, theory 2)" in rows
+    assert 'href="#case-advection_gaussian"' in rows
+
+
+def test_table_of_contents_links_every_case(rendered):
+    contents = rendered[2].split('id="contents"')[1].split("</nav>")[0]
+    for anchor in ("case-advection_gaussian", "case-gradient_2d_regular", "case-crashed_case", "provenance"):
+        assert f'href="#{anchor}"' in contents
+
+
+def test_baselines_and_parameters_are_folded_away_on_screen(rendered):
+    case = rendered[2].split('id="case-advection_gaussian"')[1].split("</section>")[0]
+    claims = case.split("<h3>Accuracy claims</h3>")[1].split("</table>")[0]
+    assert "half a percent of the peak" in claims and "centroid" not in claims
+    folded = case.split("<details>")[1]
+    assert "Regression baselines (1)" in folded
+    assert "regression: changed since a1e556f" in folded
+    assert "<code>flow.speed</code>" in case.split("Case parameters")[1]
+
+
+def test_results_without_kinds_are_classified(rendered):
+    case = rendered[2].split('id="case-gradient_2d_regular"')[1].split("</section>")[0]
+    assert "<h3>Accuracy claims</h3>" in case and "Regression baselines" not in case
+
+
+def test_pdf_version_moves_baselines_and_parameters_to_an_appendix(results_dir):
+    from verification.report.loading import load_results
+    from verification.report.render import render_html, report_context
+
+    html = render_html(report_context(load_results(results_dir)), pdf=True)
+    assert "<details>" not in html
+    appendix = html.split('id="appendix"')[1]
+    assert "regression: changed since a1e556f" in appendix and "<code>flow.speed</code>" in appendix
+    assert 'href="#appendix"' in html.split('id="contents"')[1]
+
+
+def test_page_counts_are_written(rendered):
+    pages = json.loads((rendered[0].parent / "report_pages.json").read_text())
+    assert pages["main"] + pages["appendix"] == pages["pages"] and 0 < pages["main"] < pages["pages"]
+
+
+def test_parameter_rows_flatten_nested_sections():
+    from verification.report.formatting import parameter_rows
+
+    rows = parameter_rows({"seepage": {"porosity": 0.36, "boundaries": [{"face": "top", "head": 4.0}]},
+                           "time": {"output_times": list(range(20))}, "name": "column"})
+    assert ("seepage.porosity", "0.36") in rows
+    assert ("seepage.boundaries[0].face", "top") in rows
+    assert dict(rows)["time.output_times"].endswith("(20 values)")
+    assert ("name", "column") in rows
 
 
 def test_output_defaults_to_results_dir(tmp_path):

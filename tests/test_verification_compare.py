@@ -47,17 +47,17 @@ def test_moved_numbers_arrays_and_verdicts_are_listed(tmp_path):
     assert result.only_old == ["gone"] and result.only_new == ["added"]
     case = result.cases[0]
     assert ("case", True, False) in case.verdicts
-    assert ("comparison head (L2, rung 0)", True, False) in case.verdicts
+    assert ("accuracy head (L2, rung 0)", True, False) in case.verdicts
     paths = {path for path, *_ in case.numbers}
-    value = "/comparisons/comparison head (L2, rung 0)/value"
+    value = "/comparisons/accuracy head (L2, rung 0)/value"
     assert {value, "/rungs[0]/errors/head/L2", "/tables[0]/rows[0][1]", "/notes[0]"} <= paths
     moved = {path: change for path, _, _, change in case.numbers}
     assert moved[value] == pytest.approx(2.0 / 3.0)
     assert [name for name, _ in case.arrays] == ["x"] and case.arrays[0][1] == pytest.approx(1e-6 / 2.000001)
     # a case that passed and has no result now counts as failing
-    assert result.newly_failing == [("case_a", "case"), ("case_a", "comparison head (L2, rung 0)"), ("gone", "case")]
+    assert result.newly_failing == [("case_a", "case"), ("case_a", "accuracy head (L2, rung 0)"), ("gone", "case")]
     text = format_comparison(result)
-    assert "verdict  comparison head (L2, rung 0): pass -> FAIL" in text
+    assert "verdict  accuracy head (L2, rung 0): pass -> FAIL" in text
     assert "3 check(s) passed before and fail now" in text
 
 
@@ -81,10 +81,10 @@ def test_checks_are_matched_by_their_labels(tmp_path):
                               + [dict(twice["comparisons"][0], passed=False), twice["comparisons"][1]])
     new = _run(tmp_path / "new", {"case_a": (changed, {})})
     case = compare_runs(old, new).cases[0]
-    assert case.verdicts == [("comparison head (L2, rung 0)", True, False)]
-    assert case.only_new == ["/comparisons/comparison flux (L2, rung 0)"]
+    assert case.verdicts == [("accuracy head (L2, rung 0)", True, False)]
+    assert case.only_new == ["/comparisons/accuracy flux (L2, rung 0)"]
     assert not case.numbers  # nothing moved: the checks were matched by label, not by position
-    assert ("comparison head (L2, rung 0)", True, False) in case.verdicts
+    assert ("accuracy head (L2, rung 0)", True, False) in case.verdicts
 
 
 def test_a_change_below_the_tolerance_is_unchanged(tmp_path):

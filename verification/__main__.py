@@ -55,16 +55,26 @@ def _run(arguments):
         from verification.report import render_report
 
         html, pdf = render_report(arguments.out)
-        print(f"report: {html}\n        {pdf}")
+        print(f"report: {html}\n        {pdf} ({_pages(pdf)})")
     print(f"{'all passed' if summary['passed'] else 'FAILED'} in {summary['wall_time_s']:.1f} s")
     return 0 if summary["passed"] else 1
+
+
+def _pages(pdf):
+    """ "41 pages: 30 main, 11 appendix", from the page counts the report stores beside the PDF."""
+    import json
+
+    from verification.report.render import PAGES_FILE
+
+    pages = json.loads((pdf.parent / PAGES_FILE).read_text())
+    return f"{pages['pages']} pages: {pages['main']} main, {pages['appendix']} appendix"
 
 
 def _report(arguments):
     from verification.report import render_report
 
     html, pdf = render_report(arguments.directory)
-    print(f"{html}\n{pdf}")
+    print(f"{html}\n{pdf} ({_pages(pdf)})")
     return 0
 
 

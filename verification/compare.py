@@ -153,9 +153,11 @@ def _is_number(value):
 
 
 def _check_label(entry):
-    """How a check is named: a comparison by quantity, norm and rung, an order check by quantity and norm."""
+    """How a check is named: a comparison by kind, quantity, norm and rung, an order check by quantity and norm."""
     if "rung" in entry:
-        return f"comparison {entry.get('quantity')} ({entry.get('norm')}, rung {entry.get('rung')})"
+        # runs stored before the two kinds were told apart: a band around a measured value is a baseline
+        kind = entry.get("kind") or ("regression" if "x measured" in str(entry.get("tolerance_source")) else "accuracy")
+        return f"{kind} {entry.get('quantity')} ({entry.get('norm')}, rung {entry.get('rung')})"
     return f"order {entry.get('quantity')} ({entry.get('norm')})"
 
 

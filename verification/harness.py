@@ -76,7 +76,6 @@ def run_case(case, level="ci", out_dir=None, sph_scaling=None, progress=None, st
         figures = figures + extra.get("figures", [])
         for key, value in extra.get("arrays", {}).items():
             arrays[key] = np.asarray(value)
-        comparisons += extra.get("comparisons", [])
     metrics = {
         "name": case.name,
         "title": case.title,
@@ -94,26 +93,90 @@ def run_case(case, level="ci", out_dir=None, sph_scaling=None, progress=None, st
         "notes": notes,
         "wall_time_s": time.perf_counter() - started,
     }
-    metrics["passed"] = all(c["passed"] for c in comparisons) and all(o["passed"] for o in orders)
+    metrics.update(verdicts(comparisons, orders))
+    metrics["paper_section"] = case.paper_section
+    metrics["reference"] = case.reference
+    metrics["headline"] = case.headline_label()
     if out_dir is not None:
         _store(Path(out_dir) / case.name, metrics, arrays)
     return metrics
 
 
+def verdicts(comparisons, orders):
+    """The verdicts of a case by kind of check, and overall (``passed``: every check passed)."""
+    accuracy = [c for c in comparisons if c["kind"] == registry.ACCURACY]
+    baselines = [c for c in comparisons if c["kind"] == registry.REGRESSION]
+    return {
+        "accuracy_passed": all(c["passed"] for c in accuracy),
+        "orders_passed": all(o["passed"] for o in orders),
+        "regression_passed": all(c["passed"] for c in baselines),
+        "regression_moved": sum(1 for c in baselines if c["moved"]),
+        "counts": {"accuracy": len(accuracy), "order": len(orders), "regression": len(baselines)},
+        "passed": all(c["passed"] for c in comparisons) and all(o["passed"] for o in orders),
+    }
+
+
 def _compare(comparison, rungs, spacings, level):
     rung = comparison.rung % len(spacings)
     value = rungs[rung].errors[comparison.quantity][comparison.norm]
-    tolerance = comparison.tolerance[level]
-    return {
+    record = {
+        "label": comparison.label,
+        "kind": comparison.kind,
         "quantity": comparison.quantity,
         "norm": comparison.norm,
         "rung": rung,
         "spacing": spacings[rung],
         "value": value,
         "scale": comparison.scale,
-        "tolerance": tolerance,
         "tolerance_source": comparison.source,
-        "passed": bool(math.isfinite(value) and value <= tolerance),
+    }
+    if comparison.kind == registry.REGRESSION:
+        record.update(_baseline_verdict(comparison, value, level))
+        return record
+    record["basis"] = comparison.basis
+    if comparison.basis == "ladder":
+        record.update(_ladder_target(comparison, rungs, spacings, level))
+    else:
+        record["tolerance"] = comparison.tolerance[level]
+    record["passed"] = bool(math.isfinite(value) and math.isfinite(record["tolerance"])
+                            and value <= record["tolerance"])
+    return record
+
+
+def _baseline_verdict(comparison, value, level):
+    """A regression baseline's verdict: failed above the band, "moved" outside it on either side."""
+    baseline = comparison.baseline
+    measured = baseline.measured[level]
+    tolerance = comparison.tolerance[level]
+    finite = math.isfinite(value)
+    return {
+        "tolerance": tolerance,
+        "measured": measured,
+        "measured_where": baseline.where[level],
+        "baseline_date": baseline.date,
+        "baseline_commit": baseline.commit,
+        "band": registry.REGRESSION_BAND,
+        "moved": bool(not finite or value > tolerance or value < measured / registry.REGRESSION_BAND),
+        "passed": bool(finite and value <= tolerance),
+    }
+
+
+def _ladder_target(comparison, rungs, spacings, level):
+    """The target of a "ladder" claim: reference error + F_s (E_c - E_f) / (r^p - 1) on the two finest rungs."""
+    reference_error = comparison.reference_error[level]
+    finest = int(np.argmin(spacings))
+    if len(spacings) < 2:
+        return {"tolerance": math.nan, "reference_error": reference_error, "extrapolated_discretisation": math.nan}
+    coarser = int(np.argsort(spacings)[1])
+    fine = rungs[finest].errors[comparison.quantity][comparison.norm]
+    coarse = rungs[coarser].errors[comparison.quantity][comparison.norm]
+    ratio = spacings[coarser] / spacings[finest]
+    discretisation = max(coarse - fine, 0.0) / (ratio**comparison.order - 1.0)
+    return {
+        "tolerance": reference_error + GCI_SAFETY_FACTOR * discretisation,
+        "reference_error": reference_error,
+        "extrapolated_discretisation": discretisation,
+        "extrapolation_order": comparison.order,
     }
 
 
@@ -122,6 +185,8 @@ def _order(check, rungs, spacings):
     observed = observed_order(spacings, errors)
     gci = grid_convergence_index(spacings, errors)
     return {
+        "label": check.label,
+        "kind": "order",
         "quantity": check.quantity,
         "norm": check.norm,
         "observed": observed,

@@ -8,6 +8,7 @@ command line, the report and the test suite, which parametrises over
 :func:`names`.
 """
 
+import math
 import re
 from dataclasses import dataclass, field
 from typing import Callable
@@ -17,6 +18,40 @@ LEVELS = ("ci", "full")
 _CASES = {}
 
 
+#: The two kinds of comparison. An accuracy claim has a target fixed before the run, from one of
+#: :data:`TARGET_BASES`; a regression baseline is a value measured on a stated date and commit with a band
+#: around it: it guards against change and fails the run when the result gets worse, but it says nothing of
+#: how accurate the result is.
+ACCURACY = "accuracy"
+REGRESSION = "regression"
+
+#: Where the target of an accuracy claim comes from.
+TARGET_BASES = {
+    "physical scale": "a stated fraction of a physical scale of the problem (a head range, a load, an initial "
+                      "value), fixed before the run",
+    "paper": "the paper's own figure",
+    "round-off": "the problem is solved exactly by the discrete equations; only round-off is allowed",
+    "consistency": "two solutions of the same problem by the solver (the two head modes, the two forms of the "
+                   "momentum balance) agree within a stated fraction of the error of one of them against the "
+                   "reference, measured in the same run",
+    "specification": "an acceptance figure of the project for a property other than an error (a step count)",
+    "ladder": "the finest error allowed by the ladder: the reference's estimated error plus the SPH "
+              "discretisation error the two finest rungs predict at the order of the case's order check (the "
+              "GCI band with Roache's F_s = 1.25)",
+}
+
+
+@dataclass(frozen=True)
+class Baseline:
+    """Where a regression baseline was measured: ``measured`` and ``where`` per level (value and spacing),
+    on ``date`` (ISO) at ``commit`` (the commit that recorded the value)."""
+
+    measured: dict
+    where: dict
+    date: str
+    commit: str
+
+
 @dataclass(frozen=True)
 class Comparison:
     """A compared quantity at one rung, with its tolerance.
@@ -24,6 +59,10 @@ class Comparison:
     ``tolerance`` maps level -> largest allowed normalised error; ``rung`` is
     the index into the level's ladder (default: the finest); ``source`` says
     where the tolerance comes from; ``scale`` what the error is divided by.
+    ``kind`` is :data:`ACCURACY` (then ``basis`` names one of
+    :data:`TARGET_BASES`) or :data:`REGRESSION` (then ``baseline`` says where
+    the value was measured). Build them with :func:`accuracy_claim` and
+    :func:`regression_baseline`.
     """
 
     quantity: str
@@ -32,6 +71,61 @@ class Comparison:
     source: str
     scale: str
     rung: int = -1
+    kind: str = ACCURACY
+    basis: str = ""
+    baseline: Baseline = None
+    #: basis "ladder" only: the reference's own estimated error per level, on the comparison's scale.
+    reference_error: dict = None
+    #: basis "ladder" only: the order at which the ladder's two finest rungs are extrapolated.
+    order: float = None
+
+    def __post_init__(self):
+        if self.kind == ACCURACY:
+            if self.basis not in TARGET_BASES:
+                raise ValueError(f"accuracy claim {self.quantity!r}: basis = {self.basis!r}, "
+                                 f"expected one of {sorted(TARGET_BASES)}")
+            if self.basis == "ladder" and (self.reference_error is None or not self.order or self.order <= 0):
+                raise ValueError(f"accuracy claim {self.quantity!r}: basis 'ladder' needs reference_error and a "
+                                 f"positive order")
+        elif self.kind == REGRESSION:
+            if self.baseline is None:
+                raise ValueError(f"regression baseline {self.quantity!r}: give the baseline (value, date, commit)")
+        else:
+            raise ValueError(f"comparison {self.quantity!r}: kind = {self.kind!r}, expected {ACCURACY!r} or "
+                             f"{REGRESSION!r}")
+
+    @property
+    def label(self):
+        """How the check is named in ``wrong_input_caught_by`` and the report."""
+        return check_label(self.kind, self.quantity, self.norm)
+
+
+def check_label(kind, quantity, norm):
+    """The name of a check: ``"accuracy: head at 1 day (Linf)"``, ``"order: ..."`` or ``"regression: ..."``."""
+    return f"{kind}: {quantity} ({norm})"
+
+
+def accuracy_claim(quantity, norm, target, basis, source, scale, rung=-1):
+    """An accuracy claim: the normalised error at ``rung`` is at most ``target`` (a number, or a dict by level),
+    a target fixed before the run on ``basis`` (one of :data:`TARGET_BASES`), with ``source`` saying which
+    figure it is and why."""
+    tolerance = target if isinstance(target, dict) else {level: float(target) for level in LEVELS}
+    return Comparison(quantity, norm, tolerance, source, scale, rung, ACCURACY, basis)
+
+
+def ladder_claim(quantity, norm, reference_error, order, source, scale):
+    """An accuracy claim on the finest rung with the target the ladder supports (basis "ladder").
+
+    With E_f and E_c the errors at the finest and the next rung, r their spacing ratio and p = ``order``
+    (fixed before the run: the minimum of the case's order check), the SPH discretisation error at the
+    finest rung extrapolates to D_f = (E_c - E_f) / (r^p - 1); the target is
+    ``reference_error`` + F_s D_f with F_s = 1.25. An error that stops converging (a wrong parameter, a
+    floor) leaves D_f small and fails; so does a finest error that the reference's error does not explain.
+    """
+    reference = reference_error if isinstance(reference_error, dict) else {level: float(reference_error)
+                                                                              for level in LEVELS}
+    return Comparison(quantity, norm, {level: math.nan for level in LEVELS}, source, scale, -1, ACCURACY,
+                      "ladder", reference_error=reference, order=float(order))
 
 
 @dataclass(frozen=True)
@@ -43,6 +137,10 @@ class OrderCheck:
     expected: float
     minimum: float
     reason: str
+
+    @property
+    def label(self):
+        return check_label("order", self.quantity, self.norm)
 
 
 @dataclass
@@ -68,10 +166,17 @@ class VerificationCase:
     the SPH side only, so that tests can show a comparison fails on a wrong input.
     figures(rungs, ladder) -> list of figure dicts referring to stored arrays.
     tables(rungs, ladder) -> list of table dicts (title, columns, rows).
-    study(parameters, level) -> optional dict of extra tables, figures, arrays,
-    notes and comparisons (for example a parameter sweep).
+    study(parameters, level, sph_scaling) -> optional dict of extra tables, figures,
+    arrays and notes (for example a parameter sweep); it carries no checks.
     wrong_input: an ``sph_scaling`` (for example a 5 % error in one
-    parameter) under which the case must fail; the test suite checks that it does.
+    parameter) under which the case must fail; wrong_input_caught_by: the
+    labels (:func:`check_label`) of the accuracy claims or order checks that
+    fail under it; the test suite checks that each of them does, and that
+    none is a regression baseline.
+    paper_section: where the problem is in the paper ("4.5", or "-" for a
+    check of the method the paper does not run); reference: the reference
+    and its method, in a few words; headline: the label of the accuracy
+    claim the report's first page shows (default: the first one).
     """
 
     name: str
@@ -83,6 +188,10 @@ class VerificationCase:
     parameters: Callable
     run_rung: Callable
     wrong_input: dict = None
+    wrong_input_caught_by: tuple = ()
+    paper_section: str = "-"
+    reference: str = ""
+    headline: str = ""
     figures: Callable = None
     tables: Callable = None
     study: Callable = None
@@ -92,25 +201,35 @@ class VerificationCase:
             raise ValueError(f"level = {level!r}: case {self.name} has levels {sorted(self.ladder)}")
         return list(self.ladder[level])
 
+    def accuracy_claims(self):
+        return [c for c in self.comparisons if c.kind == ACCURACY]
 
-#: Factor from an error measured on the ladder to its tolerance: a band of 25 % above the value measured on
-#: the given date. Such a tolerance is a regression baseline (it fails when the result gets worse), not an
-#: accuracy target fixed before the run. It is not Roache's safety factor either, which multiplies a
-#: grid-convergence estimate of an unknown error; separating the two kinds of check is issue 29.
-TOLERANCE_FACTOR = 1.25
+    def baselines(self):
+        return [c for c in self.comparisons if c.kind == REGRESSION]
+
+    def headline_label(self):
+        """The label of the headline accuracy claim (the first one unless ``headline`` names another)."""
+        if self.headline:
+            return self.headline
+        claims = self.accuracy_claims()
+        return claims[0].label if claims else ""
 
 
-def measured_comparison(quantity, norm, measured, where, scale, rung=-1, date="2026-12-13"):
-    """A :class:`Comparison` with tolerance TOLERANCE_FACTOR x the error ``measured`` per level: a regression
-    baseline (see :data:`TOLERANCE_FACTOR`).
+#: Width of a regression baseline's band: it fails when the value grows above REGRESSION_BAND x the value
+#: measured at its commit, and is reported as changed (without failing) when it falls below measured /
+#: REGRESSION_BAND. It is not Roache's safety factor, which multiplies a grid-convergence estimate of an
+#: unknown error, and it does not say how accurate the result is: that is what accuracy claims are for.
+REGRESSION_BAND = 1.25
 
-    ``measured`` and ``where`` map each level to the measured value and to
-    where it was measured (for example "dx = 0.005 m"); ``date``: when.
-    """
-    tolerance = {level: float(f"{TOLERANCE_FACTOR * value:.3g}") for level, value in measured.items()}
+
+def regression_baseline(quantity, norm, measured, where, scale, rung=-1, *, date, commit):
+    """A regression baseline: the error ``measured`` per level, at ``where`` (for example "dx = 0.005 m"), on
+    ``date`` at ``commit``; it fails above REGRESSION_BAND x the measured value (see :data:`REGRESSION_BAND`)."""
+    tolerance = {level: float(f"{REGRESSION_BAND * value:.3g}") for level, value in measured.items()}
     details = "; ".join(f"{level}: {measured[level]:.3g} at {where[level]}" for level in measured)
-    source = f"{TOLERANCE_FACTOR:g} x measured on {date} ({details})"
-    return Comparison(quantity, norm, tolerance, source, scale, rung)
+    source = f"regression: {REGRESSION_BAND:g} x measured on {date} at {commit} ({details})"
+    return Comparison(quantity, norm, tolerance, source, scale, rung, REGRESSION,
+                      baseline=Baseline(dict(measured), dict(where), date, commit))
 
 
 def plain_text(docstring):
@@ -127,6 +246,23 @@ def register(case):
         raise ValueError(f"case {case.name!r} is registered twice")
     if not case.wrong_input:
         raise ValueError(f"case {case.name}: give a wrong_input under which it must fail")
+    if not case.accuracy_claims():
+        raise ValueError(f"case {case.name}: give at least one accuracy claim (a target fixed before the run)")
+    labels = {c.label: c for c in case.comparisons} | {o.label: o for o in case.orders}
+    claims = [c.label for c in case.accuracy_claims()] + [o.label for o in case.orders]
+    repeated = sorted({label for label in claims if claims.count(label) > 1})
+    if repeated:
+        raise ValueError(f"case {case.name}: accuracy claims or order checks named twice: {repeated}")
+    if not case.wrong_input_caught_by:
+        raise ValueError(f"case {case.name}: name the accuracy claims or order checks that catch its wrong input")
+    for label in case.wrong_input_caught_by:
+        if label not in labels:
+            raise ValueError(f"case {case.name}: wrong_input_caught_by names {label!r}, which is not one of its checks")
+        if getattr(labels[label], "kind", ACCURACY) == REGRESSION:
+            raise ValueError(f"case {case.name}: {label!r} is a regression baseline; the wrong input must be caught "
+                             f"by an accuracy claim or an order check")
+    if case.headline and case.headline not in labels:
+        raise ValueError(f"case {case.name}: headline = {case.headline!r} is not one of its checks")
     for level in LEVELS:
         if level not in case.ladder:
             raise ValueError(f"case {case.name}: no ladder for level {level!r}")

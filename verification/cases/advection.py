@@ -15,8 +15,13 @@ profile norms of a smeared or wiggling profile may not resolve. The time step is
 rung: its error (v dt / dx < 1e-3) is far below the spatial error, so the
 ladder measures the spatial order.
 
-Tolerances: 1.25 times the error measured on the
-ladder on 2026-12-13 (commit of the foundation issue), at the rung compared.
+Accuracy claims: the centroid within one kernel support radius (2h at the
+finest rung) of its exact position, the claim a 5 % error in v fails; the
+profile error within the band the ladder supports (the exact reference has
+no error, so the finest error must be what the two finest rungs extrapolate
+to at the order check's minimum, times Roache's 1.25); for the limited
+scheme also the total variation within 5 % of the exact one. Regression
+baselines: 1.25 times the errors measured on 2026-12-13 (commit a1e556f).
 Orders: the smooth profile must show the corrected gradient's second order
 (at least 1.5 over the ladder). A discontinuous profile converges slower in
 any linear scheme (at most p/(p+1) in L1 for dissipative schemes of order p);
@@ -24,17 +29,58 @@ the minimum asserted there is a floor below the measured order, so the check
 says "converges", no more.
 """
 
+import functools
+
 import numpy as np
 
 import sph
 from reference.analytical import advected_profile, total_variation
 from verification.metrics import error_norms
-from verification.registry import (Comparison, OrderCheck, RungOutput, VerificationCase, measured_comparison,
-                                   plain_text, register)
+from verification.registry import (
+    OrderCheck,
+    RungOutput,
+    VerificationCase,
+    accuracy_claim,
+    ladder_claim,
+    plain_text,
+    register,
+    regression_baseline,
+)
+
+#: The regression baselines of this module: measured on 2026-12-13, recorded by commit a1e556f.
+_baseline = functools.partial(regression_baseline, date="2026-12-13", commit="a1e556f")
 
 TRAVEL_TIME = 58.8235294  # s, 0.5 m at 0.0085 m/s
 LADDER = {"ci": [0.02, 0.01, 0.005], "full": [0.02, 0.01, 0.005, 0.0025]}
 PAPER_INTERVAL = 160  # steps between regularisations (paper Sec. 3.4.3)
+TRAVEL = 0.5  # m: distance the profile travels
+#: smoothing length / dx of the shipped advection case files
+SMOOTHING_RATIO = 1.3
+
+#: Accuracy claim on the centroid: within one kernel support radius (2h at the finest rung) of its exact
+#: position. SPH cannot place a feature more finely than its support, and a 5 % error in the speed moves
+#: the centroid by 5 % of the travel, twice the target at the ci level and four times at the full level.
+CENTROID_TARGET = {level: 2.0 * SMOOTHING_RATIO * min(spacings) / TRAVEL for level, spacings in LADDER.items()}
+
+
+def _centroid_claim():
+    return accuracy_claim(
+        "centroid", "relative", CENTROID_TARGET, "physical scale",
+        "the centroid within one kernel support radius 2h = 2.6 dx of its exact position at the finest rung "
+        f"(ci {CENTROID_TARGET['ci']:.3g}, full {CENTROID_TARGET['full']:.3g} of the travel)",
+        "distance travelled (0.5 m)")
+
+
+def _profile_claim(norm, order):
+    return ladder_claim(
+        "concentration", norm, 0.0, order,
+        f"the band the ladder supports at order {order:g} (the order check's minimum); the reference is exact",
+        "amplitude of C0 (1)")
+
+
+#: What the advection cases are: where the paper has them and what they are compared with.
+SECTION = "3.4.3"
+REFERENCE = "exact solution C0(x - v t)"
 
 
 def _parameters(case_name, regularisation_interval, scheme="central"):
@@ -208,14 +254,21 @@ GAUSSIAN = register(
         description=plain_text(__doc__),
         ladder=LADDER,
         comparisons=(
-            measured_comparison("centroid", "relative", {"ci": 2.691e-07, "full": 1.343e-07}, WHERE, "distance travelled (0.5 m)"),
-            measured_comparison("concentration", "L2", {"ci": 0.00958, "full": 0.00241}, WHERE, "amplitude of C0 (1)"),
-            measured_comparison("concentration", "Linf", {"ci": 0.0410, "full": 0.0103}, WHERE, "amplitude of C0 (1)"),
+            _profile_claim("L2", _SMOOTH_ORDER.minimum),
+            _centroid_claim(),
+            _baseline("centroid", "relative", {"ci": 2.691e-07, "full": 1.343e-07}, WHERE,
+                      "distance travelled (0.5 m)"),
+            _baseline("concentration", "L2", {"ci": 0.00958, "full": 0.00241}, WHERE, "amplitude of C0 (1)"),
+            _baseline("concentration", "Linf", {"ci": 0.0410, "full": 0.0103}, WHERE, "amplitude of C0 (1)"),
         ),
         orders=(_SMOOTH_ORDER,),
         parameters=_parameters("advection_gaussian", 0),
         run_rung=run_rung,
         wrong_input={"velocity": 1.05},
+        wrong_input_caught_by=("accuracy: concentration (L2)", "accuracy: centroid (relative)",
+                               "order: concentration (L2)"),
+        paper_section=SECTION,
+        reference=REFERENCE,
         figures=_figures("Gaussian", "L2"),
     )
 )
@@ -227,8 +280,11 @@ GAUSSIAN_REGULARISED = register(
         description=plain_text(__doc__),
         ladder=LADDER,
         comparisons=(
-            measured_comparison("centroid", "relative", {"ci": 2.411e-07, "full": 1.361e-07}, WHERE, "distance travelled (0.5 m)"),
-            measured_comparison("concentration", "L2", {"ci": 0.1331, "full": 0.0677}, WHERE, "amplitude of C0 (1)"),
+            _profile_claim("L2", 0.3),
+            _centroid_claim(),
+            _baseline("centroid", "relative", {"ci": 2.411e-07, "full": 1.361e-07}, WHERE,
+                      "distance travelled (0.5 m)"),
+            _baseline("concentration", "L2", {"ci": 0.1331, "full": 0.0677}, WHERE, "amplitude of C0 (1)"),
         ),
         orders=(
             OrderCheck("concentration", "L2", expected=2.0, minimum=0.3,
@@ -239,6 +295,9 @@ GAUSSIAN_REGULARISED = register(
         parameters=_parameters("advection_gaussian", PAPER_INTERVAL),
         run_rung=run_rung,
         wrong_input={"velocity": 1.05},
+        wrong_input_caught_by=("accuracy: centroid (relative)",),
+        paper_section=SECTION,
+        reference=REFERENCE,
         figures=_figures("Gaussian, regularised", "L2"),
     )
 )
@@ -250,8 +309,11 @@ TOP_HAT = register(
         description=plain_text(__doc__),
         ladder=LADDER,
         comparisons=(
-            measured_comparison("centroid", "relative", {"ci": 0.02177, "full": 0.01184}, WHERE, "distance travelled (0.5 m)"),
-            measured_comparison("concentration", "L1", {"ci": 0.0700, "full": 0.0520}, WHERE, "amplitude of C0 (1)"),
+            _profile_claim("L1", 0.25),
+            _centroid_claim(),
+            _baseline("centroid", "relative", {"ci": 0.02177, "full": 0.01184}, WHERE,
+                      "distance travelled (0.5 m)"),
+            _baseline("concentration", "L1", {"ci": 0.0700, "full": 0.0520}, WHERE, "amplitude of C0 (1)"),
         ),
         orders=(
             OrderCheck("concentration", "L1", expected=2.0 / 3.0, minimum=0.25,
@@ -261,6 +323,9 @@ TOP_HAT = register(
         parameters=_parameters("advection_top_hat", 0),
         run_rung=run_rung,
         wrong_input={"velocity": 1.05},
+        wrong_input_caught_by=("accuracy: centroid (relative)",),
+        paper_section=SECTION,
+        reference=REFERENCE,
         figures=_figures("Top hat", "L1"),
         study=_interval_study,
     )
@@ -273,8 +338,11 @@ TOP_HAT_REGULARISED = register(
         description=plain_text(__doc__),
         ladder=LADDER,
         comparisons=(
-            measured_comparison("centroid", "relative", {"ci": 5.002e-07, "full": 5e-07}, WHERE, "distance travelled (0.5 m)"),
-            measured_comparison("concentration", "L1", {"ci": 0.1058, "full": 0.0542}, WHERE, "amplitude of C0 (1)"),
+            _profile_claim("L1", 0.3),
+            _centroid_claim(),
+            _baseline("centroid", "relative", {"ci": 5.002e-07, "full": 5e-07}, WHERE,
+                      "distance travelled (0.5 m)"),
+            _baseline("concentration", "L1", {"ci": 0.1058, "full": 0.0542}, WHERE, "amplitude of C0 (1)"),
         ),
         orders=(
             OrderCheck("concentration", "L1", expected=2.0 / 3.0, minimum=0.3,
@@ -283,14 +351,13 @@ TOP_HAT_REGULARISED = register(
         parameters=_parameters("advection_top_hat", PAPER_INTERVAL),
         run_rung=run_rung,
         wrong_input={"velocity": 1.05},
+        wrong_input_caught_by=("accuracy: centroid (relative)",),
+        paper_section=SECTION,
+        reference=REFERENCE,
         figures=_figures("Top hat, regularised", "L1"),
     )
 )
 
-
-#: L2 errors of the paper's scheme (Eq. 91 every 160 steps) on the top hat, measured at the
-#: finest rung of each level (advection_top_hat_regularised): the bar the limited scheme must pass.
-PAPER_SCHEME_L2 = {"ci": 0.1908, "full": 0.1263}
 
 TOP_HAT_LIMITED = register(
     VerificationCase(
@@ -304,14 +371,14 @@ TOP_HAT_LIMITED = register(
         ),
         ladder=LADDER,
         comparisons=(
-            Comparison("total variation", "relative", {"ci": 0.05, "full": 0.05},
-                       "acceptance figure of the erosion issue: within 5 % of the exact total variation (2)",
-                       "exact total variation"),
-            Comparison("concentration", "L2", PAPER_SCHEME_L2,
-                       "must beat the paper's scheme (Eq. 91 every 160 steps) at the same dx, measured "
-                       "0.191 (ci, dx = 0.005 m) and 0.126 (full, dx = 0.0025 m)", "amplitude of C0 (1)"),
-            measured_comparison("concentration", "L1", {"ci": 0.0203, "full": 0.0127}, WHERE, "amplitude of C0 (1)"),
-            measured_comparison("centroid", "relative", {"ci": 4.527e-07, "full": 4.999e-07}, WHERE, "distance travelled (0.5 m)"),
+            _profile_claim("L1", 0.5),
+            accuracy_claim("total variation", "relative", 0.05, "physical scale",
+                           "within 5 % of the exact total variation (2): no wiggles (acceptance figure of the "
+                           "erosion issue)", "exact total variation"),
+            _centroid_claim(),
+            _baseline("concentration", "L1", {"ci": 0.0203, "full": 0.0127}, WHERE, "amplitude of C0 (1)"),
+            _baseline("centroid", "relative", {"ci": 4.527e-07, "full": 4.999e-07}, WHERE,
+                      "distance travelled (0.5 m)"),
         ),
         orders=(
             OrderCheck("concentration", "L1", expected=2.0 / 3.0, minimum=0.5,
@@ -321,6 +388,10 @@ TOP_HAT_LIMITED = register(
         parameters=_parameters("advection_top_hat", 0, "limited"),
         run_rung=run_rung,
         wrong_input={"velocity": 1.05},
+        wrong_input_caught_by=("accuracy: concentration (L1)", "accuracy: centroid (relative)",
+                               "order: concentration (L1)"),
+        paper_section="- (beyond 3.4.3)",
+        reference=REFERENCE,
         figures=_figures("Top hat, limited scheme", "L1"),
     )
 )

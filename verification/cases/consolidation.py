@@ -21,7 +21,9 @@ effective stress, both over the load; in stage 2 the largest pore-pressure diffe
 over the load at T_v = 0.005, 0.01 and (the issue's figure, 3 %) at T_v >= 0.05; the degree of
 consolidation from the settlement of the surface (extrapolated from the two top layers) against the
 series over 0.01 <= T_v <= 1 (issue: 0.02). The FEM is checked against the series at the same times
-(issue: 0.5 % of the load). Tolerances: the issue's figures and 1.25 times the measured values.
+(issue: 0.5 % of the load). Accuracy claims: the issue's figures, fractions of the load (the degree of
+consolidation, which a 5 % error in E moves by 0.039, fails its 0.02); regression baselines: 1.25 times the
+measured values.
 
 Every run is made twice: with the paper's explicit head, and with the implicit head of
 sph.solvers.coupled_implicit (head and its coupling to the velocity solved together each step, the step 0.9 of
@@ -42,8 +44,21 @@ import numpy as np
 
 import sph
 from reference.biot_fem import ConsolidationProblem, solve_consolidation, terzaghi_degree, terzaghi_pressure
-from verification.registry import (Comparison, OrderCheck, RungOutput, VerificationCase, measured_comparison,
-                                   plain_text, register)
+from verification.registry import (
+    OrderCheck,
+    RungOutput,
+    VerificationCase,
+    accuracy_claim,
+    plain_text,
+    register,
+    regression_baseline,
+)
+
+_baseline = regression_baseline
+#: Where the regression baselines were measured: the mixture form's values on 2026-12-18 (recorded by commit
+#: e52ca0c, after the traction-face fix), the solid form's on 2026-12-20 (dab066b, after the drag fix).
+BASELINE_RECORDS = {False: {"date": "2026-12-18", "commit": "e52ca0c"},
+                    True: {"date": "2026-12-20", "commit": "dab066b"}}
 
 RUNS = ("consolidation_k4_mixture", "consolidation_k4_solid", "consolidation_k6_mixture", "consolidation_k6_solid")
 LADDER = {"ci": [0.04, 0.02], "full": [0.04, 0.02, 0.01]}
@@ -419,32 +434,35 @@ def _comparisons():
             for prefix, figure in ISSUE.items():
                 if mode == "implicit" and prefix.startswith("FEM"):
                     continue
-                comparisons.append(Comparison(f"{head}{prefix}, {label}", "Linf", {"ci": figure, "full": figure},
-                                              ISSUE_SOURCE[prefix], "load (10 kPa)" if "degree" not in prefix else "-",
-                                              rung))
+                comparisons.append(accuracy_claim(f"{head}{prefix}, {label}", "Linf", figure, "physical scale",
+                                                  ISSUE_SOURCE[prefix],
+                                                  "load (10 kPa)" if "degree" not in prefix else "-", rung))
             for prefix in list(ISSUE) + ["pore pressure at T_v = 0.005", "pore pressure at T_v = 0.01"]:
                 if (head + prefix, name) in MEASURED:
                     ci, full = MEASURED[(head + prefix, name)]
-                    comparisons.append(measured_comparison(f"{head}{prefix}, {label}", "Linf",
-                                                           {"ci": ci, "full": full}, WHERE,
-                                                           "load (10 kPa)" if "degree" not in prefix else "-", rung,
-                                                           "2026-12-20" if name.endswith("solid") else "2026-12-18"))
+                    comparisons.append(_baseline(f"{head}{prefix}, {label}", "Linf", {"ci": ci, "full": full}, WHERE,
+                                                 "load (10 kPa)" if "degree" not in prefix else "-", rung,
+                                                 **BASELINE_RECORDS[name.endswith("solid")]))
         for prefix in ("pore pressure, T_v >= 0.05", "degree of consolidation"):
-            comparisons.append(Comparison(
-                f"implicit excess error, {prefix}, {label}", "relative", {"ci": EXCESS_ERROR, "full": EXCESS_ERROR},
+            comparisons.append(accuracy_claim(
+                f"implicit excess error, {prefix}, {label}", "relative", EXCESS_ERROR, "consistency",
                 "the implicit run's error within 10 % of the explicit run's (negative when smaller)",
                 "explicit Linf error", rung))
         if name in MEASURED_STEP_RATIO:
             ci, full = MEASURED_STEP_RATIO[name]
-            comparisons.append(Comparison(
-                f"implicit steps over explicit steps, {label}", "ratio",
-                {"ci": float(f"{1.02 * ci:.3g}"), "full": 0.1},
-                f"full: the issue's factor of 10 (stated for the wall time at k = 1e-4 m/s; the steps are its "
-                f"deterministic part, and an implicit step costs 1.2-1.5 explicit ones: wall times in the runs "
-                f"table); ci: 1.02 x measured ({ci:.3g}; full {full:.3g}), the ratio of the drained-wave step to "
-                f"the explicit step of Eqs. 83-85", "explicit steps", rung))
+            comparisons.append(_baseline(f"implicit steps over explicit steps, {label}", "ratio",
+                                         {"ci": ci, "full": full},
+                                         WHERE, "explicit steps", rung,
+                                         date="2026-12-15", commit="e1cac3e"))
     return tuple(comparisons)
 
+
+#: A 5 % error in E changes c_v by 5 %: the degree of consolidation then misses the issue's 0.02 (by 0.039 at
+#: k = 1e-4 m/s, ci), and the pore-pressure error stops converging on the ladder.
+CAUGHT_BY = tuple(f"accuracy: {head}degree of consolidation, k = 1e-4 m/s, {form} (Linf)"
+                  for head in ("", "implicit ") for form in ("mixture", "solid")) + tuple(
+    f"order: {head}pore pressure at T_v = 0.1, k = 1e-4 m/s, {form} (L2)"
+    for head in ("", "implicit ", "undamped implicit ") for form in ("mixture", "solid"))
 
 CONSOLIDATION = register(
     VerificationCase(
@@ -475,8 +493,12 @@ CONSOLIDATION = register(
                               "the load (order 0.15 from 0.02 to 0.01 m)")
             for momentum in ("mixture", "solid")),
         parameters=parameters,
+        paper_section="4.2",
+        reference="Terzaghi series; scikit-fem Biot u-p FEM",
         run_rung=run_rung,
         wrong_input={"young_modulus": 1.05},
+        wrong_input_caught_by=CAUGHT_BY,
+        headline="accuracy: pore pressure, T_v >= 0.05, k = 1e-4 m/s, mixture (Linf)",
         figures=figures,
         tables=tables,
     )

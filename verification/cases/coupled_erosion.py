@@ -28,12 +28,15 @@ Reference: the state of every point obeys the ODEs of reference.erosion_ode (phi
 
 Compared, for each mode and rung: the eroded fines (percent of the initial fines volume of the column,
 sum V fc (1 - phi)) every 5 ms to 0.05 s, largest difference in percentage points; the fines content of every
-particle at 0.05 s, Linf relative to fc0. Tolerances 1.25 times the value measured at the finest rung of each
-level. Order checks: explicit head, expected 2 (its step follows Eq. 84, dt ~ dx^2, and the operators are of
+particle at 0.05 s, Linf relative to fc0. Accuracy claims: the eroded fines within the band the ladder supports
+at the order check's minimum (the ODE is exact), the fines content within the erosion issue's 2 % of fc0;
+regression baselines: 1.25 times the value measured at the finest rung of each level.
+Order checks: explicit head, expected 2 (its step follows Eq. 84, dt ~ dx^2, and the operators are of
 second order), implicit head, expected 1 (its step follows Eq. 83, dt ~ dx, and it is first order in time).
 Wrong input: lambda_e 5 % high on the SPH side.
 """
 
+import functools
 import time
 
 import numpy as np
@@ -43,7 +46,11 @@ from sph.core.boundaries import FaceCondition
 from sph.models.hydraulics import HydraulicModel
 from sph.solvers.coupled import CoupledColumn, Skeleton
 from sph.solvers.erosion_settings import ErosionSettings
-from verification.registry import OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text, register
+from verification.registry import (OrderCheck, RungOutput, VerificationCase, accuracy_claim, ladder_claim, plain_text,
+                                   register, regression_baseline)
+
+#: The regression baselines of this module: measured on 2026-12-18, recorded by commit 43634b3.
+_baseline = functools.partial(regression_baseline, date="2026-12-18", commit="43634b3")
 
 LADDER = {"ci": [0.01, 0.005], "full": [0.01, 0.005, 0.0025]}
 MODES = ("explicit", "implicit")
@@ -202,10 +209,23 @@ MEASURED = {
 SCALES = {"eroded fines": "percentage points", "fines content at 0.05 s": "initial fines content (0.2)"}
 
 
+#: The reference's own error: DOP853 at rtol 1e-10, far below the SPH errors (1e-3 points).
+REFERENCE_ERROR = 0.0
+
+
 def _comparisons():
-    return tuple(measured_comparison(quantity, norm, {"ci": ci, "full": full}, WHERE,
-                                     SCALES[quantity.removeprefix("implicit ")], date="2026-12-18")
-                 for (quantity, norm), (ci, full) in MEASURED.items())
+    # accuracy: the eroded fines of each mode within the band its ladder supports at its order check's
+    # minimum; the fines content within the erosion issue's 2 % of its initial value
+    claims = tuple(ladder_claim(order.quantity, order.norm, REFERENCE_ERROR, order.minimum,
+                                f"the band the ladder supports at order {order.minimum:g} (the order check's "
+                                "minimum); the ODE reference is exact to 1e-10", SCALES["eroded fines"])
+                   for order in ORDERS)
+    claims += tuple(accuracy_claim(f"{prefix}fines content at 0.05 s", "Linf", 0.02, "physical scale",
+                                   "figure of the erosion issue: at most 2 % of the initial value",
+                                   SCALES["fines content at 0.05 s"]) for prefix in ("", "implicit "))
+    return claims + tuple(_baseline(quantity, norm, {"ci": ci, "full": full}, WHERE,
+                                    SCALES[quantity.removeprefix("implicit ")])
+                          for (quantity, norm), (ci, full) in MEASURED.items())
 
 
 ORDERS = (
@@ -228,8 +248,12 @@ COUPLED_EROSION = register(
         comparisons=_comparisons(),
         orders=ORDERS,
         parameters=parameters,
+        paper_section="4.4 (coupled)",
+        reference="exact per-point erosion ODE (scipy)",
         run_rung=run_rung,
         wrong_input={"erosion_coefficient": 1.05},
+        wrong_input_caught_by=("accuracy: eroded fines (Linf)", "accuracy: implicit eroded fines (Linf)",
+                               "order: eroded fines (Linf)", "order: implicit eroded fines (Linf)"),
         figures=figures,
         tables=tables,
     )

@@ -28,7 +28,9 @@ compared, the concentration's; below 1 % for the other fields. (Without the extr
 tests/test_erosion_fv.py.
 
 Compared at 2 s and 4 s: concentration, fines content, porosity and pressure head at every soil particle
-(FiPy interpolated linearly), Linf; tolerances 1.25 times the value measured at the finest rung of each level.
+(FiPy interpolated linearly), Linf. Accuracy claims: the head and the fines content at 4 s within the band the
+ladder supports at the order check's minimum plus FiPy's own error; regression baselines: 1.25 times the value
+measured at the finest rung of each level.
 Order checks: the head, expected 2 (smooth; Eq. 73 on a lattice), the fines content, expected 1 (the limited
 scheme falls to first order at the inflow face and the concentration front). Wrong input: lambda_e 5 % high
 on the SPH side.
@@ -45,7 +47,11 @@ from sph.models.hydraulics import HydraulicModel
 from sph.solvers.coupled import CoupledColumn, Skeleton
 from sph.solvers.erosion_settings import ErosionSettings
 from verification.metrics import error_norms
-from verification.registry import OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text, register
+from verification.registry import (OrderCheck, RungOutput, VerificationCase, ladder_claim, plain_text, register,
+                                   regression_baseline)
+
+#: The regression baselines of this module: measured on 2026-12-18, recorded by commit 8943009.
+_baseline = functools.partial(regression_baseline, date="2026-12-18", commit="8943009")
 
 LADDER = {"ci": [0.005, 0.0025], "full": [0.005, 0.0025, 0.00125]}
 COMPARED_TIMES = (2.0, 4.0)  # s
@@ -209,9 +215,18 @@ MEASURED = {
 
 
 def _comparisons():
-    return tuple(measured_comparison(quantity, "Linf", {"ci": ci, "full": full}, WHERE,
-                                     SCALES[quantity.split(" at ")[0]], date="2026-12-18")
-                 for quantity, (ci, full) in MEASURED.items())
+    # accuracy: the finest error within the band the ladder supports at the order check's minimum, plus
+    # FiPy's own error in that field
+    claims = []
+    for order in ORDERS:
+        field = order.quantity.split(" at ")[0]
+        ci, full = REFERENCE_ERROR[field]
+        claims.append(ladder_claim(order.quantity, order.norm, {"ci": ci, "full": full}, order.minimum,
+                                   f"the band the ladder supports at order {order.minimum:g} (the order check's "
+                                   f"minimum) plus FiPy's own error ({ci:.2g} ci, {full:.2g} full)", SCALES[field]))
+    return tuple(claims) + tuple(_baseline(quantity, "Linf", {"ci": ci, "full": full}, WHERE,
+                                           SCALES[quantity.split(" at ")[0]])
+                                 for quantity, (ci, full) in MEASURED.items())
 
 
 ORDERS = (
@@ -235,8 +250,11 @@ COUPLED_EROSION_COLUMN = register(
         comparisons=_comparisons(),
         orders=ORDERS,
         parameters=parameters,
+        paper_section="4.5 (coupled)",
+        reference="FiPy finite volumes, rigid soil",
         run_rung=run_rung,
         wrong_input={"erosion_coefficient": 1.05},
+        wrong_input_caught_by=("accuracy: fines_content at 4 s (Linf)", "order: fines_content at 4 s (Linf)"),
         figures=figures,
         tables=tables,
     )

@@ -21,8 +21,10 @@ REFERENCE_ERROR: at most 4 % of the smallest SPH error compared. The reference v
 tests/test_richards_fem.py (manufactured solution, mass balance).
 
 Compared, for each mode and rung: the pressure head at every soil particle at 0.05, 0.1 and 0.2 s (FEM
-interpolated linearly), Linf and L2 over the head range of the problem (0.95 m), with tolerances of 1.25
-times the error measured at the finest rung of each level; the observed order of the L2 head error at 0.2 s
+interpolated linearly), Linf and L2 over the head range of the problem (0.95 m): accuracy claims, the Linf error
+within the seepage issue's 1 % of the head range and the L2 error at 0.2 s within the band the ladder supports
+plus the FEM's own error; regression baselines, 1.25 times the error measured at the finest rung of each
+level; the observed order of the L2 head error at 0.2 s
 (second order expected: Eq. 73 on a lattice). And the difference between the two modes, which is their
 time-discretisation error: both are first order in time, and the step follows the spacing (Eq. 83), so the
 difference must fall at first order with dx (measured at fixed dx = 0.02 m: halving the step halves it,
@@ -44,7 +46,11 @@ import sph
 from reference.hydraulics import Gardner
 from reference.richards_fem import ColumnProblem, solve_richards
 from verification.metrics import error_norms
-from verification.registry import OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text, register
+from verification.registry import (OrderCheck, RungOutput, VerificationCase, accuracy_claim, ladder_claim, plain_text,
+                                   register, regression_baseline)
+
+#: The regression baselines of this module: measured on 2026-12-18, recorded by commit 4e712c2.
+_baseline = functools.partial(regression_baseline, date="2026-12-18", commit="4e712c2")
 
 CASE_FILE = "coupled_infiltration_1d"
 LADDER = {"ci": [0.04, 0.02, 0.01], "full": [0.04, 0.02, 0.01, 0.005]}
@@ -222,10 +228,23 @@ MEASURED = {
 }
 
 
+#: Accuracy target on the head, Linf over the head range: the seepage issue's 1 % of the head range.
+HEAD_TARGET = 0.01
+
+
 def _comparisons():
-    return tuple(measured_comparison(quantity, norm, {"ci": ci, "full": full}, WHERE, "head range (0.95 m)",
-                                     date="2026-12-18")
-                 for (quantity, norm), (ci, full) in MEASURED.items())
+    claims = tuple(accuracy_claim(f"{prefix}head at {time:g} s", "Linf", HEAD_TARGET, "physical scale",
+                                  "acceptance figure of the seepage issue: 1 % of the head range",
+                                  "head range (0.95 m)")
+                   for prefix in ("", "implicit ") for time in (0.05, 0.1, 0.2))
+    # the finest L2 error within the band the ladder supports, plus the FEM's own error at 0.2 s
+    claims += tuple(ladder_claim(order.quantity, order.norm, REFERENCE_ERROR[-1], order.minimum,
+                                 f"the band the ladder supports at order {order.minimum:g} (the order check's "
+                                 f"minimum) plus the FEM's own error ({REFERENCE_ERROR[-1]:.2g})",
+                                 "head range (0.95 m)")
+                    for order in ORDERS[:2])
+    return claims + tuple(_baseline(quantity, norm, {"ci": ci, "full": full}, WHERE, "head range (0.95 m)")
+                          for (quantity, norm), (ci, full) in MEASURED.items())
 
 
 ORDERS = (
@@ -250,8 +269,14 @@ COUPLED_INFILTRATION = register(
         comparisons=_comparisons(),
         orders=ORDERS,
         parameters=parameters,
+        paper_section="4.3 (coupled)",
+        reference="scikit-fem Richards FEM, rigid soil",
         run_rung=run_rung,
         wrong_input={"saturated_conductivity": 1.05},
+        wrong_input_caught_by=("accuracy: head at 0.2 s (Linf)", "accuracy: implicit head at 0.2 s (Linf)",
+                               "accuracy: head at 0.2 s (L2)", "accuracy: implicit head at 0.2 s (L2)",
+                               "order: head at 0.2 s (L2)", "order: implicit head at 0.2 s (L2)"),
+        headline="accuracy: head at 0.2 s (L2)",
         figures=figures,
         tables=tables,
     )

@@ -29,8 +29,12 @@ Compared at 0.2, 0.4 and 0.6 h (FiPy interpolated linearly to the
 particles): the largest difference of fines content and of porosity over
 their initial values (the issue's figure: at most 2 % at the finest rung);
 the concentration in L1 over the peak FiPy concentration; the pressure head
-in Linf over the head range. Tolerances: the issue's figure, and 1.25 times
-the value measured at the compared rung (stated per comparison). The
+in Linf over the head range. Accuracy claims: the issue's figure (2 % of the
+initial value) at 0.2 and 0.4 h; at 0.6 h, where the order checks are, the
+band the ladder supports at first order plus FiPy's own error, which is
+tighter and fails under a 5 % error in lambda_e (the 2 % does not); the head
+modes within 10 % of the explicit error of each other. Regression
+baselines: 1.25 times the value measured at the compared rung. The
 observed order of the differences over the ladder is reported and checked
 to be positive with a margin (first order is expected: the wetting front is
 a near-discontinuity in S_r that Eq. 76's non-conservative form carries).
@@ -53,8 +57,19 @@ import numpy as np
 import sph
 from reference.erosion_fv import ErosionColumnProblem, solve_erosion_column, solve_erosion_column_richardson
 from verification.metrics import error_norms
-from verification.registry import (Comparison, OrderCheck, RungOutput, VerificationCase, measured_comparison,
-                                   plain_text, register)
+from verification.registry import (
+    OrderCheck,
+    RungOutput,
+    VerificationCase,
+    accuracy_claim,
+    ladder_claim,
+    plain_text,
+    register,
+    regression_baseline,
+)
+
+#: The regression baselines of this module: measured on 2026-12-13, recorded by commit fb1781e.
+_baseline = functools.partial(regression_baseline, date="2026-12-13", commit="fb1781e")
 
 HOUR = 3600.0
 COMPARED_HOURS = (0.2, 0.4, 0.6)
@@ -212,6 +227,11 @@ def run_rung(spacing, data, sph_scaling):
             implicit_fields["fines_content"][k], computed["fines_content"][k], initial_fines)
         errors[f"implicit minus explicit porosity at {label}"] = error_norms(
             implicit_fields["porosity"][k], computed["porosity"][k], initial_porosity)
+        for field in ("fines content", "porosity"):
+            explicit_error = errors[f"{field} at {label}"]["Linf"]
+            difference = errors[f"implicit minus explicit {field} at {label}"]["Linf"]
+            errors[f"mode difference over explicit error, {field} at {label}"] = {
+                "ratio": difference / explicit_error if explicit_error > 0 else np.inf}
         for name in FIELDS:
             arrays[f"sph_{name}_{hours:g}"] = computed[name][k]
             arrays[f"fv_{name}_{hours:g}"] = exact[name][k]
@@ -384,28 +404,45 @@ MEASURED = {
 }
 
 
+#: Order at which the two finest rungs are extrapolated (first order expected, measured 1.28-1.30 at ci and
+#: 1.2 at the full level, so the band at order 1 is the wider one).
+ORDER_THEORY = 1.0
+#: FiPy's own error in f_c and phi, over their initial values: the ci grid differs from the 300-cell
+#: Richardson solution by about 1e-4 in both (module docstring), 5e-4 of f_c0 = 0.2 and 2.8e-4 of phi_0 =
+#: 0.36; used at both levels (an upper bound at the full level, whose grid is finer).
+REFERENCE_ERROR = {"fines content": 5e-4, "porosity": 2.8e-4}
+#: Largest difference between the head modes, as a fraction of the explicit error (the speed issue's 10 %).
+MODE_DIFFERENCE = 0.1
+
+
 def _comparisons():
     comparisons = []
     for hours in COMPARED_HOURS:
-        for quantity, scale in ((f"fines content at {hours:g} h", "initial fines content"),
-                                (f"porosity at {hours:g} h", "initial porosity")):
-            comparisons.append(Comparison(quantity, "Linf", {"ci": 0.02, "full": 0.02},
-                                          "figure of the erosion issue: at most 2 % of the initial value", scale))
+        for field, scale in (("fines content", "initial fines content"), ("porosity", "initial porosity")):
+            quantity = f"{field} at {hours:g} h"
+            if hours == max(COMPARED_HOURS):
+                comparisons.append(ladder_claim(
+                    quantity, "Linf", REFERENCE_ERROR[field], ORDER_THEORY,
+                    f"the band the ladder supports at the theoretical order {ORDER_THEORY:g} plus FiPy's own error "
+                    f"({REFERENCE_ERROR[field]:.2g}); tighter than the erosion issue's 2 % of the initial value, "
+                    "which a 5 % error in lambda_e does not reach", scale))
+            else:
+                comparisons.append(accuracy_claim(quantity, "Linf", 0.02, "physical scale",
+                                                  "figure of the erosion issue: at most 2 % of the initial value",
+                                                  scale))
         for quantity, scale in ((f"fines content at {hours:g} h", "initial fines content"),
                                 (f"porosity at {hours:g} h", "initial porosity"),
                                 (f"concentration at {hours:g} h", "peak FiPy concentration"),
                                 (f"head at {hours:g} h", "head range")):
             norm, ci, full = MEASURED[quantity]
-            comparisons.append(measured_comparison(quantity, norm, {"ci": ci, "full": full}, WHERE, scale))
+            comparisons.append(_baseline(quantity, norm, {"ci": ci, "full": full}, WHERE, scale))
         for field, scale in (("fines content", "initial fines content"), ("porosity", "initial porosity")):
-            comparisons.append(Comparison(f"implicit {field} at {hours:g} h", "Linf", {"ci": 0.02, "full": 0.02},
-                                          "figure of the erosion issue: at most 2 % of the initial value", scale))
-            norm, ci, full = MEASURED[f"{field} at {hours:g} h"]
-            comparisons.append(Comparison(
-                f"implicit minus explicit {field} at {hours:g} h", norm,
-                {"ci": float(f"{1.25 * ci:.3g}"), "full": float(f"{1.25 * full:.3g}")},
-                "figure of the speed issue: below the tolerance of the FiPy comparison (1.25 x the explicit "
-                "error measured at the finest rung)", scale))
+            comparisons.append(accuracy_claim(f"implicit {field} at {hours:g} h", "Linf", 0.02, "physical scale",
+                                              "figure of the erosion issue: at most 2 % of the initial value", scale))
+            comparisons.append(accuracy_claim(
+                f"mode difference over explicit error, {field} at {hours:g} h", "ratio", MODE_DIFFERENCE,
+                "consistency", "the implicit and explicit head modes differ (Linf) by at most 10 % of the explicit "
+                "run's error against FiPy, the margin the speed issue set for the two modes", "explicit Linf error"))
     return tuple(comparisons)
 
 
@@ -423,11 +460,15 @@ EROSION_COLUMN = register(
             for quantity in ("fines content", "porosity")
         ),
         parameters=parameters,
+        paper_section="4.5",
+        reference="FiPy finite volumes (backward Euler, van Leer)",
         run_rung=run_rung,
         # lambda_e 5 % low. 5 % high is not caught at the ci rung: SPH at dx = 0.12 m erodes a little less than
         # FiPy (fc 0.7 % of fc0 above it near the top), and a higher lambda_e cancels that (measured: the fc
         # difference halves); 5 % low doubles it (1.7e-2 of fc0 against the 8.8e-3 tolerance).
         wrong_input={"erosion_coefficient": 0.95},
+        wrong_input_caught_by=("accuracy: fines content at 0.6 h (Linf)", "accuracy: porosity at 0.6 h (Linf)"),
+        headline="accuracy: fines content at 0.6 h (Linf)",
         figures=figures,
         tables=tables,
         study=study,

@@ -26,7 +26,7 @@ from sph.core.boundaries import FaceCondition
 from sph.models.erosion import integrate_local_erosion
 from sph.models.hydraulics import HydraulicModel
 from sph.solvers.seepage import SeepageColumn
-from verification.registry import Comparison, RungOutput, VerificationCase, plain_text, register
+from verification.registry import RungOutput, VerificationCase, accuracy_claim, plain_text, register
 
 HOUR = 3600.0
 GRADIENTS = (0.18, 0.3, 0.55, 0.65, 0.75)
@@ -111,18 +111,21 @@ STERPI = register(
         description=plain_text(__doc__),
         ladder=LADDER,
         comparisons=tuple(
-            Comparison(f"eroded fines, i = {g:g}", "Linf", {"ci": 0.2, "full": 0.2},
-                       "figure of the erosion issue: within 0.2 percentage points of the ODE", "percentage points")
+            accuracy_claim(f"eroded fines, i = {g:g}", "Linf", 0.2, "physical scale",
+                           "figure of the erosion issue: within 0.2 percentage points of the ODE", "percentage points")
             for g in GRADIENTS
         ) + tuple(
-            Comparison(f"Darcy velocity, i = {g:g}", "relative", {"ci": 1e-6, "full": 1e-6},
-                       "figure of the erosion issue: uniform to 1e-6 relative", "k_sat i")
+            accuracy_claim(f"Darcy velocity, i = {g:g}", "relative", 1e-6, "physical scale",
+                           "figure of the erosion issue: uniform to 1e-6 relative", "k_sat i")
             for g in GRADIENTS
         ),
         orders=(),
         parameters=parameters,
+        paper_section="4.4",
+        reference="exact per-point erosion ODE (scipy)",
         run_rung=run_rung,
         wrong_input={"erosion_coefficient": 1.05},
+        wrong_input_caught_by=tuple(f"accuracy: eroded fines, i = {g:g} (Linf)" for g in (0.55, 0.65, 0.75)),
         figures=figures,
     )
 )

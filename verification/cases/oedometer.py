@@ -28,8 +28,9 @@ load it must carry (-q + S_r gamma_f h at the drained head, Eq. 11), over q: thi
 face carries the load (it catches the fault of docs/findings.md F23); and, at each particle's own axial
 stress, the lateral stress against the reference over q, the accumulated plastic strain over the
 reference's at the end, and the axial strain ln(V/V0) over the reference's at the end; the settlement of the
-surface against the reference's H (exp(eps) - 1). All Linf. Tolerances 1.25 times the values measured at
-the finest rung of each level.
+surface against the reference's H (exp(eps) - 1). All Linf. Accuracy claims: the axial stress within 0.1 % of q
+(equilibrium), the lateral stress within 1 % of q, the plastic strain within the band the ladder supports at
+the order check's minimum; regression baselines: 1.25 times the values measured at the finest rung of each level.
 
 What the ladder refines: the model is rate independent and the fields are uniform, so the spacing itself
 changes little (the corrected gradient is exact for the linear displacement). What separates the run from
@@ -52,7 +53,11 @@ from reference.hydraulics import Gardner
 from sph.simulation import coupled_column
 from verification.cases.simple_shear import reference_parameters
 from verification.metrics import error_norms
-from verification.registry import OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text, register
+from verification.registry import (OrderCheck, RungOutput, VerificationCase, accuracy_claim, ladder_claim, plain_text,
+                                   register, regression_baseline)
+
+#: The regression baselines of this module: measured on 2026-12-18, recorded by commit 7ec1ef2.
+_baseline = functools.partial(regression_baseline, date="2026-12-18", commit="7ec1ef2")
 
 CASE_FILE = "oedometer_drucker_prager_1d"
 LADDER = {"ci": [0.05, 0.025, 0.0125], "full": [0.05, 0.025, 0.0125, 0.00625]}
@@ -251,15 +256,34 @@ MEASURED = {
 }
 
 
+#: Accuracy targets over the load q: the lateral stress within 1 % of q (a 5 % error in the friction angle
+#: moves it by 0.8-1.4 %), the axial stress, which equilibrium fixes, within 0.1 %.
+LATERAL_TARGET = 0.01
+AXIAL_TARGET = 1e-3
+
+
+def _claims():
+    claims = []
+    for run in RUNS:
+        claims.append(accuracy_claim(f"axial stress, {run}", "Linf", AXIAL_TARGET, "physical scale",
+                                     "equilibrium: the axial stress carries the load to 0.1 % of q", "load q"))
+        claims.append(accuracy_claim(f"lateral stress, {run}", "Linf", LATERAL_TARGET, "physical scale",
+                                     "1 % of the load q", "load q"))
+        claims.append(ladder_claim(f"plastic strain, {run}", "Linf", 0.0, ORDERS[0].minimum,
+                                   f"the band the ladder supports at order {ORDERS[0].minimum:g} (the order check's "
+                                   "minimum); the point's own error, 1.5e-7 of the plastic strain, is negligible",
+                                   "reference plastic strain at the end"))
+    return tuple(claims)
+
+
 def _comparisons():
-    comparisons = []
+    comparisons = list(_claims())
     for (quantity, norm), (ci, full) in MEASURED.items():
         scale = {"axial stress": "load q", "lateral stress": "load q",
                  "plastic strain": "reference plastic strain at the end",
                  "axial strain": "reference axial strain at the end",
                  "settlement": "reference settlement"}[quantity.split(",")[0]]
-        comparisons.append(measured_comparison(quantity, norm, {"ci": ci, "full": full}, WHERE, scale,
-                                               date="2026-12-18"))
+        comparisons.append(_baseline(quantity, norm, {"ci": ci, "full": full}, WHERE, scale))
     return tuple(comparisons)
 
 
@@ -282,8 +306,14 @@ OEDOMETER = register(
         comparisons=_comparisons(),
         orders=ORDERS,
         parameters=parameters,
+        paper_section="- (Drucker-Prager in the coupled solver)",
+        reference="material point, implicit return",
         run_rung=run_rung,
         wrong_input={"peak_friction_angle": 1.05},
+        wrong_input_caught_by=tuple(f"accuracy: plastic strain, {run} (Linf)" for run in RUNS) + (
+            "accuracy: lateral stress, saturated (Linf)", "accuracy: lateral stress, suction (Linf)") + tuple(
+            check.label for check in ORDERS),
+        headline="accuracy: plastic strain, saturated (Linf)",
         figures=figures,
         tables=tables,
     )

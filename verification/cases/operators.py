@@ -19,19 +19,40 @@ stays first-order consistent (exact for linear fields), so its error falls
 like dx. The Laplacian of Eq. 73 has no such guarantee on a disordered set:
 its order there is reported as measured, not asserted.
 
-Tolerances: 1.25 times the error measured on
-2026-12-13 at the rung compared.
+Accuracy claims: on a regular lattice the finest error within the band the
+ladder supports at the order check's minimum (the reference is exact); on a
+jittered set the gradient within 1 % of |k|. Regression baselines: 1.25
+times the error measured on 2026-12-13 at the rung compared.
 """
+
+import functools
 
 import numpy as np
 
-from reference.analytical import (manufactured_field, manufactured_gradient, manufactured_gradient_scale,
-                                  manufactured_laplacian, manufactured_laplacian_scale)
+from reference.analytical import (
+    manufactured_field,
+    manufactured_gradient,
+    manufactured_gradient_scale,
+    manufactured_laplacian,
+    manufactured_laplacian_scale,
+)
 from sph.core.neighbours import build_neighbour_list, cell_sort_order
 from sph.core.operators import corrected_gradient, laplacian, renormalisation_matrices
 from sph.core.particles import apply_order, lattice
 from verification.metrics import error_norms
-from verification.registry import OrderCheck, RungOutput, VerificationCase, measured_comparison, plain_text, register
+from verification.registry import (
+    OrderCheck,
+    RungOutput,
+    VerificationCase,
+    accuracy_claim,
+    ladder_claim,
+    plain_text,
+    register,
+    regression_baseline,
+)
+
+#: The regression baselines of this module: measured on 2026-12-13, recorded by commit 6ce4ea5.
+_baseline = functools.partial(regression_baseline, date="2026-12-13", commit="6ce4ea5")
 
 LADDER = {"ci": [1 / 20, 1 / 40, 1 / 80, 1 / 160], "full": [1 / 20, 1 / 40, 1 / 80, 1 / 160, 1 / 320]}
 INTERIOR = (0.2, 0.8)
@@ -126,10 +147,14 @@ MEASURED = {
 
 def _comparison(quantity, dim, jitter):
     ci, full = MEASURED[(quantity, dim, jitter)]
-    return measured_comparison(
+    return _baseline(
         quantity, "L2", {"ci": ci, "full": full}, {"ci": "dx = 1/160 m", "full": "dx = 1/320 m"},
         "|k| for the gradient, |k|^2 for the Laplacian",
     )
+
+
+#: Accuracy target of the gradient on a jittered set (L2 over |k|): measured 8.4e-4 (1D) and 5.4e-4 (2D) at ci.
+JITTERED_GRADIENT_TARGET = 0.01
 
 
 def _register(dim, jitter):
@@ -150,7 +175,19 @@ def _register(dim, jitter):
             OrderCheck("laplacian", "L2", 2.0, 1.8, "second order on a regular lattice (exact for quadratics)"),
         )
         reported = ""
-    comparisons = tuple(_comparison(q, dim, jitter) for q in ("gradient", "laplacian"))
+    if jitter:
+        # a disordered set converges erratically, so the two finest rungs do not extrapolate reliably: the
+        # claim is a fraction of the physical scale, which a 5 % error in the field (2-4 %) exceeds
+        claims = (accuracy_claim("gradient", "L2", JITTERED_GRADIENT_TARGET, "physical scale",
+                                 "1 % of the gradient's amplitude |k|", "|k| for the gradient"),)
+    else:
+        # the finest error within the band the ladder supports at the order check's minimum (the reference
+        # is exact); a wrong field leaves an error that does not shrink with dx and fails it
+        claims = tuple(ladder_claim(check.quantity, check.norm, 0.0, check.minimum,
+                                    f"the band the ladder supports at order {check.minimum:g} (the order check's "
+                                    "minimum); the reference is exact", "|k| for the gradient, |k|^2 for the Laplacian")
+                       for check in orders)
+    comparisons = claims + tuple(_comparison(q, dim, jitter) for q in ("gradient", "laplacian"))
     description = plain_text(__doc__) + (f"\n\n{reported}." if reported else "")
     return register(
         VerificationCase(
@@ -161,6 +198,9 @@ def _register(dim, jitter):
             comparisons=comparisons,
             orders=orders,
             parameters=_parameters(dim, jitter),
+            paper_section="- (Eqs. 71, 73)",
+            reference="exact derivatives of a manufactured field",
+            wrong_input_caught_by=tuple(claim.label for claim in claims) + tuple(check.label for check in orders),
             run_rung=run_rung,
             wrong_input={"field": 1.05},
             figures=_figures,

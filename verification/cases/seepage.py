@@ -24,9 +24,11 @@ interpolated linearly to the particles), the largest and the root-mean-square
 difference divided by the head range of the FEM profile at that time; the
 suction history at z = 0.5, 1, 1.5, 2, 2.5 and 2.9 m; the SPH water balance
 (stored change against the exchange through the faces, over the prescribed
-inflow). Tolerances: 1.25 times the measured value at the compared rung
-(stated per comparison), and the acceptance figure of the seepage issue: at
-most 1 % of the head range.
+inflow). Accuracy claims: the acceptance figure of the seepage issue, at
+most 1 % of the head range (a 5 % error in k_sat exceeds it from 0.5 day
+on), the implicit head within 10 % of the explicit error, and 100 times
+fewer implicit steps. Regression baselines: 1.25 times the measured value
+at the compared rung.
 """
 
 import copy
@@ -38,8 +40,18 @@ import sph
 from reference.hydraulics import Gardner
 from reference.richards_fem import ColumnProblem, solve_richards
 from verification.metrics import error_norms
-from verification.registry import (Comparison, OrderCheck, RungOutput, VerificationCase, measured_comparison,
-                                   plain_text, register)
+from verification.registry import (
+    OrderCheck,
+    RungOutput,
+    VerificationCase,
+    accuracy_claim,
+    plain_text,
+    register,
+    regression_baseline,
+)
+
+#: The regression baselines of this module: measured on 2026-12-13, recorded by commit d4dc4ef.
+_baseline = functools.partial(regression_baseline, date="2026-12-13", commit="d4dc4ef")
 
 DAY = 86400.0
 COMPARED_DAYS = (0.1, 0.5, 1.0, 2.0)
@@ -246,21 +258,22 @@ def _comparisons():
     for day in COMPARED_DAYS:
         quantity = f"head at {day:g} day"
         comparisons.append(
-            Comparison(quantity, "Linf", {"ci": 0.01, "full": 0.01},
-                       "acceptance figure of the seepage issue: 1 % of the head range", "head range of the FEM profile")
+            accuracy_claim(quantity, "Linf", 0.01, "physical scale",
+                           "acceptance figure of the seepage issue: 1 % of the head range",
+                           "head range of the FEM profile")
         )
         norm, ci, full = MEASURED[quantity]
-        comparisons.append(measured_comparison(quantity, norm, {"ci": ci, "full": full}, WHERE, "head range of the FEM profile"))
+        comparisons.append(_baseline(quantity, norm, {"ci": ci, "full": full}, WHERE, "head range of the FEM profile"))
         comparisons.append(
-            Comparison(f"implicit excess error at {day:g} day", "relative", {"ci": 0.1, "full": 0.1},
+            accuracy_claim(f"implicit excess error at {day:g} day", "relative", 0.1, "consistency",
                        "figure of the speed issue: the implicit head error against the FEM within 10 % of the "
                        "explicit error (Linf; negative when smaller)", "explicit Linf error"))
     comparisons.append(
-        Comparison("implicit steps over explicit steps", "ratio", {"ci": 0.01, "full": 0.01},
+        accuracy_claim("implicit steps over explicit steps", "ratio", 0.01, "specification",
                    "figure of the speed issue: at least 100 times fewer steps", "explicit steps (dt = 1e-5 day)"))
     for quantity, scale in (("suction history", "range of the FEM suction histories"), ("water balance", "prescribed inflow")):
         norm, ci, full = MEASURED[quantity]
-        comparisons.append(measured_comparison(quantity, norm, {"ci": ci, "full": full}, WHERE, scale))
+        comparisons.append(_baseline(quantity, norm, {"ci": ci, "full": full}, WHERE, scale))
     return tuple(comparisons)
 
 
@@ -278,8 +291,13 @@ INFILTRATION = register(
             for day in COMPARED_DAYS
         ),
         parameters=parameters,
+        paper_section="4.3",
+        reference="scikit-fem Richards FEM (mixed form, modified Picard)",
         run_rung=run_rung,
         wrong_input={"saturated_conductivity": 1.05},
+        wrong_input_caught_by=tuple(f"accuracy: head at {day:g} day (Linf)" for day in (0.5, 1, 2)) + tuple(
+            f"order: head at {day:g} day (L2)" for day in COMPARED_DAYS),
+        headline="accuracy: head at 2 day (Linf)",
         figures=figures,
         tables=tables,
     )

@@ -14,8 +14,10 @@ conditions. Two things are measured at 0.1, 0.5, 1 and 2 days:
    divided by the head range. It is not round-off: the 2D cubic spline summed
    over a row of particles is not the 1D cubic spline, so the two are
    different second-order discretisations of the same equation and their
-   difference must vanish at second order as dx falls. Tolerance 1.25 x
-   measured; order asserted at least 1.5.
+   difference must vanish at second order as dx falls. Accuracy claim: the
+   finest difference within the band the ladder supports at order 1.5 (it
+   extrapolates to zero); order asserted at least 1.5; regression baseline
+   1.25 x measured.
 
 Both are measured twice: with the explicit head (dt = 1e-5 day) and with the
 implicit head (sph.solvers.implicit_head, steps up to 2e-3 day), strip and column in
@@ -27,8 +29,22 @@ import numpy as np
 
 import sph
 from verification.metrics import error_norms
-from verification.registry import (Comparison, OrderCheck, RungOutput, VerificationCase, measured_comparison,
-                                   plain_text, register)
+from verification.registry import (
+    OrderCheck,
+    RungOutput,
+    VerificationCase,
+    accuracy_claim,
+    ladder_claim,
+    plain_text,
+    register,
+    regression_baseline,
+)
+
+#: The regression baselines of this module: measured on 2026-12-15, recorded by commit 5b18f8a.
+_baseline = regression_baseline
+#: Where the baselines were recorded: the explicit head's on 2026-12-13 (d4dc4ef), the implicit's on 2026-12-15.
+BASELINE_RECORDS = {"": {"date": "2026-12-13", "commit": "d4dc4ef"},
+                    "implicit ": {"date": "2026-12-15", "commit": "5b18f8a"}}
 
 DAY = 86400.0
 #: Largest step of the implicit runs (s), as in the 1D infiltration case.
@@ -144,19 +160,27 @@ MEASURED_IMPLICIT = {
 }
 
 
+#: Smallest order asserted for strip - column (theory 2).
+ORDER_MINIMUM = 1.5
+
+
 def _comparisons():
     comparisons = []
     for prefix, measured in (("", MEASURED), ("implicit ", MEASURED_IMPLICIT)):
         for day in COMPARED_DAYS:
             comparisons.append(
-                Comparison(f"{prefix}lateral spread at {day:g} day", "Linf", {"ci": 1e-10, "full": 1e-10},
-                           "round-off bound: the strip is exactly x-independent", "head range")
+                accuracy_claim(f"{prefix}lateral spread at {day:g} day", "Linf", 1e-10, "round-off",
+                               "round-off bound: the strip is exactly x-independent", "head range")
             )
             ci, full = measured[day]
             comparisons.append(
-                measured_comparison(f"{prefix}strip - column at {day:g} day", "Linf", {"ci": ci, "full": full},
-                                    {"ci": "dx = 0.025 m", "full": "dx = 0.01 m"}, "head range")
+                _baseline(f"{prefix}strip - column at {day:g} day", "Linf", {"ci": ci, "full": full},
+                          {"ci": "dx = 0.025 m", "full": "dx = 0.01 m"}, "head range", **BASELINE_RECORDS[prefix])
             )
+            comparisons.append(ladder_claim(
+                f"{prefix}strip - column at {day:g} day", "Linf", 0.0, ORDER_MINIMUM,
+                f"the band the ladder supports at order {ORDER_MINIMUM:g} (the order check's minimum): the strip "
+                "and the column discretise one equation, so their difference extrapolates to zero", "head range"))
     return tuple(comparisons)
 
 
@@ -168,14 +192,19 @@ STRIP = register(
         ladder=LADDER,
         comparisons=_comparisons(),
         orders=tuple(
-            OrderCheck(f"{prefix}strip - column at {day:g} day", "Linf", 2.0, 1.5,
+            OrderCheck(f"{prefix}strip - column at {day:g} day", "Linf", 2.0, ORDER_MINIMUM,
                        "two second-order discretisations of one equation differ at second order; "
                        "measured 1.9-2.0 (ci and full, both modes)")
             for prefix in ("", "implicit ") for day in COMPARED_DAYS
         ),
         parameters=parameters,
+        paper_section="4.3 (2D)",
+        reference="the 1D SPH column",
         run_rung=run_rung,
         wrong_input={"strip_saturated_conductivity": 1.05},
+        wrong_input_caught_by=tuple(f"{kind}: {prefix}strip - column at {day:g} day (Linf)"
+                                    for kind in ("accuracy", "order") for prefix in ("", "implicit ")
+                                    for day in COMPARED_DAYS),
         figures=figures,
         tables=tables,
     )

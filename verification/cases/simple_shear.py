@@ -16,9 +16,11 @@ end of the path (gamma = 1, past the peak; the residual strength needs
 gamma of about 4, where the SPH block no longer deforms homogeneously, see
 the case files), relative to the reference; and the whole curve, L2 over
 gamma divided by the reference peak. The SPH value is the volume average of
-the free particles. Tolerances: the figures of the soil-model issue (SPH:
-3 %, 3 %, 5 %; material point: 1 %, 1 %, 2 %) and 1.25 times the measured
-value. The reference is first order in its step: run at d gamma = 1e-4 and
+the free particles. Accuracy targets: the material point's figures of the
+soil-model issue (1 %, 1 %, 2 %) for both the point and the SPH block (the
+issue allowed the block 3 %, 3 %, 5 %, which a 5 % error in the peak
+friction angle passes); regression baselines: 1.25 times the measured value.
+The reference is first order in its step: run at d gamma = 1e-4 and
 Richardson-extrapolated from d gamma = 2e-4, its own error is about 1e-5 of
 the peak (tests/test_drucker_prager_point.py shows its order). No spatial
 order is asserted: the driven field is linear, which the corrected gradient
@@ -34,7 +36,17 @@ import sph
 from reference.drucker_prager_point import DruckerPragerParameters, simple_shear
 from sph.models.drucker_prager import material_point_simple_shear
 from sph.simulation import soil_model
-from verification.registry import Comparison, RungOutput, VerificationCase, measured_comparison, plain_text, register
+from verification.registry import (
+    RungOutput,
+    VerificationCase,
+    accuracy_claim,
+    plain_text,
+    register,
+    regression_baseline,
+)
+
+#: The regression baselines of this module: measured on 2026-12-13, recorded by commit e85380f.
+_baseline = functools.partial(regression_baseline, date="2026-12-13", commit="e85380f")
 
 RUNS = ("simple_shear_s00_e00", "simple_shear_s10_e00", "simple_shear_s20_e00", "simple_shear_s00_e25",
         "simple_shear_s00_e50")
@@ -173,7 +185,11 @@ def tables(rungs, spacings):
                          "reference at gamma = 1 (Pa)", "steps", "wall time (s)"], "rows": rows}]
 
 
-ISSUE_FIGURES = {"SPH": {"peak": 0.03, "end": 0.03, "curve": 0.05}, "point": {"peak": 0.01, "end": 0.01, "curve": 0.02}}
+#: Accuracy targets, relative to the reference: the material point's are the soil-model issue's (1 %, 1 %, 2 %);
+#: the SPH block deforms homogeneously (the corrected gradient reproduces the linear driven field exactly), so it
+#: is held to the same figures, not to the issue's looser 3 %, 3 %, 5 %, which a 5 % error in the peak friction
+#: angle (SPH peak 1.9-3.0 % off) passes.
+TARGETS = {"SPH": {"peak": 0.01, "end": 0.01, "curve": 0.02}, "point": {"peak": 0.01, "end": 0.01, "curve": 0.02}}
 WHERE = {"ci": "dx = 0.01 m", "full": "dx = 0.005 m"}
 #: Largest value over the five runs, measured on 2026-12-13: (solver, key) -> (ci, full).
 MEASURED = {
@@ -190,15 +206,16 @@ def _comparisons():
     comparisons = []
     for name in RUNS:
         label = _label(name)
-        for solver, figures_of in ISSUE_FIGURES.items():
+        for solver, figures_of in TARGETS.items():
             for key, figure in figures_of.items():
                 quantity = f"{solver} {key}, {label}"
                 scale = "reference peak" if key == "curve" else f"reference {key} shear stress"
-                comparisons.append(Comparison(quantity, "relative", {"ci": figure, "full": figure},
-                                              "figure of the soil-model issue", scale))
+                source = ("figure of the soil-model issue" if solver == "point" else
+                          "the material point's figure of the soil-model issue: the block deforms homogeneously")
+                comparisons.append(accuracy_claim(quantity, "relative", figure, "physical scale", source, scale))
                 if (solver, key) in MEASURED:
                     ci, full = MEASURED[(solver, key)]
-                    comparisons.append(measured_comparison(quantity, "relative", {"ci": ci, "full": full}, WHERE, scale))
+                    comparisons.append(_baseline(quantity, "relative", {"ci": ci, "full": full}, WHERE, scale))
     return tuple(comparisons)
 
 
@@ -211,8 +228,12 @@ SIMPLE_SHEAR = register(
         comparisons=_comparisons(),
         orders=(),
         parameters=parameters,
+        paper_section="4.1",
+        reference="material point, independent implicit return",
         run_rung=run_rung,
         wrong_input={"peak_friction_angle": 1.05},
+        wrong_input_caught_by=tuple(f"accuracy: {solver} peak, {_label(name)} (relative)" for solver in ("SPH", "point")
+                                    for name in RUNS),
         figures=figures,
         tables=tables,
     )

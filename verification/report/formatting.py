@@ -4,7 +4,6 @@ Every stored value may be null (the harness writes NaN as null); all helpers
 here render such values as an em dash.
 """
 
-import json
 import math
 import re
 from datetime import datetime
@@ -122,6 +121,41 @@ def paragraphs(text):
     return [[line.strip() for line in block.splitlines() if line.strip()] for block in blocks]
 
 
-def pretty_json(value):
-    """Indented JSON for a parameter block; nulls stay null."""
-    return json.dumps(value, indent=2, ensure_ascii=False, default=str)
+def count_passed(checks):
+    """``"3/4"``: how many of ``checks`` (dicts with "passed") passed, of how many; a dash when none."""
+    if not checks:
+        return "none"
+    return f"{sum(1 for check in checks if check.get('passed') is True)}/{len(checks)}"
+
+
+#: Longest list shown in full in a parameter table; longer ones show their first entries and their length.
+LIST_SHOWN = 8
+
+
+def format_parameter(value):
+    """A parameter value for a table cell: numbers to 6 digits, lists compact, nested lists flattened."""
+    if isinstance(value, (list, tuple)):
+        flat = [format_parameter(item) for item in value]
+        if len(flat) > LIST_SHOWN:
+            return "[" + ", ".join(flat[:LIST_SHOWN]) + f", \u2026] ({len(flat)} values)"
+        return "[" + ", ".join(flat) + "]"
+    if isinstance(value, float):
+        return format_number(value, 6)
+    if value is None:
+        return "null"
+    return format_number(value)
+
+
+def parameter_rows(parameters, prefix=""):
+    """A nested parameter dict as (dotted key, value) rows, e.g. ``("seepage.porosity", "0.36")``."""
+    rows = []
+    for key, value in parameters.items():
+        name = f"{prefix}.{key}" if prefix else str(key)
+        if isinstance(value, dict) and value:
+            rows.extend(parameter_rows(value, name))
+        elif isinstance(value, (list, tuple)) and value and all(isinstance(item, dict) for item in value):
+            for index, item in enumerate(value):
+                rows.extend(parameter_rows(item, f"{name}[{index}]"))
+        else:
+            rows.append((name, format_parameter(value)))
+    return rows

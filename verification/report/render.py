@@ -1,17 +1,22 @@
 """Assemble the report context from stored results and render it to HTML and PDF."""
 
+import json
 import pathlib
 import re
 
+from verification.registry import REGRESSION_BAND
 from verification.report import formatting as fmt
 from verification.report.loading import load_results
-from verification.report.plots import FigureDataError, draw_figure, find_order
+from verification.report.plots import FigureDataError, draw_figure
 
 TEMPLATE_DIR = pathlib.Path(__file__).parent / "templates"
 HTML_TEMPLATE = "report.html"
 HTML_FILE = "report.html"
 PDF_FILE = "report.pdf"
 REPORT_TITLE = "Verification report"
+#: The id of the appendix (regression baselines, case parameters) in the report.
+APPENDIX_ANCHOR = "appendix"
+PAGES_FILE = "report_pages.json"
 
 
 def case_anchor(name):
@@ -24,50 +29,75 @@ def status_fields(passed):
     return {"status": fmt.status_word(passed), "status_class": fmt.status_class(passed)}
 
 
-def order_passed(order):
-    """The stored outcome of an order check, as a list for combine_status (empty if no order)."""
-    return [order.get("passed")] if order else []
+def comparison_kind(item):
+    """"accuracy" or "regression"; results stored before the two kinds were told apart are classified by their
+    tolerance source (a band around a measured value is a regression baseline)."""
+    kind = item.get("kind")
+    if kind in ("accuracy", "regression"):
+        return kind
+    return "regression" if "x measured" in str(item.get("tolerance_source") or "") else "accuracy"
 
 
-def summary_row(case, quantity="", norm="", comparison=None, order=None, passed=None):
-    """One row of the overall summary table."""
-    comparison = comparison or {}
+def split_comparisons(comparisons):
+    """(accuracy claims, regression baselines) of a case's stored comparisons."""
+    accuracy = [item for item in comparisons if comparison_kind(item) == "accuracy"]
+    baselines = [item for item in comparisons if comparison_kind(item) == "regression"]
+    return accuracy, baselines
+
+
+def headline_claim(metrics):
+    """The accuracy claim shown on the first page: the one the case names, else its first."""
+    accuracy, _ = split_comparisons(metrics.get("comparisons") or [])
+    wanted = metrics.get("headline")
+    for item in accuracy:
+        if wanted and item.get("label") == wanted:
+            return item
+    return accuracy[0] if accuracy else None
+
+
+def headline_order(metrics, claim):
+    """The order check shown on the first page: on the headline's quantity if there is one, else the first."""
+    orders = metrics.get("orders") or []
+    if claim is not None:
+        for order in orders:
+            if order.get("quantity") == claim.get("quantity"):
+                return order
+    return orders[0] if orders else None
+
+
+def overview_row(case):
+    """One row of the first page: the case, its headline error against its target, its order, its verdict."""
+    metrics = case.metrics
+    claim = headline_claim(metrics)
+    order = headline_order(metrics, claim)
+    comparisons = metrics.get("comparisons") or []
+    accuracy, baselines = split_comparisons(comparisons)
+    orders = metrics.get("orders") or []
+    moved = sum(1 for item in baselines if item.get("moved") or item.get("passed") is False)
+    claim = claim or {}
     return {
-        "case_title": case.metrics.get("title") or case.name,
+        "case_title": metrics.get("title") or case.name,
+        "name": case.name,
         "anchor": case_anchor(case.name),
-        "quantity": quantity or fmt.MISSING,
-        "norm": norm or fmt.MISSING,
-        "spacing": fmt.format_number(comparison.get("spacing")),
-        "value": fmt.format_number(comparison.get("value")),
-        "tolerance": fmt.format_number(comparison.get("tolerance")),
-        "order": fmt.format_order(order),
+        "paper_section": fmt.format_number(metrics.get("paper_section")),
+        "reference": fmt.format_number(metrics.get("reference") or None),
+        "headline": fmt.format_number(claim.get("quantity")) + (f" ({claim['norm']})" if claim.get("norm") else ""),
+        "value": fmt.format_number(claim.get("value")),
+        "target": fmt.format_number(claim.get("tolerance")),
+        "headline_class": fmt.status_class(claim.get("passed")) if claim else "unknown",
+        "order": fmt.format_order(order) if order else "no ladder",
         "order_class": fmt.status_class(order.get("passed")) if order else "",
-        **status_fields(passed),
+        "accuracy": fmt.count_passed(accuracy),
+        "orders": fmt.count_passed(orders),
+        "baselines": fmt.count_passed(baselines) + (f", {moved} moved" if moved else ""),
+        "baselines_class": "fail" if moved else "",
+        "wall_time": fmt.format_duration(metrics.get("wall_time_s")),
+        **status_fields(metrics.get("passed")),
     }
 
 
-def case_summary_rows(case):
-    """Summary rows of one case: every comparison, then orders no comparison covers."""
-    comparisons = case.metrics.get("comparisons") or []
-    orders = case.metrics.get("orders") or []
-    rows = []
-    for comparison in comparisons:
-        quantity, norm = comparison.get("quantity"), comparison.get("norm")
-        order = find_order(orders, quantity, norm)
-        passed = fmt.combine_status([comparison.get("passed")] + order_passed(order))
-        rows.append(summary_row(case, quantity, norm, comparison, order, passed))
-    compared = {(item.get("quantity"), item.get("norm")) for item in comparisons}
-    for order in orders:
-        quantity, norm = order.get("quantity"), order.get("norm")
-        if (quantity, norm) not in compared:
-            rows.append(summary_row(case, quantity, norm, None, order, order.get("passed")))
-    if not rows:
-        rows.append(summary_row(case, passed=case.metrics.get("passed")))
-    return rows
-
-
 def comparison_rows(comparisons):
-    """Display rows of a case's comparisons table."""
+    """Display rows of a case's accuracy claims."""
     return [
         {
             "quantity": item.get("quantity") or fmt.MISSING,
@@ -77,10 +107,40 @@ def comparison_rows(comparisons):
             "value": fmt.format_number(item.get("value")),
             "scale": fmt.format_number(item.get("scale")),
             "tolerance": fmt.format_number(item.get("tolerance")),
+            "basis": fmt.format_number(item.get("basis")),
             "tolerance_source": fmt.format_number(item.get("tolerance_source")),
             **status_fields(item.get("passed")),
         }
         for item in comparisons
+    ]
+
+
+def baseline_status(item):
+    """How a regression baseline reads: unchanged, or "regression: changed since COMMIT" when it moved."""
+    commit = item.get("baseline_commit") or "its baseline"
+    if item.get("passed") is False:
+        return f"regression: changed since {commit} (worse)"
+    if item.get("moved"):
+        return f"regression: changed since {commit} (better: re-measure the baseline)"
+    return "unchanged"
+
+
+def baseline_rows(baselines):
+    """Display rows of a case's regression baselines."""
+    return [
+        {
+            "quantity": item.get("quantity") or fmt.MISSING,
+            "norm": item.get("norm") or fmt.MISSING,
+            "spacing": fmt.format_number(item.get("spacing")),
+            "value": fmt.format_number(item.get("value")),
+            "measured": fmt.format_number(item.get("measured")),
+            "tolerance": fmt.format_number(item.get("tolerance")),
+            "recorded": " ".join(str(item[key]) for key in ("baseline_date", "baseline_commit") if item.get(key))
+                        or fmt.format_number(item.get("tolerance_source")),
+            "change": baseline_status(item),
+            "status_class": "fail" if item.get("passed") is False else ("moved" if item.get("moved") else "pass"),
+        }
+        for item in baselines
     ]
 
 
@@ -95,6 +155,7 @@ def order_rows(orders):
             "minimum": fmt.format_number(item.get("minimum")),
             "gci_fine": fmt.format_number(item.get("gci_fine")),
             "gci_safety_factor": fmt.format_number(item.get("gci_safety_factor")),
+            "reason": fmt.format_number(item.get("reason")),
             "spacings": fmt.format_spacing_list(item.get("spacings")),
             "errors": fmt.format_spacing_list(item.get("errors")),
             **status_fields(item.get("passed")),
@@ -132,6 +193,7 @@ def table_entries(tables):
 def case_context(case, first_figure_number):
     """Everything the template shows for one case section."""
     metrics = case.metrics
+    accuracy, baselines = split_comparisons(metrics.get("comparisons") or [])
     return {
         "anchor": case_anchor(case.name),
         "name": case.name,
@@ -141,14 +203,17 @@ def case_context(case, first_figure_number):
         "level": fmt.format_number(metrics.get("level")),
         "description": fmt.paragraphs(metrics.get("description")),
         "ladder": fmt.format_spacing_list(metrics.get("ladder")),
-        "comparisons": comparison_rows(metrics.get("comparisons") or []),
+        "paper_section": fmt.format_number(metrics.get("paper_section")),
+        "reference": fmt.format_number(metrics.get("reference") or None),
+        "comparisons": comparison_rows(accuracy),
+        "baselines": baseline_rows(baselines),
         "orders": order_rows(metrics.get("orders") or []),
         "figures": figure_entries(case, first_figure_number),
         "tables": table_entries(metrics.get("tables") or []),
         "notes": [str(note) for note in metrics.get("notes") or [] if not fmt.is_missing(note)],
         "parameter_hash": fmt.format_number(metrics.get("parameter_hash")),
         "wall_time": fmt.format_duration(metrics.get("wall_time_s")),
-        "parameters": fmt.pretty_json(metrics.get("parameters") or {}),
+        "parameters": fmt.parameter_rows(metrics.get("parameters") or {}),
         **status_fields(metrics.get("passed")),
     }
 
@@ -194,11 +259,24 @@ def report_context(results):
         "results_dir": str(results.directory),
         "case_count": len(cases),
         "failed_cases": sum(1 for case in cases if case["status_class"] == "fail"),
-        "summary_rows": [row for case in results.cases for row in case_summary_rows(case)],
+        "overview_rows": [overview_row(case) for case in results.cases],
+        "regression_band": f"{REGRESSION_BAND:g}",
+        "counts": _totals(results.cases),
         "cases": cases,
         "provenance": provenance_context(summary.get("provenance")),
         **status_fields(summary.get("passed")),
     }
+
+
+def _totals(cases):
+    """Numbers of accuracy claims, order checks and regression baselines over all cases."""
+    totals = {"accuracy": 0, "order": 0, "regression": 0}
+    for case in cases:
+        accuracy, baselines = split_comparisons(case.metrics.get("comparisons") or [])
+        totals["accuracy"] += len(accuracy)
+        totals["regression"] += len(baselines)
+        totals["order"] += len(case.metrics.get("orders") or [])
+    return totals
 
 
 def template_environment():
@@ -214,16 +292,24 @@ def template_environment():
     )
 
 
-def render_html(context):
-    """The self-contained report HTML (stylesheet inlined, figures as data URIs)."""
-    return template_environment().get_template(HTML_TEMPLATE).render(**context)
+def render_html(context, pdf=False):
+    """The self-contained report HTML (stylesheet inlined, figures as data URIs).
+
+    ``pdf=True`` gives the version for print: the regression baselines and the case parameters, folded
+    away in ``<details>`` on screen, move to an appendix after the cases.
+    """
+    return template_environment().get_template(HTML_TEMPLATE).render(**context, pdf=pdf)
 
 
 def write_pdf(html, pdf_path, base_dir):
-    """Typeset the report HTML to PDF with WeasyPrint."""
+    """Typeset the report HTML to PDF with WeasyPrint; return (pages, pages before the appendix)."""
     import weasyprint
 
-    weasyprint.HTML(string=html, base_url=str(base_dir)).write_pdf(str(pdf_path))
+    document = weasyprint.HTML(string=html, base_url=str(base_dir)).render()
+    document.write_pdf(str(pdf_path))
+    main_pages = next((number for number, page in enumerate(document.pages) if APPENDIX_ANCHOR in page.anchors),
+                      len(document.pages))
+    return len(document.pages), main_pages
 
 
 def render_report(results_dir, output_dir=None):
@@ -237,9 +323,11 @@ def render_report(results_dir, output_dir=None):
     results = load_results(results_dir)
     output_dir = pathlib.Path(output_dir) if output_dir is not None else results.directory
     output_dir.mkdir(parents=True, exist_ok=True)
-    html = render_html(report_context(results))
+    context = report_context(results)
     html_path = output_dir / HTML_FILE
     pdf_path = output_dir / PDF_FILE
-    html_path.write_text(html, encoding="utf-8")
-    write_pdf(html, pdf_path, output_dir)
+    html_path.write_text(render_html(context), encoding="utf-8")
+    pages, main_pages = write_pdf(render_html(context, pdf=True), pdf_path, output_dir)
+    (output_dir / PAGES_FILE).write_text(json.dumps({"pages": pages, "main": main_pages,
+                                                     "appendix": pages - main_pages}, indent=1))
     return html_path, pdf_path
