@@ -205,12 +205,23 @@ def test_table_of_contents_links_every_case(rendered):
 
 def test_baselines_and_parameters_are_folded_away_on_screen(rendered):
     case = rendered[2].split('id="case-advection_gaussian"')[1].split("</section>")[0]
-    claims = case.split("<h3>Accuracy claims</h3>")[1].split("</table>")[0]
-    assert "half a percent of the peak" in claims and "centroid" not in claims
+    claims = case.split("<h3>Accuracy claims</h3>")[1].split("</ol>")[0]
+    assert "half a percent of the peak" in claims.split("</table>")[1] and "centroid" not in claims
     folded = case.split("<details>")[1]
     assert "Regression baselines (1)" in folded
     assert "regression: changed since a1e556f" in folded
     assert "<code>flow.speed</code>" in case.split("Case parameters")[1]
+
+
+def test_a_shared_description_is_shown_once(tmp_path):
+    from verification.report.loading import CaseArrays, CaseResult
+    from verification.report.render import case_contexts
+
+    metrics = {"name": "a", "title": "A", "description": "The same problem.", "comparisons": [], "orders": []}
+    cases = [CaseResult(name, tmp_path, dict(metrics, name=name), CaseArrays(tmp_path / "none.npz"))
+             for name in ("first", "second")]
+    first, second = case_contexts(cases)
+    assert first["described_in"] is None and second["described_in"]["name"] == "first"
 
 
 def test_results_without_kinds_are_classified(rendered):

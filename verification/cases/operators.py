@@ -111,24 +111,33 @@ def run_rung(spacing, parameters, sph_scaling):
     return RungOutput(errors, arrays, {"particles": int(len(positions)), "mean_neighbours": float(neighbours.counts.mean())})
 
 
-def _figures(rungs, spacings):
-    finest = len(spacings) - 1
-    figures = []
-    for name, label in (("gradient", "df/dx"), ("laplacian", "Laplacian of f")):
-        figures.append(
-            {
-                "kind": "overlay",
-                "title": f"{label} along the mid-line, dx = {spacings[finest]:.4g} m",
-                "xlabel": "x (m)",
-                "ylabel": label,
-                "series": [
-                    {"label": "SPH", "x": f"rung{finest}/x", "y": f"rung{finest}/{name}_sph", "style": "sph"},
-                    {"label": "exact", "x": f"rung{finest}/x", "y": f"rung{finest}/{name}_exact", "style": "reference"},
-                ],
-            }
-        )
-    figures.append({"kind": "convergence", "title": "Gradient error (interior) against spacing", "quantity": "gradient", "norm": "L2"})
-    figures.append({"kind": "convergence", "title": "Laplacian error (interior) against spacing", "quantity": "laplacian", "norm": "L2"})
+def _figures_for(orders):
+    """The figures of a case with these order checks (a convergence plot only where an order is fitted)."""
+
+    def figures(rungs, spacings):
+        finest = len(spacings) - 1
+        entries = []
+        for name, label in (("gradient", "df/dx"), ("laplacian", "Laplacian of f")):
+            entries.append(
+                {
+                    "kind": "overlay",
+                    "title": f"{label} along the mid-line, dx = {spacings[finest]:.4g} m",
+                    "xlabel": "x (m)",
+                    "ylabel": label,
+                    "series": [
+                        {"label": "SPH", "x": f"rung{finest}/x", "y": f"rung{finest}/{name}_sph", "style": "sph"},
+                        {"label": "exact", "x": f"rung{finest}/x", "y": f"rung{finest}/{name}_exact",
+                         "style": "reference"},
+                    ],
+                }
+            )
+        entries.append({"kind": "convergence", "title": "Gradient error (interior) against spacing",
+                        "quantity": "gradient", "norm": "L2"})
+        if any(check.quantity == "laplacian" for check in orders):
+            entries.append({"kind": "convergence", "title": "Laplacian error (interior) against spacing",
+                            "quantity": "laplacian", "norm": "L2"})
+        return figures
+
     return figures
 
 
@@ -203,7 +212,7 @@ def _register(dim, jitter):
             wrong_input_caught_by=tuple(claim.label for claim in claims) + tuple(check.label for check in orders),
             run_rung=run_rung,
             wrong_input={"field": 1.05},
-            figures=_figures,
+            figures=_figures_for(orders),
         )
     )
 

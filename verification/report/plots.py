@@ -12,10 +12,11 @@ import numpy as np
 from verification.report.formatting import format_number, is_missing
 from verification.report.loading import MissingArrayError
 
-FIGURE_SIZE_INCHES = (6.4, 3.2)
+#: Two figures side by side on an A4 page (each about 88 mm wide): drawn at 4.4 x 2.9 in, shown at 0.8 scale.
+FIGURE_SIZE_INCHES = (4.4, 2.9)
 MOST_MARKERS = 60
 FIGURE_DPI = 150
-FONT_SIZE = 8.5
+FONT_SIZE = 9
 #: Legend entries per column.
 LEGEND_ROWS = 12
 

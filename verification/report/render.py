@@ -218,13 +218,37 @@ def case_context(case, first_figure_number):
     }
 
 
+def numbered_notes(rows, key):
+    """Replace each row's long text ``key`` by a note number; return the distinct texts in order (the notes).
+
+    Many checks of a case share one source or one reason: listed once under the table, they keep each row
+    to a line."""
+    notes = []
+    for row in rows:
+        text = row[key]
+        if text not in notes:
+            notes.append(text)
+        row[key] = notes.index(text) + 1
+    return notes
+
+
 def case_contexts(cases):
-    """Section contexts of all cases, with figure numbers running through the report."""
+    """Section contexts of all cases, with figure numbers running through the report.
+
+    A description equal to the previous case's (cases registered from one module share it) is shown once:
+    the later case refers to the first."""
     contexts = []
     next_figure = 1
+    described = {}
     for case in cases:
         context = case_context(case, next_figure)
         next_figure += len(context["figures"])
+        context["comparison_notes"] = numbered_notes(context["comparisons"], "tolerance_source")
+        context["order_notes"] = numbered_notes(context["orders"], "reason")
+        text = case.metrics.get("description")
+        context["described_in"] = described.get(text) if text else None
+        if text and text not in described:
+            described[text] = {"anchor": context["anchor"], "name": context["name"]}
         contexts.append(context)
     return contexts
 
