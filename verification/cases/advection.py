@@ -80,7 +80,7 @@ def _profile_claim(norm, order):
 
 #: What the advection cases are: where the paper has them and what they are compared with.
 SECTION = "3.4.3"
-REFERENCE = "exact solution C0(x - v t)"
+REFERENCE = "exact C0(x - v t)"
 
 
 def _parameters(case_name, regularisation_interval, scheme="central"):
@@ -390,7 +390,7 @@ TOP_HAT_LIMITED = register(
         wrong_input={"velocity": 1.05},
         wrong_input_caught_by=("accuracy: concentration (L1)", "accuracy: centroid (relative)",
                                "order: concentration (L1)"),
-        paper_section="- (beyond 3.4.3)",
+        paper_section="beyond 3.4.3",
         reference=REFERENCE,
         figures=_figures("Top hat, limited scheme", "L1"),
     )

@@ -461,7 +461,7 @@ EROSION_COLUMN = register(
         ),
         parameters=parameters,
         paper_section="4.5",
-        reference="FiPy finite volumes (backward Euler, van Leer)",
+        reference="FiPy finite volumes",
         run_rung=run_rung,
         # lambda_e 5 % low. 5 % high is not caught at the ci rung: SPH at dx = 0.12 m erodes a little less than
         # FiPy (fc 0.7 % of fc0 above it near the top), and a higher lambda_e cancels that (measured: the fc

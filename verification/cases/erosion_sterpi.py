@@ -122,7 +122,7 @@ STERPI = register(
         orders=(),
         parameters=parameters,
         paper_section="4.4",
-        reference="exact per-point erosion ODE (scipy)",
+        reference="exact erosion ODE (scipy)",
         run_rung=run_rung,
         wrong_input={"erosion_coefficient": 1.05},
         wrong_input_caught_by=tuple(f"accuracy: eroded fines, i = {g:g} (Linf)" for g in (0.55, 0.65, 0.75)),

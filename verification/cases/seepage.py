@@ -292,7 +292,7 @@ INFILTRATION = register(
         ),
         parameters=parameters,
         paper_section="4.3",
-        reference="scikit-fem Richards FEM (mixed form, modified Picard)",
+        reference="scikit-fem Richards FEM",
         run_rung=run_rung,
         wrong_input={"saturated_conductivity": 1.05},
         wrong_input_caught_by=tuple(f"accuracy: head at {day:g} day (Linf)" for day in (0.5, 1, 2)) + tuple(
