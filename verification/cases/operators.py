@@ -136,7 +136,7 @@ def _figures_for(orders):
         if any(check.quantity == "laplacian" for check in orders):
             entries.append({"kind": "convergence", "title": "Laplacian error (interior) against spacing",
                             "quantity": "laplacian", "norm": "L2"})
-        return figures
+        return entries
 
     return figures
 
