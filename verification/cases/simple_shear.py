@@ -45,8 +45,8 @@ from verification.registry import (
     regression_baseline,
 )
 
-#: The regression baselines of this module: measured on 2026-12-13, recorded by commit e85380f.
-_baseline = functools.partial(regression_baseline, date="2026-12-13", commit="e85380f")
+#: The regression baselines of this module: measured on 2026-12-22 at commit 03e022d (see MEASURED).
+_baseline = functools.partial(regression_baseline, date="2026-12-22", commit="03e022d")
 
 RUNS = ("simple_shear_s00_e00", "simple_shear_s10_e00", "simple_shear_s20_e00", "simple_shear_s00_e25",
         "simple_shear_s00_e50")
@@ -191,14 +191,40 @@ def tables(rungs, spacings):
 #: angle (SPH peak 1.9-3.0 % off) passes.
 TARGETS = {"SPH": {"peak": 0.01, "end": 0.01, "curve": 0.02}, "point": {"peak": 0.01, "end": 0.01, "curve": 0.02}}
 WHERE = {"ci": "dx = 0.01 m", "full": "dx = 0.005 m"}
-#: Largest value over the five runs, measured on 2026-12-13: (solver, key) -> (ci, full).
+#: Per run, measured on 2026-12-22 at commit 03e022d (ci: this project's ci level; full: `--level full`):
+#: quantity -> (ci, full). The baselines of 2026-12-13 were the largest value over the five runs, so that the
+#: other runs read as "changed" below their band.
 MEASURED = {
-    ("SPH", "peak"): (1.5497e-03, 7.7466e-04),
-    ("SPH", "end"): (1.6951e-03, 1.4116e-03),
-    ("SPH", "curve"): (1.5202e-03, 1.0359e-03),
-    ("point", "peak"): (2.4803e-03, 2.4803e-03),
-    ("point", "end"): (2.5833e-03, 2.5833e-03),
-    ("point", "curve"): (2.3277e-03, 2.3277e-03),
+    "SPH peak, suction 0 kPa, erosion 0 %": (1.5497e-03, 7.7466e-04),
+    "SPH end, suction 0 kPa, erosion 0 %": (1.6618e-03, 1.0740e-03),
+    "SPH curve, suction 0 kPa, erosion 0 %": (1.4216e-03, 1.0181e-03),
+    "point peak, suction 0 kPa, erosion 0 %": (2.3646e-03, 2.3646e-03),
+    "point end, suction 0 kPa, erosion 0 %": (2.5347e-03, 2.5347e-03),
+    "point curve, suction 0 kPa, erosion 0 %": (2.1798e-03, 2.1798e-03),
+    "SPH peak, suction 10 kPa, erosion 0 %": (1.4910e-03, 7.4233e-04),
+    "SPH end, suction 10 kPa, erosion 0 %": (1.5914e-03, 1.6983e-03),
+    "SPH curve, suction 10 kPa, erosion 0 %": (1.3735e-03, 1.1857e-03),
+    "point peak, suction 10 kPa, erosion 0 %": (2.2840e-03, 2.2840e-03),
+    "point end, suction 10 kPa, erosion 0 %": (2.4255e-03, 2.4255e-03),
+    "point curve, suction 10 kPa, erosion 0 %": (2.1039e-03, 2.1039e-03),
+    "SPH peak, suction 20 kPa, erosion 0 %": (1.4676e-03, 7.2840e-04),
+    "SPH end, suction 20 kPa, erosion 0 %": (1.5661e-03, 1.7256e-03),
+    "SPH curve, suction 20 kPa, erosion 0 %": (1.3559e-03, 1.1612e-03),
+    "point peak, suction 20 kPa, erosion 0 %": (2.2588e-03, 2.2588e-03),
+    "point end, suction 20 kPa, erosion 0 %": (2.3906e-03, 2.3906e-03),
+    "point curve, suction 20 kPa, erosion 0 %": (2.0803e-03, 2.0803e-03),
+    "SPH peak, suction 0 kPa, erosion 25 %": (1.4155e-03, 6.2176e-04),
+    "SPH end, suction 0 kPa, erosion 25 %": (1.6771e-03, 8.4097e-04),
+    "SPH curve, suction 0 kPa, erosion 25 %": (1.4663e-03, 7.3378e-04),
+    "point peak, suction 0 kPa, erosion 25 %": (2.4168e-03, 2.4168e-03),
+    "point end, suction 0 kPa, erosion 25 %": (2.5579e-03, 2.5579e-03),
+    "point curve, suction 0 kPa, erosion 25 %": (2.2472e-03, 2.2472e-03),
+    "SPH peak, suction 0 kPa, erosion 50 %": (1.4514e-03, 6.3969e-04),
+    "SPH end, suction 0 kPa, erosion 50 %": (1.6951e-03, 8.4763e-04),
+    "SPH curve, suction 0 kPa, erosion 50 %": (1.5202e-03, 7.6020e-04),
+    "point peak, suction 0 kPa, erosion 50 %": (2.4803e-03, 2.4803e-03),
+    "point end, suction 0 kPa, erosion 50 %": (2.5833e-03, 2.5833e-03),
+    "point curve, suction 0 kPa, erosion 50 %": (2.3277e-03, 2.3277e-03),
 }
 
 
@@ -213,8 +239,8 @@ def _comparisons():
                 source = ("figure of the soil-model issue" if solver == "point" else
                           "the material point's figure of the soil-model issue: the block deforms homogeneously")
                 comparisons.append(accuracy_claim(quantity, "relative", figure, "physical scale", source, scale))
-                if (solver, key) in MEASURED:
-                    ci, full = MEASURED[(solver, key)]
+                if quantity in MEASURED:
+                    ci, full = MEASURED[quantity]
                     comparisons.append(_baseline(quantity, "relative", {"ci": ci, "full": full}, WHERE, scale))
     return tuple(comparisons)
 
