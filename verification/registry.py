@@ -3,7 +3,9 @@
 A case is a :class:`VerificationCase`: plain data (name, title, ladder per
 level, the comparisons and order checks with their tolerances and where the
 tolerances come from) plus a function that runs SPH and the reference at one
-spacing. Registering it with :func:`register` makes it visible to the
+spacing. A comparison is an accuracy claim (a target fixed before the run) or
+a regression baseline (a value measured at a stated commit, with a band):
+docs/decisions.md D66. Registering it with :func:`register` makes it visible to the
 command line, the report and the test suite, which parametrises over
 :func:`names`.
 """
@@ -35,9 +37,9 @@ TARGET_BASES = {
                    "momentum balance) agree within a stated fraction of the error of one of them against the "
                    "reference, measured in the same run",
     "specification": "an acceptance figure of the project for a property other than an error (a step count)",
-    "ladder": "the finest error allowed by the ladder: the reference's estimated error plus the SPH "
-              "discretisation error the two finest rungs predict at the order of the case's order check (the "
-              "GCI band with Roache's F_s = 1.25)",
+    "ladder": "the finest error allowed by the ladder: the reference's estimated error plus F_s = 1.25 times "
+              "the SPH discretisation error the two finest rungs extrapolate to at an order fixed in the case "
+              "(the order check's minimum, or theory where the ladder is asymptotic): a GCI band",
 }
 
 
@@ -117,7 +119,7 @@ def ladder_claim(quantity, norm, reference_error, order, source, scale):
     """An accuracy claim on the finest rung with the target the ladder supports (basis "ladder").
 
     With E_f and E_c the errors at the finest and the next rung, r their spacing ratio and p = ``order``
-    (fixed before the run: the minimum of the case's order check), the SPH discretisation error at the
+    (fixed before the run: the order check's minimum, or theory where the ladder is asymptotic), the SPH discretisation error at the
     finest rung extrapolates to D_f = (E_c - E_f) / (r^p - 1); the target is
     ``reference_error`` + F_s D_f with F_s = 1.25. An error that stops converging (a wrong parameter, a
     floor) leaves D_f small and fails; so does a finest error that the reference's error does not explain.
