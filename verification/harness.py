@@ -3,7 +3,10 @@
 For each rung of the level's ladder the case's ``run_rung`` returns normalised
 errors and arrays. The harness then
 
-* checks every :class:`~verification.registry.Comparison` against its tolerance,
+* checks every :class:`~verification.registry.Comparison` against its tolerance: an accuracy
+  claim against its fixed target (for a "ladder" claim, the reference's error plus the discretisation
+  error extrapolated from the two finest rungs), a regression baseline against its band (failed above
+  it, "moved" outside it on either side),
 * fits the observed order of every :class:`~verification.registry.OrderCheck`
   by least squares over the ladder and computes the GCI on the three finest rungs,
 * stores ``metrics.json`` and ``arrays.npz`` in ``OUT/<case>/`` and a
