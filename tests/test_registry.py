@@ -5,6 +5,7 @@ is a measured value with its date, commit and band. A case needs at least one ac
 input must be caught by accuracy claims or order checks, never by a baseline alone.
 """
 
+import dataclasses
 import math
 
 import pytest
@@ -86,6 +87,21 @@ def test_an_error_that_stops_converging_fails_the_ladder_claim():
     growing = _compare(claim, _rungs(0.05, 0.06), [0.2, 0.1], "ci")
     assert not floor["passed"] and not growing["passed"]
     assert growing["tolerance"] == 0.0
+
+
+def test_a_coarse_rung_gone_wild_cannot_widen_a_capped_ladder_claim():
+    uncapped = ladder_claim("u", "L2", 0.0, 2.0, "source", "range")
+    capped = ladder_claim("u", "L2", 0.0, 2.0, "source", "range", at_most=0.1)
+    rungs = _rungs(10.0, 0.5)
+    assert _compare(uncapped, rungs, [0.2, 0.1], "ci")["passed"]
+    record = _compare(capped, rungs, [0.2, 0.1], "ci")
+    assert record["tolerance"] == 0.1 and not record["passed"]
+
+
+def test_the_headline_must_be_an_accuracy_claim():
+    case = _case([CLAIM, BASELINE], [CLAIM.label])
+    with pytest.raises(ValueError, match="headline"):
+        registry.register(dataclasses.replace(case, headline=BASELINE.label))
 
 
 def test_verdicts_count_each_kind_apart():

@@ -224,6 +224,14 @@ def test_a_shared_description_is_shown_once(tmp_path):
     assert first["described_in"] is None and second["described_in"]["name"] == "first"
 
 
+def test_a_baseline_stored_without_moved_is_judged_from_its_band():
+    from verification.report.render import baseline_moved
+
+    assert baseline_moved({"value": 1e-5, "tolerance": 1e-3, "passed": True})
+    assert not baseline_moved({"value": 7e-4, "tolerance": 1e-3, "passed": True})
+    assert baseline_moved({"value": 2e-3, "tolerance": 1e-3, "passed": False})
+
+
 def test_results_without_kinds_are_classified(rendered):
     case = rendered[2].split('id="case-gradient_2d_regular"')[1].split("</section>")[0]
     assert "<h3>Accuracy claims</h3>" in case and "Regression baselines" not in case

@@ -175,8 +175,11 @@ def _ladder_target(comparison, rungs, spacings, level):
     coarse = rungs[coarser].errors[comparison.quantity][comparison.norm]
     ratio = spacings[coarser] / spacings[finest]
     discretisation = max(coarse - fine, 0.0) / (ratio**comparison.order - 1.0)
+    target = reference_error + GCI_SAFETY_FACTOR * discretisation
+    if comparison.at_most is not None:
+        target = min(target, comparison.at_most[level])
     return {
-        "tolerance": reference_error + GCI_SAFETY_FACTOR * discretisation,
+        "tolerance": target,
         "reference_error": reference_error,
         "extrapolated_discretisation": discretisation,
         "extrapolation_order": comparison.order,

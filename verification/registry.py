@@ -20,8 +20,8 @@ LEVELS = ("ci", "full")
 _CASES = {}
 
 
-#: The two kinds of comparison. An accuracy claim has a target fixed before the run, from one of
-#: :data:`TARGET_BASES`; a regression baseline is a value measured on a stated date and commit with a band
+#: The two kinds of comparison. An accuracy claim has a target whose rule is fixed before the run, from one of
+#: :data:`TARGET_BASES` (a number, or for "ladder" and "consistency" a rule on the run's own errors); a regression baseline is a value measured on a stated date and commit with a band
 #: around it: it guards against change and fails the run when the result gets worse, but it says nothing of
 #: how accurate the result is.
 ACCURACY = "accuracy"
@@ -80,6 +80,9 @@ class Comparison:
     reference_error: dict = None
     #: basis "ladder" only: the order at which the ladder's two finest rungs are extrapolated.
     order: float = None
+    #: basis "ladder" only: a cap on the target per level, a fraction of a physical scale (None: no cap), so
+    #: that a coarse rung gone wild cannot widen the band without limit.
+    at_most: dict = None
 
     def __post_init__(self):
         if self.kind == ACCURACY:
@@ -115,7 +118,7 @@ def accuracy_claim(quantity, norm, target, basis, source, scale, rung=-1):
     return Comparison(quantity, norm, tolerance, source, scale, rung, ACCURACY, basis)
 
 
-def ladder_claim(quantity, norm, reference_error, order, source, scale):
+def ladder_claim(quantity, norm, reference_error, order, source, scale, at_most=None):
     """An accuracy claim on the finest rung with the target the ladder supports (basis "ladder").
 
     With E_f and E_c the errors at the finest and the next rung, r their spacing ratio and p = ``order``
@@ -123,11 +126,15 @@ def ladder_claim(quantity, norm, reference_error, order, source, scale):
     finest rung extrapolates to D_f = (E_c - E_f) / (r^p - 1); the target is
     ``reference_error`` + F_s D_f with F_s = 1.25. An error that stops converging (a wrong parameter, a
     floor) leaves D_f small and fails; so does a finest error that the reference's error does not explain.
+    The band bounds how the error converges, not how large it is: ``at_most`` (a number or a dict by level,
+    a fraction of a physical scale) caps the target, so that a coarse rung gone wild cannot widen it.
     """
-    reference = reference_error if isinstance(reference_error, dict) else {level: float(reference_error)
-                                                                              for level in LEVELS}
+    def by_level(value):
+        return value if isinstance(value, dict) or value is None else {level: float(value) for level in LEVELS}
+
     return Comparison(quantity, norm, {level: math.nan for level in LEVELS}, source, scale, -1, ACCURACY,
-                      "ladder", reference_error=reference, order=float(order))
+                      "ladder", reference_error=by_level(reference_error), order=float(order),
+                      at_most=by_level(at_most))
 
 
 @dataclass(frozen=True)
@@ -263,8 +270,8 @@ def register(case):
         if getattr(labels[label], "kind", ACCURACY) == REGRESSION:
             raise ValueError(f"case {case.name}: {label!r} is a regression baseline; the wrong input must be caught "
                              f"by an accuracy claim or an order check")
-    if case.headline and case.headline not in labels:
-        raise ValueError(f"case {case.name}: headline = {case.headline!r} is not one of its checks")
+    if case.headline and case.headline not in {c.label for c in case.accuracy_claims()}:
+        raise ValueError(f"case {case.name}: headline = {case.headline!r} is not one of its accuracy claims")
     for level in LEVELS:
         if level not in case.ladder:
             raise ValueError(f"case {case.name}: no ladder for level {level!r}")

@@ -214,6 +214,11 @@ MEASURED = {
 }
 
 
+#: Caps on the ladder targets, fractions of a physical scale: the head within 1 % of the head drop across
+#: the column (0.05 m), f_c within the erosion issue's 2 % of f_c0 = 0.2.
+CAPS = {"head": (5e-4, "1 % of the head drop (5e-4 m)"), "fines_content": (4e-3, "2 % of f_c0 (4e-3)")}
+
+
 def _comparisons():
     # accuracy: the finest error within the band the ladder supports at the order check's minimum, plus
     # FiPy's own error in that field
@@ -223,7 +228,8 @@ def _comparisons():
         ci, full = REFERENCE_ERROR[field]
         claims.append(ladder_claim(order.quantity, order.norm, {"ci": ci, "full": full}, order.minimum,
                                    f"the band the ladder supports at order {order.minimum:g} (the order check's "
-                                   f"minimum) plus FiPy's own error ({ci:.2g} ci, {full:.2g} full)", SCALES[field]))
+                                   f"minimum) plus FiPy's own error ({ci:.2g} ci, {full:.2g} full), at most "
+                                   f"{CAPS[field][1]}", SCALES[field], at_most=CAPS[field][0]))
     return tuple(claims) + tuple(_baseline(quantity, "Linf", {"ci": ci, "full": full}, WHERE,
                                            SCALES[quantity.split(" at ")[0]])
                                  for quantity, (ci, full) in MEASURED.items())

@@ -465,7 +465,7 @@ EROSION_COLUMN = register(
         run_rung=run_rung,
         # lambda_e 5 % low. 5 % high is not caught at the ci rung: SPH at dx = 0.12 m erodes a little less than
         # FiPy (fc 0.7 % of fc0 above it near the top), and a higher lambda_e cancels that (measured: the fc
-        # difference halves); 5 % low doubles it (1.7e-2 of fc0 against the 8.8e-3 tolerance).
+        # difference halves); 5 % low doubles it (1.7e-2 of fc0 at 0.6 h, against the ladder band of 1.2e-2).
         wrong_input={"erosion_coefficient": 0.95},
         wrong_input_caught_by=("accuracy: fines content at 0.6 h (Linf)", "accuracy: porosity at 0.6 h (Linf)"),
         headline="accuracy: fines content at 0.6 h (Linf)",

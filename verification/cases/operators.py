@@ -162,6 +162,8 @@ def _comparison(quantity, dim, jitter):
     )
 
 
+#: Cap on the ladder targets on a regular lattice (L2 over |k| or |k|^2): measured 2.4e-5 to 7.7e-5 at ci.
+REGULAR_CAP = 0.01
 #: Accuracy target of the gradient on a jittered set (L2 over |k|): measured 8.4e-4 (1D) and 5.4e-4 (2D) at ci.
 JITTERED_GRADIENT_TARGET = 0.01
 
@@ -194,7 +196,8 @@ def _register(dim, jitter):
         # is exact); a wrong field leaves an error that does not shrink with dx and fails it
         claims = tuple(ladder_claim(check.quantity, check.norm, 0.0, check.minimum,
                                     f"the band the ladder supports at order {check.minimum:g} (the order check's "
-                                    "minimum); the reference is exact", "|k| for the gradient, |k|^2 for the Laplacian")
+                                    "minimum), at most 1 % of the scale; the reference is exact",
+                                    "|k| for the gradient, |k|^2 for the Laplacian", at_most=REGULAR_CAP)
                        for check in orders)
     comparisons = claims + tuple(_comparison(q, dim, jitter) for q in ("gradient", "laplacian"))
     description = plain_text(__doc__) + (f"\n\n{reported}." if reported else "")

@@ -40,7 +40,6 @@ from verification.registry import (
     regression_baseline,
 )
 
-#: The regression baselines of this module: measured on 2026-12-15, recorded by commit 5b18f8a.
 _baseline = regression_baseline
 #: Where the baselines were recorded: the explicit head's on 2026-12-13 (d4dc4ef), the implicit's on 2026-12-15.
 BASELINE_RECORDS = {"": {"date": "2026-12-13", "commit": "d4dc4ef"},

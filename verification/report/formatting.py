@@ -122,7 +122,7 @@ def paragraphs(text):
 
 
 def count_passed(checks):
-    """``"3/4"``: how many of ``checks`` (dicts with "passed") passed, of how many; a dash when none."""
+    """``"3/4"``: how many of ``checks`` (dicts with "passed") passed, of how many; "none" when there are none."""
     if not checks:
         return "none"
     return f"{sum(1 for check in checks if check.get('passed') is True)}/{len(checks)}"

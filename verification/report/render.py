@@ -73,7 +73,8 @@ def overview_row(case):
     comparisons = metrics.get("comparisons") or []
     accuracy, baselines = split_comparisons(comparisons)
     orders = metrics.get("orders") or []
-    moved = sum(1 for item in baselines if item.get("moved") or item.get("passed") is False)
+    moved = sum(1 for item in baselines if baseline_moved(item))
+    worse = any(item.get("passed") is False for item in baselines)
     claim = claim or {}
     return {
         "case_title": metrics.get("title") or case.name,
@@ -85,12 +86,13 @@ def overview_row(case):
         "value": fmt.format_number(claim.get("value")),
         "target": fmt.format_number(claim.get("tolerance")),
         "headline_class": fmt.status_class(claim.get("passed")) if claim else "unknown",
-        "order": fmt.format_order(order) if order else "no ladder",
+        "order": fmt.format_order(order) if order else ("no ladder" if len(metrics.get("ladder") or []) < 2
+                                                         else "no order check"),
         "order_class": fmt.status_class(order.get("passed")) if order else "",
         "accuracy": fmt.count_passed(accuracy),
         "orders": fmt.count_passed(orders),
         "baselines": fmt.count_passed(baselines) + (f", {moved} moved" if moved else ""),
-        "baselines_class": "fail" if moved else "",
+        "baselines_class": "fail" if worse else ("moved" if moved else ""),
         "wall_time": fmt.format_duration(metrics.get("wall_time_s")),
         **status_fields(metrics.get("passed")),
     }
@@ -120,9 +122,20 @@ def baseline_status(item):
     commit = item.get("baseline_commit") or "its baseline"
     if item.get("passed") is False:
         return f"regression: changed since {commit} (worse)"
-    if item.get("moved"):
+    if baseline_moved(item):
         return f"regression: changed since {commit} (better: re-measure the baseline)"
     return "unchanged"
+
+
+def baseline_moved(item):
+    """Whether a baseline left its band; for results stored without "moved", below the band's lower edge
+    (tolerance / band^2: the band's top is band x measured, its foot measured / band)."""
+    if "moved" in item:
+        return bool(item["moved"])
+    value, tolerance = item.get("value"), item.get("tolerance")
+    if fmt.is_missing(value) or fmt.is_missing(tolerance):
+        return item.get("passed") is False
+    return item.get("passed") is False or value < tolerance / REGRESSION_BAND**2
 
 
 def baseline_rows(baselines):
@@ -138,7 +151,7 @@ def baseline_rows(baselines):
             "recorded": " ".join(str(item[key]) for key in ("baseline_date", "baseline_commit") if item.get(key))
                         or fmt.format_number(item.get("tolerance_source")),
             "change": baseline_status(item),
-            "status_class": "fail" if item.get("passed") is False else ("moved" if item.get("moved") else "pass"),
+            "status_class": "fail" if item.get("passed") is False else ("moved" if baseline_moved(item) else "pass"),
         }
         for item in baselines
     ]
@@ -235,8 +248,8 @@ def numbered_notes(rows, key):
 def case_contexts(cases):
     """Section contexts of all cases, with figure numbers running through the report.
 
-    A description equal to the previous case's (cases registered from one module share it) is shown once:
-    the later case refers to the first."""
+    A description equal to an earlier case's (cases registered from one module share it) is shown once:
+    the later cases refer to the first."""
     contexts = []
     next_figure = 1
     described = {}
