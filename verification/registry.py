@@ -20,10 +20,11 @@ LEVELS = ("ci", "full")
 _CASES = {}
 
 
-#: The two kinds of comparison. An accuracy claim has a target whose rule is fixed before the run, from one of
-#: :data:`TARGET_BASES` (a number, or for "ladder" and "consistency" a rule on the run's own errors); a regression baseline is a value measured on a stated date and commit with a band
-#: around it: it guards against change and fails the run when the result gets worse, but it says nothing of
-#: how accurate the result is.
+#: The two kinds of comparison. An accuracy claim has a target whose rule is fixed before the run, from one
+#: of :data:`TARGET_BASES` (a number, or for "ladder" and "consistency" a rule on the run's own errors); a
+#: regression baseline is a value measured on a stated date and commit with a band around it: it guards
+#: against change and fails the run when the result gets worse, but it says nothing of how accurate the
+#: result is.
 ACCURACY = "accuracy"
 REGRESSION = "regression"
 
@@ -122,8 +123,8 @@ def ladder_claim(quantity, norm, reference_error, order, source, scale, at_most=
     """An accuracy claim on the finest rung with the target the ladder supports (basis "ladder").
 
     With E_f and E_c the errors at the finest and the next rung, r their spacing ratio and p = ``order``
-    (fixed before the run: the order check's minimum, or theory where the ladder is asymptotic), the SPH discretisation error at the
-    finest rung extrapolates to D_f = (E_c - E_f) / (r^p - 1); the target is
+    (fixed before the run: the order check's minimum, or theory where the ladder is asymptotic), the SPH
+    discretisation error at the finest rung extrapolates to D_f = (E_c - E_f) / (r^p - 1); the target is
     ``reference_error`` + F_s D_f with F_s = 1.25. An error that stops converging (a wrong parameter, a
     floor) leaves D_f small and fails; so does a finest error that the reference's error does not explain.
     The band bounds how the error converges, not how large it is: ``at_most`` (a number or a dict by level,
