@@ -104,6 +104,18 @@ def test_the_headline_must_be_an_accuracy_claim():
         registry.register(dataclasses.replace(case, headline=BASELINE.label))
 
 
+def test_a_ladder_must_run_from_coarse_to_fine():
+    case = dataclasses.replace(_case([CLAIM], [CLAIM.label]), ladder={"ci": [0.1, 0.2], "full": [0.1]})
+    with pytest.raises(ValueError, match="coarse to fine"):
+        registry.register(case)
+
+
+def test_stored_records_without_a_kind_are_classified_by_their_source():
+    assert registry.stored_kind({"tolerance_source": "1.25 x measured on 2026-12-13"}) == "regression"
+    assert registry.stored_kind({"tolerance_source": "1 % of the head range"}) == "accuracy"
+    assert registry.stored_kind({"kind": "regression", "tolerance_source": "anything"}) == "regression"
+
+
 def test_verdicts_count_each_kind_apart():
     spacings = [0.2, 0.1]
     rungs = _rungs(2e-3, 1.3e-3)

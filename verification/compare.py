@@ -27,6 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
+from verification.registry import stored_kind
+
 #: A key of ``metrics.json`` holding a time of the machine, not a result, contains this (``wall_time_s``,
 #: ``k4_mixture_wall_time_s``, ``wall_time_s_s20_e00``, ...); so does the header of a table's timing column.
 TIMING_MARK = "wall_time"
@@ -155,9 +157,7 @@ def _is_number(value):
 def _check_label(entry):
     """How a check is named: a comparison by kind, quantity, norm and rung, an order check by quantity and norm."""
     if "rung" in entry:
-        # runs stored before the two kinds were told apart: a band around a measured value is a baseline
-        kind = entry.get("kind") or ("regression" if "x measured" in str(entry.get("tolerance_source")) else "accuracy")
-        return f"{kind} {entry.get('quantity')} ({entry.get('norm')}, rung {entry.get('rung')})"
+        return f"{stored_kind(entry)} {entry.get('quantity')} ({entry.get('norm')}, rung {entry.get('rung')})"
     return f"order {entry.get('quantity')} ({entry.get('norm')})"
 
 

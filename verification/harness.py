@@ -167,13 +167,12 @@ def _baseline_verdict(comparison, value, level):
 def _ladder_target(comparison, rungs, spacings, level):
     """The target of a "ladder" claim: reference error + F_s (E_c - E_f) / (r^p - 1) on the two finest rungs."""
     reference_error = comparison.reference_error[level]
-    finest = int(np.argmin(spacings))
-    if len(spacings) < 2:
+    fine_rung = comparison.rung % len(spacings)  # the compared rung; ladders run from coarse to fine
+    if fine_rung == 0:
         return {"tolerance": math.nan, "reference_error": reference_error, "extrapolated_discretisation": math.nan}
-    coarser = int(np.argsort(spacings)[1])
-    fine = rungs[finest].errors[comparison.quantity][comparison.norm]
-    coarse = rungs[coarser].errors[comparison.quantity][comparison.norm]
-    ratio = spacings[coarser] / spacings[finest]
+    fine = rungs[fine_rung].errors[comparison.quantity][comparison.norm]
+    coarse = rungs[fine_rung - 1].errors[comparison.quantity][comparison.norm]
+    ratio = spacings[fine_rung - 1] / spacings[fine_rung]
     discretisation = max(coarse - fine, 0.0) / (ratio**comparison.order - 1.0)
     target = reference_error + GCI_SAFETY_FACTOR * discretisation
     if comparison.at_most is not None:

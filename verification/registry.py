@@ -106,6 +106,15 @@ class Comparison:
         return check_label(self.kind, self.quantity, self.norm)
 
 
+def stored_kind(record):
+    """The kind of a stored comparison record, "accuracy" or "regression". Records stored before the two were
+    told apart carry no kind: a tolerance from a band around a measured value ("x measured") was a baseline."""
+    kind = record.get("kind")
+    if kind in (ACCURACY, REGRESSION):
+        return kind
+    return REGRESSION if "x measured" in str(record.get("tolerance_source") or "") else ACCURACY
+
+
 def check_label(kind, quantity, norm):
     """The name of a check: ``"accuracy: head at 1 day (Linf)"``, ``"order: ..."`` or ``"regression: ..."``."""
     return f"{kind}: {quantity} ({norm})"
@@ -119,7 +128,7 @@ def accuracy_claim(quantity, norm, target, basis, source, scale, rung=-1):
     return Comparison(quantity, norm, tolerance, source, scale, rung, ACCURACY, basis)
 
 
-def ladder_claim(quantity, norm, reference_error, order, source, scale, at_most=None):
+def ladder_claim(quantity, norm, reference_error, order, why, scale, at_most=None):
     """An accuracy claim on the finest rung with the target the ladder supports (basis "ladder").
 
     With E_f and E_c the errors at the finest and the next rung, r their spacing ratio and p = ``order``
@@ -129,10 +138,13 @@ def ladder_claim(quantity, norm, reference_error, order, source, scale, at_most=
     floor) leaves D_f small and fails; so does a finest error that the reference's error does not explain.
     The band bounds how the error converges, not how large it is: ``at_most`` (a number or a dict by level,
     a fraction of a physical scale) caps the target, so that a coarse rung gone wild cannot widen it.
+    ``why`` says where p, the reference's error and the cap come from; the source reads "the band the ladder
+    supports at order p; why".
     """
     def by_level(value):
         return value if isinstance(value, dict) or value is None else {level: float(value) for level in LEVELS}
 
+    source = f"the band the ladder supports at order {order:g}; {why}"
     return Comparison(quantity, norm, {level: math.nan for level in LEVELS}, source, scale, -1, ACCURACY,
                       "ladder", reference_error=by_level(reference_error), order=float(order),
                       at_most=by_level(at_most))
@@ -276,6 +288,9 @@ def register(case):
     for level in LEVELS:
         if level not in case.ladder:
             raise ValueError(f"case {case.name}: no ladder for level {level!r}")
+        spacings = list(case.ladder[level])
+        if any(fine >= coarse for coarse, fine in zip(spacings, spacings[1:])):
+            raise ValueError(f"case {case.name}: ladder[{level!r}] = {spacings} must run from coarse to fine")
     _CASES[case.name] = case
     return case
 

@@ -74,7 +74,7 @@ def _centroid_claim():
 def _profile_claim(norm, order):
     return ladder_claim(
         "concentration", norm, 0.0, order,
-        f"the band the ladder supports at order {order:g} (the order check's minimum); the reference is exact",
+        "the order check's minimum; the reference is exact",
         "amplitude of C0 (1)")
 
 

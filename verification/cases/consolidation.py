@@ -54,7 +54,6 @@ from verification.registry import (
     regression_baseline,
 )
 
-_baseline = regression_baseline
 #: Where the regression baselines were measured: the mixture form's values on 2026-12-18 (recorded by commit
 #: e52ca0c, after the traction-face fix), the solid form's on 2026-12-20 (dab066b, after the drag fix).
 BASELINE_RECORDS = {False: {"date": "2026-12-18", "commit": "e52ca0c"},
@@ -440,9 +439,10 @@ def _comparisons():
             for prefix in list(ISSUE) + ["pore pressure at T_v = 0.005", "pore pressure at T_v = 0.01"]:
                 if (head + prefix, name) in MEASURED:
                     ci, full = MEASURED[(head + prefix, name)]
-                    comparisons.append(_baseline(f"{head}{prefix}, {label}", "Linf", {"ci": ci, "full": full}, WHERE,
-                                                 "load (10 kPa)" if "degree" not in prefix else "-", rung,
-                                                 **BASELINE_RECORDS[name.endswith("solid")]))
+                    comparisons.append(regression_baseline(
+                        f"{head}{prefix}, {label}", "Linf", {"ci": ci, "full": full}, WHERE,
+                        "load (10 kPa)" if "degree" not in prefix else "-", rung,
+                        **BASELINE_RECORDS[name.endswith("solid")]))
         for prefix in ("pore pressure, T_v >= 0.05", "degree of consolidation"):
             comparisons.append(accuracy_claim(
                 f"implicit excess error, {prefix}, {label}", "relative", EXCESS_ERROR, "consistency",
@@ -450,10 +450,9 @@ def _comparisons():
                 "explicit Linf error", rung))
         if name in MEASURED_STEP_RATIO:
             ci, full = MEASURED_STEP_RATIO[name]
-            comparisons.append(_baseline(f"implicit steps over explicit steps, {label}", "ratio",
-                                         {"ci": ci, "full": full},
-                                         WHERE, "explicit steps", rung,
-                                         date="2026-12-15", commit="e1cac3e"))
+            comparisons.append(regression_baseline(f"implicit steps over explicit steps, {label}", "ratio",
+                                                   {"ci": ci, "full": full}, WHERE, "explicit steps", rung,
+                                                   date="2026-12-15", commit="e1cac3e"))
     return tuple(comparisons)
 
 

@@ -217,8 +217,8 @@ def _comparisons():
     # accuracy: the eroded fines of each mode within the band its ladder supports at its order check's
     # minimum; the fines content within the erosion issue's 2 % of its initial value
     claims = tuple(ladder_claim(order.quantity, order.norm, REFERENCE_ERROR, order.minimum,
-                                f"the band the ladder supports at order {order.minimum:g} (the order check's "
-                                "minimum); the ODE reference is exact to 1e-10", SCALES["eroded fines"])
+                                "the order check's minimum; the ODE reference is exact to 1e-10",
+                                SCALES["eroded fines"])
                    for order in ORDERS)
     claims += tuple(accuracy_claim(f"{prefix}fines content at 0.05 s", "Linf", 0.02, "physical scale",
                                    "figure of the erosion issue: at most 2 % of the initial value",

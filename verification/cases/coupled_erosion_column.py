@@ -227,9 +227,8 @@ def _comparisons():
         field = order.quantity.split(" at ")[0]
         ci, full = REFERENCE_ERROR[field]
         claims.append(ladder_claim(order.quantity, order.norm, {"ci": ci, "full": full}, order.minimum,
-                                   f"the band the ladder supports at order {order.minimum:g} (the order check's "
-                                   f"minimum) plus FiPy's own error ({ci:.2g} ci, {full:.2g} full), at most "
-                                   f"{CAPS[field][1]}", SCALES[field], at_most=CAPS[field][0]))
+                                   f"the order check's minimum; plus FiPy's own error ({ci:.2g} ci, {full:.2g} "
+                                   f"full), at most {CAPS[field][1]}", SCALES[field], at_most=CAPS[field][0]))
     return tuple(claims) + tuple(_baseline(quantity, "Linf", {"ci": ci, "full": full}, WHERE,
                                            SCALES[quantity.split(" at ")[0]])
                                  for quantity, (ci, full) in MEASURED.items())

@@ -239,8 +239,7 @@ def _comparisons():
                    for prefix in ("", "implicit ") for time in (0.05, 0.1, 0.2))
     # the finest L2 error within the band the ladder supports, plus the FEM's own error at 0.2 s
     claims += tuple(ladder_claim(order.quantity, order.norm, REFERENCE_ERROR[-1], order.minimum,
-                                 f"the band the ladder supports at order {order.minimum:g} (the order check's "
-                                 f"minimum) plus the FEM's own error ({REFERENCE_ERROR[-1]:.2g})",
+                                 f"the order check's minimum; plus the FEM's own error ({REFERENCE_ERROR[-1]:.2g})",
                                  "head range (0.95 m)")
                     for order in ORDERS[:2])
     return claims + tuple(_baseline(quantity, norm, {"ci": ci, "full": full}, WHERE, "head range (0.95 m)")

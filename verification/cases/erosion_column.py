@@ -423,9 +423,8 @@ def _comparisons():
             if hours == max(COMPARED_HOURS):
                 comparisons.append(ladder_claim(
                     quantity, "Linf", REFERENCE_ERROR[field], ORDER_THEORY,
-                    f"the band the ladder supports at the theoretical order {ORDER_THEORY:g} plus FiPy's own error "
-                    f"({REFERENCE_ERROR[field]:.2g}); tighter than the erosion issue's 2 % of the initial value, "
-                    "which a 5 % error in lambda_e does not reach", scale))
+                    f"theory's order; plus FiPy's own error ({REFERENCE_ERROR[field]:.2g}); tighter than the "
+                    "erosion issue's 2 % of the initial value, which a 5 % error in lambda_e does not reach", scale))
             else:
                 comparisons.append(accuracy_claim(quantity, "Linf", 0.02, "physical scale",
                                                   "figure of the erosion issue: at most 2 % of the initial value",

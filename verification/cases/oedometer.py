@@ -270,8 +270,8 @@ def _claims():
         claims.append(accuracy_claim(f"lateral stress, {run}", "Linf", LATERAL_TARGET, "physical scale",
                                      "1 % of the load q", "load q"))
         claims.append(ladder_claim(f"plastic strain, {run}", "Linf", 0.0, ORDERS[0].minimum,
-                                   f"the band the ladder supports at order {ORDERS[0].minimum:g} (the order check's "
-                                   "minimum); the point's own error, 1.5e-7 of the plastic strain, is negligible",
+                                   "the order check's minimum; the point's own error, 1.5e-7 of the plastic "
+                                   "strain, is negligible",
                                    "reference plastic strain at the end"))
     return tuple(claims)
 

@@ -195,8 +195,7 @@ def _register(dim, jitter):
         # the finest error within the band the ladder supports at the order check's minimum (the reference
         # is exact); a wrong field leaves an error that does not shrink with dx and fails it
         claims = tuple(ladder_claim(check.quantity, check.norm, 0.0, check.minimum,
-                                    f"the band the ladder supports at order {check.minimum:g} (the order check's "
-                                    "minimum), at most 1 % of the scale; the reference is exact",
+                                    "the order check's minimum; at most 1 % of the scale; the reference is exact",
                                     "|k| for the gradient, |k|^2 for the Laplacian", at_most=REGULAR_CAP)
                        for check in orders)
     comparisons = claims + tuple(_comparison(q, dim, jitter) for q in ("gradient", "laplacian"))

@@ -40,7 +40,6 @@ from verification.registry import (
     regression_baseline,
 )
 
-_baseline = regression_baseline
 #: Where the baselines were recorded: the explicit head's on 2026-12-13 (d4dc4ef), the implicit's on 2026-12-15.
 BASELINE_RECORDS = {"": {"date": "2026-12-13", "commit": "d4dc4ef"},
                     "implicit ": {"date": "2026-12-15", "commit": "5b18f8a"}}
@@ -173,13 +172,14 @@ def _comparisons():
             )
             ci, full = measured[day]
             comparisons.append(
-                _baseline(f"{prefix}strip - column at {day:g} day", "Linf", {"ci": ci, "full": full},
-                          {"ci": "dx = 0.025 m", "full": "dx = 0.01 m"}, "head range", **BASELINE_RECORDS[prefix])
+                regression_baseline(f"{prefix}strip - column at {day:g} day", "Linf", {"ci": ci, "full": full},
+                                    {"ci": "dx = 0.025 m", "full": "dx = 0.01 m"}, "head range",
+                                    **BASELINE_RECORDS[prefix])
             )
             comparisons.append(ladder_claim(
                 f"{prefix}strip - column at {day:g} day", "Linf", 0.0, ORDER_MINIMUM,
-                f"the band the ladder supports at order {ORDER_MINIMUM:g} (the order check's minimum): the strip "
-                "and the column discretise one equation, so their difference extrapolates to zero", "head range"))
+                "the order check's minimum; the strip and the column discretise one equation, so their difference "
+                "extrapolates to zero", "head range"))
     return tuple(comparisons)
 
 

@@ -4,7 +4,7 @@ import json
 import pathlib
 import re
 
-from verification.registry import REGRESSION_BAND
+from verification.registry import REGRESSION_BAND, stored_kind
 from verification.report import formatting as fmt
 from verification.report.loading import load_results
 from verification.report.plots import FigureDataError, draw_figure
@@ -29,19 +29,10 @@ def status_fields(passed):
     return {"status": fmt.status_word(passed), "status_class": fmt.status_class(passed)}
 
 
-def comparison_kind(item):
-    """"accuracy" or "regression"; results stored before the two kinds were told apart are classified by their
-    tolerance source (a band around a measured value is a regression baseline)."""
-    kind = item.get("kind")
-    if kind in ("accuracy", "regression"):
-        return kind
-    return "regression" if "x measured" in str(item.get("tolerance_source") or "") else "accuracy"
-
-
 def split_comparisons(comparisons):
     """(accuracy claims, regression baselines) of a case's stored comparisons."""
-    accuracy = [item for item in comparisons if comparison_kind(item) == "accuracy"]
-    baselines = [item for item in comparisons if comparison_kind(item) == "regression"]
+    accuracy = [item for item in comparisons if stored_kind(item) == "accuracy"]
+    baselines = [item for item in comparisons if stored_kind(item) == "regression"]
     return accuracy, baselines
 
 
