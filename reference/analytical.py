@@ -10,6 +10,11 @@ Pure advection (paper Eq. 89 with f = 0, Sec. 3.4.3)
 The total variation of a 1D profile sampled at increasing x,
 :math:`TV = \sum_k |C_{k+1} - C_k|`, is invariant under exact advection: for
 the top hat it is ``2 A`` as long as the profile is inside the sampled range.
+
+Geostatic stress of a laterally confined elastic layer at rest under its weight
+    :math:`\sigma'_v(d) = -\gamma' d`, :math:`\sigma'_h = K_0 \sigma'_v`, :math:`K_0 = \nu / (1 - \nu)`
+    (no lateral strain), ``d`` the depth below the free surface (m), :math:`\gamma'` the unit weight
+    carried by the skeleton (N/m^3: dry, or buoyant below a water table), tension positive.
 """
 
 import numpy as np
@@ -133,3 +138,15 @@ def terzaghi_degree(time_factor, terms=200):
     """Average degree of consolidation U(T_v) (-)."""
     eigen, time_factor = _terms(time_factor, terms)
     return 1.0 - np.sum((2.0 / eigen**2) * np.exp(-np.multiply.outer(time_factor, eigen**2)), axis=-1)
+
+
+def geostatic_stress(depth, unit_weight, poisson_ratio):
+    """(sigma'_v, sigma'_h) (Pa, tension positive) at ``depth`` (m, >= 0) below the free surface of a laterally
+    confined elastic layer of skeleton unit weight ``unit_weight`` (N/m^3) at rest (module docstring)."""
+    depth = np.asarray(depth, dtype=np.float64)
+    if np.any(depth < 0.0):
+        raise ValueError("depth: must be non-negative (m below the surface)")
+    if not -1.0 < poisson_ratio < 0.5:
+        raise ValueError(f"poisson_ratio = {poisson_ratio!r}: must lie in (-1, 0.5)")
+    vertical = -unit_weight * depth
+    return vertical, poisson_ratio / (1.0 - poisson_ratio) * vertical

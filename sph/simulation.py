@@ -436,7 +436,7 @@ def coupled_column(case):
                         coupled.artificial_viscosity_beta, coupled.artificial_stress,
                         coupled.artificial_stress_exponent, coupled.self_weight, coupled.inertial_seepage,
                         coupled.damping_form, coupled.damping_duration,
-                        None if case.soil is None else soil_model(case.soil))
+                        None if case.soil is None else soil_model(case.soil), coupled.stress_divergence)
     undrained = {face: FaceCondition(b.type, b.value) for face, b in settings.boundaries.items()}
     drained = {face: FaceCondition(b.type, b.value) for face, b in coupled.drained_boundaries.items()}
     vertical = case.domain.dimension - 1

@@ -420,3 +420,44 @@ def test_a_column_in_equilibrium_with_a_pore_pressure_gradient_stays_at_rest(mom
     middle = (elevation > 0.25) & (elevation < 0.75)
     scale = column.unit_weight * head_gradient / ((1.0 - PHI) * RHO_S)  # grad p / rho_s-bar, m/s^2
     assert np.max(np.abs(column.acceleration[interior[middle], 0])) < 1e-9 * scale
+
+
+def _geostatic_case(dimension, spacing, stress_divergence, water_table=None):
+    """A dry (or, with a water table at the top, saturated and hydrostatic) elastic column 1 m high under its
+    own weight, started in equilibrium (sph.simulation.equilibrium_stress): sides free-slip, base fixed, top
+    a traction face without load. Dry: a pressure head of -50 m, S_r = exp(-50)."""
+    data = sph.load_case(sph.case_path("consolidation_k4_mixture")).to_dict()
+    if dimension == 1:
+        data["domain"].update(dimension=1, lower=[0.0], upper=[1.0], spacing=spacing)
+        data["consolidation"]["boundaries"] = {"bottom": "fixed", "top": "traction"}
+    else:
+        data["domain"].update(spacing=spacing, upper=[0.1, 1.0])
+    head = [-50.0, -50.0] if water_table is None else [water_table, water_table - 1.0]
+    data["seepage"]["initial_profile"] = {"elevation": [0.0, 1.0], "head": head}
+    data["consolidation"].update(self_weight=True, load=0.0, ramp_duration=0.0, initial_state="equilibrium",
+                                 undrained_duration=0.0, stress_divergence=stress_divergence)
+    data["consolidation"]["drained_boundaries"] = {}
+    data["time"].update(time_step=1.0e-7, end_time=1.0e-6, output_times=[0.0, 1.0e-6], progress=False)
+    return sph.load_case(data)
+
+
+@pytest.mark.parametrize("dimension", [1, 2])
+def test_a_column_in_geostatic_equilibrium_stays_at_rest_with_the_corrected_divergence(dimension):
+    """The first step's acceleration of the particles two kernel supports or more from the faces, where the
+    initial stress is linear and M uniform: zero to round-off with (M_i^-1 + M_j^-1) / 2 grad W
+    (docs/decisions.md D68); eps g upwards with the raw Eq. 72 (eps = 2.24 % in 1D, 1.05 % in 2D at
+    h = 1.3 dx, docs/findings.md F7), dry and saturated alike."""
+    spacing, gravity = 0.02, 9.81
+    eps = {1: 0.0224, 2: 0.0105}[dimension]
+    for water_table in (None, 1.0):
+        accelerations = {}
+        for mode in ("corrected", "raw"):
+            column = sph.simulation.coupled_column(_geostatic_case(dimension, spacing, mode, water_table))
+            for _ in column.iterate(1.0e-7, [0, 1]):
+                pass
+            height = column.initial_positions[:, dimension - 1]
+            inner = (height > 4 * 1.3 * spacing) & (height < 1.0 - 4 * 1.3 * spacing)
+            accelerations[mode] = column.acceleration[column.interior][inner, dimension - 1]
+        assert np.abs(accelerations["corrected"]).max() < 1e-9 * gravity
+        # in the mixture equation the lattice factor acts on the total stress: (1 + eps) rho_t g - rho_t g
+        assert np.allclose(accelerations["raw"] / gravity, eps, atol=1e-3)

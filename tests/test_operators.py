@@ -4,8 +4,11 @@ Corrected gradient: exact for linear fields on any particle set, boundary
 particles included (first-order consistency by construction of M^-1).
 Laplacian: exact for quadratic fields on a regular lattice away from the
 boundary (lattice symmetry cancels the odd moments, the correction removes
-the gradient term). Symmetric divergence: pairwise antisymmetric, so the
-total force of an internal stress field vanishes (momentum conservation).
+the gradient term). Symmetric divergence: pairwise antisymmetric, raw or with
+the kernel gradient corrected by (M_i^-1 + M_j^-1) / 2, so the total force of
+an internal stress field vanishes (momentum conservation); corrected, it is
+exact for a linear stress on a regular lattice away from the boundary, where
+the raw one carries the lattice factor 1 + eps.
 Shepard: reproduces a constant exactly.
 """
 
@@ -68,6 +71,51 @@ def test_symmetric_divergence_conserves_momentum(rng):
     divergence = symmetric_divergence(stress, masses, densities, positions, neighbours, smoothing_length)
     force = (volumes[:, None] * divergence).sum(axis=0)
     assert np.max(np.abs(force)) < 1e-10 * np.abs(volumes[:, None] * divergence).sum()
+
+
+def test_corrected_symmetric_divergence_conserves_momentum(rng):
+    """With (M_i^-1 + M_j^-1) / 2 grad W on a jittered set (M far from the identity at the free edges), the
+    pair forces stay antisymmetric: sum_i V_i (div sigma)_i = 0 to round-off."""
+    positions, volumes, smoothing_length, neighbours = make_set(2, 0.05, jitter=0.2)
+    count = len(positions)
+    densities = rng.uniform(1800, 2200, count)
+    masses = densities * volumes
+    stress = rng.normal(size=(count, 2, 2))
+    stress = stress + stress.transpose(0, 2, 1)
+    matrices = renormalisation_matrices(positions, volumes, neighbours, smoothing_length)
+    assert np.abs(matrices - np.eye(2)).max() > 0.3  # the correction is far from trivial here
+    divergence = symmetric_divergence(stress, masses, densities, positions, neighbours, smoothing_length, matrices)
+    force = (volumes[:, None] * divergence).sum(axis=0)
+    assert np.max(np.abs(force)) < 1e-10 * np.abs(volumes[:, None] * divergence).sum()
+
+
+@pytest.mark.parametrize("dim", [1, 2])
+def test_corrected_symmetric_divergence_of_linear_stress_is_exact_on_regular_interior(dim):
+    """A geostatic stress sigma_zz = gamma (z - 1), sigma_xx = K0 sigma_zz on a lattice of uniform density:
+    div sigma = (0, gamma) to round-off at the particles a support away from the edges with the correction;
+    the raw Eq. 72 gives (1 + eps) gamma, eps = 2.24 % (1D) and 1.05 % (2D) at h = 1.3 dx
+    (docs/findings.md F7), whatever dx."""
+    spacing = 0.05
+    positions, volumes, smoothing_length, neighbours = make_set(dim, spacing)
+    count = len(positions)
+    densities = np.full(count, 2000.0)
+    masses = densities * volumes
+    gamma = 2000.0 * 9.81
+    vertical = positions[:, dim - 1]
+    stress = np.zeros((count, dim, dim))
+    stress[:, dim - 1, dim - 1] = gamma * (vertical - 1.0)
+    if dim == 2:
+        stress[:, 0, 0] = 0.5 * gamma * (vertical - 1.0)
+    matrices = renormalisation_matrices(positions, volumes, neighbours, smoothing_length)
+    # two supports from the edges: every neighbour j of i has a full support, so M_j is the lattice value
+    interior = np.all((positions > 4.0 * smoothing_length) & (positions < 1.0 - 4.0 * smoothing_length), axis=1)
+    exact = np.zeros(dim)
+    exact[dim - 1] = gamma
+    corrected = symmetric_divergence(stress, masses, densities, positions, neighbours, smoothing_length, matrices)
+    raw = symmetric_divergence(stress, masses, densities, positions, neighbours, smoothing_length)
+    assert np.abs(corrected[interior] - exact).max() < 1e-10 * gamma
+    eps = {1: 0.0224, 2: 0.0105}[dim]
+    assert np.allclose(raw[interior, dim - 1] / gamma - 1.0, eps, atol=5e-4)
 
 
 def test_shepard_keeps_constants_and_smooths():

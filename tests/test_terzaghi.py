@@ -35,3 +35,16 @@ def test_consolidation_coefficient_of_the_paper_column():
     assert consolidation_coefficient(1e-4, 2e7, 0.33, 0.36, 2e9) < rigid_fluid
     with pytest.raises(ValueError, match="poisson_ratio = 0.5"):
         constrained_modulus(2e7, 0.5)
+
+
+def test_geostatic_stress_balances_the_weight_and_has_no_lateral_strain():
+    """d sigma'_v / dd = -gamma' (the weight of each slice carried by the one below), and with K0 = nu/(1 - nu) the
+    plane-strain lateral strain (sigma_h - nu (sigma_v + sigma_h)) (1 + nu) / E vanishes."""
+    from reference.analytical import geostatic_stress
+
+    depth = np.linspace(0.0, 3.0, 31)
+    vertical, lateral = geostatic_stress(depth, 12.5e3, 0.33)
+    assert np.allclose(np.gradient(vertical, depth), -12.5e3, rtol=1e-12)
+    assert np.allclose(lateral - 0.33 * (vertical + lateral), 0.0, atol=1e-9)
+    with pytest.raises(ValueError, match="depth"):
+        geostatic_stress([-0.1], 1.0, 0.3)

@@ -256,8 +256,8 @@ def run_coupled_pass_benchmark(sizes, threads, repeats=10, steps=50, check_every
                                 scratch, rules, erosion_arrays)
 
             def momentum():
-                PLAIN_MOMENTUM[2](box.momentum == SOLID, state, pairs, box.carried, h, box.parameters,
-                                  momentum_gradients)
+                PLAIN_MOMENTUM[2](box.momentum == SOLID, state, pairs, box.carried, box.divergence_renormalisation, h,
+                                  box.parameters, momentum_gradients)
 
             def step():
                 for _ in column.iterate(time_step, [steps], check_every=check_every):

@@ -23,7 +23,16 @@ Symmetric divergence (Eq. 72), conserving linear momentum pairwise
     .. math::
         (\nabla\cdot\boldsymbol\sigma)_i = \rho_i \sum_j m_j
         \left(\frac{\boldsymbol\sigma_i}{\rho_i^2} + \frac{\boldsymbol\sigma_j}{\rho_j^2}\right)
-        \cdot \nabla_i W_{ij}.
+        \cdot \tilde\nabla_i W_{ij}, \qquad
+        \tilde\nabla_i W_{ij} = \tfrac12\left(M_i^{-1} + M_j^{-1}\right)\nabla_i W_{ij}.
+
+    The paper prints the raw gradient :math:`\nabla_i W_{ij}`. On a lattice its sums carry the first moment
+    :math:`M = (1 + \epsilon) I` (:math:`\epsilon` = 2.2 % in 1D, 1.1 % in 2D at h = 1.3 dx), which a body
+    force such as gravity does not: a column in geostatic equilibrium is pushed up by :math:`\epsilon g`.
+    The symmetric correction :math:`\tfrac12(M_i^{-1} + M_j^{-1})` removes the factor, is exact for a
+    linear stress where M is uniform, and is antisymmetric in i and j like the raw gradient, so linear
+    momentum is still conserved pair by pair (docs/decisions.md D68). With ``renormalisation`` left out
+    :func:`symmetric_divergence` is the raw Eq. 72.
 
 Corrected Laplacian (Eq. 73), with a pairwise coefficient
     .. math::
@@ -85,6 +94,27 @@ def apply_matrix(matrix, i, dim, vx, vy, vz):
         matrix[i, 1, 0] * vx + matrix[i, 1, 1] * vy + matrix[i, 1, 2] * vz,
         matrix[i, 2, 0] * vx + matrix[i, 2, 1] * vy + matrix[i, 2, 2] * vz,
     )
+
+
+@inlined
+def pair_direction(matrix, i, j, dim, sx, sy, sz):
+    """(matrix[i] + matrix[j]) / 2 @ (sx, sy, sz), restricted to ``dim`` components: with the renormalisations
+    M^-1 for ``matrix`` and s = x_i - x_j, the direction of the symmetric corrected kernel gradient of Eq. 72
+    (module docstring). Antisymmetric in i and j, as s is."""
+    if dim == 1:
+        return 0.5 * (matrix[i, 0, 0] + matrix[j, 0, 0]) * sx, 0.0, 0.0
+    a00 = 0.5 * (matrix[i, 0, 0] + matrix[j, 0, 0])
+    a01 = 0.5 * (matrix[i, 0, 1] + matrix[j, 0, 1])
+    a10 = 0.5 * (matrix[i, 1, 0] + matrix[j, 1, 0])
+    a11 = 0.5 * (matrix[i, 1, 1] + matrix[j, 1, 1])
+    if dim == 2:
+        return a00 * sx + a01 * sy, a10 * sx + a11 * sy, 0.0
+    a02 = 0.5 * (matrix[i, 0, 2] + matrix[j, 0, 2])
+    a12 = 0.5 * (matrix[i, 1, 2] + matrix[j, 1, 2])
+    a20 = 0.5 * (matrix[i, 2, 0] + matrix[j, 2, 0])
+    a21 = 0.5 * (matrix[i, 2, 1] + matrix[j, 2, 1])
+    a22 = 0.5 * (matrix[i, 2, 2] + matrix[j, 2, 2])
+    return a00 * sx + a01 * sy + a02 * sz, a10 * sx + a11 * sy + a12 * sz, a20 * sx + a21 * sy + a22 * sz
 
 
 @inlined
@@ -306,7 +336,9 @@ def diffusion_all(field, conductivity, positions, volumes, indices, counts, smoo
 
 
 @parallel
-def divergence_all(tensor, masses, densities, positions, indices, counts, smoothing_length, out):
+def divergence_all(tensor, masses, densities, positions, indices, counts, smoothing_length, renormalisation, out):
+    """Eq. 72 with the kernel gradient (renormalisation[i] + renormalisation[j]) / 2 grad W (module
+    docstring); identity matrices give the raw Eq. 72."""
     dim = positions.shape[1]
     scale = normalisation(smoothing_length, dim) / smoothing_length**2
     inverse_h = 1.0 / smoothing_length
@@ -316,7 +348,8 @@ def divergence_all(tensor, masses, densities, positions, indices, counts, smooth
             total = 0.0
             for slot in range(counts[i]):
                 j = neighbour_at(indices, i, slot)
-                sx, sy, sz, r2 = separation(positions, i, j, dim)
+                rx, ry, rz, r2 = separation(positions, i, j, dim)
+                sx, sy, sz = pair_direction(renormalisation, i, j, dim, rx, ry, rz)
                 factor = masses[j] * scale * gradient_shape(np.sqrt(r2) * inverse_h)
                 inv_rho_j2 = 1.0 / (densities[j] * densities[j])
                 # sum over b of (sigma_i/rho_i^2 + sigma_j/rho_j^2)^ab * grad^b
@@ -433,12 +466,14 @@ def laplacian(field, positions, volumes, neighbours, smoothing_length, renormali
     return out
 
 
-def symmetric_divergence(tensor, masses, densities, positions, neighbours, smoothing_length):
+def symmetric_divergence(tensor, masses, densities, positions, neighbours, smoothing_length, renormalisation=None):
     """Momentum-conserving divergence of a tensor field (Eq. 72).
 
     ``tensor`` has shape (n, dim, dim) (for example stress, Pa), ``masses``
     (kg) and ``densities`` (kg/m^3) shape (n,). Returns (n, dim) in tensor
     units per metre. For a scalar pressure ``p`` pass ``p[:, None, None] * I``.
+    ``renormalisation``: the M^-1 of :func:`renormalisation_matrices` (n, dim, dim), for the symmetric
+    correction (M_i^-1 + M_j^-1) / 2 of the kernel gradient (module docstring); left out, the raw Eq. 72.
     """
     positions = np.ascontiguousarray(positions, dtype=np.float64)
     count, dim = positions.shape
@@ -449,10 +484,14 @@ def symmetric_divergence(tensor, masses, densities, positions, neighbours, smoot
     densities = _check_field(densities, count, "densities")
     if np.any(densities <= 0.0):
         raise ValueError("densities: must be positive")
+    if renormalisation is None:
+        renormalisation = np.broadcast_to(np.eye(dim), (count, dim, dim))
+    renormalisation = np.ascontiguousarray(renormalisation, dtype=np.float64)
+    if renormalisation.shape != (count, dim, dim):
+        raise ValueError(f"renormalisation: expected shape ({count}, {dim}, {dim}), got {renormalisation.shape}")
     out = np.empty((count, dim))
-    divergence_all(
-        tensor, masses, densities, positions, neighbours.indices, neighbours.counts, float(smoothing_length), out
-    )
+    divergence_all(tensor, masses, densities, positions, neighbours.indices, neighbours.counts,
+                   float(smoothing_length), renormalisation, out)
     return out
 
 

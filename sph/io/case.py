@@ -526,6 +526,10 @@ class Consolidation(_Section):
     """Shepard regularisation of the stress (Eq. 87) every this many steps; 0 for never; at most 2^31 - 1."""
     self_weight: Annotated[bool, BeforeValidator(boolean_value)] = True
     """Gravity on the mixture and H = h + z; false solves for the excess over the geostatic state."""
+    stress_divergence: Annotated[str, choice_field(("corrected", "raw"), "stress divergence")] = "corrected"
+    """Kernel gradient of the momentum equation: "corrected", (M_i^-1 + M_j^-1) / 2 grad W, so that a column
+    under its own weight settles to it (docs/decisions.md D68); "raw", Eq. 72 as the paper prints it (the
+    effective stress then settles 2.2 % (1D) or 1.1 % (2D) short of the weight)."""
     inertial_seepage: Annotated[bool, BeforeValidator(boolean_value)] = True
     """Keep the solid-acceleration terms of Eqs. 79-80. With them the equations let waves grow where
     M phi rho_w > K_f (rho_t - rho_w), M the constrained modulus (a stiff skeleton in a soft pore fluid;

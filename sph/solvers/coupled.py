@@ -109,6 +109,9 @@ FIXED, SLIP, TRACTION = 0, 1, 2
 SPEED_MULTIPLE = 1.0
 MECHANICAL_CODES = {"fixed": FIXED, "slip": SLIP, "traction": TRACTION}
 DAMPING_FORMS = {"absolute": ABSOLUTE_DAMPING, "relative": RELATIVE_DAMPING}
+#: Kernel gradients of the momentum pass: "corrected", (M_i^-1 + M_j^-1) / 2 grad W, so that gravity is in
+#: balance with the stress divergence (docs/decisions.md D68); "raw", Eq. 72 as the paper prints it.
+STRESS_DIVERGENCES = ("corrected", "raw")
 
 
 @dataclass(frozen=True)
@@ -129,7 +132,10 @@ class Skeleton:
     slow phase is what is measured (docs/findings.md F3);
     plasticity: a :class:`sph.models.drucker_prager.DruckerPrager` with the same young_modulus and poisson_ratio,
     for the suction- and erosion-dependent Drucker-Prager skeleton of Sec. 2.8 (Table 2's corrector on the elastic
-    trial stress of each step); None: elastic.
+    trial stress of each step); None: elastic; stress_divergence: "corrected" (the kernel gradient of the stress
+    divergence, drag and buoyancy (M_i^-1 + M_j^-1) / 2 grad W, docs/decisions.md D68) or "raw" (Eq. 72 as the
+    paper prints it; a column under its weight then settles with an effective stress 1/(1 + eps) of it,
+    eps = 2.2 % in 1D and 1.1 % in 2D).
     """
 
     young_modulus: float
@@ -148,8 +154,12 @@ class Skeleton:
     damping_form: str = "absolute"
     damping_duration: float = None
     plasticity: DruckerPrager = None
+    stress_divergence: str = "corrected"
 
     def __post_init__(self):
+        if self.stress_divergence not in STRESS_DIVERGENCES:
+            raise ValueError(f"stress_divergence = {self.stress_divergence!r}: use one of "
+                             f"{', '.join(STRESS_DIVERGENCES)}")
         if self.plasticity is not None:
             if not isinstance(self.plasticity, DruckerPrager):
                 raise TypeError(f"plasticity = {self.plasticity!r}: give an "
@@ -359,6 +369,9 @@ class CoupledColumn:
         self.neighbours = build_neighbour_list(positions, smoothing_length, skin)
         self.full_renormalisation = np.zeros((count, dim, dim))
         self.kinematic_renormalisation = np.zeros((count, dim, dim))
+        # the momentum pass's M^-1 (sph.solvers.coupled_step.StepScratch): the full-support one, or identities
+        self.divergence_renormalisation = (self.full_renormalisation if skeleton.stress_divergence == "corrected"
+                                           else np.ascontiguousarray(np.broadcast_to(np.eye(dim), (count, dim, dim))))
         self.gradients = np.zeros((self.interior.size, 3, 3))
         self.factors = np.zeros(self.neighbours.indices.shape)
         self.carried = np.zeros((count, CARRIED_COUNT))
@@ -798,7 +811,7 @@ class CoupledColumn:
 
     def _scratch(self):
         return StepScratch(self.carried, self.full_renormalisation, self.kinematic_renormalisation, self.gradients,
-                           self.head_rate, self.seepage_flux)
+                           self.head_rate, self.seepage_flux, self.divergence_renormalisation)
 
     def _ghost_rules(self, codes, values, acceleration_sign):
         return GhostRules(self.lattice.ghosts, self.lattice.mirror, self.position_mode, self.position_value,

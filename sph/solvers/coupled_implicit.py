@@ -53,7 +53,7 @@ import scipy.sparse.linalg as sparse_linalg
 
 from sph.core.boundaries import affine_ghost_maps
 from sph.core.jit import serial
-from sph.core.operators import apply_matrix, harmonic_ratio, separation
+from sph.core.operators import apply_matrix, harmonic_ratio, pair_direction, separation
 from sph.models.mechanics import SOLID
 from sph.solvers.coupled_step import (C_DENSITY, C_MASS, P_CLOCK, P_FLUID_DENSITY, P_GRAVITY, implicit_correction,
                                       implicit_right_hand_side, storage_ratio_floor)
@@ -98,6 +98,7 @@ def _assemble_coupling(momentum, state, pairs, scratch, ghost_map, velocity_scal
                                                              state.saturation, state.conductivity)
     indices, counts, factors = pairs.indices, pairs.counts, pairs.factors
     carried, kinematic = scratch.carried, scratch.kinematic_renormalisation
+    correction = scratch.divergence_renormalisation
     slot_of, mirror_of, ghost_scale = ghost_map.slot_of, ghost_map.mirror_of, ghost_map.ghost_scale
     d_rows, d_columns, d_entries = d_coo.rows, d_coo.columns, d_coo.entries
     g_rows, g_columns, g_entries = g_coo.rows, g_coo.columns, g_coo.entries
@@ -117,7 +118,9 @@ def _assemble_coupling(momentum, state, pairs, scratch, ghost_map, velocity_scal
         nx = ny = nz = 0.0
         for s in range(counts[i]):
             j = indices[i, s]
-            sx, sy, sz, r2 = separation(positions, i, j, dim)
+            rx, ry, rz, r2 = separation(positions, i, j, dim)
+            # G takes the momentum pass's kernel gradient (M_i^-1 + M_j^-1) / 2 grad W; D the kinematic M_i^-1
+            sx, sy, sz = pair_direction(correction, i, j, dim, rx, ry, rz)
             factor = factors[i, s]
             target = slot_of[j]
             scale = 1.0
@@ -125,7 +128,7 @@ def _assemble_coupling(momentum, state, pairs, scratch, ghost_map, velocity_scal
                 target = mirror_of[j]
                 scale = ghost_scale[j]
             # D: sum_j V^k_j (v_j - v_i) . (M_k^-1 grad W)
-            lx, ly, lz = apply_matrix(kinematic, i, dim, sx, sy, sz)
+            lx, ly, lz = apply_matrix(kinematic, i, dim, rx, ry, rz)
             w = kinematic_volumes[j] * factor
             if w != 0.0:
                 for a in range(dim):
@@ -156,8 +159,8 @@ def _assemble_coupling(momentum, state, pairs, scratch, ghost_map, velocity_scal
                 g_entries[written_g] = mass_factor * carried_share / (density_j * density_j) * component * scale
                 written_g += 1
             if solid:
-                # drag: + drag_i sum_j V_j (k_ij / k_i) (h_j - h_i) F s, the raw sum as in the momentum pass
-                # (sph.solvers.coupled_step._momentum_at: not renormalised, like the stress divergence of Eq. 72)
+                # drag: + drag_i sum_j V_j (k_ij / k_i) (h_j - h_i) F s, with the corrected direction s of the
+                # momentum pass (sph.solvers.coupled_step._momentum_at)
                 ratio = harmonic_ratio(conductivity[i], conductivity[j])
                 w = drag * volumes[j] * ratio * factor
                 for a in range(dim):
@@ -174,7 +177,7 @@ def _assemble_coupling(momentum, state, pairs, scratch, ghost_map, velocity_scal
                 ny += fluid_term * sy
                 nz += fluid_term * sz
         if solid:
-            # buoyancy -p grad n_f / rho_s-bar: + gamma (sum_j V_j (n_f,j - n_f,i) grad W) / rho_s-bar, raw
+            # buoyancy -p grad n_f / rho_s-bar: + gamma (sum_j V_j (n_f,j - n_f,i) grad W) / rho_s-bar
             self_x += unit_weight * nx / density_i
             self_y += unit_weight * ny / density_i
             self_z += unit_weight * nz / density_i

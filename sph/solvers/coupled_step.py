@@ -35,8 +35,8 @@ from sph.core.boundaries import HEAD, head_face_ghost
 from sph.core.jit import inlined, parallel, prange, serial
 from sph.core.kernels import gradient_shape, normalisation, value_shape
 from sph.core.neighbours import neighbour_at
-from sph.core.operators import (apply_matrix, corrected_laplacian, harmonic_mean, harmonic_ratio, separation,
-                                store_inverse)
+from sph.core.operators import (apply_matrix, corrected_laplacian, harmonic_mean, harmonic_ratio, pair_direction,
+                                separation, store_inverse)
 from sph.models.drucker_prager import INITIAL_FINES_ENTRY, MODEL_PARAMETER_COUNT, plastic_return
 from sph.models.hydraulics import conductivity_of, saturation_of, storage_of
 from sph.models.mechanics import (SOLID, artificial_stress_of, elastic_update, pair_viscosity, plane_elastic_update,
@@ -113,9 +113,13 @@ StepPairs = namedtuple("StepPairs", ["indices", "counts", "factors"])
 
 #: Work arrays the passes hand to each other: carried (n, CARRIED_COUNT), the renormalisations M^-1 over
 #: the full and the kinematic support (n, dim, dim), gradients (n_soil, 3, 3), head_rate (n_soil,) (1/s),
-#: seepage_flux -k grad H (n_soil, dim) (m/s).
+#: seepage_flux -k grad H (n_soil, dim) (m/s). divergence_renormalisation (n, dim, dim): the M^-1 of the
+#: momentum pass's kernel gradient (M_i^-1 + M_j^-1) / 2 grad W (docs/decisions.md D68), either
+#: ``full_renormalisation`` itself (its ghost rows filled from their mirrors, :func:`mirror_renormalisation`)
+#: or identity matrices for the raw Eq. 72 the paper prints.
 StepScratch = namedtuple("StepScratch", [
-    "carried", "full_renormalisation", "kinematic_renormalisation", "gradients", "head_rate", "seepage_flux"])
+    "carried", "full_renormalisation", "kinematic_renormalisation", "gradients", "head_rate", "seepage_flux",
+    "divergence_renormalisation"])
 
 #: How each ghost follows its mirror (one row per ghost): ghosts, mirror (indices), position_mode,
 #: position_value (m), anchors, the signs of velocity, acceleration and stress, traction_axis (-1: none),
@@ -193,6 +197,23 @@ def refresh_ghosts(fields, rules, material, load):
         if t >= 0:
             # total normal stress -q: sigma' = sigma + S_r p (Eq. 11)
             stress[p, t, t] = -load + saturation[p] * unit_weight * head[p]
+
+
+@serial
+def mirror_renormalisation(rules, full):
+    """full[g] <- the full-support M^-1 of each ghost g: its mirror's, reflected across the faces the ghost lies
+    beyond (M^ab changes sign with each reflected axis among a, b). A ghost stands for its mirror's image, so
+    that the pair (M_i^-1 + M_j^-1) / 2 across a face is the mirror image of the pair inside."""
+    ghosts, mirror, position_mode = rules.ghosts, rules.mirror, rules.position_mode
+    dim = full.shape[1]
+    for g in range(ghosts.shape[0]):
+        p = ghosts[g]
+        m = mirror[g]
+        for a in range(dim):
+            sign_a = 1.0 if position_mode[g, a] == COPY else -1.0
+            for b in range(dim):
+                sign_b = 1.0 if position_mode[g, b] == COPY else -1.0
+                full[p, a, b] = sign_a * sign_b * full[m, a, b]
 
 
 @inlined
@@ -559,9 +580,13 @@ def _carried_at(p, momentum, stress, head, saturation, porosity, volumes, parame
 
 @inlined
 def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, total_head, saturation,
-                 conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried, smoothing_length,
-                 parameters, gradients, slot):
+                 conductivity, porosity, volumes, is_kinematic, indices, counts, factors, carried, correction,
+                 smoothing_length, parameters, gradients, slot):
     """Pass 2 for soil particle i: acceleration (m/s^2) into gradients[slot, 0, :dim] by Eq. 34 or 77, C_ij, damping.
+
+    Every kernel gradient of the pass, in the stress divergence (Eq. 72), the drag and the buoyancy, is
+    (correction[i] + correction[j]) / 2 grad W (:func:`sph.core.operators.pair_direction`), ``correction`` the
+    ``divergence_renormalisation`` of :class:`StepScratch`.
 
     ``solid``: Eq. 77 (drag and buoyancy) instead of Eq. 34. ``plain``: no artificial stress and the damping on
     the absolute velocity, which leaves the pair loop without a branch, so numba vectorises it. With
@@ -602,7 +627,9 @@ def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, 
     mean_y = weight_sum * velocity[i, 1] if dim > 1 else 0.0
     for pair in range(counts[i]):
         j = neighbour_at(indices, i, pair)
-        sx, sy, sz, r2 = separation(positions, i, j, dim)
+        rx, ry, rz, r2 = separation(positions, i, j, dim)
+        # the corrected direction of the pair's kernel gradient, grad W = F (sx, sy, sz)
+        sx, sy, sz = pair_direction(correction, i, j, dim, rx, ry, rz)
         factor = factors[i, pair]
         mass_factor = carried[j, C_MASS] * factor
         viscous = 0.0
@@ -610,7 +637,7 @@ def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, 
             density_j = carried[j, C_DENSITY]
             vx = velocity[i, 0] - velocity[j, 0]
             vy = velocity[i, 1] - velocity[j, 1] if dim > 1 else 0.0
-            viscous = pair_viscosity(vx, vy, sx, sy, r2, smoothing_length, sound, 0.5 * (density_i + density_j),
+            viscous = pair_viscosity(vx, vy, rx, ry, r2, smoothing_length, sound, 0.5 * (density_i + density_j),
                                      alpha, beta)
         # components of (T_i / rho_i^2 + T_j / rho_j^2 - Pi I + f^n (R_i + R_j)) . grad W, T the carried stress;
         # the R terms only with the artificial stress on (their loads skipped without it)
@@ -654,12 +681,11 @@ def _momentum_at(dim, solid, plain, i, positions, velocity, acceleration, head, 
         gradients[slot, 0, 2] = 0.0
     if solid:
         # drag (rho_f-bar g / (rho_s-bar k)) q_f with q_f of Eq. 79, and the buoyancy -p grad n_f / rho_s-bar.
-        # Their gradients are the raw sums, not renormalised by M^-1 as Eqs. 71, 77 and 79 print: the stress
-        # divergence of Eq. 72 is not renormalised either, and on a lattice both raw sums carry the same
-        # factor M = 1 + eps (eps = 2.2 % in 1D, 1.1 % in 2D at h = 1.3 dx), which cancels in the equilibrium
-        # div sigma' = grad p. Split between a raw (1 - phi) grad p and a renormalised phi grad p, a fraction
-        # phi eps of the pore-pressure gradient was left unbalanced at every spacing: the consolidation
-        # column's pore pressure stayed 0.4 % of the load off Terzaghi's series (docs/findings.md F26)
+        # Their gradients take the kernel gradient of the stress divergence, (M_i^-1 + M_j^-1) / 2 grad W, not
+        # M_i^-1 grad W as Eqs. 71, 77 and 79 print: on a lattice the two differ where M varies, at the faces,
+        # and split between them a fraction phi of the pore-pressure gradient was left unbalanced (with the raw
+        # divergence, phi eps at every spacing: the consolidation column's pore pressure stayed 0.4 % of the load
+        # off Terzaghi's series, docs/findings.md F26)
         drag = fluid_i * fluid_density * gravity / density_i
         buoyancy = fluid_density * gravity * head[i] / density_i
         gradients[slot, 0, 0] += drag * (-gx - acceleration[i, 0] / gravity) - buoyancy * nx
@@ -697,14 +723,14 @@ def _general_momentum_in(dim):
     """
 
     @parallel
-    def general_momentum(solid, state, pairs, carried, smoothing_length, parameters, gradients):
+    def general_momentum(solid, state, pairs, carried, correction, smoothing_length, parameters, gradients):
         (interior, positions, velocity, acceleration, head, total_head, saturation, conductivity, porosity, volumes,
          is_kinematic) = _momentum_fields(state)
         indices, counts, factors = pairs
         for slot in prange(interior.shape[0]):
             _momentum_at(dim, solid, False, interior[slot], positions, velocity, acceleration, head, total_head,
                          saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
-                         carried, smoothing_length, parameters, gradients, slot)
+                         carried, correction, smoothing_length, parameters, gradients, slot)
 
     return general_momentum
 
@@ -720,7 +746,7 @@ def _plain_momentum_in(dim):
     the step's compilation shorter (docs/decisions.md D53)."""
 
     @parallel
-    def plain_momentum(solid, state, pairs, carried, smoothing_length, parameters, gradients):
+    def plain_momentum(solid, state, pairs, carried, correction, smoothing_length, parameters, gradients):
         (interior, positions, velocity, acceleration, head, total_head, saturation, conductivity, porosity, volumes,
          is_kinematic) = _momentum_fields(state)
         indices, counts, factors = pairs
@@ -728,11 +754,11 @@ def _plain_momentum_in(dim):
             if solid:
                 _momentum_at(dim, True, True, interior[slot], positions, velocity, acceleration, head, total_head,
                              saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
-                             carried, smoothing_length, parameters, gradients, slot)
+                             carried, correction, smoothing_length, parameters, gradients, slot)
             else:
                 _momentum_at(dim, False, True, interior[slot], positions, velocity, acceleration, head, total_head,
                              saturation, conductivity, porosity, volumes, is_kinematic, indices, counts, factors,
-                             carried, smoothing_length, parameters, gradients, slot)
+                             carried, correction, smoothing_length, parameters, gradients, slot)
 
     return plain_momentum
 
@@ -758,7 +784,8 @@ def _step_in(dim):
         (interior, positions, velocity, acceleration, stress, head, total_head, saturation, conductivity, storage,
          porosity, volumes, kinematic_volumes, _, elevation, saturated_conductivity, _, plastic_strain) = fields
         indices, counts, factors = pairs
-        carried, full_renormalisation, kinematic_renormalisation, gradients, head_rate, seepage_flux = scratch
+        (carried, full_renormalisation, kinematic_renormalisation, gradients, head_rate, seepage_flux,
+         correction) = scratch
         ghosts, mirror = rules.ghosts, rules.mirror
         parameters, retention, conductivity_model, hydraulic = material
         erosion_codes, erosion_fields = erosion.codes, erosion.fields
@@ -794,6 +821,7 @@ def _step_in(dim):
         # the particles next to a traction ghost, a layer along the loaded face (1 % of them in the 200 x 200
         # benchmark box, one in a 1D column), on one thread: a parallel loop costs more to start
         NEAR_RATES[dim](near_slots, fields, pairs, scratch, inverse_h, scale, gravity, inertial_factor, implicit)
+        mirror_renormalisation(rules, full_renormalisation)
         if erosion_active:
             # a pass of its own (sph.solvers.coupled_erosion), so that the vectorised passes stay as they are
             EROSION_STEP[dim](parameters[P_CLOCK] + step * time_step, time_step, implicit, inertial_factor, gravity,
@@ -832,9 +860,10 @@ def _step_in(dim):
         plain = (dim < 3 and parameters[P_STRESS_EPSILON] <= 0.0
                  and not (parameters[P_DAMPING] > 0.0 and parameters[P_DAMPING_FORM] == RELATIVE_DAMPING))
         if plain:
-            PLAIN_MOMENTUM[dim](solid, fields, pairs, carried, smoothing_length, parameters, gradients)
+            PLAIN_MOMENTUM[dim](solid, fields, pairs, carried, correction, smoothing_length, parameters, gradients)
         else:
-            _GENERAL_MOMENTUM[dim](solid, fields, pairs, carried, smoothing_length, parameters, gradients)
+            _GENERAL_MOMENTUM[dim](solid, fields, pairs, carried, correction, smoothing_length, parameters,
+                                   gradients)
         for slot in prange(soil_count):
             i = interior[slot]
             for a in range(dim):

@@ -7,7 +7,11 @@ equation (Eq. 34 without pore fluid or gravity),
 
 .. math:: \frac{d\mathbf{v}_i}{dt} = \frac{1}{\rho_i}(\nabla\cdot\boldsymbol\sigma)_i,
 
-with the symmetric divergence of Eq. 72. Every particle's stress follows the
+with the symmetric divergence of Eq. 72 as the paper prints it, on the raw kernel gradient. (The coupled
+solver corrects it by :math:`(M_i^{-1} + M_j^{-1})/2` so that gravity balances it, docs/decisions.md D68. The
+block has no body force, and at the driven ring's outer edge, within a support of the free particles,
+:math:`M_j^{-1}` is far from the identity: there the corrected sum of a uniform stress is not zero, and
+the block's end stress came out 12 % off the material point's, against 0.17 % raw; docs/findings.md F34.) Every particle's stress follows the
 model of :mod:`sph.models.drucker_prager` (Table 2 with the Jaumann rate), driven by
 the velocity gradient :math:`L_i = \sum_j V_j (\mathbf{v}_j - \mathbf{v}_i)\otimes\hat\nabla_i W_{ij}`
 (the corrected gradient, Eq. 71, exact for the linear driven field on any
@@ -57,9 +61,9 @@ SPEED_MULTIPLE = 1.0
 ShearParticles = namedtuple("ShearParticles", [
     "positions", "velocity", "acceleration", "driven", "volumes", "masses", "densities", "stresses", "states"])
 
-#: Work arrays of a step: M^-1 (n, dim, dim), velocity gradients (n, 3, 3), the in-plane stresses (n, dim, dim)
-#: and the stress divergence (n, dim).
-ShearScratch = namedtuple("ShearScratch", ["renormalisation", "gradients", "in_plane", "divergence"])
+#: Work arrays of a step: M^-1 (n, dim, dim), velocity gradients (n, 3, 3), the in-plane stresses (n, dim, dim),
+#: the stress divergence (n, dim) and identity matrices (n, dim, dim), which make the divergence the raw Eq. 72.
+ShearScratch = namedtuple("ShearScratch", ["renormalisation", "gradients", "in_plane", "divergence", "identity"])
 
 #: The drive and its controls: the ring's shear rate (1/s), Monaghan's alpha (-), the sound speed (m/s) of the
 #: viscosity and the bound of every particle's speed (m/s).
@@ -135,6 +139,7 @@ def _advance(step_count, time_step, particles, indices, counts, smoothing_length
                                                  particles.driven)
     volumes, masses, densities = particles.volumes, particles.masses, particles.densities
     stresses, states = particles.stresses, particles.states
+    identity = scratch.identity
     renormalisation, gradients, in_plane, divergence = (scratch.renormalisation, scratch.gradients, scratch.in_plane,
                                                         scratch.divergence)
     shear_rate, viscosity = controls.shear_rate, controls.viscosity
@@ -161,7 +166,8 @@ def _advance(step_count, time_step, particles, indices, counts, smoothing_length
             for a in range(dim):
                 for b in range(dim):
                     in_plane[i, a, b] = stresses[i, a, b]
-        divergence_all(in_plane, masses, densities, positions, indices, counts, smoothing_length, divergence)
+        divergence_all(in_plane, masses, densities, positions, indices, counts, smoothing_length, identity,
+                       divergence)
         if viscosity > 0.0:
             _artificial_viscosity(velocity, positions, masses, densities, indices, counts, smoothing_length,
                                   viscosity, sound_speed, driven, divergence)
@@ -232,6 +238,7 @@ class SimpleShear:
         self.divergence = np.zeros((n, 2))
         self.neighbours = build_neighbour_list(self.positions, smoothing_length, self.skin)
         self.renormalisation = np.zeros((n, 2, 2))
+        self.identity = np.ascontiguousarray(np.broadcast_to(np.eye(2), (n, 2, 2)))
         wave_speed = np.sqrt((model.bulk_modulus + 4.0 * model.shear_modulus / 3.0) / density)
         #: Eq. 83 with the P-wave speed (s)
         self.stable_time_step = SOLID_COURANT * smoothing_length / wave_speed
@@ -298,7 +305,7 @@ class SimpleShear:
         last = int(output_steps[-1]) if output_steps.size else 0
         particles = ShearParticles(self.positions, self.velocity, self.acceleration, self.driven, self.volumes,
                                    self.masses, self.densities, self.stresses, self.states)
-        scratch = ShearScratch(self.renormalisation, self.gradients, self.in_plane, self.divergence)
+        scratch = ShearScratch(self.renormalisation, self.gradients, self.in_plane, self.divergence, self.identity)
         controls = ShearControls(float(self.shear_rate), float(self.artificial_viscosity), float(self.sound_speed),
                                  float(self.speed_limit))
         step = 0

@@ -8,6 +8,7 @@ from verification.cases import (  # noqa: F401
     coupled_infiltration,
     erosion_column,
     erosion_sterpi,
+    geostatic,
     oedometer,
     operators,
     seepage,
