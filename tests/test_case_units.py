@@ -74,7 +74,8 @@ NOT_QUANTITIES = {
     schema.Soil: set(),
     schema.Shear: set(),
     schema.Consolidation: {"momentum", "stress_regularisation_interval", "self_weight", "inertial_seepage",
-                           "initial_state", "boundaries", "drained_boundaries", "damping_form"},
+                           "initial_state", "boundaries", "drained_boundaries", "damping_form",
+                           "stress_divergence"},
 }
 
 #: Valid cases in which every quantity key is given, with a value away from zero where it may be.

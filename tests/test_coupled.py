@@ -211,7 +211,8 @@ def test_artificial_stress_term_of_the_momentum_pass():
     # Gray, Monaghan & Swift (2001): the acceleration gains sum_j m_j f_ij^n (R_i + R_j) . grad_i W_ij, with
     # R = -epsilon sigma_k / rho^2 on each tensile principal stress sigma_k. Two columns under isotropic tension,
     # with and without the artificial stress, take one step from rest; only their accelerations differ, by
-    # that sum, evaluated here with numpy from the principal stresses (numpy.linalg.eigh).
+    # that sum, evaluated here with numpy from the principal stresses (numpy.linalg.eigh), with the momentum
+    # pass's kernel gradient (M_i^-1 + M_j^-1) / 2 grad W (docs/decisions.md D68; M^-1 of the column's step).
     epsilon, exponent, tension = 0.3, 2.55, 1.0e3
     model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, 1.0e-4)
     mechanical = {"left": "slip", "right": "slip", "bottom": "fixed", "top": "traction"}
@@ -244,7 +245,8 @@ def test_artificial_stress_term_of_the_momentum_pass():
         separation = positions[i] - positions[neighbours]
         q = np.linalg.norm(separation, axis=1) / smoothing_length
         value, slope = _cubic_spline_shape(q)
-        gradient = (alpha / smoothing_length**2 * slope)[:, None] * separation
+        correction = 0.5 * (column.full_renormalisation[i][None] + column.full_renormalisation[neighbours])
+        gradient = (alpha / smoothing_length**2 * slope)[:, None] * np.einsum("jab,jb->ja", correction, separation)
         pair = (value / reference_value) ** exponent
         stress = artificial[i][None] + artificial[neighbours]
         expected[slot] = np.einsum("j,j,jab,jb->a", mass[neighbours], pair, stress, gradient)

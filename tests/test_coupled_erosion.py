@@ -195,12 +195,16 @@ def test_no_erosion_fields_without_erosion():
 
 def test_fast_seepage_settles_without_the_inertial_terms():
     """The advice of docs/findings.md F5: at k = 1e-2 m/s, K_f = 2e7 Pa, dx = 5 mm the column with
-    steady seepage is not finite after 0.02 s with the terms of Eqs. 79-80 on; with them off it stays at its
-    equilibrium (measured: velocities 1e-17 m/s after 0.1 s)."""
+    steady seepage is not finite after 0.02 s with the terms of Eqs. 79-80 on; with them off it settles at its
+    equilibrium. With the corrected kernel gradient (docs/decisions.md D68) the equilibrium start is out of
+    balance at the faces by their first-order closure (docs/findings.md F32): the column moves by 6.5e-8 m at
+    most and the damping takes its speed down by a factor of 100 every 3000 steps (measured 1.9e-7, 2.0e-9,
+    2.0e-11 m/s after 3000, 6000, 9000 steps; with the raw Eq. 72, 1e-17 m/s throughout)."""
     data = dict(DATA, saturated_conductivity=1.0e-2, fluid_bulk_modulus=2.0e7, erosion_coefficient=0.0)
     column = _column(data, 0.005, {})
-    _steps(column, 6000, implicit=True)  # 0.028 s
+    _steps(column, 9000, implicit=True)  # 0.042 s
     assert np.abs(column.velocity).max() < 1e-9
+    assert np.abs(column.positions[column.interior, 0] - column.initial_positions[:, 0]).max() < 1e-6
     exact = data["gradient"] * column.positions[column.interior, 0]
     assert np.abs(column.head[column.interior] - exact).max() < 1e-4 * data["gradient"] * data["height"]
 

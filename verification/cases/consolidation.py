@@ -54,10 +54,11 @@ from verification.registry import (
     regression_baseline,
 )
 
-#: Where the regression baselines were measured: the mixture form's values on 2026-12-18 (recorded by commit
-#: e52ca0c, after the traction-face fix), the solid form's on 2026-12-20 (dab066b, after the drag fix).
-BASELINE_RECORDS = {False: {"date": "2026-12-18", "commit": "e52ca0c"},
-                    True: {"date": "2026-12-20", "commit": "dab066b"}}
+#: Where the regression baselines were measured: the ci values on 2026-12-22 at commit 19ef90a, with the
+#: corrected kernel gradient of the momentum pass (docs/decisions.md D68). The full values are older (WHERE):
+#: the full level (about an hour) was not run again after D68, so they may move at the next full run.
+BASELINE_RECORDS = {False: {"date": "2026-12-22", "commit": "19ef90a"},
+                    True: {"date": "2026-12-22", "commit": "19ef90a"}}
 
 RUNS = ("consolidation_k4_mixture", "consolidation_k4_solid", "consolidation_k6_mixture", "consolidation_k6_solid")
 LADDER = {"ci": [0.04, 0.02], "full": [0.04, 0.02, 0.01]}
@@ -348,64 +349,66 @@ ISSUE_SOURCE = {"stage 1 pore pressure": "issue figure: within 2 % (of p_0 here;
                 "degree of consolidation": "issue figure: 0.02",
                 "FEM pore pressure, T_v >= 0.005": "issue figure: 0.5 % of the load"}
 WHERE = {"ci": "K_f = 2.5e8 Pa, dx = 0.02 m (k = 1e-6: 0.04 m, T_v <= 0.05)",
-         "full": "K_f = 2e9 Pa, dx = 0.01 m (k = 1e-6: 0.04 m)"}
-#: Measured (quantity prefix, run) -> (ci, full): the finest rung for k = 1e-4, 0.04 m for 1e-6; the mixture's
-#: on 2026-12-18, with the traction face of docs/decisions.md D18, the solid form's on 2026-12-20, with the
-#: raw-sum drag and buoyancy of docs/decisions.md D31.
+         "full": "K_f = 2e9 Pa, dx = 0.01 m (k = 1e-6: 0.04 m), measured before D68: the mixture form's on "
+                 "2026-12-18 (e52ca0c), the solid form's on 2026-12-20 (dab066b)"}
+#: Measured (quantity prefix, run) -> (ci, full): the finest rung for k = 1e-4, 0.04 m for 1e-6; ci with the
+#: corrected kernel gradient of D68 (2026-12-22), full before it (WHERE). D68 moved the ci values by up to
+#: 2.1 x (the implicit stage-1 pore pressure of k = 1e-6 m/s, solid: 4.1e-6 -> 8.6e-6 of the load) and the
+#: stage-1 pore pressures of k = 1e-6 m/s by 1.33-1.36 x; the accuracy claims hold.
 MEASURED = {
-    ("stage 1 pore pressure", "consolidation_k4_mixture"): (1.2856e-04, 2.9551e-05),
-    ("stage 1 effective stress", "consolidation_k4_mixture"): (4.1053e-02, 5.3352e-03),
-    ("pore pressure, T_v >= 0.05", "consolidation_k4_mixture"): (1.1523e-03, 2.5028e-03),
-    ("degree of consolidation", "consolidation_k4_mixture"): (9.9437e-04, 8.4947e-04),
+    ("stage 1 pore pressure", "consolidation_k4_mixture"): (1.2621e-04, 2.9551e-05),
+    ("stage 1 effective stress", "consolidation_k4_mixture"): (4.1054e-02, 5.3352e-03),
+    ("pore pressure, T_v >= 0.05", "consolidation_k4_mixture"): (1.1362e-03, 2.5028e-03),
+    ("degree of consolidation", "consolidation_k4_mixture"): (1.1008e-03, 8.4947e-04),
     ("FEM pore pressure, T_v >= 0.005", "consolidation_k4_mixture"): (1.6227e-05, 1.6829e-05),
-    ("pore pressure at T_v = 0.005", "consolidation_k4_mixture"): (3.2599e-02, 2.0060e-02),
-    ("pore pressure at T_v = 0.01", "consolidation_k4_mixture"): (1.1114e-02, 8.3298e-03),
-    ("stage 1 pore pressure", "consolidation_k4_solid"): (1.7520e-04, 2.8896e-05),
-    ("stage 1 effective stress", "consolidation_k4_solid"): (4.1093e-02, 5.3345e-03),
-    ("pore pressure, T_v >= 0.05", "consolidation_k4_solid"): (1.5234e-03, 2.0604e-03),
-    ("degree of consolidation", "consolidation_k4_solid"): (1.6632e-03, 8.3423e-04),
+    ("pore pressure at T_v = 0.005", "consolidation_k4_mixture"): (3.8691e-02, 2.0060e-02),
+    ("pore pressure at T_v = 0.01", "consolidation_k4_mixture"): (9.1043e-03, 8.3298e-03),
+    ("stage 1 pore pressure", "consolidation_k4_solid"): (3.1047e-04, 2.8896e-05),
+    ("stage 1 effective stress", "consolidation_k4_solid"): (4.1094e-02, 5.3345e-03),
+    ("pore pressure, T_v >= 0.05", "consolidation_k4_solid"): (1.5643e-03, 2.0604e-03),
+    ("degree of consolidation", "consolidation_k4_solid"): (2.2172e-03, 8.3423e-04),
     ("FEM pore pressure, T_v >= 0.005", "consolidation_k4_solid"): (1.6227e-05, 1.6829e-05),
-    ("pore pressure at T_v = 0.005", "consolidation_k4_solid"): (1.0132e-01, 3.2424e-02),
-    ("pore pressure at T_v = 0.01", "consolidation_k4_solid"): (2.4140e-02, 1.7232e-02),
-    ("stage 1 pore pressure", "consolidation_k6_mixture"): (3.3716e-03, 1.1957e-03),
-    ("stage 1 effective stress", "consolidation_k6_mixture"): (4.1069e-02, 5.3124e-03),
-    ("pore pressure, T_v >= 0.05", "consolidation_k6_mixture"): (5.7954e-03, 6.2307e-03),
-    ("degree of consolidation", "consolidation_k6_mixture"): (3.3537e-03, 3.4979e-03),
+    ("pore pressure at T_v = 0.005", "consolidation_k4_solid"): (1.0807e-01, 3.2424e-02),
+    ("pore pressure at T_v = 0.01", "consolidation_k4_solid"): (1.2326e-02, 1.7232e-02),
+    ("stage 1 pore pressure", "consolidation_k6_mixture"): (4.4845e-03, 1.1957e-03),
+    ("stage 1 effective stress", "consolidation_k6_mixture"): (4.0918e-02, 5.3124e-03),
+    ("pore pressure, T_v >= 0.05", "consolidation_k6_mixture"): (5.8012e-03, 6.2307e-03),
+    ("degree of consolidation", "consolidation_k6_mixture"): (3.1239e-03, 3.4979e-03),
     ("FEM pore pressure, T_v >= 0.005", "consolidation_k6_mixture"): (1.6210e-05, 1.6829e-05),
-    ("pore pressure at T_v = 0.005", "consolidation_k6_mixture"): (5.6430e-02, 6.1050e-02),
+    ("pore pressure at T_v = 0.005", "consolidation_k6_mixture"): (5.6427e-02, 6.1050e-02),
     ("pore pressure at T_v = 0.01", "consolidation_k6_mixture"): (2.8015e-02, 3.0186e-02),
-    ("stage 1 pore pressure", "consolidation_k6_solid"): (5.8604e-03, 1.3244e-03),
-    ("stage 1 effective stress", "consolidation_k6_solid"): (4.1175e-02, 5.3131e-03),
-    ("pore pressure, T_v >= 0.05", "consolidation_k6_solid"): (6.4447e-03, 6.9281e-03),
-    ("degree of consolidation", "consolidation_k6_solid"): (5.6146e-03, 5.4827e-03),
+    ("stage 1 pore pressure", "consolidation_k6_solid"): (7.9933e-03, 1.3244e-03),
+    ("stage 1 effective stress", "consolidation_k6_solid"): (4.0908e-02, 5.3131e-03),
+    ("pore pressure, T_v >= 0.05", "consolidation_k6_solid"): (6.4486e-03, 6.9281e-03),
+    ("degree of consolidation", "consolidation_k6_solid"): (5.2110e-03, 5.4827e-03),
     ("FEM pore pressure, T_v >= 0.005", "consolidation_k6_solid"): (1.6210e-05, 1.6829e-05),
-    ("pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.4321e-02, 5.8302e-02),
-    ("pore pressure at T_v = 0.01", "consolidation_k6_solid"): (2.8263e-02, 3.0319e-02),
+    ("pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.4320e-02, 5.8302e-02),
+    ("pore pressure at T_v = 0.01", "consolidation_k6_solid"): (2.8264e-02, 3.0319e-02),
     # the implicit head (sph.solvers.coupled_implicit), measured on 2026-12-18 with its storage rescaling (docs/decisions.md
     # D23)
-    ("implicit stage 1 pore pressure", "consolidation_k4_mixture"): (6.4649e-05, 1.7431e-05),
-    ("implicit stage 1 effective stress", "consolidation_k4_mixture"): (4.0990e-02, 5.3230e-03),
-    ("implicit pore pressure, T_v >= 0.05", "consolidation_k4_mixture"): (1.1838e-03, 2.4967e-03),
-    ("implicit degree of consolidation", "consolidation_k4_mixture"): (9.8455e-04, 8.4310e-04),
-    ("implicit pore pressure at T_v = 0.005", "consolidation_k4_mixture"): (2.3793e-02, 5.0432e-03),
-    ("implicit pore pressure at T_v = 0.01", "consolidation_k4_mixture"): (8.3366e-03, 3.0138e-03),
-    ("implicit stage 1 pore pressure", "consolidation_k4_solid"): (5.0408e-05, 1.3573e-05),
-    ("implicit stage 1 effective stress", "consolidation_k4_solid"): (4.0975e-02, 5.3192e-03),
-    ("implicit pore pressure, T_v >= 0.05", "consolidation_k4_solid"): (1.5711e-03, 2.0543e-03),
-    ("implicit degree of consolidation", "consolidation_k4_solid"): (1.6673e-03, 7.7937e-04),
-    ("implicit pore pressure at T_v = 0.005", "consolidation_k4_solid"): (6.7891e-02, 6.1505e-03),
-    ("implicit pore pressure at T_v = 0.01", "consolidation_k4_solid"): (1.1384e-02, 3.6185e-03),
-    ("implicit stage 1 pore pressure", "consolidation_k6_mixture"): (3.9979e-06, 3.5761e-07),
+    ("implicit stage 1 pore pressure", "consolidation_k4_mixture"): (6.6011e-05, 1.7431e-05),
+    ("implicit stage 1 effective stress", "consolidation_k4_mixture"): (4.0991e-02, 5.3230e-03),
+    ("implicit pore pressure, T_v >= 0.05", "consolidation_k4_mixture"): (1.1823e-03, 2.4967e-03),
+    ("implicit degree of consolidation", "consolidation_k4_mixture"): (1.0476e-03, 8.4310e-04),
+    ("implicit pore pressure at T_v = 0.005", "consolidation_k4_mixture"): (2.3867e-02, 5.0432e-03),
+    ("implicit pore pressure at T_v = 0.01", "consolidation_k4_mixture"): (7.8246e-03, 3.0138e-03),
+    ("implicit stage 1 pore pressure", "consolidation_k4_solid"): (5.1303e-05, 1.3573e-05),
+    ("implicit stage 1 effective stress", "consolidation_k4_solid"): (4.0977e-02, 5.3192e-03),
+    ("implicit pore pressure, T_v >= 0.05", "consolidation_k4_solid"): (1.5672e-03, 2.0543e-03),
+    ("implicit degree of consolidation", "consolidation_k4_solid"): (1.8866e-03, 7.7937e-04),
+    ("implicit pore pressure at T_v = 0.005", "consolidation_k4_solid"): (6.3963e-02, 6.1505e-03),
+    ("implicit pore pressure at T_v = 0.01", "consolidation_k4_solid"): (8.7852e-03, 3.6185e-03),
+    ("implicit stage 1 pore pressure", "consolidation_k6_mixture"): (6.8755e-06, 3.5761e-07),
     ("implicit stage 1 effective stress", "consolidation_k6_mixture"): (4.0929e-02, 5.3060e-03),
-    ("implicit pore pressure, T_v >= 0.05", "consolidation_k6_mixture"): (5.7962e-03, 6.2315e-03),
-    ("implicit degree of consolidation", "consolidation_k6_mixture"): (3.2572e-03, 3.4940e-03),
-    ("implicit pore pressure at T_v = 0.005", "consolidation_k6_mixture"): (5.6439e-02, 6.1061e-02),
+    ("implicit pore pressure, T_v >= 0.05", "consolidation_k6_mixture"): (5.8020e-03, 6.2315e-03),
+    ("implicit degree of consolidation", "consolidation_k6_mixture"): (3.2567e-03, 3.4940e-03),
+    ("implicit pore pressure at T_v = 0.005", "consolidation_k6_mixture"): (5.6436e-02, 6.1061e-02),
     ("implicit pore pressure at T_v = 0.01", "consolidation_k6_mixture"): (2.8019e-02, 3.0190e-02),
-    ("implicit stage 1 pore pressure", "consolidation_k6_solid"): (4.1095e-06, 2.5226e-07),
+    ("implicit stage 1 pore pressure", "consolidation_k6_solid"): (8.5937e-06, 2.5226e-07),
     ("implicit stage 1 effective stress", "consolidation_k6_solid"): (4.0928e-02, 5.3059e-03),
-    ("implicit pore pressure, T_v >= 0.05", "consolidation_k6_solid"): (6.4455e-03, 6.9290e-03),
-    ("implicit degree of consolidation", "consolidation_k6_solid"): (5.4435e-03, 5.4786e-03),
-    ("implicit pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.4330e-02, 5.8312e-02),
+    ("implicit pore pressure, T_v >= 0.05", "consolidation_k6_solid"): (6.4494e-03, 6.9290e-03),
+    ("implicit degree of consolidation", "consolidation_k6_solid"): (5.4429e-03, 5.4786e-03),
+    ("implicit pore pressure at T_v = 0.005", "consolidation_k6_solid"): (5.4329e-02, 5.8312e-02),
     ("implicit pore pressure at T_v = 0.01", "consolidation_k6_solid"): (2.8268e-02, 3.0324e-02),
 }
 

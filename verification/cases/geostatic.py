@@ -34,7 +34,8 @@ import sph
 from reference.analytical import geostatic_stress
 from sph.simulation import coupled_column
 from verification.metrics import error_norms
-from verification.registry import OrderCheck, RungOutput, VerificationCase, accuracy_claim, ladder_claim, plain_text, register
+from verification.registry import (OrderCheck, RungOutput, VerificationCase, accuracy_claim, ladder_claim, plain_text,
+                                   register)
 
 LADDER = {"ci": [0.04, 0.02, 0.01, 0.005], "full": [0.04, 0.02, 0.01, 0.005, 0.0025]}
 #: The lattice factor of the raw Eq. 72 in 1D at h = 1.3 dx (docs/findings.md F7): the defect that the corrected
