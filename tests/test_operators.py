@@ -134,3 +134,12 @@ def test_bad_field_shape_is_rejected():
     positions, volumes, smoothing_length, neighbours = make_set(1, 0.1)
     with pytest.raises(ValueError, match="field: expected shape"):
         corrected_gradient(np.zeros(3), positions, volumes, neighbours, smoothing_length)
+
+
+def test_corrected_symmetric_divergence_refuses_an_asymmetric_matrix():
+    positions, volumes, smoothing_length, neighbours = make_set(2, 0.1)
+    count = len(positions)
+    matrices = np.tile(np.array([[1.0, 0.2], [0.0, 1.0]]), (count, 1, 1))
+    with pytest.raises(ValueError, match="renormalisation: must be symmetric"):
+        symmetric_divergence(np.zeros((count, 2, 2)), np.ones(count), np.ones(count), positions, neighbours,
+                             smoothing_length, matrices)

@@ -100,21 +100,19 @@ def apply_matrix(matrix, i, dim, vx, vy, vz):
 def pair_direction(matrix, i, j, dim, sx, sy, sz):
     """(matrix[i] + matrix[j]) / 2 @ (sx, sy, sz), restricted to ``dim`` components: with the renormalisations
     M^-1 for ``matrix`` and s = x_i - x_j, the direction of the symmetric corrected kernel gradient of Eq. 72
-    (module docstring). Antisymmetric in i and j, as s is."""
+    (module docstring). Antisymmetric in i and j, as s is. The matrices must be symmetric (M is, and so its
+    inverse): only the upper triangle is read, one load fewer per pair in 2D."""
     if dim == 1:
         return 0.5 * (matrix[i, 0, 0] + matrix[j, 0, 0]) * sx, 0.0, 0.0
     a00 = 0.5 * (matrix[i, 0, 0] + matrix[j, 0, 0])
     a01 = 0.5 * (matrix[i, 0, 1] + matrix[j, 0, 1])
-    a10 = 0.5 * (matrix[i, 1, 0] + matrix[j, 1, 0])
     a11 = 0.5 * (matrix[i, 1, 1] + matrix[j, 1, 1])
     if dim == 2:
-        return a00 * sx + a01 * sy, a10 * sx + a11 * sy, 0.0
+        return a00 * sx + a01 * sy, a01 * sx + a11 * sy, 0.0
     a02 = 0.5 * (matrix[i, 0, 2] + matrix[j, 0, 2])
     a12 = 0.5 * (matrix[i, 1, 2] + matrix[j, 1, 2])
-    a20 = 0.5 * (matrix[i, 2, 0] + matrix[j, 2, 0])
-    a21 = 0.5 * (matrix[i, 2, 1] + matrix[j, 2, 1])
     a22 = 0.5 * (matrix[i, 2, 2] + matrix[j, 2, 2])
-    return a00 * sx + a01 * sy + a02 * sz, a10 * sx + a11 * sy + a12 * sz, a20 * sx + a21 * sy + a22 * sz
+    return a00 * sx + a01 * sy + a02 * sz, a01 * sx + a11 * sy + a12 * sz, a02 * sx + a12 * sy + a22 * sz
 
 
 @inlined
@@ -489,6 +487,10 @@ def symmetric_divergence(tensor, masses, densities, positions, neighbours, smoot
     renormalisation = np.ascontiguousarray(renormalisation, dtype=np.float64)
     if renormalisation.shape != (count, dim, dim):
         raise ValueError(f"renormalisation: expected shape ({count}, {dim}, {dim}), got {renormalisation.shape}")
+    asymmetry = np.abs(renormalisation - renormalisation.transpose(0, 2, 1)).max(initial=0.0)
+    if asymmetry > 1e-12 * max(np.abs(renormalisation).max(initial=0.0), 1.0):
+        raise ValueError(f"renormalisation: must be symmetric per particle (as M^-1 is); largest "
+                         f"|M^-1 - M^-T| = {asymmetry:.3g}")
     out = np.empty((count, dim))
     divergence_all(tensor, masses, densities, positions, neighbours.indices, neighbours.counts,
                    float(smoothing_length), renormalisation, out)
