@@ -212,7 +212,7 @@ def test_artificial_stress_term_of_the_momentum_pass():
     # R = -epsilon sigma_k / rho^2 on each tensile principal stress sigma_k. Two columns under isotropic tension,
     # with and without the artificial stress, take one step from rest; only their accelerations differ, by
     # that sum, evaluated here with numpy from the principal stresses (numpy.linalg.eigh), with the momentum
-    # pass's kernel gradient (M_i^-1 + M_j^-1) / 2 grad W (docs/decisions.md D68; M^-1 of the column's step).
+    # pass's kernel gradient (M_i^-1 + M_j^-1) / 2 grad W (docs/decisions.md D68; the column's step's M^-1).
     epsilon, exponent, tension = 0.3, 2.55, 1.0e3
     model = HydraulicModel("gardner", "gardner", 0.0, 1.0, 1.0, 1.0e-4)
     mechanical = {"left": "slip", "right": "slip", "bottom": "fixed", "top": "traction"}
@@ -245,7 +245,8 @@ def test_artificial_stress_term_of_the_momentum_pass():
         separation = positions[i] - positions[neighbours]
         q = np.linalg.norm(separation, axis=1) / smoothing_length
         value, slope = _cubic_spline_shape(q)
-        correction = 0.5 * (column.full_renormalisation[i][None] + column.full_renormalisation[neighbours])
+        correction = 0.5 * (column.divergence_renormalisation[i][None]
+                            + column.divergence_renormalisation[neighbours])
         gradient = (alpha / smoothing_length**2 * slope)[:, None] * np.einsum("jab,jb->ja", correction, separation)
         pair = (value / reference_value) ** exponent
         stress = artificial[i][None] + artificial[neighbours]
@@ -463,3 +464,48 @@ def test_a_column_in_geostatic_equilibrium_stays_at_rest_with_the_corrected_dive
         assert np.abs(accelerations["corrected"]).max() < 1e-9 * gravity
         # in the mixture equation the lattice factor acts on the total stress: (1 + eps) rho_t g - rho_t g
         assert np.allclose(accelerations["raw"] / gravity, eps, atol=1e-3)
+
+
+def test_a_free_face_has_no_ghosts():
+    """box_with_ghosts(..., free_faces=("top",)) (docs/decisions.md D69): no ghost lies above the box, the other
+    faces keep their layers; a hydraulic condition on a free face and an unknown face name are refused."""
+    from sph.core.boundaries import box_with_ghosts
+
+    spacing, smoothing_length = 0.02, 0.026
+    full = box_with_ghosts([0.0, 0.0], [0.1, 0.2], spacing, smoothing_length, 0.0026, {})
+    free = box_with_ghosts([0.0, 0.0], [0.1, 0.2], spacing, smoothing_length, 0.0026, {}, ("top",))
+    assert np.all(free.positions[:, 1] < 0.2)
+    assert np.any(full.positions[:, 1] > 0.2)
+    assert (~free.is_ghost).sum() == (~full.is_ghost).sum() == 50
+    assert np.all(free.positions[free.ghosts, 1] < 0.2)
+    with pytest.raises(ValueError, match="a free face is impervious"):
+        box_with_ghosts([0.0, 0.0], [0.1, 0.2], spacing, smoothing_length, 0.0026,
+                        {"top": FaceCondition("head", 0.0)}, ("top",))
+    with pytest.raises(ValueError, match="free faces"):
+        box_with_ghosts([0.0, 0.0], [0.1, 0.2], spacing, smoothing_length, 0.0026, {}, ("front",))
+
+
+def test_the_surface_layers_of_a_free_face_take_the_raw_kernel_gradient():
+    """The momentum pass's M^-1 (sph.solvers.coupled_step.divergence_renormalisation_into): the identity where
+    M^-1 has an eigenvalue above DIVERGENCE_LIMIT (the outer layers under a free top), M^-1 itself elsewhere;
+    identities throughout with the raw Eq. 72."""
+    from sph.solvers.coupled import DIVERGENCE_LIMIT
+
+    for mode in ("corrected", "raw"):
+        case = _geostatic_case(2, 0.02, mode)
+        data = case.to_dict()
+        data["consolidation"]["boundaries"]["top"] = "free"
+        column = sph.simulation.coupled_column(sph.load_case(data))
+        for _ in column.iterate(1.0e-7, [0, 1]):
+            pass
+        soil = column.interior
+        matrices = column.divergence_renormalisation[soil]
+        height = column.initial_positions[:, 1]
+        if mode == "raw":
+            assert np.array_equal(matrices, np.broadcast_to(np.eye(2), matrices.shape))
+            continue
+        largest = np.linalg.eigvalsh(column.full_renormalisation[soil]).max(axis=1)
+        limited = largest > DIVERGENCE_LIMIT
+        assert np.all(limited[height > 0.99]) and not np.any(limited[height < 0.9])
+        assert np.array_equal(matrices[limited], np.broadcast_to(np.eye(2), matrices[limited].shape))
+        assert np.array_equal(matrices[~limited], column.full_renormalisation[soil][~limited])

@@ -73,11 +73,13 @@ class GhostLattice:
     face_area: np.ndarray
 
 
-def box_with_ghosts(lower, upper, spacing, smoothing_length, skin, conditions):
+def box_with_ghosts(lower, upper, spacing, smoothing_length, skin, conditions, free_faces=()):
     """Regular lattice in the box [lower, upper] plus ghost layers for ``conditions``.
 
     ``conditions`` maps face names (see :data:`FACES`) to :class:`FaceCondition`;
-    a face not named is impervious.
+    a face not named is impervious. ``free_faces``: faces with no ghosts at all (a free surface, whose
+    particles see a truncated support); a ghost beyond a free face and another face is left out too; a free face is
+    impervious (no other hydraulic condition may be named on it).
     """
     lower = np.asarray(lower, dtype=np.float64)
     upper = np.asarray(upper, dtype=np.float64)
@@ -86,6 +88,13 @@ def box_with_ghosts(lower, upper, spacing, smoothing_length, skin, conditions):
     unknown = sorted(set(conditions) - set(names))
     if unknown:
         raise ValueError(f"boundary faces {unknown}: a {dim}D box has {', '.join(names)}")
+    unknown = sorted(set(free_faces) - set(names))
+    if unknown:
+        raise ValueError(f"free faces {unknown}: a {dim}D box has {', '.join(names)}")
+    conditioned = sorted(face for face in set(free_faces) & set(conditions) if conditions[face].kind != "impervious")
+    if conditioned:
+        raise ValueError(f"boundary faces {conditioned}: a free face is impervious, with no ghosts to carry "
+                         f"another hydraulic condition")
     counts = np.rint((upper - lower) / spacing).astype(int)
     if np.any(counts < 1) or not np.allclose(counts * spacing, upper - lower, rtol=1e-9):
         raise ValueError(f"spacing = {spacing!r}: must divide the box {lower.tolist()} - {upper.tolist()} evenly")
@@ -98,6 +107,11 @@ def box_with_ghosts(lower, upper, spacing, smoothing_length, skin, conditions):
     grid = np.stack([g.ravel(order="F") for g in np.meshgrid(*ranges, indexing="ij")], axis=1)
     beyond_low = grid < 0
     beyond_high = grid >= counts
+    kept = np.ones(grid.shape[0], dtype=bool)
+    for name in free_faces:
+        axis, side = next((a, pair.index(name)) for a, pair in enumerate(FACES[dim]) if name in pair)
+        kept &= ~(beyond_high[:, axis] if side else beyond_low[:, axis])
+    grid, beyond_low, beyond_high = grid[kept], beyond_low[kept], beyond_high[kept]
     is_ghost = np.any(beyond_low | beyond_high, axis=1)
     positions = lower + (grid + 0.5) * spacing
     mirror_grid = np.where(beyond_low, -1 - grid, np.where(beyond_high, 2 * counts - 1 - grid, grid))

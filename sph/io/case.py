@@ -546,7 +546,9 @@ class Consolidation(_Section):
     equilibrium up to the SPH stress divergence's own error (a 2D column with a water table moved 56 times
     less in its first 4 ms than from zero stress)."""
     boundaries: dict[str, Annotated[str, choice_field(MECHANICAL_KINDS, "mechanical boundary")]] = {}
-    """Face name -> "fixed" (no-slip), "slip" (free-slip) or "traction" (carries ``load``); unnamed faces are fixed."""
+    """Face name -> "fixed" (no-slip), "slip" (free-slip), "traction" (carries ``load``) or "free" (no ghosts: a
+    stress-free surface whose particles see a truncated support, as in the paper; impervious, so no other
+    hydraulic condition may be named on it); unnamed faces are fixed."""
     drained_boundaries: dict[str, FaceBoundary] = {}
     """Hydraulic conditions of stage 2 (face -> condition); unnamed faces are impervious."""
 

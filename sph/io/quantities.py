@@ -46,7 +46,7 @@ TRANSPORT_SCHEMES = ("central", "upwind", "limited")
 RETENTION_MODELS = ("gardner", "van_genuchten")
 CONDUCTIVITY_MODELS = ("gardner", "mualem")
 CONDITION_KINDS = ("impervious", "flux", "head")
-MECHANICAL_KINDS = ("fixed", "slip", "traction")
+MECHANICAL_KINDS = ("fixed", "slip", "traction", "free")
 INTEGRATION_MODES = ("explicit", "implicit")
 #: Linear solvers of the implicit mode's Picard iterations (the names of sph.solvers.implicit_head.LINEAR_SOLVERS).
 LINEAR_SOLVERS = ("auto", "direct", "gmres", "amg")

@@ -87,8 +87,9 @@ from sph.solvers.coupled_erosion import (F_COARSE, F_CONCENTRATION, F_DEPOSIT, F
 from sph.solvers.coupled_implicit import CoupledImplicitHead
 from sph.solvers.coupled_step import (ABSOLUTE_DAMPING, CARRIED_COUNT, CONCENTRATION_OUTSIDE, FINES_OUTSIDE,
                                       IN_BOUNDS, MOVING_FACE, NOT_FINITE, P_BODY, P_BULK, P_CLOCK, P_DAMPING,
-                                      P_DAMPING_END, P_DAMPING_FORM, P_ELEVATION, P_FLUID_DENSITY, P_GRAVITY,
-                                      P_IMPLICIT_HEAD, P_INERTIAL, P_LAMBDA, P_LOAD, P_PLASTIC, P_PLASTICITY, P_RAMP,
+                                      P_DAMPING_END, P_DAMPING_FORM, P_DIVERGENCE_LIMIT, P_ELEVATION, P_FLUID_DENSITY,
+                                      P_GRAVITY, P_IMPLICIT_HEAD, P_INERTIAL, P_LAMBDA, P_LOAD, P_PLASTIC, P_PLASTICITY,
+                                      P_RAMP,
                                       P_SATURATION_HIGH, P_SATURATION_LOW, P_SHEAR, P_SOLID_DENSITY, P_SOUND,
                                       P_SPACING, P_SPEED_LIMIT, P_STRESS_EPSILON, P_STRESS_EXPONENT,
                                       P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, PARALLEL_MINIMUM, PARAMETER_COUNT,
@@ -100,18 +101,22 @@ from sph.solvers.inertial_seepage import InertialSeepageWarning, resolved_growth
 from sph.solvers.erosion_settings import FRACTION_TOLERANCE, VolumeFractionError
 
 #: Mechanical face conditions.
-FIXED, SLIP, TRACTION = 0, 1, 2
+FIXED, SLIP, TRACTION, FREE = 0, 1, 2, 3
 #: The bound of the soil particles' speed |v_s| checked at every step, in units of the largest undrained
 #: P-wave speed the soil can have, at S_r = 1 (:meth:`CoupledColumn.speed_limit`). A wave carries the particle
 #: speed v = eps c, eps its strain: v = c is a strain of one, which no small-strain skeleton reaches, while a
 #: healthy run stays far below (1e-4 c in the shipped consolidation cases, 10 kPa on E_oed = 29 MPa); a
 #: blow-up grows by a factor per step and passes it within a few steps.
 SPEED_MULTIPLE = 1.0
-MECHANICAL_CODES = {"fixed": FIXED, "slip": SLIP, "traction": TRACTION}
+MECHANICAL_CODES = {"fixed": FIXED, "slip": SLIP, "traction": TRACTION, "free": FREE}
 DAMPING_FORMS = {"absolute": ABSOLUTE_DAMPING, "relative": RELATIVE_DAMPING}
 #: Kernel gradients of the momentum pass: "corrected", (M_i^-1 + M_j^-1) / 2 grad W, so that gravity is in
 #: balance with the stress divergence (docs/decisions.md D68); "raw", Eq. 72 as the paper prints it.
 STRESS_DIVERGENCES = ("corrected", "raw")
+#: The largest eigenvalue of M^-1 with which a particle's kernel gradients are corrected
+#: (:func:`sph.solvers.coupled_step.divergence_renormalisation_into`): 1/(1 + eps) = 0.98 (1D) and 0.99 (2D) on a
+#: full lattice support; about 2 in the outer layer of a free surface, 1.1-1.3 in the next ones.
+DIVERGENCE_LIMIT = 1.05
 
 
 @dataclass(frozen=True)
@@ -279,7 +284,8 @@ class CoupledColumn:
 
     lower/upper: box corners (m); spacing dx (m); smoothing_length (m); skeleton: a :class:`Skeleton`;
     model: a :class:`sph.models.hydraulics.HydraulicModel`; porosity (-); fluid_bulk_modulus K_f (Pa);
-    mechanical: face -> "fixed", "slip" or "traction" (faces not named are fixed);
+    mechanical: face -> "fixed", "slip", "traction" or "free" (no ghosts: a stress-free surface on a truncated
+    support, impervious; faces not named are fixed);
     undrained / drained: face -> :class:`sph.core.boundaries.FaceCondition` before and after ``stage_time``
     (s; faces not named are impervious); initial_head: function of positions (n, dim) -> h (m);
     initial_stress: isotropic effective stress (Pa, tension positive), or a function of the soil particles'
@@ -316,8 +322,10 @@ class CoupledColumn:
                 raise ValueError(f"mechanical boundary {face} = {kind!r}: use one of {', '.join(MECHANICAL_CODES)}")
         if skeleton.load != 0.0 and "traction" not in mechanical.values():
             raise ValueError(f"load = {skeleton.load!r} Pa: no face has a 'traction' condition to carry it")
-        lattice = box_with_ghosts(lower, upper, spacing, smoothing_length, skin, undrained)
-        box_with_ghosts(lower, upper, spacing, smoothing_length, skin, drained)  # validates the face names
+        # a free face has no ghosts: its particles see a truncated support (a stress-free surface, as in the paper)
+        free = tuple(face for face, kind in mechanical.items() if kind == "free")
+        lattice = box_with_ghosts(lower, upper, spacing, smoothing_length, skin, undrained, free)
+        box_with_ghosts(lower, upper, spacing, smoothing_length, skin, drained, free)  # validates the face names
         self.lattice = lattice
         self.skeleton = skeleton
         self.model = model
@@ -369,9 +377,9 @@ class CoupledColumn:
         self.neighbours = build_neighbour_list(positions, smoothing_length, skin)
         self.full_renormalisation = np.zeros((count, dim, dim))
         self.kinematic_renormalisation = np.zeros((count, dim, dim))
-        # the momentum pass's M^-1 (sph.solvers.coupled_step.StepScratch): the full-support one, or identities
-        self.divergence_renormalisation = (self.full_renormalisation if skeleton.stress_divergence == "corrected"
-                                           else np.ascontiguousarray(np.broadcast_to(np.eye(dim), (count, dim, dim))))
+        # the momentum pass's M^-1 (sph.solvers.coupled_step.StepScratch): identities for the raw Eq. 72, else
+        # refreshed each step from the full-support ones (P_DIVERGENCE_LIMIT)
+        self.divergence_renormalisation = np.ascontiguousarray(np.broadcast_to(np.eye(dim), (count, dim, dim)))
         self.gradients = np.zeros((self.interior.size, 3, 3))
         self.factors = np.zeros(self.neighbours.indices.shape)
         self.carried = np.zeros((count, CARRIED_COUNT))
@@ -403,6 +411,7 @@ class CoupledColumn:
         self.parameters[P_SPEED_LIMIT] = self.speed_limit()
         self.parameters[[P_SATURATION_LOW, P_SATURATION_HIGH]] = (model.residual_saturation - FRACTION_TOLERANCE,
                                                                   model.saturated_saturation + FRACTION_TOLERANCE)
+        self.parameters[P_DIVERGENCE_LIMIT] = DIVERGENCE_LIMIT if skeleton.stress_divergence == "corrected" else 0.0
         self.momentum = MOMENTUM_EQUATIONS[skeleton.momentum]
         if int(stress_regularisation_interval) < 0:
             raise ValueError(f"stress_regularisation_interval = {stress_regularisation_interval!r}: must be >= 0")

@@ -80,13 +80,15 @@ ABSOLUTE_DAMPING, RELATIVE_DAMPING = 0, 1
 # the time since the column was built when a simulation runs in several calls)
 # (P_SPEED_LIMIT (m/s), P_SATURATION_LOW, P_SATURATION_HIGH (-): the bounds of the per-step check,
 # :func:`first_out_of_bounds`)
+# (P_DIVERGENCE_LIMIT (-): 0 for the raw Eq. 72; else the largest eigenvalue of M^-1 with which a particle's
+# kernel gradients are corrected, :func:`divergence_renormalisation_into`)
 (P_LAMBDA, P_SHEAR, P_SOLID_DENSITY, P_FLUID_DENSITY, P_GRAVITY, P_BULK, P_DAMPING, P_LOAD, P_RAMP,
  P_VISCOSITY_ALPHA, P_VISCOSITY_BETA, P_SOUND, P_STRESS_EPSILON, P_STRESS_EXPONENT, P_SPACING, P_BODY,
  P_ELEVATION, P_INERTIAL, P_DAMPING_FORM, P_DAMPING_END, P_IMPLICIT_HEAD, P_CLOCK, P_PLASTIC, P_SPEED_LIMIT,
- P_SATURATION_LOW, P_SATURATION_HIGH) = range(26)
+ P_SATURATION_LOW, P_SATURATION_HIGH, P_DIVERGENCE_LIMIT) = range(27)
 #: From here on, with ``P_PLASTIC`` set, the Drucker-Prager parameters
 #: (:attr:`sph.models.drucker_prager.DruckerPrager.vector`)
-P_PLASTICITY = 26
+P_PLASTICITY = 27
 PARAMETER_COUNT = P_PLASTICITY + MODEL_PARAMETER_COUNT
 
 # columns of the per-particle carried state of the momentum pass
@@ -214,6 +216,37 @@ def mirror_renormalisation(rules, full):
             for b in range(dim):
                 sign_b = 1.0 if position_mode[g, b] == COPY else -1.0
                 full[p, a, b] = sign_a * sign_b * full[m, a, b]
+
+
+@parallel
+def divergence_renormalisation_into(full, limit, out):
+    """out[p] <- the M^-1 of the momentum pass's kernel gradient for every particle p (soil and ghosts, after
+    :func:`mirror_renormalisation`): full[p] where its largest eigenvalue is at most ``limit``, else the
+    identity. A particle near a free surface, its support truncated, has an M^-1 far above 1 along the normal
+    (about 2 in the outer layer); corrected there, the symmetric sum of a uniform stress is not zero
+    (docs/findings.md F34) and a 2D free surface goes unstable. ``limit`` <= 0: out is left as it is (the
+    identities of the raw Eq. 72). The largest eigenvalue: exact in 1D and 2D, Gershgorin's bound in 3D."""
+    if limit <= 0.0:
+        return
+    dim = full.shape[1]
+    for p in prange(full.shape[0]):
+        if dim == 1:
+            largest = full[p, 0, 0]
+        elif dim == 2:
+            half_trace = 0.5 * (full[p, 0, 0] + full[p, 1, 1])
+            half_difference = 0.5 * (full[p, 0, 0] - full[p, 1, 1])
+            largest = half_trace + np.sqrt(half_difference * half_difference + full[p, 0, 1] * full[p, 0, 1])
+        else:
+            largest = 0.0
+            for a in range(dim):
+                row = 0.0
+                for b in range(dim):
+                    row += abs(full[p, a, b])
+                largest = max(largest, row)
+        keep = largest <= limit
+        for a in range(dim):
+            for b in range(dim):
+                out[p, a, b] = full[p, a, b] if keep else (1.0 if a == b else 0.0)
 
 
 @inlined
@@ -822,6 +855,7 @@ def _step_in(dim):
         # benchmark box, one in a 1D column), on one thread: a parallel loop costs more to start
         NEAR_RATES[dim](near_slots, fields, pairs, scratch, inverse_h, scale, gravity, inertial_factor, implicit)
         mirror_renormalisation(rules, full_renormalisation)
+        divergence_renormalisation_into(full_renormalisation, parameters[P_DIVERGENCE_LIMIT], correction)
         if erosion_active:
             # a pass of its own (sph.solvers.coupled_erosion), so that the vectorised passes stay as they are
             EROSION_STEP[dim](parameters[P_CLOCK] + step * time_step, time_step, implicit, inertial_factor, gravity,
