@@ -425,6 +425,12 @@ def equilibrium_stress(case, model):
     return stress
 
 
+def _ground_surface(case):
+    """The (x, z) points of ``[domain] ground_surface``, or None."""
+    surface = case.domain.ground_surface
+    return None if surface is None else np.column_stack([surface.x, surface.z])
+
+
 def coupled_column(case):
     """The :class:`sph.solvers.coupled.CoupledColumn` of a validated consolidation case, at its initial state."""
     settings, coupled = case.seepage, case.consolidation
@@ -451,7 +457,8 @@ def coupled_column(case):
                            undrained, drained, coupled.undrained_duration, _initial_head(settings, vertical),
                            initial_stress, skin=case.neighbour_skin, fluid_density=settings.fluid_density,
                            gravity=settings.gravity,
-                           stress_regularisation_interval=coupled.stress_regularisation_interval, **erosion)
+                           stress_regularisation_interval=coupled.stress_regularisation_interval,
+                           ground_surface=_ground_surface(case), **erosion)
     return column
 
 

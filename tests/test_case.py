@@ -292,3 +292,29 @@ def test_bad_file_message_names_file_and_key(tmp_path):
 def test_not_a_path_or_dict():
     with pytest.raises(CaseError):
         load_case(42)
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d["consolidation"]["boundaries"].update(top="slip"),
+     'domain.ground_surface = {\'x\': [0.0, 0.8, 2.0, 2.8], \'z\': [1.2, 1.2, 0.6, 0.6]}: needs '
+     'consolidation.boundaries.top = "free"'),
+    (lambda d: d["domain"]["ground_surface"].update(x=[0.0, 0.8, 2.0, 2.5]),
+     "domain.ground_surface.x = [0.0, 0.8, 2.0, 2.5]: must run from domain.lower[0] = 0 m to domain.upper[0] = 2.8 m"),
+    (lambda d: d["domain"]["ground_surface"].update(z=[1.3, 1.2, 0.6, 0.6]),
+     "domain.ground_surface.z[0] = 1.3: must lie in (domain.lower[1], domain.upper[1]] = (0, 1.2] m"),
+    (lambda d: d["domain"]["ground_surface"].update(x=[0.0, 2.0, 0.8, 2.8]), "x must increase"),
+])
+def test_a_bad_ground_surface_is_refused_with_its_field(change, message):
+    """[domain] ground_surface (docs/decisions.md D70): the field and the value are named."""
+    data = load_case(case_path("geostatic_slope_2d")).to_dict()
+    change(data)
+    with pytest.raises(CaseError) as error:
+        load_case(data)
+    assert message in str(error.value)
+
+
+def test_a_ground_surface_needs_a_2d_consolidation_case():
+    data = load_case(case_path("geostatic_column_1d")).to_dict()
+    data["domain"]["ground_surface"] = {"x": [0.0, 1.0], "z": [0.5, 0.5]}
+    with pytest.raises(CaseError, match=r"domain.ground_surface = .*: needs a 2D domain \(domain.dimension = 1\)"):
+        load_case(data)

@@ -28,6 +28,7 @@ EXPECTED = {
     schema.Advection: {"velocity": "velocity", "centre": "length", "width": "length", "amplitude": "dimensionless"},
     schema.FaceBoundary: {"head": "length", "flux": "velocity"},
     schema.HeadProfile: {"elevation": "length", "head": "length"},
+    schema.GroundSurface: {"x": "length", "z": "length"},
     schema.Seepage: {"porosity": "dimensionless", "fluid_bulk_modulus": "pressure", "fluid_density": "density",
                      "gravity": "acceleration", "saturated_conductivity": "velocity",
                      "residual_saturation": "dimensionless", "saturated_saturation": "dimensionless",
@@ -63,11 +64,12 @@ EXPECTED = {
 #: numbers of f_c_inf = f_c0 exp(-t^b i^c / a) with t in hours, so that a is in h^b).
 NOT_QUANTITIES = {
     schema.CaseInfo: {"name", "physics", "description"},
-    schema.Domain: {"dimension", "seed", "max_particles"},
+    schema.Domain: {"dimension", "seed", "max_particles", "ground_surface"},
     schema.TimeSettings: {"progress", "integration", "linear_solver", "max_steps"},
     schema.Advection: {"profile", "regularisation_interval", "scheme"},
     schema.FaceBoundary: {"type"},
     schema.HeadProfile: set(),
+    schema.GroundSurface: set(),
     schema.Seepage: {"retention", "conductivity", "initial_profile", "boundaries"},
     schema.Erosion: {"erosion_law", "ultimate_fines", "sterpi", "deposition_law", "permeability", "mixture_balance",
                      "scheme", "regularisation_interval", "flow"},
@@ -133,6 +135,12 @@ BASES = {
                           "drained_boundaries": {"top": {"type": "head", "head": 0.0}}},
     },
 }
+#: A 2D body under a ground surface: the consolidation base with a free top.
+BASES["slope"] = copy.deepcopy(BASES["consolidation"])
+BASES["slope"]["domain"] = {"dimension": 2, "lower": [0.0, 0.0], "upper": [2.0, 1.0], "spacing": 0.05,
+                            "ground_surface": {"x": [0.0, 0.5, 1.5, 2.0], "z": [1.0, 1.0, 0.5, 0.5]}}
+BASES["slope"]["consolidation"].update(load=0.0, boundaries={"bottom": "fixed", "top": "free"})
+BASES["slope"]["seepage"]["boundaries"] = {}
 
 #: Where each section model's keys are found: (base, path of the table in it). FaceBoundary: per key.
 WHERE = {
@@ -141,6 +149,7 @@ WHERE = {
     schema.Advection: ("advection", ("advection",)),
     schema.Seepage: ("erosion", ("seepage",)),
     schema.HeadProfile: ("consolidation", ("seepage", "initial_profile")),
+    schema.GroundSurface: ("slope", ("domain", "ground_surface")),
     schema.Erosion: ("erosion", ("erosion",)),
     schema.Soil: ("simple_shear", ("soil",)),
     schema.Shear: ("simple_shear", ("shear",)),
@@ -227,7 +236,7 @@ def test_every_key_has_its_expected_kind(model):
 
 def test_every_section_is_covered():
     sections = {schema.CaseInfo, schema.Domain, schema.TimeSettings, schema.FaceBoundary, schema.HeadProfile,
-                *schema._PHYSICS_SECTIONS.values()}
+                schema.GroundSurface, *schema._PHYSICS_SECTIONS.values()}
     assert sections == set(NOT_QUANTITIES) and set(EXPECTED) <= sections
     assert unit_kinds(schema.CaseInfo) == {}
 

@@ -157,6 +157,29 @@ def box_with_ghosts(lower, upper, spacing, smoothing_length, skin, conditions, f
 
 
 
+def keep_soil(lattice, keep):
+    """The :class:`GhostLattice` of ``lattice`` with only the soil particles where ``keep`` (a bool per soil
+    particle, in the order of the soil particles) and the ghosts whose mirrors are kept: a body cut out of the
+    box (a ground surface, docs/decisions.md D70). Where the cut runs, the particles see a truncated support
+    (a free surface)."""
+    soil = np.flatnonzero(~lattice.is_ghost)
+    keep = np.asarray(keep, dtype=bool)
+    if keep.shape != soil.shape:
+        raise ValueError(f"keep: one entry per soil particle ({soil.size}), got shape {keep.shape}")
+    if not keep.any():
+        raise ValueError("keep: no soil particle left")
+    retained = np.ones(lattice.positions.shape[0], dtype=bool)
+    retained[soil[~keep]] = False
+    ghost_kept = retained[lattice.mirror]
+    retained[lattice.ghosts[~ghost_kept]] = False
+    new_index = np.cumsum(retained) - 1
+    ghosts = new_index[lattice.ghosts[ghost_kept]]
+    return GhostLattice(
+        lattice.positions[retained], lattice.volumes[retained], lattice.is_ghost[retained], ghosts,
+        new_index[lattice.mirror[ghost_kept]], lattice.codes[ghost_kept], lattice.values[ghost_kept],
+        lattice.distances[ghost_kept], lattice.face_names, lattice.face_of_ghost[ghost_kept], lattice.face_area)
+
+
 @inlined
 def head_face_ghost(face_total_head, total_head):
     """The ghost rule of a prescribed-head face: H_g = 2 H_D - H (m), ``face_total_head`` H_D the total head

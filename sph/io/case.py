@@ -103,6 +103,23 @@ class CaseInfo(_Section):
 
 
 
+class GroundSurface(_Section):
+    """A ground surface over a 2D box: ``{ x = [0.0, 0.8, 2.0, 2.8], z = [1.2, 1.2, 0.6, 0.6] }`` (m, m)."""
+
+    x: tuple[Length, ...]
+    """Horizontal coordinates (m), increasing from the box's lower x to its upper x, at least two."""
+    z: tuple[Length, ...]
+    """Heights of the surface there (m), within the box."""
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        if len(self.x) < 2 or len(self.x) != len(self.z):
+            raise ValueError("x and z need the same number of entries, at least two")
+        if any(b <= a for a, b in zip(self.x, self.x[1:])):
+            raise ValueError("x must increase")
+        return self
+
+
 class Domain(_Section):
     """The ``[domain]`` section: the box filled with particles (lengths in m)."""
 
@@ -133,6 +150,9 @@ class Domain(_Section):
     (:attr:`Case.particle_limit`, :data:`MEMORY_PER_PARTICLE`: about 2e7 for 2D advection, 2e6 for 2D seepage
     in the implicit mode, 4e5 for 2D consolidation in the implicit mode). The loader estimates the count and
     the memory before anything is allocated; give this to run a larger case."""
+    ground_surface: Optional[GroundSurface] = None
+    """Consolidation in 2D: the soil particles above this polyline are left out, a body with a free surface
+    (``consolidation.boundaries.top = "free"``; docs/decisions.md D70). Not given: the whole box."""
 
 
 class TimeSettings(_Section):

@@ -94,6 +94,28 @@ def cross_field_problems(data, sections):
                         f"too large: at most (upper - lower) / 4 = {largest:.10g} m on every axis",
                     )
 
+    surface = None if domain is None else domain.ground_surface
+    if surface is not None:
+        consolidation = sections.get("consolidation")
+        if info is not None and info.physics != "consolidation":
+            problem(("domain", "ground_surface"), f"a body with a ground surface runs with physics "
+                                                  f"'consolidation', not {info.physics!r}")
+        elif domain.dimension != 2:
+            problem(("domain", "ground_surface"), f"needs a 2D domain (domain.dimension = {domain.dimension})")
+        elif consolidation is not None and consolidation.boundaries.get("top") != "free":
+            problem(("domain", "ground_surface"), "needs consolidation.boundaries.top = \"free\" (no ghosts above "
+                                                  "the surface)")
+        if axes_ok and domain.dimension == 2:
+            (x_low, z_low), (x_high, z_high) = domain.lower, domain.upper
+            if abs(surface.x[0] - x_low) > 1e-9 * (x_high - x_low) or abs(surface.x[-1] - x_high) > 1e-9 * (
+                    x_high - x_low):
+                problem(("domain", "ground_surface", "x"), f"must run from domain.lower[0] = {x_low:.10g} m to "
+                                                           f"domain.upper[0] = {x_high:.10g} m")
+            for index, value in enumerate(surface.z):
+                if not z_low < value <= z_high:
+                    problem(("domain", "ground_surface", "z", index),
+                            f"must lie in (domain.lower[1], domain.upper[1]] = ({z_low:.10g}, {z_high:.10g}] m")
+
     time = sections.get("time")
     if time is not None:
         if not time.end_time > time.time_step:

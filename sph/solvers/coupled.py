@@ -72,7 +72,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sph.core.boundaries import FACES, HEAD, IMPERVIOUS, FaceCondition, box_with_ghosts
+from sph.core.boundaries import FACES, HEAD, IMPERVIOUS, FaceCondition, box_with_ghosts, keep_soil
 from sph.core.integrate import (ADVECTION_COURANT, FLUID_COURANT, SOLID_COURANT, OutOfBoundsError, check_stable_step,
                                 fluid_time_step, run_plan)
 from sph.core.jit import python_function, serial, set_threads, thread_count
@@ -260,6 +260,26 @@ def _ghost_rules(lattice, lower, upper, mechanical, hydraulic_sets, elevation_fa
     return position_mode, position_value, face_anchors, velocity_sign, stress_sign, traction_axis, hydraulic
 
 
+def _below_surface(lattice, lower, upper, mechanical, ground_surface):
+    """The soil particles of the box below ``ground_surface`` ((k, 2) points (x, z), x increasing from lower[0] to
+    upper[0], z within the box): a bool per soil particle. A 2D box with a free top only."""
+    points = np.asarray(ground_surface, dtype=np.float64)
+    if lower.size != 2:
+        raise ValueError(f"ground_surface: a 2D box only, not {lower.size}D")
+    if mechanical.get("top") != "free":
+        raise ValueError(f"ground_surface: the top face must be 'free' (no ghosts), not {mechanical.get('top')!r}")
+    if points.ndim != 2 or points.shape[1] != 2 or points.shape[0] < 2:
+        raise ValueError(f"ground_surface: give (x, z) points, at least two, got shape {points.shape}")
+    if (np.any(np.diff(points[:, 0]) <= 0.0) or not np.isclose(points[0, 0], lower[0])
+            or not np.isclose(points[-1, 0], upper[0])):
+        raise ValueError(f"ground_surface: x must increase from {lower[0]:g} to {upper[0]:g} m, got "
+                         f"{points[:, 0].tolist()}")
+    if np.any(points[:, 1] <= lower[1]) or np.any(points[:, 1] > upper[1] * (1 + 1e-12)):
+        raise ValueError(f"ground_surface: z must lie in ({lower[1]:g}, {upper[1]:g}] m, got {points[:, 1].tolist()}")
+    soil = lattice.positions[~lattice.is_ghost]
+    return soil[:, 1] < np.interp(soil[:, 0], points[:, 0], points[:, 1])
+
+
 def _face_line_ends(soil, soil_positions, points, axis, side):
     """(n, 2) indices: for each of ``points`` (n, dim), the two soil particles of the lattice line along
     ``axis`` through it nearest the face ``side`` (0 lower, 1 upper): the outer one, then the next inside."""
@@ -293,13 +313,15 @@ class CoupledColumn:
     seepage; skin (m) of the neighbour list; stress_regularisation_interval (steps, 0 = never) of Eq. 87;
     erosion: an :class:`sph.solvers.erosion_settings.ErosionSettings` to erode, deposit and transport fines
     (:mod:`sph.solvers.coupled_erosion`), with initial_fines f_c0 and initial_concentration C_0 (-, scalars or per
-    soil particle); None: no erosion fields.
+    soil particle); None: no erosion fields; ground_surface: (x, z) points (m) of a polyline over the box's width
+    above which the soil particles are left out (2D, the top face "free": a body whose surface is free,
+    docs/decisions.md D70); None: the whole box.
     """
 
     def __init__(self, lower, upper, spacing, smoothing_length, skeleton, model, porosity, fluid_bulk_modulus,
                  mechanical, undrained, drained, stage_time, initial_head=None, initial_stress=0.0, skin=0.0,
                  fluid_density=1000.0, gravity=9.81, stress_regularisation_interval=0, erosion=None,
-                 initial_fines=0.0, initial_concentration=0.0):
+                 initial_fines=0.0, initial_concentration=0.0, ground_surface=None):
         if not 0.0 < porosity < 1.0:
             raise ValueError(f"porosity = {porosity!r}: must lie in (0, 1)")
         if not fluid_bulk_modulus > 0.0:
@@ -326,6 +348,8 @@ class CoupledColumn:
         free = tuple(face for face, kind in mechanical.items() if kind == "free")
         lattice = box_with_ghosts(lower, upper, spacing, smoothing_length, skin, undrained, free)
         box_with_ghosts(lower, upper, spacing, smoothing_length, skin, drained, free)  # validates the face names
+        if ground_surface is not None:
+            lattice = keep_soil(lattice, _below_surface(lattice, lower, upper, mechanical, ground_surface))
         self.lattice = lattice
         self.skeleton = skeleton
         self.model = model

@@ -9,6 +9,7 @@ from verification.cases import (  # noqa: F401
     erosion_column,
     erosion_sterpi,
     geostatic,
+    geostatic_slope,
     oedometer,
     operators,
     seepage,
