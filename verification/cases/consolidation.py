@@ -55,8 +55,9 @@ from verification.registry import (
 )
 
 #: Where the regression baselines were measured: the ci values on 2026-12-22 at commit 19ef90a, with the
-#: corrected kernel gradient of the momentum pass (docs/decisions.md D68). The full values are older (WHERE):
-#: the full level (about an hour) was not run again after D68, so they may move at the next full run.
+#: corrected kernel gradient of the momentum pass (docs/decisions.md D68). The full values are older (WHERE); the
+#: full level run with D68 (2026-12-22, 4999f06) kept all 56 within their band, two moved down: the pore
+#: pressure at T_v = 0.005, k = 1e-4 m/s, 0.020 -> 0.0048 of the load (mixture) and 0.032 -> 0.0052 (solid).
 BASELINE_RECORDS = {False: {"date": "2026-12-22", "commit": "19ef90a"},
                     True: {"date": "2026-12-22", "commit": "19ef90a"}}
 
@@ -350,7 +351,8 @@ ISSUE_SOURCE = {"stage 1 pore pressure": "issue figure: within 2 % (of p_0 here;
                 "FEM pore pressure, T_v >= 0.005": "issue figure: 0.5 % of the load"}
 WHERE = {"ci": "K_f = 2.5e8 Pa, dx = 0.02 m (k = 1e-6: 0.04 m, T_v <= 0.05)",
          "full": "K_f = 2e9 Pa, dx = 0.01 m (k = 1e-6: 0.04 m), measured before D68: the mixture form's on "
-                 "2026-12-18 (e52ca0c), the solid form's on 2026-12-20 (dab066b)"}
+                 "2026-12-18 (e52ca0c), the solid form's on 2026-12-20 (dab066b); all within the band with D68 "
+                 "(2026-12-22, 4999f06)"}
 #: Measured (quantity prefix, run) -> (ci, full): the finest rung for k = 1e-4, 0.04 m for 1e-6; ci with the
 #: corrected kernel gradient of D68 (2026-12-22), full before it (WHERE). D68 moved the ci values by up to
 #: 2.1 x (the implicit stage-1 pore pressure of k = 1e-6 m/s, solid: 4.1e-6 -> 8.6e-6 of the load) and the
