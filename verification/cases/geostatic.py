@@ -85,8 +85,10 @@ def run_rung(spacing, data, sph_scaling):
     unit_weight = _unit_weight(data)
     scale = unit_weight * height
     nu = data["case"]["consolidation"]["poisson_ratio"]
+    # the raw Eq. 72 only for the table and figures of the unscaled run: a wrong input's run is not reported
+    modes = ("corrected", "raw") if not sph_scaling else ("corrected",)
     for dimension in DIMENSIONS:
-        for mode in ("corrected", "raw"):
+        for mode in modes:
             column, steps, wall = _settle(data, dimension, spacing, sph_scaling, mode)
             z = column.initial_positions[:, dimension - 1]
             vertical = column.stress[column.interior, dimension - 1, dimension - 1]
@@ -123,8 +125,9 @@ def figures(rungs, spacings):
         for rung in (max(finest - 1, 0), finest):
             ratio["series"].append({"label": f"corrected, dx = {spacings[rung]:g} m", "x": f"rung{rung}/{dimension}d_z",
                                     "y": f"rung{rung}/{dimension}d_ratio", "style": "sph"})
-            ratio["series"].append({"label": f"raw, dx = {spacings[rung]:g} m", "x": f"rung{rung}/{dimension}d_z",
-                                    "y": f"rung{rung}/{dimension}d_raw_ratio", "style": "reference"})
+            if f"{dimension}d_raw_ratio" in rungs[rung].arrays:  # not in a wrong input's run (run_rung)
+                ratio["series"].append({"label": f"raw, dx = {spacings[rung]:g} m", "x": f"rung{rung}/{dimension}d_z",
+                                        "y": f"rung{rung}/{dimension}d_raw_ratio", "style": "reference"})
         out.append(ratio)
         out.append({"kind": "convergence", "title": f"{dimension}D: vertical effective stress error against spacing",
                     "quantity": f"vertical effective stress, {dimension}D", "norm": "L2"})
@@ -136,9 +139,11 @@ def tables(rungs, spacings):
     for dimension in DIMENSIONS:
         tag = f"{dimension}d_"
         for spacing, rung in zip(spacings, rungs):
+            # a wrong input's run has no raw rows (run_rung)
             rows.append([f"{dimension}D", spacing, rung.extra[f"{tag}particles"], rung.extra[f"{tag}steps"],
-                         rung.extra[f"{tag}wall_time_s"], rung.extra[f"{tag}raw_base_signed"],
-                         rung.extra[f"{tag}base_signed"], rung.extra[f"{tag}raw_l2"], rung.extra[f"{tag}l2"]])
+                         rung.extra[f"{tag}wall_time_s"], rung.extra.get(f"{tag}raw_base_signed", float("nan")),
+                         rung.extra[f"{tag}base_signed"], rung.extra.get(f"{tag}raw_l2", float("nan")),
+                         rung.extra[f"{tag}l2"]])
     return [{"title": "Settled column: sigma'_v at the base (signed, relative to the closed form there) and L2 over "
                       "gamma_d H, with the raw Eq. 72 (before) and the corrected kernel gradient (after)",
              "columns": ["column", "dx (m)", "particles", "steps", "wall time (s)", "base, raw", "base, corrected",

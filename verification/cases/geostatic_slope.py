@@ -23,7 +23,8 @@ reference's 1e-3, capped at 5 % of gamma_d H. Order checks: first order (minimum
 (the base's mirrored stress, the surface's truncated support) is first order (docs/findings.md F32).
 Measured while the case was built, dx = 0.08, 0.04, 0.02 m: sigma_zz 5.3e-2, 2.3e-2, 8.4e-3; sigma_xx 2.6e-2,
 1.2e-2, 4.7e-3; sigma_xz 6.3e-3, 2.5e-3, 1.0e-3. Wrong input: the grains' density 5 % high on the SPH side (at
-ci: sigma_zz 2.6e-2 against a target of 1.6e-2, sigma_xx 1.2e-2 against 8.5e-3, orders 0.42, 0.45, 0.57).
+ci, dx = 0.04 and 0.025 m: sigma_zz 2.7e-2 against a target of 2.1e-2, sigma_xx 1.3e-2 against 1.1e-2, orders
+0.50, 0.53, 0.65; unscaled 1.2e-2, 6.2e-3, 1.4e-3 at 0.025 m, orders 1.40, 1.30, 1.28).
 """
 
 import functools
@@ -37,7 +38,7 @@ from sph.simulation import coupled_column
 from verification.metrics import error_norms
 from verification.registry import OrderCheck, RungOutput, VerificationCase, ladder_claim, plain_text, register
 
-LADDER = {"ci": [0.04, 0.02], "full": [0.08, 0.04, 0.02, 0.01]}
+LADDER = {"ci": [0.04, 0.025], "full": [0.08, 0.04, 0.02, 0.01]}
 CASE_FILE = "geostatic_slope_2d"
 #: The FEM mesh (columns, layers) and the bound of its own error over gamma_d H (tests/test_elastic_fem.py).
 FEM_MESH = (140, 70)
@@ -147,7 +148,7 @@ GEOSTATIC_SLOPE = register(
         headline="accuracy: vertical effective stress (L2)",
         run_rung=run_rung,
         wrong_input={"solid_density": 1.05},
-        # the shear stress hardly feels a 5 % heavier body (0.0022 against 0.0028 at ci), its order does
+        # the shear stress hardly feels a 5 % heavier body (0.0024 against 0.0034 at ci), its order does
         wrong_input_caught_by=tuple(claim.label for claim in CLAIMS[:2]) + tuple(order.label for order in ORDERS),
         figures=figures,
         tables=tables,
