@@ -54,24 +54,29 @@ def parameters(level):
     return {"case": data, "settle_time": data["time"]["end_time"], "step_fraction": 0.9, "width_2d": WIDTH}
 
 
-def _settle(data, dimension, spacing, sph_scaling, stress_divergence):
-    case = dict(data["case"])
-    case["domain"] = dict(case["domain"], spacing=spacing)
-    consolidation = dict(case["consolidation"], stress_divergence=stress_divergence)
-    if dimension == 2:
-        case["domain"].update(dimension=2, lower=[0.0, case["domain"]["lower"][0]],
-                              upper=[data["width_2d"], case["domain"]["upper"][0]])
-        consolidation["boundaries"] = dict(consolidation["boundaries"], left="slip", right="slip")
+def settle(case, spacing, sph_scaling, settle_time, step_fraction, **consolidation_changes):
+    """Run the case dict ``case`` at ``spacing`` from rest for ``settle_time`` (s) at ``step_fraction`` of its
+    stable step, the grains' density scaled by ``sph_scaling``; returns (column, steps, wall time in s)."""
+    case = dict(case, domain=dict(case["domain"], spacing=spacing), time=dict(case["time"], progress=False))
+    consolidation = dict(case["consolidation"], **consolidation_changes)
     consolidation["solid_density"] *= sph_scaling.get("solid_density", 1.0)
     case["consolidation"] = consolidation
-    case["time"] = dict(case["time"], progress=False)
     column = coupled_column(sph.load_case(case))
-    end = data["settle_time"]
-    steps = int(np.ceil(end / (data["step_fraction"] * column.stable_time_step())))
+    steps = int(np.ceil(settle_time / (step_fraction * column.stable_time_step())))
     started = time.perf_counter()
-    for _ in column.iterate(end / steps, [0, steps]):
+    for _ in column.iterate(settle_time / steps, [0, steps]):
         pass
     return column, steps, time.perf_counter() - started
+
+
+def _settle(data, dimension, spacing, sph_scaling, stress_divergence):
+    case = dict(data["case"])
+    changes = {"stress_divergence": stress_divergence}
+    if dimension == 2:
+        case["domain"] = dict(case["domain"], dimension=2, lower=[0.0, case["domain"]["lower"][0]],
+                              upper=[data["width_2d"], case["domain"]["upper"][0]])
+        changes["boundaries"] = dict(case["consolidation"]["boundaries"], left="slip", right="slip")
+    return settle(case, spacing, sph_scaling, data["settle_time"], data["step_fraction"], **changes)
 
 
 def _unit_weight(data):

@@ -28,13 +28,12 @@ ci, dx = 0.04 and 0.025 m: sigma_zz 2.7e-2 against a target of 2.1e-2, sigma_xx 
 """
 
 import functools
-import time
 
 import numpy as np
 
 import sph
 from reference.elastic_fem import SoilBody, solve_at_rest
-from sph.simulation import coupled_column
+from verification.cases.geostatic import settle
 from verification.metrics import error_norms
 from verification.registry import OrderCheck, RungOutput, VerificationCase, ladder_claim, plain_text, register
 
@@ -63,19 +62,7 @@ def _reference(surface, young_modulus, poisson_ratio, unit_weight, length, mesh)
 
 
 def run_rung(spacing, data, sph_scaling):
-    case = dict(data["case"])
-    case["domain"] = dict(case["domain"], spacing=spacing)
-    consolidation = dict(case["consolidation"])
-    consolidation["solid_density"] *= sph_scaling.get("solid_density", 1.0)
-    case["consolidation"] = consolidation
-    case["time"] = dict(case["time"], progress=False)
-    column = coupled_column(sph.load_case(case))
-    end = data["settle_time"]
-    steps = int(np.ceil(end / (data["step_fraction"] * column.stable_time_step())))
-    started = time.perf_counter()
-    for _ in column.iterate(end / steps, [0, steps]):
-        pass
-    wall = time.perf_counter() - started
+    column, steps, wall = settle(data["case"], spacing, sph_scaling, data["settle_time"], data["step_fraction"])
     domain = data["case"]["domain"]
     surface = tuple(zip(domain["ground_surface"]["x"], domain["ground_surface"]["z"]))
     unit_weight = _unit_weight(data)
